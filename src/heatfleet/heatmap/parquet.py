@@ -1,0 +1,368 @@
+"""The heatmap dataset format: sparse per-run ``heatmaps.parquet`` and per-layout ``objects.parquet``.
+
+``heatmaps.parquet`` has columns ``t:int32`` (seconds since run start), ``cell:int32`` (flat
+index ``j*nx + i``) and ``count:uint16``; cells with count 0 are omitted; rows are sorted by
+``(t, cell)``; zstd compression. The schema metadata key ``heatfleet`` holds the JSON of
+:class:`~heatfleet.heatmap.frame.RunMeta`. See ``docs/heatmap-format.md``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from types import TracebackType
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from numpy.typing import NDArray
+
+from heatfleet.errors import HeatmapFormatError
+from heatfleet.heatmap.frame import CellObject, CellObjects, RunMeta
+from heatfleet.io import atomic_path
+
+META_KEY = b"heatfleet"
+HEATMAP_SCHEMA = pa.schema(
+    [("t", pa.int32()), ("cell", pa.int32()), ("count", pa.uint16())]
+)
+OBJECTS_SCHEMA = pa.schema(
+    [
+        ("cell", pa.int32()),
+        ("object", pa.string()),
+        ("kind", pa.string()),
+        ("station_type", pa.int8()),
+    ]
+)
+ROW_GROUP_ROWS = 1 << 20
+"""Rows buffered before a row group is flushed (bounded memory while writing)."""
+
+
+def _schema_with_meta(schema: pa.Schema, meta: dict) -> pa.Schema:
+    return schema.with_metadata({META_KEY: json.dumps(meta, sort_keys=True).encode()})
+
+
+class HeatmapWriter:
+    """Streams frames of one run into ``heatmaps.parquet``, atomically.
+
+    Use as a context manager. The file appears at ``path`` only when the block exits without
+    error; on error nothing is left behind (an older file at ``path`` is kept).
+
+    Example::
+
+        with HeatmapWriter(path, meta) as w:
+            for t, counts in frames:
+                w.write(t, counts)  # counts: uint16 [ny, nx]
+    """
+
+    def __init__(self, path: str | Path, meta: RunMeta, row_group_rows: int = ROW_GROUP_ROWS):
+        self.path = Path(path)
+        self.meta = meta
+        self.row_group_rows = row_group_rows
+        self._atomic = atomic_path(self.path)
+        self._tmp: Path | None = None
+        self._writer: pq.ParquetWriter | None = None
+        self._buf_t: list[NDArray[np.int32]] = []
+        self._buf_c: list[NDArray[np.int32]] = []
+        self._buf_n: list[NDArray[np.uint16]] = []
+        self._buffered = 0
+        self._last_t = -1
+        self.rows_written = 0
+
+    def __enter__(self) -> HeatmapWriter:
+        self._tmp = self._atomic.__enter__()
+        schema = _schema_with_meta(HEATMAP_SCHEMA, self.meta.to_dict())
+        self._writer = pq.ParquetWriter(
+            self._tmp, schema, compression="zstd", compression_level=3, write_statistics=True
+        )
+        return self
+
+    def write(self, t: int, counts: NDArray[np.integer]) -> None:
+        """Add the frame at time ``t`` from dense counts ``[ny, nx]`` (or flat ``[n_cells]``)."""
+        flat = np.asarray(counts).reshape(-1)
+        if flat.size != self.meta.grid.n_cells:
+            raise ValueError(
+                f"frame t={t} has {flat.size} cells, the grid has {self.meta.grid.n_cells}"
+            )
+        cells = np.flatnonzero(flat)
+        self.write_sparse(t, cells, flat[cells])
+
+    def write_sparse(self, t: int, cells: NDArray[np.integer], counts: NDArray[np.integer]) -> None:
+        """Add the frame at time ``t`` from its non-zero cells (strictly increasing) and counts."""
+        if self._writer is None:
+            raise RuntimeError("HeatmapWriter used outside its `with` block")
+        t = int(t)
+        if t <= self._last_t:
+            raise ValueError(f"frame times must increase: t={t} after t={self._last_t}")
+        if t % self.meta.period_s or not 0 <= t < self.meta.n_frames * self.meta.period_s:
+            raise ValueError(
+                f"frame t={t} is not one of the run's frame times 0, {self.meta.period_s}, … < "
+                f"{self.meta.duration_s}"
+            )
+        cells = np.asarray(cells, dtype=np.int64)
+        counts = np.asarray(counts)
+        if cells.size:
+            if np.any(np.diff(cells) <= 0) or cells[0] < 0 or cells[-1] >= self.meta.grid.n_cells:
+                raise ValueError(f"frame t={t}: cells must be strictly increasing grid indices")
+            if np.any(counts <= 0) or np.any(counts > np.iinfo(np.uint16).max):
+                raise ValueError(f"frame t={t}: counts of listed cells must be in 1..65535")
+        self._last_t = t
+        self._buf_t.append(np.full(cells.size, t, dtype=np.int32))
+        self._buf_c.append(cells.astype(np.int32))
+        self._buf_n.append(counts.astype(np.uint16))
+        self._buffered += cells.size
+        if self._buffered >= self.row_group_rows:
+            self._flush()
+
+    def _flush(self) -> None:
+        assert self._writer is not None
+        if not self._buf_t:
+            return
+        table = pa.Table.from_arrays(
+            [
+                pa.array(np.concatenate(self._buf_t)),
+                pa.array(np.concatenate(self._buf_c)),
+                pa.array(np.concatenate(self._buf_n)),
+            ],
+            schema=self._writer.schema,
+        )
+        self._writer.write_table(table, row_group_size=max(len(table), 1))
+        self.rows_written += len(table)
+        self._buf_t, self._buf_c, self._buf_n = [], [], []
+        self._buffered = 0
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        assert self._writer is not None
+        try:
+            if exc_type is None:
+                self._flush()
+            self._writer.close()
+        finally:
+            self._writer = None
+            self._atomic.__exit__(exc_type, exc, tb)
+
+
+def write_heatmaps(path: str | Path, meta: RunMeta, frames: NDArray[np.integer]) -> None:
+    """Write a whole run from dense frames ``[n_frames, ny, nx]`` (one per frame time)."""
+    frames = np.asarray(frames)
+    expected = (meta.n_frames, *meta.grid.shape)
+    if frames.shape != expected:
+        raise ValueError(f"frames have shape {frames.shape}, the metadata implies {expected}")
+    with HeatmapWriter(path, meta) as w:
+        for t, frame in zip(meta.frame_times(), frames, strict=True):
+            w.write(int(t), frame)
+
+
+class HeatmapFile:
+    """A validated, lazily read ``heatmaps.parquet``.
+
+    Opening checks the schema and metadata; reading checks order and ranges batch by batch, so
+    a corrupt or hand-edited file fails with its path instead of giving wrong frames.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise HeatmapFormatError(self.path, "no such heatmap file")
+        try:
+            self._pf = pq.ParquetFile(self.path)
+        except (pa.ArrowException, OSError) as exc:
+            raise HeatmapFormatError(
+                self.path, f"not a readable Parquet file (truncated or corrupt?): {exc}"
+            ) from exc
+        schema = self._pf.schema_arrow
+        raw = (schema.metadata or {}).get(META_KEY)
+        if raw is None:
+            raise HeatmapFormatError(
+                self.path, "Parquet schema metadata lacks the 'heatfleet' key (run metadata)"
+            )
+        try:
+            self.meta = RunMeta.from_dict(json.loads(raw))
+        except (json.JSONDecodeError, KeyError, ValueError, TypeError) as exc:
+            raise HeatmapFormatError(self.path, f"bad 'heatfleet' metadata: {exc}") from exc
+        for name, typ in zip(HEATMAP_SCHEMA.names, HEATMAP_SCHEMA.types, strict=True):
+            idx = schema.get_field_index(name)
+            if idx < 0 or schema.field(idx).type != typ:
+                raise HeatmapFormatError(
+                    self.path, f"column {name!r} must exist with type {typ}; schema is {schema}"
+                )
+
+    @property
+    def num_rows(self) -> int:
+        """Number of stored (non-zero) cell entries."""
+        return self._pf.metadata.num_rows
+
+    def iter_batches(
+        self, t0: int | None = None, t1: int | None = None, batch_rows: int = 1 << 20
+    ) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint16]]]:
+        """Stream sparse rows with ``t0 <= t < t1`` as ``(t, cell, count)`` arrays.
+
+        Memory stays bounded by ``batch_rows``; row groups wholly outside the range are skipped.
+        """
+        lo = 0 if t0 is None else int(t0)
+        hi = self.meta.duration_s if t1 is None else int(t1)
+        md = self._pf.metadata
+        t_col = self._pf.schema_arrow.get_field_index("t")
+        groups = []
+        for g in range(md.num_row_groups):
+            stats = md.row_group(g).column(t_col).statistics
+            if stats is not None and stats.has_min_max and (stats.max < lo or stats.min >= hi):
+                continue
+            groups.append(g)
+        if not groups:
+            return
+        last_t, last_c = -1, -1
+        n_cells = self.meta.grid.n_cells
+        try:
+            for batch in self._pf.iter_batches(
+                batch_size=batch_rows, row_groups=groups, columns=["t", "cell", "count"]
+            ):
+                t = batch.column(0).to_numpy().astype(np.int64)
+                c = batch.column(1).to_numpy().astype(np.int64)
+                n = batch.column(2).to_numpy()
+                if t.size == 0:
+                    continue
+                self._check_batch(t, c, n, last_t, last_c, n_cells)
+                last_t, last_c = int(t[-1]), int(c[-1])
+                keep = (t >= lo) & (t < hi)
+                if not keep.all():
+                    t, c, n = t[keep], c[keep], n[keep]
+                if t.size:
+                    yield t, c, n
+        except pa.ArrowException as exc:
+            raise HeatmapFormatError(self.path, f"cannot read rows: {exc}") from exc
+
+    def _check_batch(
+        self,
+        t: NDArray[np.int64],
+        c: NDArray[np.int64],
+        n: NDArray[np.uint16],
+        last_t: int,
+        last_c: int,
+        n_cells: int,
+    ) -> None:
+        tt = np.concatenate(([last_t], t))
+        cc = np.concatenate(([last_c], c))
+        dt = np.diff(tt)
+        bad = (dt < 0) | ((dt == 0) & (np.diff(cc) <= 0))
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise HeatmapFormatError(
+                self.path, f"rows not sorted by (t, cell) near t={t[k]}, cell={c[k]}"
+            )
+        if c.min() < 0 or c.max() >= n_cells:
+            raise HeatmapFormatError(self.path, f"cell index outside 0..{n_cells - 1}")
+        if t.min() < 0 or t.max() >= self.meta.duration_s or np.any(t % self.meta.period_s):
+            raise HeatmapFormatError(
+                self.path, f"frame time outside the run's frames (duration {self.meta.duration_s} s)"
+            )
+        if np.any(n == 0):
+            raise HeatmapFormatError(self.path, "zero counts must be omitted, found count 0")
+
+    def read_sparse(
+        self, t0: int | None = None, t1: int | None = None
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint16]]:
+        """All sparse rows with ``t0 <= t < t1`` as ``(t, cell, count)``."""
+        parts = list(self.iter_batches(t0, t1))
+        if not parts:
+            z = np.zeros(0, dtype=np.int64)
+            return z, z.copy(), np.zeros(0, dtype=np.uint16)
+        return tuple(np.concatenate(p) for p in zip(*parts, strict=True))  # type: ignore[return-value]
+
+    def to_dense(self, t0: int | None = None, t1: int | None = None) -> NDArray[np.uint16]:
+        """Dense frames ``[T, ny, nx]`` for the frame times in ``[t0, t1)`` (all by default)."""
+        times = self.meta.frame_times()
+        lo = 0 if t0 is None else int(t0)
+        hi = self.meta.duration_s if t1 is None else int(t1)
+        sel = times[(times >= lo) & (times < hi)]
+        dense = np.zeros((sel.size, self.meta.grid.n_cells), dtype=np.uint16)
+        if sel.size:
+            k0 = int(sel[0]) // self.meta.period_s
+            for t, c, n in self.iter_batches(lo, hi):
+                dense[t // self.meta.period_s - k0, c] = n
+        return dense.reshape(sel.size, *self.meta.grid.shape)
+
+    def iter_frames(
+        self, t0: int | None = None, t1: int | None = None
+    ) -> Iterator[tuple[int, NDArray[np.uint16]]]:
+        """Stream dense frames ``(t, counts [ny, nx])`` in time order, zero frames included."""
+        times = self.meta.frame_times()
+        lo = 0 if t0 is None else int(t0)
+        hi = self.meta.duration_s if t1 is None else int(t1)
+        batches = self.iter_batches(lo, hi)
+        buf_t = np.zeros(0, dtype=np.int64)
+        buf_c = buf_t.copy()
+        buf_n = np.zeros(0, dtype=np.uint16)
+        exhausted = False
+        for t in times[(times >= lo) & (times < hi)]:
+            t = int(t)
+            while not exhausted and (buf_t.size == 0 or buf_t[-1] <= t):
+                nxt = next(batches, None)
+                if nxt is None:
+                    exhausted = True
+                    break
+                buf_t = np.concatenate((buf_t, nxt[0]))
+                buf_c = np.concatenate((buf_c, nxt[1]))
+                buf_n = np.concatenate((buf_n, nxt[2]))
+            end = int(np.searchsorted(buf_t, t, side="right"))
+            start = int(np.searchsorted(buf_t, t, side="left"))
+            frame = np.zeros(self.meta.grid.n_cells, dtype=np.uint16)
+            frame[buf_c[start:end]] = buf_n[start:end]
+            buf_t, buf_c, buf_n = buf_t[end:], buf_c[end:], buf_n[end:]
+            yield t, frame.reshape(self.meta.grid.shape)
+
+
+def read_heatmaps(path: str | Path) -> tuple[RunMeta, NDArray[np.uint16]]:
+    """Read a whole run: its metadata and dense frames ``[n_frames, ny, nx]``."""
+    f = HeatmapFile(path)
+    return f.meta, f.to_dense()
+
+
+def write_objects(path: str | Path, objects: CellObjects, layout_id: str = "") -> None:
+    """Write a layout's per-cell objects to ``objects.parquet`` (sorted by cell), atomically."""
+    table = pa.Table.from_pydict(
+        {
+            "cell": [r.cell for r in objects.rows],
+            "object": [r.name for r in objects.rows],
+            "kind": [r.kind for r in objects.rows],
+            "station_type": [r.station_type for r in objects.rows],
+        },
+        schema=_schema_with_meta(
+            OBJECTS_SCHEMA,
+            {"schema_version": 1, "n_cells": objects.n_cells, "layout_id": layout_id},
+        ),
+    )
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
+
+
+def read_objects(path: str | Path) -> CellObjects:
+    """Read ``objects.parquet`` back into :class:`CellObjects`."""
+    path = Path(path)
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowException, OSError) as exc:
+        raise HeatmapFormatError(path, f"not a readable Parquet file: {exc}") from exc
+    raw = (table.schema.metadata or {}).get(META_KEY)
+    if raw is None:
+        raise HeatmapFormatError(path, "Parquet schema metadata lacks the 'heatfleet' key")
+    for name in OBJECTS_SCHEMA.names:
+        if name not in table.column_names:
+            raise HeatmapFormatError(path, f"missing column {name!r}")
+    meta = json.loads(raw)
+    cols = table.to_pydict()
+    rows = tuple(
+        CellObject(int(c), str(o), str(k), int(s))
+        for c, o, k, s in zip(
+            cols["cell"], cols["object"], cols["kind"], cols["station_type"], strict=True
+        )
+    )
+    try:
+        return CellObjects(int(meta["n_cells"]), rows)
+    except (KeyError, ValueError) as exc:
+        raise HeatmapFormatError(path, str(exc)) from exc

@@ -1,0 +1,65 @@
+"""Atomic output: every file or folder a stage writes appears whole or not at all."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+
+@contextlib.contextmanager
+def atomic_path(dst: str | Path, suffix: str = "") -> Iterator[Path]:
+    """Yield a temporary path beside ``dst``; rename it onto ``dst`` when the block succeeds.
+
+    If the block raises, the temporary file is removed and ``dst`` is left as it was.
+    """
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=suffix + ".tmp", dir=dst.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, dst)
+    except BaseException:
+        tmp_path.unlink(missing_ok=True)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_dir(dst: str | Path) -> Iterator[Path]:
+    """Yield a temporary folder beside ``dst``; swap it in for ``dst`` when the block succeeds.
+
+    An existing ``dst`` is replaced whole. If the block raises, the temporary folder is removed.
+    """
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".tmp", dir=dst.parent))
+    try:
+        yield tmp
+        if dst.exists():
+            old = dst.with_name(f".{dst.name}.old-{os.getpid()}")
+            os.replace(dst, old)
+            os.replace(tmp, dst)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, dst)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def write_text_atomic(dst: str | Path, text: str) -> None:
+    """Write ``text`` (UTF-8, LF line endings as given) to ``dst`` atomically."""
+    with atomic_path(dst) as tmp:
+        tmp.write_bytes(text.encode("utf-8"))
+
+
+def write_json_atomic(dst: str | Path, data: Any) -> None:
+    """Write ``data`` as indented, key-sorted JSON to ``dst`` atomically (deterministic bytes)."""
+    write_text_atomic(dst, json.dumps(data, indent=2, sort_keys=True) + "\n")
