@@ -12,6 +12,12 @@ from pathlib import Path
 from typing import Any
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_path(dst: str | Path, suffix: str = "") -> Iterator[Path]:
     """Yield a temporary path beside ``dst``; rename it onto ``dst`` when the block succeeds.
@@ -23,6 +29,7 @@ def atomic_path(dst: str | Path, suffix: str = "") -> Iterator[Path]:
     fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=suffix + ".tmp", dir=dst.parent)
     os.close(fd)
     tmp_path = Path(tmp)
+    os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; outputs are for everyone
     try:
         yield tmp_path
         os.replace(tmp_path, dst)
@@ -40,6 +47,7 @@ def atomic_dir(dst: str | Path) -> Iterator[Path]:
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".tmp", dir=dst.parent))
+    os.chmod(tmp, 0o777 & ~_umask())
     try:
         yield tmp
         if dst.exists():

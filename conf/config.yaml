@@ -1,0 +1,20 @@
+# heatfleet's composed configuration. params.yaml is this composition (never hand-edit it);
+# regenerate with `heatfleet config write-params` or let `dvc exp run -S ...` recompose it.
+defaults:
+  - _self_
+  - layout: seed
+  - heatmap: default
+  - detections: eth_ucy
+  - tracking: default
+  - profile: small
+
+# The profile chosen below (tiny | small | full); each profile file sets it.
+profile_name: small
+# Seed of everything random in the pipeline.
+seed: 0
+paths:
+  # ../shared beside the repository: the seed's inputs (read-only).
+  shared: ../shared
+  data: data
+  models: models
+  reports: reports

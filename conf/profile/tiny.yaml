@@ -1,0 +1,7 @@
+# @package _global_
+# CI: the whole DAG in minutes.
+profile_name: tiny
+detections:
+  use: [zara1]
+  max_seconds: 120
+  render_seconds: 20

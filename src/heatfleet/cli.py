@@ -1,0 +1,222 @@
+"""The ``heatfleet`` command line: thin wrappers that parse, call the library and write."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+
+from heatfleet.errors import ConfigError, InputError
+from heatfleet.grid import GridError, GridSpec
+
+app = typer.Typer(help="heatfleet: human-aware fleet management of factory AMRs.", no_args_is_help=True)
+heatmap_app = typer.Typer(help="Heatmap files: convert, import detections, render.", no_args_is_help=True)
+layout_app = typer.Typer(help="Factory layouts (Objects.xml).", no_args_is_help=True)
+config_app = typer.Typer(help="The composed Hydra configuration.", no_args_is_help=True)
+app.add_typer(heatmap_app, name="heatmap")
+app.add_typer(layout_app, name="layout")
+app.add_typer(config_app, name="config")
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _guard(fn: F) -> F:
+    """Turn bad-input errors into one line on stderr and exit code 2."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except (InputError, ConfigError, GridError) as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(2) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def _floats(text: str, n: int, what: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != n:
+        raise InputError(what, f"expected {n} comma-separated numbers, got {text!r}")
+    return values
+
+
+def _grid_option(text: str | None) -> GridSpec | None:
+    if text is None:
+        return None
+    x0, y0, cell, nx, ny = _floats(text, 5, "--grid")
+    if nx != int(nx) or ny != int(ny):
+        raise InputError("--grid", f"nx and ny must be whole numbers, got {text!r}")
+    return GridSpec(x0, y0, cell, int(nx), int(ny))
+
+
+GridOpt = Annotated[
+    str | None, typer.Option(help="Grid as x0,y0,cell,nx,ny (metres; cells of the seed order).")
+]
+
+
+@heatmap_app.command("convert")
+@_guard
+def heatmap_convert(
+    src: Annotated[Path, typer.Argument(help="Raw-log folder or .parquet run.")],
+    dst: Annotated[Path, typer.Argument(help=".parquet run or raw-log folder (the other kind).")],
+    grid: GridOpt = None,
+    duration: Annotated[
+        int | None, typer.Option(help="Run length in s, for a raw-log folder without meta.json.")
+    ] = None,
+) -> None:
+    """Convert a raw-log folder (seed Figure 5 files) to Parquet or back, by extension."""
+    from heatfleet.heatmap.convert import parquet_to_rawlog, rawlog_to_parquet
+    from heatfleet.heatmap.frame import RunMeta
+    from heatfleet.heatmap.rawlog import list_frames
+
+    if src.suffix == ".parquet" and dst.suffix != ".parquet":
+        n = parquet_to_rawlog(src, dst)
+        typer.echo(f"wrote {n} frame files to {dst}")
+    elif src.suffix != ".parquet" and dst.suffix == ".parquet":
+        meta = None
+        spec = _grid_option(grid)
+        if spec is not None:
+            frames = list_frames(src)
+            last = frames[-1][0] if frames else 0
+            meta = RunMeta(spec, run_id=src.name, layout_id="unknown", duration_s=duration or last + 1)
+        meta = rawlog_to_parquet(src, dst, meta)
+        typer.echo(f"wrote {dst} ({meta.n_frames} frames, grid {meta.grid.nx}×{meta.grid.ny})")
+    else:
+        raise InputError(dst, "one side must be a .parquet file and the other a raw-log folder")
+
+
+@heatmap_app.command("from-detections")
+@_guard
+def heatmap_from_detections(
+    file: Annotated[Path, typer.Argument(help="Detections file.")],
+    format: Annotated[str, typer.Option("--format", help="csv | eth-obsmat | eth-ucy")] = "csv",
+    frame_period: Annotated[
+        float | None, typer.Option(help="Seconds per frame number (eth-obsmat, eth-ucy).")
+    ] = None,
+    cell: Annotated[float, typer.Option(help="Cell size (m) of a fitted grid.")] = 1.0,
+    radius: Annotated[float, typer.Option(help="Body radius of a person (m).")] = 0.3,
+    grid: GridOpt = None,
+    max_gap: Annotated[float, typer.Option(help="Longest track gap interpolated (s).")] = 2.0,
+    out: Annotated[Path, typer.Option(help="Output heatmaps .parquet.")] = Path("heatmaps.parquet"),
+) -> None:
+    """Turn timestamped positions (camera detections, ETH/UCY tracks) into 1 Hz heatmaps."""
+    from heatfleet.heatmap.detections import detections_to_heatmaps, read_detections
+
+    det = read_detections(file, format, frame_period)  # type: ignore[arg-type]
+    meta = detections_to_heatmaps(
+        det, out, cell=cell, radius=radius, grid=_grid_option(grid), max_gap_s=max_gap
+    )
+    typer.echo(
+        f"wrote {out}: {meta.n_frames} s, {meta.n_workers} tracks, grid "
+        f"{meta.grid.nx}×{meta.grid.ny} @ {meta.grid.cell:g} m"
+    )
+
+
+@heatmap_app.command("render")
+@_guard
+def heatmap_render(
+    run: Annotated[Path, typer.Argument(help="heatmaps.parquet of a run.")],
+    out: Annotated[Path, typer.Option(help=".png (a frame or the average) or .gif (animation).")],
+    t: Annotated[int | None, typer.Option(help="Frame time for a .png (default: average).")] = None,
+    t0: Annotated[int | None, typer.Option(help="Start of the time range (s).")] = None,
+    t1: Annotated[int | None, typer.Option(help="End of the time range (s, exclusive).")] = None,
+    statistic: Annotated[str, typer.Option(help="Average shown: occupancy | mean-count.")] = "occupancy",
+    fps: Annotated[float, typer.Option(help="GIF frames per second.")] = 5.0,
+) -> None:
+    """Render a frame, the average over a time range, or an animated GIF of a run."""
+    from heatfleet.heatmap.average import average_heatmaps
+    from heatfleet.heatmap.convert import objects_path_for
+    from heatfleet.heatmap.parquet import HeatmapFile, read_objects
+    from heatfleet.viz import animate_heatmaps, plot_heatmap
+
+    f = HeatmapFile(run)
+    objects_file = objects_path_for(run)
+    objects = read_objects(objects_file) if objects_file.is_file() else None
+    if out.suffix == ".gif":
+        lo = 0 if t0 is None else t0
+        hi = f.meta.duration_s if t1 is None else t1
+        n = animate_heatmaps(
+            f.iter_frames(lo, hi), f.meta.grid, out, objects, fps=fps,
+            total=len(range(lo, hi, f.meta.period_s)), title=f.meta.run_id,
+        )
+        typer.echo(f"wrote {out} ({n} frames)")
+    elif out.suffix == ".png":
+        if t is not None:
+            if t % f.meta.period_s or not 0 <= t < f.meta.duration_s:
+                raise InputError("--t", f"{t} is not a frame time of {run} (0..{f.meta.duration_s - 1})")
+            counts = f.to_dense(t, t + 1)[0]
+            plot_heatmap(counts, f.meta.grid, out, objects, title=f"{f.meta.run_id}  t = {t} s")
+        else:
+            if statistic not in ("occupancy", "mean-count"):
+                raise InputError("--statistic", f"expected occupancy or mean-count, got {statistic!r}")
+            avg = average_heatmaps([run], t0, t1)
+            values = avg.occupancy if statistic == "occupancy" else avg.mean_count
+            label = "occupancy probability" if statistic == "occupancy" else "mean humans per cell"
+            plot_heatmap(values, f.meta.grid, out, objects, title=f"{f.meta.run_id}: average of "
+                         f"{avg.n_frames} frames", label=label)
+        typer.echo(f"wrote {out}")
+    else:
+        raise InputError(out, "output must end in .png or .gif")
+
+
+@layout_app.command("show")
+@_guard
+def layout_show(
+    objects_xml: Annotated[Path, typer.Argument(help="Objects.xml simulation config.")],
+    out: Annotated[Path, typer.Option(help="Output .png.")],
+    cell: Annotated[float, typer.Option(help="Cell size of the rasterisation (m).")] = 1.0,
+    bounds: Annotated[
+        str | None, typer.Option(help="Heatmap area xmin,ymin,xmax,ymax (default: fitted).")
+    ] = None,
+) -> None:
+    """Draw a layout: exact footprints over the cells each object overlaps."""
+    from heatfleet.layout.objects_xml import read_objects_xml
+    from heatfleet.layout.raster import rasterize_objects
+    from heatfleet.viz import plot_layout
+
+    layout = read_objects_xml(objects_xml)
+    b = tuple(_floats(bounds, 4, "--bounds")) if bounds else None
+    grid = layout.heatmap_grid(cell, b)  # type: ignore[arg-type]
+    plot_layout(layout, grid, rasterize_objects(layout, grid), out)
+    typer.echo(f"wrote {out} ({len(layout.objects)} objects, grid {grid.nx}×{grid.ny})")
+
+
+@config_app.command("show")
+@_guard
+def config_show(
+    overrides: Annotated[list[str] | None, typer.Argument(help="Hydra overrides, e.g. profile=tiny.")] = None,
+) -> None:
+    """Print the validated configuration composed from conf/ (what params.yaml holds)."""
+    from heatfleet.config import compose, to_yaml
+
+    typer.echo(to_yaml(compose(overrides or [])), nl=False)
+
+
+@config_app.command("write-params")
+@_guard
+def config_write_params(
+    overrides: Annotated[list[str] | None, typer.Argument(help="Hydra overrides.")] = None,
+    out: Annotated[Path, typer.Option(help="Destination.")] = Path("params.yaml"),
+) -> None:
+    """Compose conf/ (with overrides) into params.yaml, as DVC's Hydra composition does."""
+    from heatfleet.config import compose, to_yaml
+    from heatfleet.io import write_text_atomic
+
+    write_text_atomic(out, to_yaml(compose(overrides or [])))
+    typer.echo(f"wrote {out}")
+
+
+def main() -> None:
+    """Entry point of the ``heatfleet`` console script."""
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,218 @@
+"""Typed configuration: Hydra composition of ``conf/`` and validation with dotted-path errors.
+
+``conf/`` is the single source of truth; ``params.yaml`` is its composition (DVC's Hydra
+composition writes it on ``dvc exp run -S …``). Every stage validates what it reads against
+:class:`HeatfleetConfig`, so a wrong type or an out-of-range value fails before any work with
+the key's dotted path: ``heatmap.human_radius_m must be > 0, got -1``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from heatfleet.errors import ConfigError
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class PathsConfig(_Strict):
+    """Where inputs and outputs live, relative to the repository root."""
+
+    shared: str
+    data: str = "data"
+    models: str = "models"
+    reports: str = "reports"
+
+
+class LayoutConfig(_Strict):
+    """The factory layout whose objects are rasterised."""
+
+    id: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    objects_xml: str
+    cell_m: float = Field(gt=0)
+    bounds: list[float] | None = Field(default=None, min_length=4, max_length=4)
+
+
+class HeatmapConfig(_Strict):
+    """Heatmap semantics."""
+
+    human_radius_m: float = Field(gt=0)
+    frame_rate_hz: float = Field(gt=0, le=1)
+
+
+class DetectionScene(_Strict):
+    """One file of real detections."""
+
+    file: str
+    format: Literal["csv", "eth-obsmat", "eth-ucy"]
+    frame_period_s: float | None = Field(default=None, gt=0)
+
+
+class DetectionsConfig(_Strict):
+    """Real tracks → heatmaps."""
+
+    cell_m: float = Field(gt=0)
+    max_gap_s: float = Field(gt=0)
+    max_seconds: int | None = Field(default=None, gt=0)
+    render_seconds: int = Field(ge=1)
+    scenes: dict[str, DetectionScene]
+    use: list[str] = Field(min_length=1)
+
+
+class TrackingConfig(_Strict):
+    """MLflow tracking."""
+
+    uri: str | None = None
+    experiment: str = Field(min_length=1)
+
+
+class HeatfleetConfig(_Strict):
+    """The whole composed configuration (``params.yaml``)."""
+
+    profile_name: Literal["tiny", "small", "full"]
+    seed: int = Field(ge=0)
+    paths: PathsConfig
+    layout: LayoutConfig
+    heatmap: HeatmapConfig
+    detections: DetectionsConfig
+    tracking: TrackingConfig
+
+
+_MESSAGES = {
+    "greater_than": "must be > {gt}",
+    "greater_than_equal": "must be >= {ge}",
+    "less_than": "must be < {lt}",
+    "less_than_equal": "must be <= {le}",
+    "int_type": "must be an integer",
+    "float_type": "must be a number",
+    "string_type": "must be a string",
+    "bool_type": "must be true or false",
+    "missing": "is required",
+    "extra_forbidden": "is not a known key",
+    "literal_error": "must be one of {expected}",
+    "too_short": "must have at least {min_length} item(s)",
+    "string_too_short": "must have at least {min_length} character(s)",
+    "string_pattern_mismatch": "must match {pattern}",
+    "dict_type": "must be a mapping",
+    "list_type": "must be a list",
+    "tuple_type": "must be a list",
+    "too_long": "must have at most {max_length} item(s)",
+}
+
+
+def _dotted(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "<root>"
+
+
+def _describe(err: dict[str, Any]) -> str:
+    template = _MESSAGES.get(err["type"])
+    ctx = {
+        k: int(v) if isinstance(v, float) and v.is_integer() else v
+        for k, v in err.get("ctx", {}).items()
+    }
+    what = template.format(**ctx) if template else err["msg"]
+    if err["type"] in ("missing", "extra_forbidden"):
+        return f"{_dotted(err['loc'])} {what}"
+    return f"{_dotted(err['loc'])} {what}, got {err['input']!r}"
+
+
+def validate(data: dict[str, Any], source: str = "config") -> HeatfleetConfig:
+    """Validate a composed config mapping.
+
+    Raises:
+        ConfigError: one line per problem, each naming the key's dotted path, what was expected
+            and what was given (``heatmap.human_radius_m must be > 0, got -1``).
+    """
+    try:
+        cfg = HeatfleetConfig.model_validate(data)
+    except ValidationError as exc:
+        lines = [_describe(e) for e in exc.errors()]
+        raise ConfigError(f"{source}: " + "; ".join(lines)) from None
+    for name in cfg.detections.use:
+        if name not in cfg.detections.scenes:
+            raise ConfigError(
+                f"{source}: detections.use names {name!r}, which is not one of "
+                f"detections.scenes ({', '.join(cfg.detections.scenes)})"
+            )
+    return cfg
+
+
+def repo_root(start: str | Path | None = None) -> Path:
+    """The project root: ``$HEATFLEET_ROOT``, else the nearest folder up with ``conf/config.yaml``."""
+    env = os.environ.get("HEATFLEET_ROOT")
+    if env:
+        return Path(env).resolve()
+    here = Path(start or Path.cwd()).resolve()
+    for folder in (here, *here.parents):
+        if (folder / "conf" / "config.yaml").is_file():
+            return folder
+    raise ConfigError(f"no conf/config.yaml in {here} or above; run from the heatfleet repository")
+
+
+def compose(overrides: list[str] | None = None, root: str | Path | None = None) -> dict[str, Any]:
+    """Compose ``conf/config.yaml`` with Hydra overrides and validate it.
+
+    Returns:
+        The plain, resolved mapping (what ``params.yaml`` holds).
+    """
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.errors import HydraException
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    conf_dir = repo_root(root) / "conf"
+    try:
+        with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3"):
+            cfg = hydra_compose(config_name="config", overrides=list(overrides or []))
+    except (HydraException, OmegaConfBaseException) as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise ConfigError(f"conf/: cannot compose with overrides {overrides}: {first}") from None
+    data = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(data, dict)
+    validate(data, "conf/")
+    return data
+
+
+def load_params(path: str | Path = "params.yaml") -> tuple[dict[str, Any], HeatfleetConfig]:
+    """Read and validate ``params.yaml``: the raw mapping and the typed config."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: not found; compose it with `heatfleet config write-params`")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    return data, validate(data, str(path))
+
+
+def to_yaml(data: dict[str, Any]) -> str:
+    """YAML text of a config mapping, keys in their composed order."""
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
+
+
+def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"a": {"b": 1}}`` → ``{"a.b": 1}`` (lists kept as values), for MLflow params."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{name}."))
+        else:
+            out[name] = value
+    return out

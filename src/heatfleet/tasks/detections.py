@@ -1,0 +1,67 @@
+"""Stage ``detections``: real pedestrian tracks (ETH/UCY) → 1 Hz heatmap runs + pictures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from heatfleet.config import HeatfleetConfig
+from heatfleet.heatmap.average import average_heatmaps
+from heatfleet.heatmap.detections import Detections, detections_to_heatmaps, read_detections
+from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.io import atomic_dir
+from heatfleet.viz import animate_heatmaps, plot_heatmap
+
+
+def _cut(det: Detections, max_seconds: int | None) -> Detections:
+    if max_seconds is None:
+        return det
+    keep = det.t < det.t.min() + max_seconds
+    return Detections(
+        det.t[keep], det.x[keep], det.y[keep],
+        None if det.track is None else det.track[keep], det.source, det.format,
+    )
+
+
+def run_detections(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+    """Convert each scene of ``detections.use`` to ``data/heatmaps/real/<scene>/heatmaps.parquet``
+    and draw its average occupancy (PNG) and its first ``render_seconds`` (GIF) into
+    ``reports/detections/figures/``.
+
+    Returns:
+        Metrics per scene: seconds, tracks, grid cells, stored rows, mean and peak occupancy.
+    """
+    d = cfg.detections
+    metrics: dict[str, Any] = {}
+    out_root = root / cfg.paths.data / "heatmaps" / "real"
+    fig_root = root / cfg.paths.reports / "detections" / "figures"
+    with atomic_dir(out_root) as data_tmp, atomic_dir(fig_root) as fig_tmp:
+        for name in tqdm(d.use, desc="detections", unit="scene"):
+            scene = d.scenes[name]
+            det = _cut(read_detections(root / cfg.paths.shared / scene.file, scene.format,
+                                       scene.frame_period_s), d.max_seconds)
+            run = data_tmp / name / "heatmaps.parquet"
+            meta = detections_to_heatmaps(
+                det, run, cell=d.cell_m, radius=cfg.heatmap.human_radius_m,
+                max_gap_s=d.max_gap_s, run_id=name, layout_id=f"real:{name}",
+            )
+            avg = average_heatmaps([run])
+            plot_heatmap(avg.occupancy, meta.grid, fig_tmp / f"{name}_occupancy.png",
+                         title=f"{name}: occupancy over {meta.n_frames} s",
+                         label="occupancy probability")
+            f = HeatmapFile(run)
+            n_gif = min(d.render_seconds, meta.n_frames)
+            animate_heatmaps(f.iter_frames(0, n_gif), meta.grid, fig_tmp / f"{name}.gif",
+                             fps=4, vmax=3, total=n_gif, title=name)
+            metrics[name] = {
+                "seconds": meta.n_frames,
+                "tracks": meta.n_workers,
+                "cells": meta.grid.n_cells,
+                "rows": f.num_rows,
+                "mean_occupancy": float(avg.occupancy.mean()),
+                "peak_occupancy": float(avg.occupancy.max()),
+                "mean_people": meta.source["n_placed"] / meta.n_frames,
+            }
+    return metrics

@@ -1,0 +1,44 @@
+"""Run one stage: validated params in, an MLflow run around the task, metrics.json out."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from heatfleet.config import HeatfleetConfig, load_params, validate
+from heatfleet.errors import ConfigError, InputError
+from heatfleet.io import write_json_atomic
+from heatfleet.tasks import get_task
+from heatfleet.tracking import stage_run
+
+
+def execute(stage: str, params: dict[str, Any], root: Path) -> dict[str, Any]:
+    """Run ``stage`` on a composed config mapping under an MLflow run; write its metrics.
+
+    Metrics go to ``<paths.reports>/<stage>/metrics.json`` and to MLflow under ``<stage>/…``,
+    with ``<stage>/wall_s`` added.
+    """
+    cfg: HeatfleetConfig = validate(params)
+    task = get_task(stage)
+    with stage_run(
+        stage, params, cfg.profile_name, cfg.seed, cfg.tracking.uri, cfg.tracking.experiment, root
+    ) as run:
+        start = time.perf_counter()
+        metrics = task(cfg, root)
+        metrics["wall_s"] = round(time.perf_counter() - start, 3)
+        run.log_metrics({stage: metrics})
+    write_json_atomic(root / cfg.paths.reports / stage / "metrics.json", metrics)
+    return metrics
+
+
+def main(stage: str, params_path: str = "params.yaml") -> None:
+    """Entry point of ``pipeline/<stage>.py``: run from the repository root by DVC."""
+    root = Path.cwd()
+    try:
+        params, _ = load_params(root / params_path)
+        execute(stage, params, root)
+    except (ConfigError, InputError) as exc:
+        print(f"error: stage {stage}: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None

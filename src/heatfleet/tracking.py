@@ -1,0 +1,131 @@
+"""MLflow tracking: one run per stage execution, with flattened params, standard tags, metrics.
+
+The tracking URI is ``$MLFLOW_TRACKING_URI`` when set, else the config's ``tracking.uri``, else
+``sqlite:///<repo root>/mlflow.db`` (MLflow's file store is deprecated). Every run carries the
+tags ``stage``, ``profile``, ``git_commit`` and ``seed``; open the UI with
+``mlflow ui --backend-store-uri sqlite:///mlflow.db``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import subprocess
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+from heatfleet.config import flatten
+
+MAX_PARAM_CHARS = 6000
+"""MLflow's limit on the length of one param value."""
+
+
+def tracking_uri(configured: str | None = None, root: str | Path | None = None) -> str:
+    """The tracking URI to use; see the module docstring for the order."""
+    env = os.environ.get("MLFLOW_TRACKING_URI")
+    if env:
+        return env
+    if configured:
+        return configured
+    base = Path(root) if root is not None else Path.cwd()
+    return f"sqlite:///{(base / 'mlflow.db').resolve()}"
+
+
+def git_commit(root: str | Path | None = None) -> str:
+    """The checked-out commit (``+dirty`` when the tree has changes), or ``unknown``."""
+    try:
+        cwd = str(root) if root is not None else None
+        sha = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return f"{sha}+dirty" if dirty else sha
+
+
+def _param_value(value: Any) -> str:
+    text = "null" if value is None else str(value)
+    return text if len(text) <= MAX_PARAM_CHARS else text[: MAX_PARAM_CHARS - 3] + "..."
+
+
+def numeric_metrics(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, float]:
+    """Flatten nested metrics with ``/`` and keep the finite numbers (MLflow logs floats)."""
+    out: dict[str, float] = {}
+    for key, value in metrics.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(numeric_metrics(value, f"{name}/"))
+        elif isinstance(value, bool):
+            out[name] = float(value)
+        elif isinstance(value, int | float) and math.isfinite(value):
+            out[name] = float(value)
+    return out
+
+
+class StageRun:
+    """Handle of the active MLflow run of one stage execution."""
+
+    def __init__(self, run: Any) -> None:
+        self._run = run
+
+    @property
+    def run_id(self) -> str:
+        """MLflow's id of the run."""
+        return str(self._run.info.run_id)
+
+    def log_metrics(self, metrics: Mapping[str, Any], step: int | None = None) -> None:
+        """Log the numeric leaves of ``metrics`` (nested keys joined with ``/``)."""
+        import mlflow
+
+        flat = numeric_metrics(metrics)
+        if flat:
+            mlflow.log_metrics(flat, step=step)
+
+    def log_artifact(self, path: str | Path) -> None:
+        """Attach a file (a figure, a report) to the run."""
+        import mlflow
+
+        mlflow.log_artifact(str(path))
+
+
+@contextlib.contextmanager
+def stage_run(
+    stage: str,
+    params: Mapping[str, Any],
+    profile: str,
+    seed: int,
+    uri: str | None = None,
+    experiment: str = "heatfleet",
+    root: str | Path | None = None,
+) -> Iterator[StageRun]:
+    """Open an MLflow run for one stage execution, logging flattened params and the tags.
+
+    Args:
+        stage: the stage name (tag ``stage``; run name ``<stage>-<profile>``).
+        params: the composed config (logged flattened: ``heatmap.human_radius_m``).
+        profile: the profile (tag ``profile``).
+        seed: the seed (tag ``seed``).
+        uri: configured tracking URI (see :func:`tracking_uri`).
+        experiment: MLflow experiment name.
+        root: repository root, for the default sqlite store and the git commit.
+    """
+    import mlflow
+
+    mlflow.set_tracking_uri(tracking_uri(uri, root))
+    mlflow.set_experiment(experiment)
+    tags = {"stage": stage, "profile": profile, "git_commit": git_commit(root), "seed": str(seed)}
+    with mlflow.start_run(run_name=f"{stage}-{profile}", tags=tags) as run:
+        flat = {k: _param_value(v) for k, v in flatten(dict(params)).items()}
+        items = sorted(flat.items())
+        for i in range(0, len(items), 100):  # MLflow takes at most 100 params per batch
+            mlflow.log_params(dict(items[i : i + 100]))
+        yield StageRun(run)

@@ -1,0 +1,171 @@
+"""Figures and animations: layouts, single heatmap frames, averages, GIFs of runs."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+from PIL import Image  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from heatfleet.grid import GridSpec  # noqa: E402
+from heatfleet.heatmap.frame import CellObjects  # noqa: E402
+from heatfleet.io import atomic_path  # noqa: E402
+from heatfleet.layout.objects_xml import Layout  # noqa: E402
+
+KIND_COLOURS = {"wall": "#4d4d4d", "coffee": "#8c510a", "gate": "#1b9e77"}
+STATION_CMAP = plt.get_cmap("viridis")
+
+
+def _station_colour(station_type: int) -> tuple[float, float, float, float]:
+    return STATION_CMAP((station_type - 1) / 7.0)
+
+
+def _background(objects: CellObjects | None, grid: GridSpec) -> NDArray[np.float64] | None:
+    """An RGBA image ``[ny, nx, 4]`` of cells that list static objects, for underlays."""
+    if objects is None:
+        return None
+    img = np.zeros((grid.n_cells, 4))
+    for r in objects.rows:
+        if r.kind == "station":
+            img[r.cell] = _station_colour(r.station_type)
+        elif r.kind in KIND_COLOURS:
+            img[r.cell] = matplotlib.colors.to_rgba(KIND_COLOURS[r.kind])
+    return img.reshape(*grid.shape, 4)
+
+
+def _save(fig: plt.Figure, out: str | Path) -> None:
+    out = Path(out)
+    with atomic_path(out, suffix=out.suffix) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format=out.suffix.lstrip(".") or "png")
+    plt.close(fig)
+
+
+def plot_layout(
+    layout: Layout, grid: GridSpec, objects: CellObjects, out: str | Path, title: str | None = None
+) -> None:
+    """Picture of a layout: rasterised cells coloured by object kind under the exact footprints."""
+    fig, ax = plt.subplots(figsize=(8, 8))
+    ax.imshow(np.ones((*grid.shape, 3)), extent=grid.extent, origin="lower")
+    ax.imshow(_background(objects, grid), extent=grid.extent, origin="lower", alpha=0.55)
+    for o in layout.objects:
+        if o.kind == "station":
+            colour = _station_colour(o.station_type)
+        else:
+            colour = KIND_COLOURS[o.kind]
+        ax.add_patch(Polygon(o.corners(), closed=True, fill=False, edgecolor=colour, lw=1.2))
+        if o.kind in ("station", "coffee", "gate"):
+            cx, cy = o.pos[0], o.pos[1]
+            ax.annotate(o.label, (cx, cy), fontsize=6, ha="center", va="center")
+    pad = 2 * grid.cell
+    xs = [c[0] for o in layout.objects for c in o.corners()] + [grid.x0, grid.x1]
+    ys = [c[1] for o in layout.objects for c in o.corners()] + [grid.y0, grid.y1]
+    ax.set_xlim(min(xs) - pad, max(xs) + pad)
+    ax.set_ylim(min(ys) - pad, max(ys) + pad)
+    ax.plot(
+        [grid.x0, grid.x1, grid.x1, grid.x0, grid.x0],
+        [grid.y0, grid.y0, grid.y1, grid.y1, grid.y0],
+        ls=":",
+        color="tab:red",
+        lw=0.8,
+        label=f"heatmap grid {grid.nx}×{grid.ny} @ {grid.cell:g} m",
+    )
+    handles = [
+        plt.Line2D([], [], color=KIND_COLOURS["wall"], lw=4, label="wall"),
+        plt.Line2D([], [], color=KIND_COLOURS["coffee"], lw=4, label="coffee machine"),
+        plt.Line2D([], [], color=KIND_COLOURS["gate"], lw=4, label="gate"),
+        *[
+            plt.Line2D([], [], color=_station_colour(k), lw=4, label=f"station type {k}")
+            for k in sorted({o.station_type for o in layout.stations()})
+        ],
+    ]
+    ax.legend(handles=[*handles, ax.lines[-1]], loc="upper left", fontsize=7, bbox_to_anchor=(1, 1))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or f"layout {layout.layout_id}")
+    _save(fig, out)
+
+
+def plot_heatmap(
+    values: NDArray[np.floating] | NDArray[np.integer],
+    grid: GridSpec,
+    out: str | Path,
+    objects: CellObjects | None = None,
+    title: str = "",
+    label: str = "humans per cell",
+    vmax: float | None = None,
+) -> None:
+    """Picture of one frame or an average ``[ny, nx]`` over the static objects."""
+    fig, ax = plt.subplots(figsize=(7, 6))
+    _draw_heatmap(ax, np.asarray(values, dtype=np.float64), grid, objects, vmax, label)
+    ax.set_title(title)
+    _save(fig, out)
+
+
+def _draw_heatmap(
+    ax: plt.Axes,
+    values: NDArray[np.float64],
+    grid: GridSpec,
+    objects: CellObjects | None,
+    vmax: float | None,
+    label: str | None,
+) -> None:
+    bg = _background(objects, grid)
+    if bg is not None:
+        ax.imshow(bg, extent=grid.extent, origin="lower")
+    cmap = ListedColormap(plt.get_cmap("YlOrRd")(np.linspace(0.15, 1, 256)))
+    cmap.set_bad(alpha=0)
+    masked = np.ma.masked_where(values <= 0, values)
+    top = vmax if vmax is not None else max(float(values.max()), 1e-9)
+    im = ax.imshow(masked, extent=grid.extent, origin="lower", cmap=cmap, vmin=0, vmax=top)
+    if label is not None:
+        plt.colorbar(im, ax=ax, label=label, shrink=0.8)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+
+
+def animate_heatmaps(
+    frames: Iterable[tuple[int, NDArray[np.integer]]],
+    grid: GridSpec,
+    out: str | Path,
+    objects: CellObjects | None = None,
+    fps: float = 5.0,
+    vmax: float = 3.0,
+    total: int | None = None,
+    title: str = "",
+) -> int:
+    """Write a GIF of ``(t, counts [ny, nx])`` frames; returns the number of frames drawn."""
+    images: list[Image.Image] = []
+    fig, ax = plt.subplots(figsize=(6, 5.4))
+    for t, counts in tqdm(frames, total=total, desc="render", unit="frame", leave=False):
+        ax.clear()
+        _draw_heatmap(ax, np.asarray(counts, dtype=np.float64), grid, objects, vmax, None)
+        ax.set_title(f"{title}  t = {t} s".strip())
+        fig.canvas.draw()
+        rgba = np.asarray(fig.canvas.buffer_rgba())
+        images.append(Image.fromarray(rgba[..., :3]).quantize(colors=64, dither=Image.Dither.NONE))
+    plt.close(fig)
+    if not images:
+        raise ValueError("no frames to animate")
+    out = Path(out)
+    with atomic_path(out, suffix=".gif") as tmp:
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=int(1000 / fps),
+            loop=0,
+        )
+    return len(images)
