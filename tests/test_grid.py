@@ -214,7 +214,9 @@ def test_box_rejects_bad_sizes() -> None:
     sy=st.floats(0.05, 5.0),
     yaw=st.floats(-360.0, 360.0),
 )
-def test_box_cells_equal_brute_force(cx: float, cy: float, sx: float, sy: float, yaw: float) -> None:
+def test_box_cells_equal_brute_force(
+    cx: float, cy: float, sx: float, sy: float, yaw: float
+) -> None:
     corners = box_corners(cx, cy, sx, sy, yaw)
     expected, smallest = brute_box(GRID, corners)
     assume(smallest > 1e-9)  # skip exact touching, covered by the hand cases

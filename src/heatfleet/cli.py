@@ -12,8 +12,12 @@ import typer
 from heatfleet.errors import ConfigError, InputError
 from heatfleet.grid import GridError, GridSpec
 
-app = typer.Typer(help="heatfleet: human-aware fleet management of factory AMRs.", no_args_is_help=True)
-heatmap_app = typer.Typer(help="Heatmap files: convert, import detections, render.", no_args_is_help=True)
+app = typer.Typer(
+    help="heatfleet: human-aware fleet management of factory AMRs.", no_args_is_help=True
+)
+heatmap_app = typer.Typer(
+    help="Heatmap files: convert, import detections, render.", no_args_is_help=True
+)
 layout_app = typer.Typer(help="Factory layouts (Objects.xml).", no_args_is_help=True)
 config_app = typer.Typer(help="The composed Hydra configuration.", no_args_is_help=True)
 app.add_typer(heatmap_app, name="heatmap")
@@ -85,7 +89,9 @@ def heatmap_convert(
         if spec is not None:
             frames = list_frames(src)
             last = frames[-1][0] if frames else 0
-            meta = RunMeta(spec, run_id=src.name, layout_id="unknown", duration_s=duration or last + 1)
+            meta = RunMeta(
+                spec, run_id=src.name, layout_id="unknown", duration_s=duration or last + 1
+            )
         meta = rawlog_to_parquet(src, dst, meta)
         typer.echo(f"wrote {dst} ({meta.n_frames} frames, grid {meta.grid.nx}×{meta.grid.ny})")
     else:
@@ -127,7 +133,9 @@ def heatmap_render(
     t: Annotated[int | None, typer.Option(help="Frame time for a .png (default: average).")] = None,
     t0: Annotated[int | None, typer.Option(help="Start of the time range (s).")] = None,
     t1: Annotated[int | None, typer.Option(help="End of the time range (s, exclusive).")] = None,
-    statistic: Annotated[str, typer.Option(help="Average shown: occupancy | mean-count.")] = "occupancy",
+    statistic: Annotated[
+        str, typer.Option(help="Average shown: occupancy | mean-count.")
+    ] = "occupancy",
     fps: Annotated[float, typer.Option(help="GIF frames per second.")] = 5.0,
 ) -> None:
     """Render a frame, the average over a time range, or an animated GIF of a run."""
@@ -143,24 +151,39 @@ def heatmap_render(
         lo = 0 if t0 is None else t0
         hi = f.meta.duration_s if t1 is None else t1
         n = animate_heatmaps(
-            f.iter_frames(lo, hi), f.meta.grid, out, objects, fps=fps,
-            total=len(range(lo, hi, f.meta.period_s)), title=f.meta.run_id,
+            f.iter_frames(lo, hi),
+            f.meta.grid,
+            out,
+            objects,
+            fps=fps,
+            total=len(range(lo, hi, f.meta.period_s)),
+            title=f.meta.run_id,
         )
         typer.echo(f"wrote {out} ({n} frames)")
     elif out.suffix == ".png":
         if t is not None:
             if t % f.meta.period_s or not 0 <= t < f.meta.duration_s:
-                raise InputError("--t", f"{t} is not a frame time of {run} (0..{f.meta.duration_s - 1})")
+                raise InputError(
+                    "--t", f"{t} is not a frame time of {run} (0..{f.meta.duration_s - 1})"
+                )
             counts = f.to_dense(t, t + 1)[0]
             plot_heatmap(counts, f.meta.grid, out, objects, title=f"{f.meta.run_id}  t = {t} s")
         else:
             if statistic not in ("occupancy", "mean-count"):
-                raise InputError("--statistic", f"expected occupancy or mean-count, got {statistic!r}")
+                raise InputError(
+                    "--statistic", f"expected occupancy or mean-count, got {statistic!r}"
+                )
             avg = average_heatmaps([run], t0, t1)
             values = avg.occupancy if statistic == "occupancy" else avg.mean_count
             label = "occupancy probability" if statistic == "occupancy" else "mean humans per cell"
-            plot_heatmap(values, f.meta.grid, out, objects, title=f"{f.meta.run_id}: average of "
-                         f"{avg.n_frames} frames", label=label)
+            plot_heatmap(
+                values,
+                f.meta.grid,
+                out,
+                objects,
+                title=f"{f.meta.run_id}: average of {avg.n_frames} frames",
+                label=label,
+            )
         typer.echo(f"wrote {out}")
     else:
         raise InputError(out, "output must end in .png or .gif")
@@ -191,7 +214,9 @@ def layout_show(
 @config_app.command("show")
 @_guard
 def config_show(
-    overrides: Annotated[list[str] | None, typer.Argument(help="Hydra overrides, e.g. profile=tiny.")] = None,
+    overrides: Annotated[
+        list[str] | None, typer.Argument(help="Hydra overrides, e.g. profile=tiny.")
+    ] = None,
 ) -> None:
     """Print the validated configuration composed from conf/ (what params.yaml holds)."""
     from heatfleet.config import compose, to_yaml

@@ -151,7 +151,8 @@ def validate(data: dict[str, Any], source: str = "config") -> HeatfleetConfig:
 
 
 def repo_root(start: str | Path | None = None) -> Path:
-    """The project root: ``$HEATFLEET_ROOT``, else the nearest folder up with ``conf/config.yaml``."""
+    """The project root: ``$HEATFLEET_ROOT``, else the nearest folder up holding
+    ``conf/config.yaml``."""
     env = os.environ.get("HEATFLEET_ROOT")
     if env:
         return Path(env).resolve()

@@ -97,9 +97,7 @@ class GridSpec:
         return cls(x0=data["x0"], y0=data["y0"], cell=data["cell"], nx=data["nx"], ny=data["ny"])
 
     @classmethod
-    def covering(
-        cls, xmin: float, ymin: float, xmax: float, ymax: float, cell: float
-    ) -> GridSpec:
+    def covering(cls, xmin: float, ymin: float, xmax: float, ymax: float, cell: float) -> GridSpec:
         """The smallest grid of ``cell``-sized cells, aligned to multiples of ``cell``, that
         covers the rectangle ``[xmin, xmax] × [ymin, ymax]``."""
         if not (xmax >= xmin and ymax >= ymin):
@@ -149,7 +147,7 @@ def _as_1d(name: str, value: ArrayLike) -> NDArray[np.float64]:
 
 def _stencil(extent: float, cell: float) -> NDArray[np.int64]:
     """Offsets 0..m-1 covering any interval of length ``extent`` starting inside a cell."""
-    return np.arange(int(math.floor(extent / cell)) + 2, dtype=np.int64)
+    return np.arange(math.floor(extent / cell) + 2, dtype=np.int64)
 
 
 def disk_cells(
@@ -200,7 +198,9 @@ def disk_cells(
     return d_idx[order].astype(np.int64), cells[order]
 
 
-def count_disks(grid: GridSpec, x: ArrayLike, y: ArrayLike, radius: ArrayLike) -> NDArray[np.uint16]:
+def count_disks(
+    grid: GridSpec, x: ArrayLike, y: ArrayLike, radius: ArrayLike
+) -> NDArray[np.uint16]:
     """Per-cell number of disks overlapping each cell (the heatmap count).
 
     Returns:
@@ -222,9 +222,7 @@ def _cos_sin(yaw_deg: float) -> tuple[float, float]:
     return math.cos(a), math.sin(a)
 
 
-def box_corners(
-    cx: float, cy: float, sx: float, sy: float, yaw_deg: float
-) -> NDArray[np.float64]:
+def box_corners(cx: float, cy: float, sx: float, sy: float, yaw_deg: float) -> NDArray[np.float64]:
     """Corners of a ``sx × sy`` box centred at ``(cx, cy)`` and turned by ``yaw_deg``
     (counter-clockwise), shape ``[4, 2]``, in counter-clockwise order."""
     ca, sa = _cos_sin(yaw_deg)
@@ -257,10 +255,10 @@ def box_cells(
     c = grid.cell
     bx0, by0 = corners.min(axis=0)
     bx1, by1 = corners.max(axis=0)
-    i_lo = max(int(math.floor((bx0 - grid.x0) / c)), 0)
-    j_lo = max(int(math.floor((by0 - grid.y0) / c)), 0)
-    i_hi = min(int(math.floor((bx1 - grid.x0) / c)), grid.nx - 1)
-    j_hi = min(int(math.floor((by1 - grid.y0) / c)), grid.ny - 1)
+    i_lo = max(math.floor((bx0 - grid.x0) / c), 0)
+    j_lo = max(math.floor((by0 - grid.y0) / c), 0)
+    i_hi = min(math.floor((bx1 - grid.x0) / c), grid.nx - 1)
+    j_hi = min(math.floor((by1 - grid.y0) / c), grid.ny - 1)
     if i_lo > i_hi or j_lo > j_hi:
         return np.zeros(0, dtype=np.int64)
     ii, jj = np.meshgrid(np.arange(i_lo, i_hi + 1), np.arange(j_lo, j_hi + 1))

@@ -9,18 +9,18 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
-from PIL import Image  # noqa: E402
-from tqdm import tqdm  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import ListedColormap
+from matplotlib.patches import Polygon
+from numpy.typing import NDArray
+from PIL import Image
+from tqdm import tqdm
 
-from heatfleet.grid import GridSpec  # noqa: E402
-from heatfleet.heatmap.frame import CellObjects  # noqa: E402
-from heatfleet.io import atomic_path  # noqa: E402
-from heatfleet.layout.objects_xml import Layout  # noqa: E402
+from heatfleet.grid import GridSpec
+from heatfleet.heatmap.frame import CellObjects
+from heatfleet.io import atomic_path
+from heatfleet.layout.objects_xml import Layout
 
 KIND_COLOURS = {"wall": "#4d4d4d", "coffee": "#8c510a", "gate": "#1b9e77"}
 STATION_CMAP = plt.get_cmap("viridis")
@@ -123,8 +123,9 @@ def _draw_heatmap(
     bg = _background(objects, grid)
     if bg is not None:
         ax.imshow(bg, extent=grid.extent, origin="lower")
-    cmap = ListedColormap(plt.get_cmap("YlOrRd")(np.linspace(0.15, 1, 256)))
-    cmap.set_bad(alpha=0)
+    cmap = ListedColormap(plt.get_cmap("YlOrRd")(np.linspace(0.15, 1, 256))).with_extremes(
+        bad=(0, 0, 0, 0)
+    )
     masked = np.ma.masked_where(values <= 0, values)
     top = vmax if vmax is not None else max(float(values.max()), 1e-9)
     im = ax.imshow(masked, extent=grid.extent, origin="lower", cmap=cmap, vmin=0, vmax=top)

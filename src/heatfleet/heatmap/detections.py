@@ -25,6 +25,7 @@ every cell it overlaps (:func:`heatfleet.grid.count_disks` semantics).
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -128,7 +129,9 @@ def _read_columns(
             x.append(_number(path, line_no, "x", fields[cols[2]]))
             y.append(_number(path, line_no, "y", fields[cols[3]]))
     t = np.asarray(frame, dtype=np.float64) * frame_period
-    return Detections(t, np.asarray(x), np.asarray(y), np.asarray(ped, dtype=np.int64), str(path), fmt)
+    return Detections(
+        t, np.asarray(x), np.asarray(y), np.asarray(ped, dtype=np.int64), str(path), fmt
+    )
 
 
 def read_detections(
@@ -290,6 +293,6 @@ def detections_to_heatmaps(
     frame_of = uniq // n
     bounds = np.flatnonzero(np.r_[True, frame_of[1:] != frame_of[:-1], True]) if uniq.size else []
     with HeatmapWriter(out, meta) as w:
-        for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        for a, b in itertools.pairwise(bounds):
             w.write_sparse(int(frame_of[a]), uniq[a:b] % n, counts[a:b])
     return meta

@@ -128,7 +128,9 @@ class CellObjects:
     def __post_init__(self) -> None:
         for r in self.rows:
             if not 0 <= r.cell < self.n_cells:
-                raise ValueError(f"object {r.name!r} lists cell {r.cell} outside 0..{self.n_cells - 1}")
+                raise ValueError(
+                    f"object {r.name!r} lists cell {r.cell} outside 0..{self.n_cells - 1}"
+                )
         object.__setattr__(self, "rows", tuple(sorted(self.rows, key=lambda r: r.cell)))
 
     @classmethod

@@ -1,4 +1,4 @@
-"""The heatmap dataset format: sparse per-run ``heatmaps.parquet`` and per-layout ``objects.parquet``.
+"""The heatmap dataset format: sparse ``heatmaps.parquet`` per run, ``objects.parquet`` per layout.
 
 ``heatmaps.parquet`` has columns ``t:int32`` (seconds since run start), ``cell:int32`` (flat
 index ``j*nx + i``) and ``count:uint16``; cells with count 0 are omitted; rows are sorted by
@@ -23,9 +23,7 @@ from heatfleet.heatmap.frame import CellObject, CellObjects, RunMeta
 from heatfleet.io import atomic_path
 
 META_KEY = b"heatfleet"
-HEATMAP_SCHEMA = pa.schema(
-    [("t", pa.int32()), ("cell", pa.int32()), ("count", pa.uint16())]
-)
+HEATMAP_SCHEMA = pa.schema([("t", pa.int32()), ("cell", pa.int32()), ("count", pa.uint16())])
 OBJECTS_SCHEMA = pa.schema(
     [
         ("cell", pa.int32()),
@@ -259,7 +257,8 @@ class HeatmapFile:
             raise HeatmapFormatError(self.path, f"cell index outside 0..{n_cells - 1}")
         if t.min() < 0 or t.max() >= self.meta.duration_s or np.any(t % self.meta.period_s):
             raise HeatmapFormatError(
-                self.path, f"frame time outside the run's frames (duration {self.meta.duration_s} s)"
+                self.path,
+                f"frame time outside the run's frames (duration {self.meta.duration_s} s)",
             )
         if np.any(n == 0):
             raise HeatmapFormatError(self.path, "zero counts must be omitted, found count 0")

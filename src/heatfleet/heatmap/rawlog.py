@@ -10,6 +10,7 @@ readers also take the metadata from the caller.
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 from collections.abc import Iterator, Sequence
@@ -97,7 +98,9 @@ def parse_frame(
     return counts, names
 
 
-def read_frame_file(path: str | Path, n_cells: int) -> tuple[NDArray[np.uint16], dict[int, list[str]]]:
+def read_frame_file(
+    path: str | Path, n_cells: int
+) -> tuple[NDArray[np.uint16], dict[int, list[str]]]:
     """Read one raw-log frame file; see :func:`parse_frame`."""
     path = Path(path)
     try:
@@ -118,7 +121,7 @@ def list_frames(folder: str | Path) -> list[tuple[int, Path]]:
         if m:
             found.append((int(m.group(1)), p))
     found.sort()
-    for (t_a, a), (t_b, b) in zip(found, found[1:], strict=False):
+    for (t_a, a), (t_b, b) in itertools.pairwise(found):
         if t_a == t_b:
             raise HeatmapFormatError(folder, f"two frame files for t={t_a}: {a.name}, {b.name}")
     return found
@@ -143,9 +146,7 @@ def read_meta(folder: str | Path) -> tuple[RunMeta, dict[str, tuple[str, int]]]:
     return meta, kinds
 
 
-def read_rawlog(
-    folder: str | Path, meta: RunMeta | None = None
-) -> tuple[RunMeta, Iterator[Frame]]:
+def read_rawlog(folder: str | Path, meta: RunMeta | None = None) -> tuple[RunMeta, Iterator[Frame]]:
     """Open a raw-log folder: its metadata and a lazy iterator over its frames in time order.
 
     Args:
@@ -163,7 +164,9 @@ def read_rawlog(
     for t, p in frames:
         if t % meta.period_s or t >= meta.duration_s:
             raise HeatmapFormatError(
-                p, f"t={t} is not a frame time of a {meta.duration_s} s run at {meta.frame_rate_hz} Hz"
+                p,
+                f"t={t} is not a frame time of a {meta.duration_s} s run "
+                f"at {meta.frame_rate_hz} Hz",
             )
 
     def generate() -> Iterator[Frame]:
@@ -175,7 +178,9 @@ def read_rawlog(
                 reference = names
                 objects = CellObjects.from_names(meta.grid.n_cells, names, kinds)
             elif names != reference:
-                cell = min(k for k in names.keys() | reference.keys() if names.get(k) != reference.get(k))
+                cell = min(
+                    k for k in names.keys() | reference.keys() if names.get(k) != reference.get(k)
+                )
                 raise HeatmapFormatError(
                     p,
                     f"objects of cell {cell} differ from the first frame's; static objects must "
@@ -226,7 +231,9 @@ def write_rawlog(
             n += 1
         while nxt is not None:
             if include_zero_frames:
-                raise ValueError(f"frame t={nxt[0]} is not a frame time of the run, or out of order")
+                raise ValueError(
+                    f"frame t={nxt[0]} is not a frame time of the run, or out of order"
+                )
             (tmp / frame_file_name(int(nxt[0]))).write_bytes(format_frame(nxt[1], objects).encode())
             n += 1
             nxt = next(given, None)

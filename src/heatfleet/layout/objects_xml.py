@@ -143,7 +143,9 @@ def _parse_tuple(source: str, line: int, attr: str, text: str) -> tuple[float, f
     m = _TUPLE.match(text)
     if not m:
         raise LayoutFormatError(
-            source, f"{attr} must be '(a,b,c)' with three numbers (optionally 'meters'), got {text!r}", line
+            source,
+            f"{attr} must be '(a,b,c)' with three numbers (optionally 'meters'), got {text!r}",
+            line,
         )
     a, b, c = (float(v) + 0.0 for v in m.groups())  # + 0.0 turns -0.0 into 0.0
     return (a, b, c)
@@ -158,13 +160,13 @@ class _Handler(xml.sax.ContentHandler):
         self.raw: list[tuple[int, dict[str, str]]] = []
         self.saw_root = False
 
-    def setDocumentLocator(self, locator: xml.sax.xmlreader.Locator) -> None:  # noqa: N802
+    def setDocumentLocator(self, locator: xml.sax.xmlreader.Locator) -> None:
         self.locator = locator
 
     def _line(self) -> int:
         return self.locator.getLineNumber() if self.locator else 0
 
-    def startElement(self, name: str, attrs: xml.sax.xmlreader.AttributesImpl) -> None:  # noqa: N802
+    def startElement(self, name: str, attrs: xml.sax.xmlreader.AttributesImpl) -> None:
         self.depth += 1
         if self.depth == 1:
             if name != "SmartObjects":
@@ -176,10 +178,12 @@ class _Handler(xml.sax.ContentHandler):
             self.raw.append((self._line(), {k: attrs[k] for k in attrs.getNames()}))
         else:
             raise LayoutFormatError(
-                self.source, f"unexpected element <{name}>; <SmartObjects> holds <Object/> only", self._line()
+                self.source,
+                f"unexpected element <{name}>; <SmartObjects> holds <Object/> only",
+                self._line(),
             )
 
-    def endElement(self, name: str) -> None:  # noqa: N802
+    def endElement(self, name: str) -> None:
         self.depth -= 1
 
 
@@ -197,12 +201,16 @@ def _build_objects(source: str, raw: list[tuple[int, dict[str, str]]]) -> tuple[
         pos = _parse_tuple(source, line, "pos", attrs["pos"])
         scale = _parse_tuple(source, line, "scale", attrs["scale"])
         if scale[0] <= 0 or scale[1] <= 0:
-            raise LayoutFormatError(source, f"scale x and y must be > 0, got {attrs['scale']!r}", line)
+            raise LayoutFormatError(
+                source, f"scale x and y must be > 0, got {attrs['scale']!r}", line
+            )
         ypr = _parse_tuple(source, line, "yprDegree", attrs.get("yprDegree", "(0,0,0)"))
         name = attrs.get("name")
         if name is not None and (not name.strip() or any(ch.isspace() for ch in name)):
             raise LayoutFormatError(
-                source, f"name {name!r} must be non-empty and hold no spaces (heatmap logs list names)", line
+                source,
+                f"name {name!r} must be non-empty and hold no spaces (heatmap logs list names)",
+                line,
             )
         parsed.append((line, model, name, pos, scale, ypr))
     given = {}
@@ -228,7 +236,9 @@ def _build_objects(source: str, raw: list[tuple[int, dict[str, str]]]) -> tuple[
     return tuple(objects)
 
 
-def parse_objects_xml(text: str | bytes, source: str = "<string>", layout_id: str = "layout") -> Layout:
+def parse_objects_xml(
+    text: str | bytes, source: str = "<string>", layout_id: str = "layout"
+) -> Layout:
     """Parse Objects.xml content; see :func:`read_objects_xml`."""
     handler = _Handler(source)
     data = text.encode("utf-8") if isinstance(text, str) else text
@@ -236,11 +246,14 @@ def parse_objects_xml(text: str | bytes, source: str = "<string>", layout_id: st
         defusedxml.sax.parseString(data, handler, forbid_dtd=False, forbid_entities=True)
     except defusedxml.DefusedXmlException as exc:
         raise LayoutFormatError(
-            source, f"forbidden XML construct (entity declarations and external references are "
-            f"refused): {exc}"
+            source,
+            f"forbidden XML construct (entity declarations and external references are "
+            f"refused): {exc}",
         ) from exc
     except xml.sax.SAXParseException as exc:
-        raise LayoutFormatError(source, f"malformed XML: {exc.getMessage()}", exc.getLineNumber()) from exc
+        raise LayoutFormatError(
+            source, f"malformed XML: {exc.getMessage()}", exc.getLineNumber()
+        ) from exc
     if not handler.saw_root:
         raise LayoutFormatError(source, "empty document; expected <SmartObjects>")
     return Layout(_build_objects(source, handler.raw), layout_id)

@@ -20,8 +20,12 @@ def _cut(det: Detections, max_seconds: int | None) -> Detections:
         return det
     keep = det.t < det.t.min() + max_seconds
     return Detections(
-        det.t[keep], det.x[keep], det.y[keep],
-        None if det.track is None else det.track[keep], det.source, det.format,
+        det.t[keep],
+        det.x[keep],
+        det.y[keep],
+        None if det.track is None else det.track[keep],
+        det.source,
+        det.format,
     )
 
 
@@ -40,21 +44,41 @@ def run_detections(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     with atomic_dir(out_root) as data_tmp, atomic_dir(fig_root) as fig_tmp:
         for name in tqdm(d.use, desc="detections", unit="scene"):
             scene = d.scenes[name]
-            det = _cut(read_detections(root / cfg.paths.shared / scene.file, scene.format,
-                                       scene.frame_period_s), d.max_seconds)
+            det = _cut(
+                read_detections(
+                    root / cfg.paths.shared / scene.file, scene.format, scene.frame_period_s
+                ),
+                d.max_seconds,
+            )
             run = data_tmp / name / "heatmaps.parquet"
             meta = detections_to_heatmaps(
-                det, run, cell=d.cell_m, radius=cfg.heatmap.human_radius_m,
-                max_gap_s=d.max_gap_s, run_id=name, layout_id=f"real:{name}",
+                det,
+                run,
+                cell=d.cell_m,
+                radius=cfg.heatmap.human_radius_m,
+                max_gap_s=d.max_gap_s,
+                run_id=name,
+                layout_id=f"real:{name}",
             )
             avg = average_heatmaps([run])
-            plot_heatmap(avg.occupancy, meta.grid, fig_tmp / f"{name}_occupancy.png",
-                         title=f"{name}: occupancy over {meta.n_frames} s",
-                         label="occupancy probability")
+            plot_heatmap(
+                avg.occupancy,
+                meta.grid,
+                fig_tmp / f"{name}_occupancy.png",
+                title=f"{name}: occupancy over {meta.n_frames} s",
+                label="occupancy probability",
+            )
             f = HeatmapFile(run)
             n_gif = min(d.render_seconds, meta.n_frames)
-            animate_heatmaps(f.iter_frames(0, n_gif), meta.grid, fig_tmp / f"{name}.gif",
-                             fps=4, vmax=3, total=n_gif, title=name)
+            animate_heatmaps(
+                f.iter_frames(0, n_gif),
+                meta.grid,
+                fig_tmp / f"{name}.gif",
+                fps=4,
+                vmax=3,
+                total=n_gif,
+                title=name,
+            )
             metrics[name] = {
                 "seconds": meta.n_frames,
                 "tracks": meta.n_workers,

@@ -49,4 +49,3 @@ def run_seed_layout(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         "walkable_share": float(walkable.mean()),
         "labelled_cells": len(objects.names_by_cell()),
     }
-

@@ -1,0 +1,51 @@
+"""Hydra app for multirun sweeps over any stage's task function.
+
+Run ``python -m heatfleet.sweep -m stage=detections heatmap.human_radius_m=0.25,0.3`` from the
+repository root. Each job composes ``conf/sweep.yaml`` (``config.yaml`` plus the stage and the
+launcher), validates it like ``params.yaml``, points ``paths.data``, ``paths.models`` and
+``paths.reports`` into its own Hydra output folder (inputs still come from ``paths.shared``),
+runs the task under an MLflow run and returns the metrics. The launcher is joblib locally;
+``hydra/launcher=submitit_slurm`` or ``hydra/launcher=ray`` (the ``cluster`` extra) on clusters.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from heatfleet.config import repo_root
+from heatfleet.tasks import STAGES
+from heatfleet.tasks.runner import execute
+
+CONF_DIR = str(repo_root() / "conf")
+
+
+def job_params(cfg: DictConfig, output_dir: str | Path, root: Path) -> tuple[str, dict[str, Any]]:
+    """The stage and the validated-to-be params of one sweep job, outputs redirected."""
+    data = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(data, dict)
+    stage = str(data.pop("stage"))
+    if stage not in STAGES:
+        raise SystemExit(f"error: stage must be one of {', '.join(STAGES)}, got {stage!r}")
+    out = Path(output_dir).resolve()
+    paths = data["paths"]
+    paths["shared"] = str((root / paths["shared"]).resolve())
+    for key in ("data", "models", "reports"):
+        paths[key] = str(out / key)
+    return stage, data
+
+
+@hydra.main(config_path=CONF_DIR, config_name="sweep", version_base="1.3")
+def main(cfg: DictConfig) -> dict[str, Any]:
+    """Run one sweep job; Hydra calls this once per point of the sweep."""
+    root = repo_root()
+    stage, params = job_params(cfg, HydraConfig.get().runtime.output_dir, root)
+    return execute(stage, params, root)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,41 @@
+"""Shared fixtures: paths to the repository, ../shared, and small synthetic runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heatfleet.grid import GridSpec
+from heatfleet.heatmap.frame import RunMeta
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = REPO.parent / "shared"
+DATA = Path(__file__).resolve().parent / "data"
+
+
+@pytest.fixture(scope="session")
+def shared() -> Path:
+    """``../shared`` beside the repository (the seed's inputs)."""
+    if not SHARED.is_dir():
+        pytest.fail(f"{SHARED} is missing: tests read the seed's inputs from ../shared")
+    return SHARED
+
+
+def random_run(
+    n_frames: int = 30, nx: int = 7, ny: int = 5, density: float = 0.2, seed: int = 0
+) -> tuple[RunMeta, np.ndarray]:
+    """A synthetic run: metadata and dense uint16 frames ``[n_frames, ny, nx]``."""
+    rng = np.random.default_rng(seed)
+    frames = (rng.random((n_frames, ny, nx)) < density) * rng.integers(1, 4, (n_frames, ny, nx))
+    frames[n_frames // 2] = 0  # an all-zero frame stores no rows but must come back
+    meta = RunMeta(
+        grid=GridSpec(-1.0, 2.0, 0.8, nx, ny),
+        run_id=f"r{seed}",
+        layout_id="toy",
+        duration_s=n_frames,
+        n_workers=3,
+        seed=seed,
+    )
+    return meta, frames.astype(np.uint16)

@@ -1,0 +1,207 @@
+"""Parquet heatmaps: schema, lossless round trip, streaming, validation, atomicity, determinism."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from heatfleet.errors import HeatmapFormatError
+from heatfleet.heatmap.frame import CellObjects, RunMeta
+from heatfleet.heatmap.parquet import (
+    HEATMAP_SCHEMA,
+    HeatmapFile,
+    HeatmapWriter,
+    read_heatmaps,
+    read_objects,
+    write_heatmaps,
+    write_objects,
+)
+from tests.conftest import random_run
+
+
+def test_schema_and_metadata_follow_the_design(tmp_path: Path) -> None:
+    meta, frames = random_run()
+    path = tmp_path / "heatmaps.parquet"
+    write_heatmaps(path, meta, frames)
+    pf = pq.ParquetFile(path)
+    assert pf.schema_arrow.remove_metadata() == HEATMAP_SCHEMA
+    assert pf.metadata.row_group(0).column(0).compression == "ZSTD"
+    md = json.loads(pf.schema_arrow.metadata[b"heatfleet"])
+    assert set(md) >= {
+        "schema_version",
+        "grid",
+        "run_id",
+        "layout_id",
+        "n_workers",
+        "seed",
+        "duration_s",
+        "frame_rate_hz",
+        "human_radius_m",
+    }
+    table = pq.read_table(path)
+    t = table.column("t").to_numpy()
+    c = table.column("cell").to_numpy()
+    assert np.all((np.diff(t) > 0) | ((np.diff(t) == 0) & (np.diff(c) > 0)))  # sorted (t, cell)
+    assert table.column("count").to_numpy().min() > 0  # zero cells omitted
+    assert len(table) == int(np.count_nonzero(frames))
+
+
+def test_dense_round_trip_is_lossless(tmp_path: Path) -> None:
+    meta, frames = random_run(n_frames=50, seed=3)
+    write_heatmaps(tmp_path / "h.parquet", meta, frames)
+    meta2, dense = read_heatmaps(tmp_path / "h.parquet")
+    assert meta2 == meta
+    assert dense.dtype == np.uint16 and np.array_equal(dense, frames)
+
+
+def test_flat_index_matches_the_dense_layout(tmp_path: Path) -> None:
+    meta, _ = random_run(n_frames=1)
+    frame = np.zeros(meta.grid.shape, dtype=np.uint16)
+    frame[2, 3] = 7  # row j=2, column i=3 -> cell 2*nx + 3
+    write_heatmaps(tmp_path / "h.parquet", meta, frame[None])
+    row = pq.read_table(tmp_path / "h.parquet").to_pylist()
+    assert row == [{"t": 0, "cell": 2 * meta.grid.nx + 3, "count": 7}]
+
+
+def test_streaming_reads_match_dense(tmp_path: Path) -> None:
+    meta, frames = random_run(n_frames=40, seed=5)
+    path = tmp_path / "h.parquet"
+    with HeatmapWriter(path, meta, row_group_rows=17) as w:  # many small row groups
+        for t, f in zip(meta.frame_times(), frames, strict=True):
+            w.write(int(t), f)
+    hf = HeatmapFile(path)
+    assert pq.ParquetFile(path).metadata.num_row_groups > 3
+    streamed = np.stack([f for _, f in hf.iter_frames()])
+    assert np.array_equal(streamed, frames)
+    assert np.array_equal(hf.to_dense(10, 25), frames[10:25])
+    assert [t for t, _ in hf.iter_frames(10, 13)] == [10, 11, 12]
+    t, c, n = hf.read_sparse(5, 6)
+    assert set(t.tolist()) <= {5} and np.array_equal(
+        np.bincount(c, weights=n, minlength=meta.grid.n_cells), frames[5].reshape(-1)
+    )
+
+
+def test_same_input_gives_identical_bytes(tmp_path: Path) -> None:
+    meta, frames = random_run(seed=9)
+    digests = []
+    for k in range(2):
+        write_heatmaps(tmp_path / f"{k}.parquet", meta, frames)
+        digests.append(hashlib.sha256((tmp_path / f"{k}.parquet").read_bytes()).hexdigest())
+    assert digests[0] == digests[1]
+
+
+def test_frame_period_of_two_seconds(tmp_path: Path) -> None:
+    meta, frames = random_run(n_frames=5)
+    meta = RunMeta(meta.grid, "p2", "toy", duration_s=10, frame_rate_hz=0.5)
+    write_heatmaps(tmp_path / "h.parquet", meta, frames)
+    hf = HeatmapFile(tmp_path / "h.parquet")
+    assert [t for t, _ in hf.iter_frames()] == [0, 2, 4, 6, 8]
+    with pytest.raises(ValueError, match="whole-second"):
+        RunMeta(meta.grid, "p", "toy", duration_s=10, frame_rate_hz=3.0)
+
+
+def test_writer_refuses_out_of_order_or_foreign_frames(tmp_path: Path) -> None:
+    meta, frames = random_run(n_frames=5)
+    path = tmp_path / "h.parquet"
+    with pytest.raises(ValueError, match="must increase"), HeatmapWriter(path, meta) as w:
+        w.write(1, frames[1])
+        w.write(0, frames[0])
+    assert not path.exists() and list(tmp_path.iterdir()) == []  # nothing half-written
+    with (
+        pytest.raises(ValueError, match="not one of the run's frame times"),
+        HeatmapWriter(path, meta) as w,
+    ):
+        w.write(5, frames[0])
+    with pytest.raises(ValueError, match="cells"), HeatmapWriter(path, meta) as w:
+        w.write(0, frames[0].reshape(-1)[:-1])
+
+
+def test_failed_rewrite_keeps_the_old_file(tmp_path: Path) -> None:
+    meta, frames = random_run(n_frames=5)
+    path = tmp_path / "h.parquet"
+    write_heatmaps(path, meta, frames)
+    before = path.read_bytes()
+    with pytest.raises(RuntimeError), HeatmapWriter(path, meta) as w:
+        w.write(0, frames[0])
+        raise RuntimeError("simulated crash")
+    assert path.read_bytes() == before
+
+
+def test_truncated_file_is_reported(tmp_path: Path) -> None:
+    meta, frames = random_run()
+    path = tmp_path / "h.parquet"
+    write_heatmaps(path, meta, frames)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(HeatmapFormatError, match=r"h\.parquet: not a readable Parquet file"):
+        HeatmapFile(path)
+
+
+def test_missing_metadata_is_reported(tmp_path: Path) -> None:
+    path = tmp_path / "plain.parquet"
+    pq.write_table(
+        pa.table(
+            {
+                "t": pa.array([0], pa.int32()),
+                "cell": pa.array([0], pa.int32()),
+                "count": pa.array([1], pa.uint16()),
+            }
+        ),
+        path,
+    )
+    with pytest.raises(HeatmapFormatError, match="lacks the 'heatfleet' key"):
+        HeatmapFile(path)
+
+
+def test_wrong_column_type_and_unsorted_rows_are_reported(tmp_path: Path) -> None:
+    meta, _ = random_run()
+    md = {b"heatfleet": json.dumps(meta.to_dict()).encode()}
+    bad_type = pa.table(
+        {
+            "t": pa.array([0], pa.int64()),
+            "cell": pa.array([0], pa.int32()),
+            "count": pa.array([1], pa.uint16()),
+        }
+    ).replace_schema_metadata(md)
+    pq.write_table(bad_type, tmp_path / "a.parquet")
+    with pytest.raises(HeatmapFormatError, match="column 't'"):
+        HeatmapFile(tmp_path / "a.parquet")
+    unsorted = pa.table(
+        {
+            "t": pa.array([1, 0], pa.int32()),
+            "cell": pa.array([0, 0], pa.int32()),
+            "count": pa.array([1, 1], pa.uint16()),
+        }
+    ).replace_schema_metadata(md)
+    pq.write_table(unsorted, tmp_path / "b.parquet")
+    with pytest.raises(HeatmapFormatError, match="not sorted"):
+        HeatmapFile(tmp_path / "b.parquet").to_dense()
+    outside = pa.table(
+        {
+            "t": pa.array([0], pa.int32()),
+            "cell": pa.array([10_000], pa.int32()),
+            "count": pa.array([1], pa.uint16()),
+        }
+    ).replace_schema_metadata(md)
+    pq.write_table(outside, tmp_path / "c.parquet")
+    with pytest.raises(HeatmapFormatError, match="cell index outside"):
+        HeatmapFile(tmp_path / "c.parquet").to_dense()
+
+
+def test_objects_round_trip(tmp_path: Path) -> None:
+    objects = CellObjects.from_names(
+        12,
+        {0: ["wall1"], 5: ["WS3A", "coffee1"]},
+        {"wall1": ("wall", 0), "WS3A": ("station", 3), "coffee1": ("coffee", 0)},
+    )
+    write_objects(tmp_path / "objects.parquet", objects, "toy")
+    table = pq.read_table(tmp_path / "objects.parquet")
+    assert table.schema.field("station_type").type == pa.int8()
+    assert read_objects(tmp_path / "objects.parquet") == objects
+    assert objects.mask("station").nonzero()[0].tolist() == [5]

@@ -1,0 +1,54 @@
+"""Every stage's task runs on the tiny profile and writes its outputs deterministically."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heatfleet.config import compose
+from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.tasks import STAGES
+from heatfleet.tasks.runner import execute
+from tests.conftest import REPO
+
+pytestmark = pytest.mark.integration
+
+
+def _params(tmp: Path) -> dict:
+    params = compose(["profile=tiny"], REPO)
+    params["paths"].update(
+        shared=str((REPO / params["paths"]["shared"]).resolve()),
+        data=str(tmp / "data"),
+        models=str(tmp / "models"),
+        reports=str(tmp / "reports"),
+    )
+    params["tracking"]["uri"] = f"sqlite:///{tmp / 'mlflow.db'}"
+    return params
+
+
+def _digests(folder: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.suffix in (".parquet", ".npy", ".xml", ".json")
+    }
+
+
+def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    runs = []
+    for k in range(2):
+        out = tmp_path / str(k)
+        params = _params(out)
+        metrics = {stage: execute(stage, params, REPO) for stage in STAGES}
+        runs.append(_digests(out / "data"))
+        assert (out / "reports/seed_layout/metrics.json").is_file()
+        assert (out / "reports/detections/figures/zara1.gif").stat().st_size > 10_000
+    assert runs[0] == runs[1] and len(runs[0]) >= 5
+    assert metrics["seed_layout"]["grid"] == {"nx": 100, "ny": 100, "cell_m": 1.0}
+    assert metrics["detections"]["zara1"]["seconds"] == 120
+    hf = HeatmapFile(tmp_path / "0/data/heatmaps/real/zara1/heatmaps.parquet")
+    assert hf.meta.duration_s == 120 and np.count_nonzero(hf.to_dense()) == hf.num_rows
