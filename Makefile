@@ -1,0 +1,36 @@
+# heatfleet: one place for the commands the README gives.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+
+.PHONY: install repro tiny test lint bench clean
+
+$(BIN)/heatfleet: pyproject.toml constraints.txt
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/pip install -q -c constraints.txt -e '.[dev]'
+	touch $@
+
+install: $(BIN)/heatfleet  ## create .venv and install heatfleet with the pinned dependencies
+
+repro: install  ## run the whole DAG on the default (small) profile
+	$(BIN)/dvc repro
+
+tiny: install  ## run the whole DAG on the tiny profile (as CI does) and check nothing is left to do
+	PATH=$(CURDIR)/$(BIN):$$PATH $(BIN)/dvc exp run -S profile=tiny
+	@$(BIN)/dvc status --json | $(BIN)/python -c "import json,sys; s=json.load(sys.stdin); \
+	  sys.exit(f'dvc status is not clean: {s}' if s else 0)"
+	@echo "dvc status: nothing to do"
+
+lint: install
+	$(BIN)/ruff check .
+
+test: lint  ## lint, unit and integration tests, then the tiny DAG
+	$(BIN)/python -m pytest
+	$(MAKE) tiny
+
+bench: install  ## benchmarks -> reports/benchmarks/*.json
+	$(BIN)/python benchmarks/heatmap_io.py
+
+clean:
+	rm -rf $(VENV) multirun outputs
