@@ -35,6 +35,7 @@ test: lint  ## lint, unit and integration tests, then the tiny DAG
 
 bench: install  ## benchmarks -> reports/benchmarks/*.json
 	$(BIN)/python benchmarks/heatmap_io.py
+	$(BIN)/python benchmarks/rasterize.py
 
 clean:
 	rm -rf $(VENV) multirun outputs

@@ -84,6 +84,14 @@ def test_gridspec_rejects_bad_values_with_the_key() -> None:
         GridSpec.from_dict({"x0": 0, "y0": 0, "nx": 1, "ny": 1})
 
 
+def test_cell_centers_lie_in_their_cells() -> None:
+    xs, ys = GRID.cell_centers()
+    assert xs.shape == ys.shape == GRID.shape
+    i, j = GRID.cell_of(xs, ys)
+    assert np.array_equal(GRID.flat(i, j).reshape(-1), np.arange(GRID.n_cells))
+    assert xs[0, 0] == pytest.approx(-1.6) and ys[0, 0] == pytest.approx(-1.1)
+
+
 def test_covering_aligns_to_cell_multiples() -> None:
     g = GridSpec.covering(-0.3, 0.2, 3.1, 2.0, 0.5)
     assert (g.x0, g.y0, g.nx, g.ny) == (-0.5, 0.0, 8, 4)

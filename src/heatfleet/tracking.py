@@ -90,12 +90,6 @@ class StageRun:
         if flat:
             mlflow.log_metrics(flat, step=step)
 
-    def log_artifact(self, path: str | Path) -> None:
-        """Attach a file (a figure, a report) to the run."""
-        import mlflow
-
-        mlflow.log_artifact(str(path))
-
 
 @contextlib.contextmanager
 def stage_run(

@@ -127,6 +127,8 @@ class CellObjects:
 
     def __post_init__(self) -> None:
         for r in self.rows:
+            if r.kind not in OBJECT_KINDS:
+                raise ValueError(f"object {r.name!r} has kind {r.kind!r}; expected {OBJECT_KINDS}")
             if not 0 <= r.cell < self.n_cells:
                 raise ValueError(
                     f"object {r.name!r} lists cell {r.cell} outside 0..{self.n_cells - 1}"
