@@ -16,6 +16,7 @@ import os
 import platform
 import statistics
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -43,11 +44,12 @@ def shapely_disk_cells(
     return set(zip(d_idx[keep].tolist(), c_idx[keep].tolist(), strict=True))
 
 
-def median_time(fn, repeats: int) -> float:  # type: ignore[no-untyped-def]
+def median_time(repeats: int, fn: Callable[..., object], *args: object) -> float:
+    """Median wall time of ``fn(*args)`` over ``repeats`` calls."""
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        fn()
+        fn(*args)
         times.append(time.perf_counter() - start)
     return statistics.median(times)
 
@@ -66,10 +68,8 @@ def main() -> None:
         for d in args.disks:
             x = rng.uniform(-50, 50, d)
             y = rng.uniform(-50, 50, d)
-            ours = median_time(lambda: disk_cells(grid, x, y, 0.3), args.repeats)  # noqa: B023
-            peer = median_time(
-                lambda: shapely_disk_cells(grid, x, y, 0.3), max(1, args.repeats // 2)
-            )  # noqa: B023
+            ours = median_time(args.repeats, disk_cells, grid, x, y, 0.3)
+            peer = median_time(max(1, args.repeats // 2), shapely_disk_cells, grid, x, y, 0.3)
             di, ci = disk_cells(grid, x, y, 0.3)
             a = set(zip(di.tolist(), ci.tolist(), strict=True))
             b = shapely_disk_cells(grid, x, y, 0.3)
