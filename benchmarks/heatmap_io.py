@@ -16,15 +16,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import shutil
-import statistics
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+from _common import machine, median_time
 from tqdm import tqdm
 
 from heatfleet.grid import count_disks
@@ -69,15 +66,6 @@ def synthetic_run(
     return meta, frames, objects
 
 
-def median_time(fn, repeats: int) -> float:  # type: ignore[no-untyped-def]
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=7200)
@@ -96,9 +84,9 @@ def main() -> None:
             for t in range(meta.n_frames):
                 w.write(t, frames[t])
 
-    write_s = median_time(write, args.repeats)
-    read_s = median_time(lambda: HeatmapFile(path).to_dense(), args.repeats)
-    average_s = median_time(lambda: average_heatmaps([path]), args.repeats)
+    write_s = median_time(args.repeats, write)
+    read_s = median_time(args.repeats, lambda: HeatmapFile(path).to_dense())
+    average_s = median_time(args.repeats, average_heatmaps, [path])
     assert np.array_equal(HeatmapFile(path).to_dense(), frames)
 
     raw_bytes = 0
@@ -113,15 +101,11 @@ def main() -> None:
             (raw_dir / frame_file_name(t)).write_bytes(format_frame(frames[t], objects).encode())
 
     raw_write_s = (
-        median_time(write_raw, max(1, args.repeats // 2)) * meta.n_frames / args.raw_frames
+        median_time(max(1, args.repeats // 2), write_raw) * meta.n_frames / args.raw_frames
     )
     result = {
         "benchmark": "heatmap_io",
-        "machine": {
-            "cpu_count": os.cpu_count(),
-            "python": platform.python_version(),
-            "platform": platform.platform(),
-        },
+        "machine": machine(),
         "run": {
             "frames": meta.n_frames,
             "cells": meta.grid.n_cells,

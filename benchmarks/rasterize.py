@@ -12,15 +12,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
-import statistics
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import shapely
+from _common import machine, median_time
 
 from heatfleet.grid import GridSpec, disk_cells
 from heatfleet.io import write_json_atomic
@@ -42,16 +38,6 @@ def shapely_disk_cells(
     areas = shapely.area(shapely.intersection(disks[d_idx], cells[c_idx]))
     keep = areas > 0
     return set(zip(d_idx[keep].tolist(), c_idx[keep].tolist(), strict=True))
-
-
-def median_time(repeats: int, fn: Callable[..., object], *args: object) -> float:
-    """Median wall time of ``fn(*args)`` over ``repeats`` calls."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn(*args)
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main() -> None:
@@ -87,11 +73,7 @@ def main() -> None:
             print(json.dumps(rows[-1]))
     result = {
         "benchmark": "rasterize",
-        "machine": {
-            "cpu_count": os.cpu_count(),
-            "python": platform.python_version(),
-            "shapely": shapely.__version__,
-        },
+        "machine": {**machine(), "shapely": shapely.__version__},
         "repeats": args.repeats,
         "rows": rows,
     }
