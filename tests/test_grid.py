@@ -15,17 +15,18 @@ from heatfleet.grid import GridError, GridSpec, box_cells, box_corners, count_di
 GRID = GridSpec(x0=-2.0, y0=-1.5, cell=0.8, nx=9, ny=7)
 
 
+def cell_square(grid: GridSpec, i: int, j: int) -> shapely.Polygon:
+    """Cell (i, j) as a shapely square."""
+    x0, y0 = grid.x0 + i * grid.cell, grid.y0 + j * grid.cell
+    return shapely.box(x0, y0, x0 + grid.cell, y0 + grid.cell)
+
+
 def brute_disk(grid: GridSpec, x: float, y: float, r: float) -> tuple[set[int], float]:
     """Cells whose square meets the disk's interior, and the smallest |distance - r| margin."""
     cells, margin = set(), math.inf
     for j in range(grid.ny):
         for i in range(grid.nx):
-            sq = shapely.box(
-                grid.x0 + i * grid.cell,
-                grid.y0 + j * grid.cell,
-                grid.x0 + (i + 1) * grid.cell,
-                grid.y0 + (j + 1) * grid.cell,
-            )
+            sq = cell_square(grid, i, j)
             d = sq.distance(shapely.Point(x, y))
             margin = min(margin, abs(d - r))
             if d < r:
@@ -39,12 +40,7 @@ def brute_box(grid: GridSpec, corners: np.ndarray) -> tuple[set[int], float]:
     cells, smallest = set(), math.inf
     for j in range(grid.ny):
         for i in range(grid.nx):
-            sq = shapely.box(
-                grid.x0 + i * grid.cell,
-                grid.y0 + j * grid.cell,
-                grid.x0 + (i + 1) * grid.cell,
-                grid.y0 + (j + 1) * grid.cell,
-            )
+            sq = cell_square(grid, i, j)
             area = sq.intersection(poly).area
             dist = sq.distance(poly)
             if area > 0:

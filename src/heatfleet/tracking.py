@@ -57,18 +57,13 @@ def _param_value(value: Any) -> str:
     return text if len(text) <= MAX_PARAM_CHARS else text[: MAX_PARAM_CHARS - 3] + "..."
 
 
-def numeric_metrics(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, float]:
+def numeric_metrics(metrics: Mapping[str, Any]) -> dict[str, float]:
     """Flatten nested metrics with ``/`` and keep the finite numbers (MLflow logs floats)."""
-    out: dict[str, float] = {}
-    for key, value in metrics.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
-            out.update(numeric_metrics(value, f"{name}/"))
-        elif isinstance(value, bool):
-            out[name] = float(value)
-        elif isinstance(value, int | float) and math.isfinite(value):
-            out[name] = float(value)
-    return out
+    return {
+        name: float(value)
+        for name, value in flatten(metrics, sep="/").items()
+        if isinstance(value, int | float) and math.isfinite(value)
+    }
 
 
 class StageRun:

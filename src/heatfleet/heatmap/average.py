@@ -8,20 +8,17 @@ does not grow with the number or length of runs.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
 from heatfleet.errors import HeatmapFormatError
 from heatfleet.grid import GridSpec
-from heatfleet.heatmap.parquet import META_KEY, HeatmapFile
-from heatfleet.io import atomic_path
+from heatfleet.heatmap.parquet import HeatmapFile, read_table, write_table
 
 
 @dataclass
@@ -101,31 +98,29 @@ def average_heatmaps(
 
 def write_average(path: str | Path, avg: AverageHeatmap) -> None:
     """Write an average heatmap as Parquet (columns ``cell, mean_count, occupancy``), atomically."""
-    meta = {"grid": avg.grid.to_dict(), "n_frames": avg.n_frames, "runs": avg.runs}
     table = pa.table(
         {
             "cell": pa.array(np.arange(avg.grid.n_cells, dtype=np.int32)),
             "mean_count": pa.array(avg.mean_count.reshape(-1)),
             "occupancy": pa.array(avg.occupancy.reshape(-1)),
         }
-    ).replace_schema_metadata({META_KEY: json.dumps(meta, sort_keys=True).encode()})
-    with atomic_path(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd")
+    )
+    write_table(
+        path, table, {"grid": avg.grid.to_dict(), "n_frames": avg.n_frames, "runs": avg.runs}
+    )
 
 
 def read_average(path: str | Path) -> AverageHeatmap:
     """Read what :func:`write_average` wrote."""
-    path = Path(path)
+    table, meta = read_table(path, ["cell", "mean_count", "occupancy"])
     try:
-        table = pq.read_table(path)
-        meta = json.loads(table.schema.metadata[META_KEY])
         grid = GridSpec.from_dict(meta["grid"])
-    except (pa.ArrowException, OSError, KeyError, TypeError, ValueError) as exc:
-        raise HeatmapFormatError(path, f"not an average-heatmap Parquet file: {exc}") from exc
-    return AverageHeatmap(
-        grid=grid,
-        mean_count=table.column("mean_count").to_numpy().reshape(grid.shape),
-        occupancy=table.column("occupancy").to_numpy().reshape(grid.shape),
-        n_frames=int(meta["n_frames"]),
-        runs=list(meta["runs"]),
-    )
+        return AverageHeatmap(
+            grid=grid,
+            mean_count=table.column("mean_count").to_numpy().reshape(grid.shape),
+            occupancy=table.column("occupancy").to_numpy().reshape(grid.shape),
+            n_frames=int(meta["n_frames"]),
+            runs=list(meta["runs"]),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise HeatmapFormatError(path, f"not an average-heatmap file: {exc}") from exc

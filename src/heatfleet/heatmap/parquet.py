@@ -322,6 +322,38 @@ def read_heatmaps(path: str | Path) -> tuple[RunMeta, NDArray[np.uint16]]:
     return f.meta, f.to_dense()
 
 
+def write_table(path: str | Path, table: pa.Table, meta: dict) -> None:
+    """Write a small table with ``heatfleet`` JSON metadata as zstd Parquet, atomically."""
+    table = table.replace_schema_metadata({META_KEY: json.dumps(meta, sort_keys=True).encode()})
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
+
+
+def read_table(path: str | Path, columns: list[str]) -> tuple[pa.Table, dict]:
+    """Read a table written by :func:`write_table`: the table and its ``heatfleet`` metadata.
+
+    Raises:
+        HeatmapFormatError: naming the file when it is unreadable, lacks the metadata or one of
+            ``columns``.
+    """
+    path = Path(path)
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowException, OSError) as exc:
+        raise HeatmapFormatError(path, f"not a readable Parquet file: {exc}") from exc
+    raw = (table.schema.metadata or {}).get(META_KEY)
+    if raw is None:
+        raise HeatmapFormatError(path, "Parquet schema metadata lacks the 'heatfleet' key")
+    missing = [c for c in columns if c not in table.column_names]
+    if missing:
+        raise HeatmapFormatError(path, f"missing column(s) {', '.join(missing)}")
+    try:
+        meta = json.loads(raw)
+    except json.JSONDecodeError as exc:
+        raise HeatmapFormatError(path, f"bad 'heatfleet' metadata: {exc}") from exc
+    return table, meta
+
+
 def write_objects(path: str | Path, objects: CellObjects, layout_id: str = "") -> None:
     """Write a layout's per-cell objects to ``objects.parquet`` (sorted by cell), atomically."""
     table = pa.Table.from_pydict(
@@ -331,37 +363,23 @@ def write_objects(path: str | Path, objects: CellObjects, layout_id: str = "") -
             "kind": [r.kind for r in objects.rows],
             "station_type": [r.station_type for r in objects.rows],
         },
-        schema=_schema_with_meta(
-            OBJECTS_SCHEMA,
-            {"schema_version": 1, "n_cells": objects.n_cells, "layout_id": layout_id},
-        ),
+        schema=OBJECTS_SCHEMA,
     )
-    with atomic_path(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd")
+    meta = {"schema_version": 1, "n_cells": objects.n_cells, "layout_id": layout_id}
+    write_table(path, table, meta)
 
 
 def read_objects(path: str | Path) -> CellObjects:
     """Read ``objects.parquet`` back into :class:`CellObjects`."""
-    path = Path(path)
-    try:
-        table = pq.read_table(path)
-    except (pa.ArrowException, OSError) as exc:
-        raise HeatmapFormatError(path, f"not a readable Parquet file: {exc}") from exc
-    raw = (table.schema.metadata or {}).get(META_KEY)
-    if raw is None:
-        raise HeatmapFormatError(path, "Parquet schema metadata lacks the 'heatfleet' key")
-    for name in OBJECTS_SCHEMA.names:
-        if name not in table.column_names:
-            raise HeatmapFormatError(path, f"missing column {name!r}")
-    meta = json.loads(raw)
+    table, meta = read_table(path, OBJECTS_SCHEMA.names)
     cols = table.to_pydict()
-    rows = tuple(
-        CellObject(int(c), str(o), str(k), int(s))
-        for c, o, k, s in zip(
-            cols["cell"], cols["object"], cols["kind"], cols["station_type"], strict=True
-        )
-    )
     try:
+        rows = tuple(
+            CellObject(int(c), str(o), str(k), int(s))
+            for c, o, k, s in zip(
+                cols["cell"], cols["object"], cols["kind"], cols["station_type"], strict=True
+            )
+        )
         return CellObjects(int(meta["n_cells"]), rows)
-    except (KeyError, ValueError) as exc:
+    except (KeyError, ValueError, TypeError) as exc:
         raise HeatmapFormatError(path, str(exc)) from exc
