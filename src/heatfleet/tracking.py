@@ -16,6 +16,8 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+from filelock import FileLock
+
 from heatfleet.config import flatten
 
 MAX_PARAM_CHARS = 6000
@@ -66,6 +68,24 @@ def numeric_metrics(metrics: Mapping[str, Any]) -> dict[str, float]:
     }
 
 
+def _open_experiment(uri: str, experiment: str) -> None:
+    """Point MLflow at ``uri`` and select ``experiment``, creating both if needed.
+
+    A new sqlite store is created (schema migrations) and the experiment inserted under a file
+    lock, so parallel sweep jobs starting on a fresh ``mlflow.db`` do not race each other.
+    """
+    import mlflow
+
+    mlflow.set_tracking_uri(uri)
+    if uri.startswith("sqlite:///"):
+        db = Path(uri.removeprefix("sqlite:///"))
+        db.parent.mkdir(parents=True, exist_ok=True)
+        with FileLock(f"{db}.lock"):
+            mlflow.set_experiment(experiment)
+    else:
+        mlflow.set_experiment(experiment)
+
+
 class StageRun:
     """Handle of the active MLflow run of one stage execution."""
 
@@ -109,8 +129,7 @@ def stage_run(
     """
     import mlflow
 
-    mlflow.set_tracking_uri(tracking_uri(uri, root))
-    mlflow.set_experiment(experiment)
+    _open_experiment(tracking_uri(uri, root), experiment)
     tags = {"stage": stage, "profile": profile, "git_commit": git_commit(root), "seed": str(seed)}
     with mlflow.start_run(run_name=f"{stage}-{profile}", tags=tags) as run:
         flat = {k: _param_value(v) for k, v in flatten(dict(params)).items()}
