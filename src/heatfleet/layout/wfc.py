@@ -1,0 +1,442 @@
+"""Wave Function Collapse, overlapping model (Gumin 2016; STAR D5.8 §3.4), compiled with numba.
+
+The sample bitmap (colour indices ``[SY, SX]``, row 0 at the top as in the picture) is cut into
+every N×N pattern (wrapping when the input is periodic) and its symmetries; patterns are
+weighted by how often they occur. The output wave holds, per cell, the patterns still possible;
+the solver repeatedly observes one cell (by the chosen heuristic) and propagates with
+*compatible counts* as in fast-wfc: for each cell, pattern and direction, the number of patterns
+in the neighbour that still support it; when a count drops to zero the pattern is banned. This is
+O(1) per (ban, supporting pattern) instead of re-checking whole neighbourhoods.
+
+Output semantics match the reference implementation: a periodic output wraps; a non-periodic
+``MX × MY`` output has ``(MX-N+1) × (MY-N+1)`` pattern cells and its last N-1 columns and rows
+are drawn from the patterns of the last cells. ``ground`` forces the input's last pattern (the
+bottom row of a ground sample) onto the bottom row of cells and bans it everywhere else.
+*Fixed cells* (given colours at given pixels) ban every pattern that disagrees with them before
+the first observation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+Heuristic = Literal["entropy", "mrv", "scanline"]
+HEURISTICS: dict[str, int] = {"entropy": 0, "mrv": 1, "scanline": 2}
+DX = np.array([-1, 0, 1, 0], dtype=np.int64)
+DY = np.array([0, 1, 0, -1], dtype=np.int64)
+OPPOSITE = np.array([2, 3, 0, 1], dtype=np.int64)
+
+
+class WFCError(ValueError):
+    """Bad WFC parameters or sample (the message names the parameter)."""
+
+
+class WFCContradiction(RuntimeError):
+    """Every attempt ran into a contradiction; the message says how many and where."""
+
+    def __init__(self, attempts: int, where: list[tuple[int, int, int]]) -> None:
+        self.attempts = attempts
+        self.where = where
+        last = ", ".join(f"seed {s}: cell ({x}, {y})" for s, x, y in where[-3:])
+        super().__init__(f"WFC failed {attempts} attempt(s) with contradictions (last: {last})")
+
+
+@dataclass(frozen=True)
+class Patterns:
+    """The N×N patterns of a sample.
+
+    Attributes:
+        n: pattern size.
+        patterns: colour indices ``[T, N*N]`` (row-major, row 0 at the top).
+        weights: occurrence counts ``[T]`` (float64).
+        propagator: CSR of compatible patterns: ``prop_data[prop_start[d, t] : prop_start[d, t+1]]``
+            are the patterns allowed at offset direction ``d`` from pattern ``t``.
+    """
+
+    n: int
+    patterns: NDArray[np.int64]
+    weights: NDArray[np.float64]
+    prop_start: NDArray[np.int64]
+    prop_data: NDArray[np.int64]
+
+    @property
+    def count(self) -> int:
+        """Number of distinct patterns T."""
+        return int(self.patterns.shape[0])
+
+
+def _symmetries(p: NDArray[np.int64]) -> list[NDArray[np.int64]]:
+    """The 8 variants in the reference order: p, reflect, rotate, reflect, … ."""
+    out = [p, p[:, ::-1]]
+    r = p
+    for _ in range(3):
+        r = np.rot90(r, k=1)  # the reference's rotate: new[y][x] = old[x][N-1-y]
+        out.extend([r, r[:, ::-1]])
+    return out
+
+
+def extract_patterns(sample: NDArray[np.integer], n: int, periodic_input: bool, symmetry: int) -> Patterns:
+    """Cut a sample into weighted N×N patterns with their compatibility propagator.
+
+    Args:
+        sample: colour indices ``[SY, SX]``.
+        n: pattern size (2–5).
+        periodic_input: patterns wrap around the sample's edges.
+        symmetry: how many of the 8 dihedral variants to add (1, 2, 4 or 8).
+    """
+    sample = np.asarray(sample, dtype=np.int64)
+    if sample.ndim != 2 or sample.size == 0:
+        raise WFCError(f"sample must be a non-empty 2-D picture, got shape {sample.shape}")
+    sy, sx = sample.shape
+    if symmetry not in (1, 2, 4, 8):
+        raise WFCError(f"symmetry must be 1, 2, 4 or 8, got {symmetry}")
+    if not 2 <= n <= 5:
+        raise WFCError(f"n must be 2..5, got {n}")
+    if n > sx or n > sy:
+        raise WFCError(f"n={n} is larger than the {sx}×{sy} sample")
+    ymax = sy if periodic_input else sy - n + 1
+    xmax = sx if periodic_input else sx - n + 1
+    index: dict[bytes, int] = {}
+    pats: list[NDArray[np.int64]] = []
+    weights: list[float] = []
+    rows = np.arange(n)
+    for y in range(ymax):
+        for x in range(xmax):
+            p = sample[np.ix_((y + rows) % sy, (x + rows) % sx)]
+            for variant in _symmetries(p)[:symmetry]:
+                key = np.ascontiguousarray(variant).tobytes()
+                k = index.get(key)
+                if k is None:
+                    index[key] = len(pats)
+                    pats.append(np.ascontiguousarray(variant).reshape(-1))
+                    weights.append(1.0)
+                else:
+                    weights[k] += 1.0
+    patterns = np.stack(pats)
+    t = len(pats)
+    grids = patterns.reshape(t, n, n)
+    starts = np.zeros((4, t + 1), dtype=np.int64)
+    data: list[NDArray[np.int64]] = []
+    offset = 0
+    for d in range(4):
+        dx, dy = int(DX[d]), int(DY[d])
+        ys = slice(max(dy, 0), min(dy + n, n))
+        xs = slice(max(dx, 0), min(dx + n, n))
+        ys2 = slice(max(dy, 0) - dy, min(dy + n, n) - dy)
+        xs2 = slice(max(dx, 0) - dx, min(dx + n, n) - dx)
+        a = grids[:, ys, xs].reshape(t, -1)
+        b = grids[:, ys2, xs2].reshape(t, -1)
+        agree = (a[:, None, :] == b[None, :, :]).all(axis=2)  # [t1, t2]
+        for t1 in range(t):
+            ok = np.flatnonzero(agree[t1])
+            data.append(ok)
+            starts[d, t1] = offset
+            offset += ok.size
+        starts[d, t] = offset
+    return Patterns(n, patterns, np.asarray(weights), starts, np.concatenate(data).astype(np.int64))
+
+
+@numba.njit(cache=True)
+def _ban(i, t, wave, compatible, sums_ones, sums_w, sums_wlogw, entropies, weights, wlogw,
+         stack, stack_size):  # type: ignore[no-untyped-def]
+    wave[i, t] = False
+    for d in range(4):
+        compatible[i, t, d] = 0
+    stack[stack_size, 0] = i
+    stack[stack_size, 1] = t
+    sums_ones[i] -= 1
+    sums_w[i] -= weights[t]
+    sums_wlogw[i] -= wlogw[t]
+    s = sums_w[i]
+    entropies[i] = math.log(s) - sums_wlogw[i] / s if s > 0 else 0.0
+    return stack_size + 1
+
+
+@numba.njit(cache=True)
+def _propagate(wave, compatible, sums_ones, sums_w, sums_wlogw, entropies, weights, wlogw, stack,
+               stack_size, prop_start, prop_data, mx, my, periodic):  # type: ignore[no-untyped-def]
+    """Propagate bans on the stack; returns (stack_size, contradiction cell or -1)."""
+    dxs = (-1, 0, 1, 0)
+    dys = (0, 1, 0, -1)
+    while stack_size > 0:
+        stack_size -= 1
+        i1 = stack[stack_size, 0]
+        t1 = stack[stack_size, 1]
+        x1 = i1 % mx
+        y1 = i1 // mx
+        for d in range(4):
+            x2 = x1 + dxs[d]
+            y2 = y1 + dys[d]
+            if periodic:
+                x2 = (x2 + mx) % mx
+                y2 = (y2 + my) % my
+            elif x2 < 0 or y2 < 0 or x2 >= mx or y2 >= my:
+                continue
+            i2 = x2 + y2 * mx
+            for k in range(prop_start[d, t1], prop_start[d, t1 + 1]):
+                t2 = prop_data[k]
+                compatible[i2, t2, d] -= 1
+                if compatible[i2, t2, d] == 0:
+                    stack_size = _ban(i2, t2, wave, compatible, sums_ones, sums_w, sums_wlogw,
+                                      entropies, weights, wlogw, stack, stack_size)
+                    if sums_ones[i2] == 0:
+                        return stack_size, i2
+    return stack_size, -1
+
+
+@numba.njit(cache=True)
+def _solve(wave, weights, prop_start, prop_data, mx, my, periodic, heuristic, seed, limit,
+           ground):  # type: ignore[no-untyped-def]
+    """Run WFC on a prepared wave (fixed-cell bans already applied).
+
+    Returns (status, cell, steps): status 1 = complete, 0 = step limit reached,
+    -1 = contradiction at ``cell``.
+    """
+    np.random.seed(seed)
+    n_cells, t_count = wave.shape
+    wlogw = weights * np.log(weights)
+    compatible = np.zeros((n_cells, t_count, 4), dtype=np.int32)
+    for t in range(t_count):
+        for d in range(4):
+            opp = (d + 2) % 4
+            c = prop_start[opp, t + 1] - prop_start[opp, t]
+            for i in range(n_cells):
+                compatible[i, t, d] = c
+    sums_ones = np.full(n_cells, t_count, dtype=np.int64)
+    sums_w = np.full(n_cells, weights.sum())
+    sums_wlogw = np.full(n_cells, wlogw.sum())
+    entropies = np.full(n_cells, math.log(weights.sum()) - wlogw.sum() / weights.sum())
+    stack = np.zeros((n_cells * t_count, 2), dtype=np.int64)
+    stack_size = 0
+    # Cells banned before the run (fixed cells) enter through the stack like any ban.
+    for i in range(n_cells):
+        for t in range(t_count):
+            if not wave[i, t]:
+                wave[i, t] = True
+                stack_size = _ban(i, t, wave, compatible, sums_ones, sums_w, sums_wlogw,
+                                  entropies, weights, wlogw, stack, stack_size)
+                if sums_ones[i] == 0:
+                    return -1, i, 0
+    if ground:
+        for x in range(mx):
+            for t in range(t_count - 1):
+                i = x + (my - 1) * mx
+                if wave[i, t]:
+                    stack_size = _ban(i, t, wave, compatible, sums_ones, sums_w, sums_wlogw,
+                                      entropies, weights, wlogw, stack, stack_size)
+            for y in range(my - 1):
+                i = x + y * mx
+                if wave[i, t_count - 1]:
+                    stack_size = _ban(i, t_count - 1, wave, compatible, sums_ones, sums_w,
+                                      sums_wlogw, entropies, weights, wlogw, stack, stack_size)
+        for i in range(n_cells):
+            if sums_ones[i] == 0:
+                return -1, i, 0
+    stack_size, bad = _propagate(wave, compatible, sums_ones, sums_w, sums_wlogw, entropies,
+                                 weights, wlogw, stack, stack_size, prop_start, prop_data, mx, my,
+                                 periodic)
+    if bad >= 0:
+        return -1, bad, 0
+    steps = 0
+    scan = 0
+    while limit < 0 or steps < limit:
+        node = -1
+        if heuristic == 2:
+            while scan < n_cells:
+                if sums_ones[scan] > 1:
+                    node = scan
+                    break
+                scan += 1
+        else:
+            best = 1e300
+            for i in range(n_cells):
+                r = sums_ones[i]
+                if r > 1:
+                    e = entropies[i] if heuristic == 0 else float(r)
+                    if e <= best:
+                        noise = 1e-6 * np.random.random()
+                        if e + noise < best:
+                            best = e + noise
+                            node = i
+        if node < 0:
+            return 1, -1, steps
+        total = 0.0
+        for t in range(t_count):
+            if wave[node, t]:
+                total += weights[t]
+        threshold = np.random.random() * total
+        chosen = -1
+        acc = 0.0
+        for t in range(t_count):
+            if wave[node, t]:
+                acc += weights[t]
+                chosen = t
+                if acc >= threshold:
+                    break
+        for t in range(t_count):
+            if wave[node, t] and t != chosen:
+                stack_size = _ban(node, t, wave, compatible, sums_ones, sums_w, sums_wlogw,
+                                  entropies, weights, wlogw, stack, stack_size)
+        stack_size, bad = _propagate(wave, compatible, sums_ones, sums_w, sums_wlogw, entropies,
+                                     weights, wlogw, stack, stack_size, prop_start, prop_data, mx,
+                                     my, periodic)
+        steps += 1
+        if bad >= 0:
+            return -1, bad, steps
+    for i in range(n_cells):
+        if sums_ones[i] > 1:
+            return 0, -1, steps
+    return 1, -1, steps
+
+
+@dataclass(frozen=True)
+class WFCResult:
+    """A generated picture.
+
+    Attributes:
+        image: colour indices ``[height, width]`` (row 0 at the top); -1 where the step limit
+            left a cell undecided.
+        complete: whether every cell was decided.
+        seed: the seed of the attempt that succeeded.
+        attempts: attempts made (1 + contradictions).
+        steps: observations of the successful attempt.
+    """
+
+    image: NDArray[np.int64]
+    complete: bool
+    seed: int
+    attempts: int
+    steps: int
+
+
+class OverlappingWFC:
+    """The overlapping model for one sample and parameter set; :meth:`run` makes pictures."""
+
+    def __init__(
+        self,
+        sample: NDArray[np.integer],
+        n: int = 3,
+        width: int = 48,
+        height: int = 48,
+        periodic_input: bool = True,
+        periodic: bool = False,
+        symmetry: int = 8,
+        ground: bool = False,
+        heuristic: Heuristic = "entropy",
+    ) -> None:
+        for name, v in (("width", width), ("height", height)):
+            if not isinstance(v, int) or v <= 0:
+                raise WFCError(f"{name} must be a positive integer, got {v!r}")
+        if heuristic not in HEURISTICS:
+            raise WFCError(f"heuristic must be one of {', '.join(HEURISTICS)}, got {heuristic!r}")
+        if not periodic and (width < n or height < n):
+            raise WFCError(f"a non-periodic output must be at least n={n} wide and high")
+        self.sample = np.asarray(sample, dtype=np.int64)
+        self.n = n
+        self.width = width
+        self.height = height
+        self.periodic = periodic
+        self.ground = ground
+        self.heuristic = heuristic
+        self.patterns = extract_patterns(self.sample, n, periodic_input, symmetry)
+        self.mx = width if periodic else width - n + 1
+        self.my = height if periodic else height - n + 1
+
+    def _initial_wave(self, fixed: NDArray[np.integer] | None) -> NDArray[np.bool_]:
+        t = self.patterns.count
+        wave = np.ones((self.mx * self.my, t), dtype=np.bool_)
+        if fixed is None:
+            return wave
+        fixed = np.asarray(fixed)
+        if fixed.shape != (self.height, self.width):
+            raise WFCError(
+                f"fixed must have the output's shape {(self.height, self.width)}, got {fixed.shape}"
+            )
+        n = self.n
+        pats = self.patterns.patterns
+        ys, xs = np.nonzero(fixed >= 0)
+        for y, x in zip(ys.tolist(), xs.tolist(), strict=True):
+            colour = fixed[y, x]
+            for oy in range(n):
+                for ox in range(n):
+                    wx, wy = x - ox, y - oy
+                    if self.periodic:
+                        wx %= self.mx
+                        wy %= self.my
+                    elif not (0 <= wx < self.mx and 0 <= wy < self.my):
+                        continue
+                    wave[wx + wy * self.mx] &= pats[:, ox + oy * n] == colour
+        return wave
+
+    def _render(self, wave: NDArray[np.bool_]) -> NDArray[np.int64]:
+        n = self.n
+        pats = self.patterns.patterns
+        chosen = np.where(wave.sum(axis=1) == 1, wave.argmax(axis=1), -1)
+        img = np.full((self.height, self.width), -1, dtype=np.int64)
+        for y in range(self.height):
+            dy = 0 if (self.periodic or y < self.my) else y - self.my + 1
+            for x in range(self.width):
+                dx = 0 if (self.periodic or x < self.mx) else x - self.mx + 1
+                wy = (y - dy) % self.my
+                wx = (x - dx) % self.mx
+                t = chosen[wx + wy * self.mx]
+                if t >= 0:
+                    img[y, x] = pats[t, dx + dy * n]
+        return img
+
+    def run(
+        self,
+        seed: int = 0,
+        max_attempts: int = 10,
+        limit: int = -1,
+        fixed: NDArray[np.integer] | None = None,
+    ) -> WFCResult:
+        """Generate a picture, retrying with seeds ``seed, seed+1, …`` after contradictions.
+
+        Args:
+            seed: the first attempt's seed.
+            max_attempts: how many seeds to try (>= 1).
+            limit: most observations per attempt (-1: until done).
+            fixed: colour index per output pixel ``[height, width]``, -1 where free.
+
+        Raises:
+            WFCContradiction: when all ``max_attempts`` attempts contradicted.
+            WFCError: for bad parameters or fixed cells no pattern can satisfy.
+        """
+        if max_attempts < 1:
+            raise WFCError(f"max_attempts must be >= 1, got {max_attempts}")
+        p = self.patterns
+        start = self._initial_wave(fixed)
+        empty = np.flatnonzero(~start.any(axis=1))
+        if empty.size:
+            i = int(empty[0])
+            raise WFCError(
+                f"fixed cells admit no pattern at wave cell ({i % self.mx}, {i // self.mx})"
+            )
+        failures: list[tuple[int, int, int]] = []
+        for k in range(max_attempts):
+            wave = start.copy()
+            status, cell, steps = _solve(
+                wave, p.weights, p.prop_start, p.prop_data, self.mx, self.my, self.periodic,
+                HEURISTICS[self.heuristic], seed + k, limit, self.ground,
+            )
+            if status >= 0:
+                return WFCResult(self._render(wave), status == 1, seed + k, k + 1, int(steps))
+            failures.append((seed + k, int(cell) % self.mx, int(cell) // self.mx))
+        raise WFCContradiction(max_attempts, failures)
+
+
+def windows(image: NDArray[np.integer], n: int, periodic: bool) -> NDArray[np.int64]:
+    """Every N×N window of a picture as rows ``[W, N*N]`` (wrapping when periodic)."""
+    h, w = image.shape
+    ys = range(h) if periodic else range(h - n + 1)
+    xs = range(w) if periodic else range(w - n + 1)
+    r = np.arange(n)
+    out = [image[np.ix_((y + r) % h, (x + r) % w)].reshape(-1) for y in ys for x in xs]
+    return np.asarray(out, dtype=np.int64)
