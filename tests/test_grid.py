@@ -223,5 +223,13 @@ def test_box_cells_equal_brute_force(
 ) -> None:
     corners = box_corners(cx, cy, sx, sy, yaw)
     expected, smallest = brute_box(GRID, corners)
-    assume(smallest > 1e-9)  # skip exact touching, covered by the hand cases
+    assume(smallest > 1e-6)  # skip (near-)touching, covered by the hand cases
     assert set(box_cells(GRID, cx, cy, sx, sy, yaw).tolist()) == expected
+
+
+def test_box_edges_on_cell_lines_survive_rounding() -> None:
+    g = GridSpec(-5.0, -5.0, 0.1, 100, 100)
+    # 0.3 m wide box from x = 0.1 to 0.4: centre 0.25 is not exact in binary
+    cells = box_cells(g, 0.1 + 0.3 / 2, 0.05, 0.3, 0.1, 0.0)
+    i, j = g.unflat(cells)
+    assert sorted(i.tolist()) == [51, 52, 53] and set(j.tolist()) == {50}

@@ -213,6 +213,11 @@ def count_disks(
     return counts.astype(np.uint16).reshape(grid.shape)
 
 
+BOX_EPS = 1e-9
+"""Overlaps thinner than this (metres) do not count for boxes: float rounding of footprints
+that were meant to end on a cell line must not spill into the next cell."""
+
+
 def _cos_sin(yaw_deg: float) -> tuple[float, float]:
     """cos and sin of an angle in degrees, exact at multiples of 90° (walls are axis-aligned)."""
     quarter, rest = divmod(float(yaw_deg), 90.0)
@@ -235,7 +240,8 @@ def box_corners(cx: float, cy: float, sx: float, sy: float, yaw_deg: float) -> N
 def box_cells(
     grid: GridSpec, cx: float, cy: float, sx: float, sy: float, yaw_deg: float
 ) -> NDArray[np.int64]:
-    """Flat indices of the cells an oriented box overlaps with positive area, sorted.
+    """Flat indices of the cells an oriented box overlaps with positive area (more than
+    :data:`BOX_EPS` deep), sorted.
 
     Exact test by the separating-axis theorem on the four candidate axes (the cell's two
     axes and the box's two), vectorised over the cells of the box's bounding rectangle.
@@ -266,8 +272,10 @@ def box_cells(
     jj = jj.ravel()
     xlo = grid.x0 + ii * c
     ylo = grid.y0 + jj * c
-    # Cell axes: the box's projection [bx0, bx1] must overlap the cell's open interval.
-    hit = (bx1 > xlo) & (bx0 < xlo + c) & (by1 > ylo) & (by0 < ylo + c)
+    # Cell axes: the box's projection [bx0, bx1] must overlap the cell's open interval by more
+    # than BOX_EPS, so boxes whose edges lie on cell lines up to rounding keep to their cells.
+    e = BOX_EPS
+    hit = (bx1 > xlo + e) & (bx0 < xlo + c - e) & (by1 > ylo + e) & (by0 < ylo + c - e)
     # Box axes: project cell corners on the box's unit axes.
     ca, sa = _cos_sin(yaw_deg)
     for ux, uy, half in ((ca, sa, sx / 2), (-sa, ca, sy / 2)):
@@ -278,5 +286,5 @@ def box_cells(
         ey = c * uy
         pmin = p0 + np.minimum(ex, 0.0) + np.minimum(ey, 0.0)
         pmax = p0 + np.maximum(ex, 0.0) + np.maximum(ey, 0.0)
-        hit &= (pmax > centre - half) & (pmin < centre + half)
+        hit &= (pmax > centre - half + e) & (pmin < centre + half - e)
     return np.sort(grid.flat(ii[hit], jj[hit]))

@@ -1,0 +1,13 @@
+# Colours of layout pictures (one pixel per cell). Keys are the cell classes.
+floor: "#ffffff"
+wall: "#3c3c3c"
+station1: "#e6194b"
+station2: "#f58231"
+station3: "#ffe119"
+station4: "#bfef45"
+station5: "#3cb44b"
+station6: "#42d4f4"
+station7: "#4363d8"
+station8: "#911eb4"
+coffee: "#8b4513"
+gate: "#00a86b"

@@ -1,0 +1,166 @@
+"""Layout constraints (workflow step 2) and station access points.
+
+A generated picture is accepted when it has the configured number of working stations of every
+type and of coffee machines, enough free floor, and every station and coffee machine can be
+reached from the gate by a worker of the configured radius. Reachability is exact for a disk on
+the cell grid: a cell centre is *standable* when the worker's disk there overlaps no obstacle cell
+(:func:`heatfleet.grid.disk_cells`), and workers move between 4-adjacent standable centres (the
+swept band between two such centres touches no other cell). A station's *access point* is the
+reachable standable cell beside it where a worker stands to work: next to the middle of a long
+side when possible.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heatfleet.grid import GridSpec, disk_cells
+from heatfleet.layout.picture import FLOOR, GATE
+from heatfleet.layout.regions import Rect, Regions
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """What an accepted layout must satisfy.
+
+    Attributes:
+        stations_per_type: ``(min, max)`` working stations of each type 1–8.
+        coffee_machines: ``(min, max)`` coffee machines.
+        min_free_share: least share of floor among the cells inside the outer wall.
+        worker_radius_m: radius of the worker used for reachability.
+    """
+
+    stations_per_type: tuple[int, int] = (2, 3)
+    coffee_machines: tuple[int, int] = (1, 3)
+    min_free_share: float = 0.6
+    worker_radius_m: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in ("stations_per_type", "coffee_machines"):
+            lo, hi = getattr(self, name)
+            if not 0 <= lo <= hi:
+                raise ValueError(f"constraints.{name} must be [min, max] with 0 <= min <= max")
+        if not 0 <= self.min_free_share <= 1:
+            raise ValueError(f"constraints.min_free_share must be in [0, 1], got {self.min_free_share}")
+        if self.worker_radius_m <= 0:
+            raise ValueError(f"constraints.worker_radius_m must be > 0, got {self.worker_radius_m}")
+
+
+@dataclass(frozen=True)
+class Access:
+    """Where a worker stands to use a station or coffee machine (picture row, column)."""
+
+    row: int
+    col: int
+
+
+@dataclass
+class Check:
+    """Outcome of a constraint check: ``reason`` is empty when every constraint holds."""
+
+    reason: str = ""
+    detail: str = ""
+    access: dict[Rect, Access] = field(default_factory=dict)
+    free_share: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """Whether the layout is accepted."""
+        return not self.reason
+
+
+def obstacles(picture: NDArray[np.integer]) -> NDArray[np.bool_]:
+    """Cells that block walking: everything but floor and gate."""
+    p = np.asarray(picture)
+    return (p != FLOOR) & (p != GATE)
+
+
+def standable(picture: NDArray[np.integer], cell_m: float, radius_m: float) -> NDArray[np.bool_]:
+    """``[H, W]`` True where a worker's disk centred on the cell overlaps no obstacle cell and
+    stays inside the picture."""
+    h, w = picture.shape
+    grid = GridSpec(0.0, 0.0, cell_m, w, h)  # picture rows as grid rows: the same geometry
+    blocked = obstacles(picture).reshape(-1)
+    xs, ys = (a.ravel() for a in grid.cell_centers())
+    disk, cells = disk_cells(grid, xs, ys, radius_m)
+    bad = np.zeros(h * w, dtype=bool)
+    np.logical_or.at(bad, disk, blocked[cells])
+    outside = (xs < radius_m) | (ys < radius_m) | (xs + radius_m > grid.x1) | (ys + radius_m > grid.y1)
+    return (~bad & ~outside).reshape(h, w)
+
+
+def reachable_from(start: NDArray[np.bool_], free: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Cells of ``free`` 4-connected to any cell of ``start & free`` (breadth-first)."""
+    h, w = free.shape
+    seen = np.zeros_like(free)
+    queue = deque()
+    for r, c in zip(*np.nonzero(start & free), strict=True):
+        seen[r, c] = True
+        queue.append((int(r), int(c)))
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            r2, c2 = r + dr, c + dc
+            if 0 <= r2 < h and 0 <= c2 < w and free[r2, c2] and not seen[r2, c2]:
+                seen[r2, c2] = True
+                queue.append((r2, c2))
+    return seen
+
+
+def access_point(rect: Rect, ok: NDArray[np.bool_]) -> Access | None:
+    """The reachable standable cell beside ``rect`` nearest the middle of a long side."""
+    h, w = ok.shape
+    mid_r = (rect.r0 + rect.r1 - 1) / 2
+    mid_c = (rect.c0 + rect.c1 - 1) / 2
+    candidates = []
+    for r in range(rect.r0 - 1, rect.r1 + 1):
+        for c in range(rect.c0 - 1, rect.c1 + 1):
+            inside_r = rect.r0 <= r < rect.r1
+            inside_c = rect.c0 <= c < rect.c1
+            if inside_r == inside_c:  # the rectangle itself or a diagonal corner
+                continue
+            if not (0 <= r < h and 0 <= c < w) or not ok[r, c]:
+                continue
+            on_long = (inside_r and rect.height >= rect.width) or (inside_c and rect.width > rect.height)
+            dist = abs(r - mid_r) + abs(c - mid_c)
+            candidates.append((0 if on_long else 1, dist, r, c))
+    if not candidates:
+        return None
+    _, _, r, c = min(candidates)
+    return Access(r, c)
+
+
+def check_layout(
+    picture: NDArray[np.integer], regions: Regions, constraints: Constraints, cell_m: float
+) -> Check:
+    """Check a typed layout picture against the constraints; find the access points."""
+    lo, hi = constraints.stations_per_type
+    per_type = Counter(t for _, t in regions.stations)
+    for k in range(1, 9):
+        if not lo <= per_type[k] <= hi:
+            return Check("stations_per_type", f"type {k} has {per_type[k]} stations, need {lo}..{hi}")
+    clo, chi = constraints.coffee_machines
+    if not clo <= len(regions.coffees) <= chi:
+        return Check("coffee_machines", f"{len(regions.coffees)} coffee machines, need {clo}..{chi}")
+    interior = np.asarray(picture)[1:-1, 1:-1]
+    free_share = float(np.mean(interior == FLOOR))
+    if free_share < constraints.min_free_share:
+        return Check("min_free_share", f"free floor {free_share:.2f} < {constraints.min_free_share}")
+    if not regions.gates:
+        return Check("gate", "no gate in the picture")
+    ok = standable(picture, cell_m, constraints.worker_radius_m)
+    gate = np.asarray(picture) == GATE
+    reach = reachable_from(gate, ok)
+    access: dict[Rect, Access] = {}
+    for rect in [r for r, _ in regions.stations] + regions.coffees:
+        a = access_point(rect, reach)
+        if a is None:
+            return Check("reachability", f"object at rows {rect.r0}-{rect.r1 - 1}, columns "
+                         f"{rect.c0}-{rect.c1 - 1} cannot be reached from the gate")
+        access[rect] = a
+    return Check(access=access, free_share=free_share)
+
