@@ -45,7 +45,9 @@ class Constraints:
             if not 0 <= lo <= hi:
                 raise ValueError(f"constraints.{name} must be [min, max] with 0 <= min <= max")
         if not 0 <= self.min_free_share <= 1:
-            raise ValueError(f"constraints.min_free_share must be in [0, 1], got {self.min_free_share}")
+            raise ValueError(
+                f"constraints.min_free_share must be in [0, 1], got {self.min_free_share}"
+            )
         if self.worker_radius_m <= 0:
             raise ValueError(f"constraints.worker_radius_m must be > 0, got {self.worker_radius_m}")
 
@@ -89,7 +91,9 @@ def standable(picture: NDArray[np.integer], cell_m: float, radius_m: float) -> N
     disk, cells = disk_cells(grid, xs, ys, radius_m)
     bad = np.zeros(h * w, dtype=bool)
     np.logical_or.at(bad, disk, blocked[cells])
-    outside = (xs < radius_m) | (ys < radius_m) | (xs + radius_m > grid.x1) | (ys + radius_m > grid.y1)
+    outside = (
+        (xs < radius_m) | (ys < radius_m) | (xs + radius_m > grid.x1) | (ys + radius_m > grid.y1)
+    )
     return (~bad & ~outside).reshape(h, w)
 
 
@@ -125,7 +129,9 @@ def access_point(rect: Rect, ok: NDArray[np.bool_]) -> Access | None:
                 continue
             if not (0 <= r < h and 0 <= c < w) or not ok[r, c]:
                 continue
-            on_long = (inside_r and rect.height >= rect.width) or (inside_c and rect.width > rect.height)
+            on_long = (inside_r and rect.height >= rect.width) or (
+                inside_c and rect.width > rect.height
+            )
             dist = abs(r - mid_r) + abs(c - mid_c)
             candidates.append((0 if on_long else 1, dist, r, c))
     if not candidates:
@@ -142,14 +148,20 @@ def check_layout(
     per_type = Counter(t for _, t in regions.stations)
     for k in range(1, 9):
         if not lo <= per_type[k] <= hi:
-            return Check("stations_per_type", f"type {k} has {per_type[k]} stations, need {lo}..{hi}")
+            return Check(
+                "stations_per_type", f"type {k} has {per_type[k]} stations, need {lo}..{hi}"
+            )
     clo, chi = constraints.coffee_machines
     if not clo <= len(regions.coffees) <= chi:
-        return Check("coffee_machines", f"{len(regions.coffees)} coffee machines, need {clo}..{chi}")
+        return Check(
+            "coffee_machines", f"{len(regions.coffees)} coffee machines, need {clo}..{chi}"
+        )
     interior = np.asarray(picture)[1:-1, 1:-1]
     free_share = float(np.mean(interior == FLOOR))
     if free_share < constraints.min_free_share:
-        return Check("min_free_share", f"free floor {free_share:.2f} < {constraints.min_free_share}")
+        return Check(
+            "min_free_share", f"free floor {free_share:.2f} < {constraints.min_free_share}"
+        )
     if not regions.gates:
         return Check("gate", "no gate in the picture")
     ok = standable(picture, cell_m, constraints.worker_radius_m)
@@ -159,8 +171,10 @@ def check_layout(
     for rect in [r for r, _ in regions.stations] + regions.coffees:
         a = access_point(rect, reach)
         if a is None:
-            return Check("reachability", f"object at rows {rect.r0}-{rect.r1 - 1}, columns "
-                         f"{rect.c0}-{rect.c1 - 1} cannot be reached from the gate")
+            return Check(
+                "reachability",
+                f"object at rows {rect.r0}-{rect.r1 - 1}, columns "
+                f"{rect.c0}-{rect.c1 - 1} cannot be reached from the gate",
+            )
         access[rect] = a
     return Check(access=access, free_share=free_share)
-

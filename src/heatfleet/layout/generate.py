@@ -54,8 +54,14 @@ class GeneratorParams:
     max_attempts: int = 200
 
     def __post_init__(self) -> None:
-        for name in ("width_cells", "height_cells", "tile_cells", "gate_tiles", "max_station_cells",
-                     "max_attempts"):
+        for name in (
+            "width_cells",
+            "height_cells",
+            "tile_cells",
+            "gate_tiles",
+            "max_station_cells",
+            "max_attempts",
+        ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"generator.{name} must be > 0, got {getattr(self, name)}")
         for name in ("width_cells", "height_cells"):
@@ -101,12 +107,14 @@ def fixed_tiles(tw: int, th: int, gate_tiles: int, gate_at: int) -> NDArray[np.i
     fixed = np.full((th, tw), -1, dtype=np.int64)
     fixed[0, :] = fixed[-1, :] = WALL
     fixed[:, 0] = fixed[:, -1] = WALL
-    fixed[0 : 3, gate_at - 1 : gate_at + gate_tiles + 1] = FLOOR  # the opening and its apron
+    fixed[0:3, gate_at - 1 : gate_at + gate_tiles + 1] = FLOOR  # the opening and its apron
     fixed[0, gate_at - 1] = fixed[0, gate_at + gate_tiles] = WALL
     return fixed
 
 
-def assign_types(picture: NDArray[np.int64], regions: Regions, rng: np.random.Generator) -> NDArray[np.int64]:
+def assign_types(
+    picture: NDArray[np.int64], regions: Regions, rng: np.random.Generator
+) -> NDArray[np.int64]:
     """Paint the station rectangles with types 1–8 in turn, in a seeded random order."""
     out = picture.copy()
     order = rng.permutation(len(regions.stations))
@@ -119,14 +127,22 @@ def assign_types(picture: NDArray[np.int64], regions: Regions, rng: np.random.Ge
 class LayoutGenerator:
     """Generates accepted layout pictures from one sample."""
 
-    def __init__(self, sample: NDArray[np.integer], params: GeneratorParams, constraints: Constraints):
+    def __init__(
+        self, sample: NDArray[np.integer], params: GeneratorParams, constraints: Constraints
+    ):
         self.params = params
         self.constraints = constraints
         self.tw = params.width_cells // params.tile_cells
         self.th = params.height_cells // params.tile_cells
         self.model = OverlappingWFC(
-            wfc_sample(sample), n=params.n, width=self.tw, height=self.th, periodic_input=True,
-            periodic=False, symmetry=params.symmetry, heuristic=params.heuristic,  # type: ignore[arg-type]
+            wfc_sample(sample),
+            n=params.n,
+            width=self.tw,
+            height=self.th,
+            periodic_input=True,
+            periodic=False,
+            symmetry=params.symmetry,
+            heuristic=params.heuristic,  # type: ignore[arg-type]
         )
         total = 8 * constraints.stations_per_type[0]
         if total * params.max_station_cells * 2 > params.width_cells * params.height_cells:
@@ -152,7 +168,11 @@ class LayoutGenerator:
         lo, hi = self.constraints.stations_per_type
         n = len(merged.stations)
         if not 8 * lo <= n <= 8 * hi:
-            return None, None, Check("station_count", f"{n} station blocks, need {8 * lo}..{8 * hi}")
+            return (
+                None,
+                None,
+                Check("station_count", f"{n} station blocks, need {8 * lo}..{8 * hi}"),
+            )
         typed = assign_types(cells, merged, rng)
         regions = extract_regions(typed, p.max_station_cells)
         if sorted(r for r, _ in regions.stations) != sorted(r for r, _ in merged.stations):
@@ -180,5 +200,3 @@ class LayoutGenerator:
             f"no layout met the constraints in {self.params.max_attempts} attempts from seed "
             f"{first_seed} ({reasons}; last: {last})"
         )
-
-

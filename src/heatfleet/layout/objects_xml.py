@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import re
 import xml.sax
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -221,19 +221,31 @@ def _build_objects(source: str, raw: list[tuple[int, dict[str, str]]]) -> tuple[
                     source, f"name {name!r} is used twice (first on line {given[name]})", line
                 )
             given[name] = line
-    objects = []
+    return with_labels(
+        [
+            SceneObject(model, name, pos, scale, ypr, "", line)
+            for line, model, name, pos, scale, ypr in parsed
+        ]
+    )
+
+
+def with_labels(objects: list[SceneObject]) -> tuple[SceneObject, ...]:
+    """The objects with their labels: the name, or ``<model><k>`` numbered in order for unnamed
+    ones, skipping numbers that a given name already uses."""
+    given = {o.name for o in objects if o.name is not None}
     counters: dict[str, int] = {}
-    for line, model, name, pos, scale, ypr in parsed:
-        label = name
+    out = []
+    for o in objects:
+        label = o.name
         if label is None:
-            stem = model.lower().replace(" ", "")
+            stem = o.model.lower().replace(" ", "")
             while True:
                 counters[stem] = counters.get(stem, 0) + 1
                 label = f"{stem}{counters[stem]}"
                 if label not in given:
                     break
-        objects.append(SceneObject(model, name, pos, scale, ypr, label, line))
-    return tuple(objects)
+        out.append(replace(o, label=label))
+    return tuple(out)
 
 
 def parse_objects_xml(

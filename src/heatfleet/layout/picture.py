@@ -54,8 +54,9 @@ class Palette:
         extra = [k for k in data if k not in CLASS_NAMES]
         if missing or extra:
             raise LayoutFormatError(
-                "palette", f"needs exactly the classes {', '.join(CLASS_NAMES)}; "
-                f"missing {missing}, unknown {extra}"
+                "palette",
+                f"needs exactly the classes {', '.join(CLASS_NAMES)}; "
+                f"missing {missing}, unknown {extra}",
             )
         colours = np.array([_rgb(data[n], n) for n in CLASS_NAMES], dtype=np.uint8)
         if len({tuple(c) for c in colours.tolist()}) != len(CLASS_NAMES):
@@ -66,7 +67,9 @@ class Palette:
         """RGB image ``[H, W, 3]`` of a class picture ``[H, W]``."""
         return self.colours[np.asarray(classes)]
 
-    def to_classes(self, rgb: NDArray[np.uint8], source: str | Path = "<image>") -> NDArray[np.int64]:
+    def to_classes(
+        self, rgb: NDArray[np.uint8], source: str | Path = "<image>"
+    ) -> NDArray[np.int64]:
         """Class picture ``[H, W]`` of an RGB image; colours outside the palette are errors."""
         flat = rgb.reshape(-1, 3).astype(np.int64)
         keys = (flat[:, 0] << 16) | (flat[:, 1] << 8) | flat[:, 2]
@@ -80,8 +83,9 @@ class Palette:
             y, x = divmod(k, rgb.shape[1])
             colour = "#{:02x}{:02x}{:02x}".format(*flat[k])
             raise LayoutFormatError(
-                source, f"pixel ({x}, {y}) has colour {colour}, which is not in the palette "
-                f"({', '.join(CLASS_NAMES)})"
+                source,
+                f"pixel ({x}, {y}) has colour {colour}, which is not in the palette "
+                f"({', '.join(CLASS_NAMES)})",
             )
         return order[pos].reshape(rgb.shape[:2])
 

@@ -8,6 +8,7 @@ are split into near-equal pieces, each one working station.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,8 +74,10 @@ def split_long(rect: Rect, max_len: int) -> list[Rect]:
     k = -(-long // max_len)
     edges = [round(i * long / k) for i in range(k + 1)]
     if rect.height >= rect.width:
-        return [Rect(rect.r0 + a, rect.c0, rect.r0 + b, rect.c1) for a, b in zip(edges, edges[1:], strict=False)]
-    return [Rect(rect.r0, rect.c0 + a, rect.r1, rect.c0 + b) for a, b in zip(edges, edges[1:], strict=False)]
+        return [
+            Rect(rect.r0 + a, rect.c0, rect.r0 + b, rect.c1) for a, b in itertools.pairwise(edges)
+        ]
+    return [Rect(rect.r0, rect.c0 + a, rect.r1, rect.c0 + b) for a, b in itertools.pairwise(edges)]
 
 
 @dataclass(frozen=True)

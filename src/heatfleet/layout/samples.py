@@ -134,7 +134,9 @@ def parse_sample(text: str, name: str = "sample") -> NDArray[np.int64]:
     out = np.zeros((len(rows), width), dtype=np.int64)
     for y, row in enumerate(rows):
         if len(row) != width:
-            raise ValueError(f"sample {name!r} row {y} has {len(row)} characters, row 0 has {width}")
+            raise ValueError(
+                f"sample {name!r} row {y} has {len(row)} characters, row 0 has {width}"
+            )
         for x, ch in enumerate(row):
             if ch not in CHARS:
                 raise ValueError(

@@ -81,7 +81,9 @@ def _symmetries(p: NDArray[np.int64]) -> list[NDArray[np.int64]]:
     return out
 
 
-def extract_patterns(sample: NDArray[np.integer], n: int, periodic_input: bool, symmetry: int) -> Patterns:
+def extract_patterns(
+    sample: NDArray[np.integer], n: int, periodic_input: bool, symmetry: int
+) -> Patterns:
     """Cut a sample into weighted N×N patterns with their compatibility propagator.
 
     Args:
@@ -143,8 +145,20 @@ def extract_patterns(sample: NDArray[np.integer], n: int, periodic_input: bool, 
 
 
 @numba.njit(cache=True)
-def _ban(i, t, wave, compatible, sums_ones, sums_w, sums_wlogw, entropies, weights, wlogw,
-         stack, stack_size):  # type: ignore[no-untyped-def]
+def _ban(
+    i,
+    t,
+    wave,
+    compatible,
+    sums_ones,
+    sums_w,
+    sums_wlogw,
+    entropies,
+    weights,
+    wlogw,
+    stack,
+    stack_size,
+):  # type: ignore[no-untyped-def]
     wave[i, t] = False
     for d in range(4):
         compatible[i, t, d] = 0
@@ -159,8 +173,23 @@ def _ban(i, t, wave, compatible, sums_ones, sums_w, sums_wlogw, entropies, weigh
 
 
 @numba.njit(cache=True)
-def _propagate(wave, compatible, sums_ones, sums_w, sums_wlogw, entropies, weights, wlogw, stack,
-               stack_size, prop_start, prop_data, mx, my, periodic):  # type: ignore[no-untyped-def]
+def _propagate(
+    wave,
+    compatible,
+    sums_ones,
+    sums_w,
+    sums_wlogw,
+    entropies,
+    weights,
+    wlogw,
+    stack,
+    stack_size,
+    prop_start,
+    prop_data,
+    mx,
+    my,
+    periodic,
+):  # type: ignore[no-untyped-def]
     """Propagate bans on the stack; returns (stack_size, contradiction cell or -1)."""
     dxs = (-1, 0, 1, 0)
     dys = (0, 1, 0, -1)
@@ -183,22 +212,33 @@ def _propagate(wave, compatible, sums_ones, sums_w, sums_wlogw, entropies, weigh
                 t2 = prop_data[k]
                 compatible[i2, t2, d] -= 1
                 if compatible[i2, t2, d] == 0:
-                    stack_size = _ban(i2, t2, wave, compatible, sums_ones, sums_w, sums_wlogw,
-                                      entropies, weights, wlogw, stack, stack_size)
+                    stack_size = _ban(
+                        i2,
+                        t2,
+                        wave,
+                        compatible,
+                        sums_ones,
+                        sums_w,
+                        sums_wlogw,
+                        entropies,
+                        weights,
+                        wlogw,
+                        stack,
+                        stack_size,
+                    )
                     if sums_ones[i2] == 0:
                         return stack_size, i2
     return stack_size, -1
 
 
 @numba.njit(cache=True)
-def _solve(wave, weights, prop_start, prop_data, mx, my, periodic, heuristic, seed, limit,
-           ground):  # type: ignore[no-untyped-def]
+def _solve(wave, weights, prop_start, prop_data, mx, my, periodic, heuristic, seed, limit, ground):  # type: ignore[no-untyped-def]
     """Run WFC on a prepared wave (fixed-cell bans already applied).
 
     Returns (status, cell, steps): status 1 = complete, 0 = step limit reached,
     -1 = contradiction at ``cell``.
     """
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 (numba compiles the legacy API only; per-call state)
     n_cells, t_count = wave.shape
     wlogw = weights * np.log(weights)
     compatible = np.zeros((n_cells, t_count, 4), dtype=np.int32)
@@ -219,8 +259,20 @@ def _solve(wave, weights, prop_start, prop_data, mx, my, periodic, heuristic, se
         for t in range(t_count):
             if not wave[i, t]:
                 wave[i, t] = True
-                stack_size = _ban(i, t, wave, compatible, sums_ones, sums_w, sums_wlogw,
-                                  entropies, weights, wlogw, stack, stack_size)
+                stack_size = _ban(
+                    i,
+                    t,
+                    wave,
+                    compatible,
+                    sums_ones,
+                    sums_w,
+                    sums_wlogw,
+                    entropies,
+                    weights,
+                    wlogw,
+                    stack,
+                    stack_size,
+                )
                 if sums_ones[i] == 0:
                     return -1, i, 0
     if ground:
@@ -228,19 +280,57 @@ def _solve(wave, weights, prop_start, prop_data, mx, my, periodic, heuristic, se
             for t in range(t_count - 1):
                 i = x + (my - 1) * mx
                 if wave[i, t]:
-                    stack_size = _ban(i, t, wave, compatible, sums_ones, sums_w, sums_wlogw,
-                                      entropies, weights, wlogw, stack, stack_size)
+                    stack_size = _ban(
+                        i,
+                        t,
+                        wave,
+                        compatible,
+                        sums_ones,
+                        sums_w,
+                        sums_wlogw,
+                        entropies,
+                        weights,
+                        wlogw,
+                        stack,
+                        stack_size,
+                    )
             for y in range(my - 1):
                 i = x + y * mx
                 if wave[i, t_count - 1]:
-                    stack_size = _ban(i, t_count - 1, wave, compatible, sums_ones, sums_w,
-                                      sums_wlogw, entropies, weights, wlogw, stack, stack_size)
+                    stack_size = _ban(
+                        i,
+                        t_count - 1,
+                        wave,
+                        compatible,
+                        sums_ones,
+                        sums_w,
+                        sums_wlogw,
+                        entropies,
+                        weights,
+                        wlogw,
+                        stack,
+                        stack_size,
+                    )
         for i in range(n_cells):
             if sums_ones[i] == 0:
                 return -1, i, 0
-    stack_size, bad = _propagate(wave, compatible, sums_ones, sums_w, sums_wlogw, entropies,
-                                 weights, wlogw, stack, stack_size, prop_start, prop_data, mx, my,
-                                 periodic)
+    stack_size, bad = _propagate(
+        wave,
+        compatible,
+        sums_ones,
+        sums_w,
+        sums_wlogw,
+        entropies,
+        weights,
+        wlogw,
+        stack,
+        stack_size,
+        prop_start,
+        prop_data,
+        mx,
+        my,
+        periodic,
+    )
     if bad >= 0:
         return -1, bad, 0
     steps = 0
@@ -260,7 +350,7 @@ def _solve(wave, weights, prop_start, prop_data, mx, my, periodic, heuristic, se
                 if r > 1:
                     e = entropies[i] if heuristic == 0 else float(r)
                     if e <= best:
-                        noise = 1e-6 * np.random.random()
+                        noise = 1e-6 * np.random.random()  # noqa: NPY002
                         if e + noise < best:
                             best = e + noise
                             node = i
@@ -270,7 +360,7 @@ def _solve(wave, weights, prop_start, prop_data, mx, my, periodic, heuristic, se
         for t in range(t_count):
             if wave[node, t]:
                 total += weights[t]
-        threshold = np.random.random() * total
+        threshold = np.random.random() * total  # noqa: NPY002
         chosen = -1
         acc = 0.0
         for t in range(t_count):
@@ -281,11 +371,37 @@ def _solve(wave, weights, prop_start, prop_data, mx, my, periodic, heuristic, se
                     break
         for t in range(t_count):
             if wave[node, t] and t != chosen:
-                stack_size = _ban(node, t, wave, compatible, sums_ones, sums_w, sums_wlogw,
-                                  entropies, weights, wlogw, stack, stack_size)
-        stack_size, bad = _propagate(wave, compatible, sums_ones, sums_w, sums_wlogw, entropies,
-                                     weights, wlogw, stack, stack_size, prop_start, prop_data, mx,
-                                     my, periodic)
+                stack_size = _ban(
+                    node,
+                    t,
+                    wave,
+                    compatible,
+                    sums_ones,
+                    sums_w,
+                    sums_wlogw,
+                    entropies,
+                    weights,
+                    wlogw,
+                    stack,
+                    stack_size,
+                )
+        stack_size, bad = _propagate(
+            wave,
+            compatible,
+            sums_ones,
+            sums_w,
+            sums_wlogw,
+            entropies,
+            weights,
+            wlogw,
+            stack,
+            stack_size,
+            prop_start,
+            prop_data,
+            mx,
+            my,
+            periodic,
+        )
         steps += 1
         if bad >= 0:
             return -1, bad, steps
@@ -423,8 +539,17 @@ class OverlappingWFC:
         for k in range(max_attempts):
             wave = start.copy()
             status, cell, steps = _solve(
-                wave, p.weights, p.prop_start, p.prop_data, self.mx, self.my, self.periodic,
-                HEURISTICS[self.heuristic], seed + k, limit, self.ground,
+                wave,
+                p.weights,
+                p.prop_start,
+                p.prop_data,
+                self.mx,
+                self.my,
+                self.periodic,
+                HEURISTICS[self.heuristic],
+                seed + k,
+                limit,
+                self.ground,
             )
             if status >= 0:
                 return WFCResult(self._render(wave), status == 1, seed + k, k + 1, int(steps))
