@@ -1,25 +1,68 @@
 # The heatfleet DAG. params.yaml is composed from conf/ (DVC's Hydra composition); every stage
 # is a thin pipeline/ script around a task function in src/heatfleet/tasks/.
 stages:
-  seed_layout:
-    cmd: python pipeline/seed_layout.py
+  samples:
+    cmd: python pipeline/samples.py
     deps:
-      - pipeline/seed_layout.py
-      - src/heatfleet/tasks/seed_layout.py
+      - pipeline/samples.py
+      - src/heatfleet/tasks/samples.py
+      - src/heatfleet/tasks/layout_setup.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/layout/samples.py
+      - src/heatfleet/layout/picture.py
+      - src/heatfleet/viz.py
+    params:
+      - layout.palette
+      - layout.samples
+    outs:
+      - data/samples
+      - reports/samples/samples.png
+    metrics:
+      - reports/samples/metrics.json:
+          cache: false
+
+  layouts:
+    cmd: python pipeline/layouts.py
+    deps:
+      - pipeline/layouts.py
+      - data/samples
+      - src/heatfleet/tasks/layouts.py
+      - src/heatfleet/tasks/layout_setup.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/grid.py
+      - src/heatfleet/layout
+      - src/heatfleet/viz.py
+    params:
+      - seed
+      - layout
+    outs:
+      - data/pictures
+      - reports/layouts/gallery.png
+    metrics:
+      - reports/layouts/metrics.json:
+          cache: false
+
+  sim_configs:
+    cmd: python pipeline/sim_configs.py
+    deps:
+      - pipeline/sim_configs.py
+      - data/pictures
+      - src/heatfleet/tasks/sim_configs.py
+      - src/heatfleet/tasks/layout_setup.py
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/grid.py
       - src/heatfleet/layout
       - src/heatfleet/heatmap/parquet.py
       - src/heatfleet/viz.py
-      - ${paths.shared}/${layout.objects_xml}
+      - ${paths.shared}/${layout.seed.objects_xml}
     params:
       - layout
       - paths
     outs:
-      - data/layouts/${layout.id}
-      - reports/seed_layout/layout.png
+      - data/layouts
+      - reports/sim_configs/figures
     metrics:
-      - reports/seed_layout/metrics.json:
+      - reports/sim_configs/metrics.json:
           cache: false
 
   detections:

@@ -2,10 +2,23 @@ profile_name: small
 seed: 0
 paths: {shared: ../shared, data: data, models: models, reports: reports}
 layout:
-  id: seed
-  objects_xml: data/layouts/seed_factory_objects.xml
-  cell_m: 1.0
-  bounds: [-50.0, -50.0, 50.0, 50.0]
+  palette: {floor: '#ffffff', wall: '#3c3c3c', station1: '#e6194b', station2: '#f58231', station3: '#ffe119',
+    station4: '#bfef45', station5: '#3cb44b', station6: '#42d4f4', station7: '#4363d8', station8: '#911eb4',
+    coffee: '#8b4513', gate: '#00a86b'}
+  seed:
+    id: seed
+    objects_xml: data/layouts/seed_factory_objects.xml
+    cell_m: 1.0
+    bounds: [-50.0, -50.0, 50.0, 50.0]
+  samples: [hall, bays, cells]
+  count: 8
+  generator: {width_cells: 100, height_cells: 100, cell_m: 1.0, tile_cells: 2, n: 3, symmetry: 8, heuristic: entropy,
+    gate_tiles: 5, max_station_cells: 6, max_attempts: 200}
+  constraints:
+    stations_per_type: [2, 3]
+    coffee_machines: [1, 4]
+    min_free_share: 0.6
+    worker_radius_m: 0.3
 heatmap: {human_radius_m: 0.3, frame_rate_hz: 1.0}
 detections:
   cell_m: 0.5

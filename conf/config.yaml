@@ -2,7 +2,7 @@
 # regenerate with `heatfleet config write-params` or let `dvc exp run -S ...` recompose it.
 defaults:
   - _self_
-  - layout: seed
+  - layout: default
   - heatmap: default
   - detections: eth_ucy
   - tracking: default

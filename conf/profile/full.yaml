@@ -2,7 +2,15 @@
 # The seed's scale (many layouts, 2 h runs, 100 workers); GPU and cluster for later stages.
 profile_name: full
 layout:
-  cell_m: 0.5
+  seed:
+    cell_m: 0.5
+  count: 200
+  generator:
+    width_cells: 200
+    height_cells: 200
+    cell_m: 0.5
+    tile_cells: 4
+    max_station_cells: 12
 detections:
   use: [eth, hotel, zara1, univ]
   render_seconds: 120

@@ -32,13 +32,48 @@ class PathsConfig(_Strict):
     reports: str = "reports"
 
 
-class LayoutConfig(_Strict):
-    """The factory layout whose objects are rasterised."""
+class SeedLayoutConfig(_Strict):
+    """The seed's own factory (an Objects.xml in ``paths.shared``)."""
 
     id: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     objects_xml: str
     cell_m: float = Field(gt=0)
     bounds: list[float] | None = Field(default=None, min_length=4, max_length=4)
+
+
+class GeneratorConfig(_Strict):
+    """WFC layout generation (see :class:`heatfleet.layout.generate.GeneratorParams`)."""
+
+    width_cells: int = Field(gt=0)
+    height_cells: int = Field(gt=0)
+    cell_m: float = Field(gt=0)
+    tile_cells: int = Field(gt=0)
+    n: int = Field(ge=2, le=4)
+    symmetry: Literal[1, 2, 4, 8]
+    heuristic: Literal["entropy", "mrv", "scanline"]
+    gate_tiles: int = Field(gt=0)
+    max_station_cells: int = Field(gt=0)
+    max_attempts: int = Field(gt=0, le=100_000)
+
+
+class ConstraintsConfig(_Strict):
+    """What an accepted layout satisfies (see :class:`heatfleet.layout.constraints.Constraints`)."""
+
+    stations_per_type: list[int] = Field(min_length=2, max_length=2)
+    coffee_machines: list[int] = Field(min_length=2, max_length=2)
+    min_free_share: float = Field(ge=0, le=1)
+    worker_radius_m: float = Field(gt=0)
+
+
+class LayoutConfig(_Strict):
+    """Layouts: the palette, the seed factory and the WFC generator."""
+
+    palette: dict[str, str]
+    seed: SeedLayoutConfig
+    samples: list[str] = Field(min_length=1)
+    count: int = Field(ge=0)
+    generator: GeneratorConfig
+    constraints: ConstraintsConfig
 
 
 class HeatmapConfig(_Strict):

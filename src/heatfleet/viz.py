@@ -170,3 +170,20 @@ def animate_heatmaps(
             loop=0,
         )
     return len(images)
+
+
+def plot_pictures(
+    pictures: list[tuple[str, NDArray[np.uint8]]], out: str | Path, columns: int = 4
+) -> None:
+    """A gallery of RGB pictures ``[H, W, 3]`` with titles, ``columns`` per row."""
+    if not pictures:
+        raise ValueError("no pictures to draw")
+    rows = -(-len(pictures) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 3.4 * rows), squeeze=False)
+    for ax in axes.ravel():
+        ax.axis("off")
+    for ax, (title, rgb) in zip(axes.ravel(), pictures, strict=False):
+        ax.imshow(rgb, interpolation="nearest")
+        ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    _save(fig, out)

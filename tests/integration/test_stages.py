@@ -45,10 +45,13 @@ def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, mon
         params = _params(out)
         metrics = {stage: execute(stage, params, REPO) for stage in STAGES}
         runs.append(_digests(out / "data"))
-        assert (out / "reports/seed_layout/metrics.json").is_file()
+        assert (out / "reports/layouts/gallery.png").stat().st_size > 10_000
         assert (out / "reports/detections/figures/zara1.gif").stat().st_size > 10_000
     assert runs[0] == runs[1] and len(runs[0]) >= 5
-    assert metrics["seed_layout"]["grid"] == {"nx": 100, "ny": 100, "cell_m": 1.0}
+    assert metrics["layouts"]["accepted"] == 2
+    assert (
+        metrics["sim_configs"]["round_trip_exact"] == 2 and metrics["sim_configs"]["layouts"] == 3
+    )
     assert metrics["detections"]["zara1"]["seconds"] == 120
     hf = HeatmapFile(tmp_path / "0/data/heatmaps/real/zara1/heatmaps.parquet")
     assert hf.meta.duration_s == 120 and np.count_nonzero(hf.to_dense()) == hf.num_rows

@@ -23,8 +23,8 @@ def test_multirun_over_cell_size(shared: Path, tmp_path: Path) -> None:
             "-m",
             "heatfleet.sweep",
             "-m",
-            "stage=seed_layout",
-            "layout.cell_m=1.0,0.5",
+            "stage=sim_configs",
+            "layout.seed.cell_m=1.0,0.5",
             f"hydra.sweep.dir={tmp_path / 'sweep'}",
         ],
         cwd=REPO,
@@ -37,11 +37,11 @@ def test_multirun_over_cell_size(shared: Path, tmp_path: Path) -> None:
     assert "Joblib" in result.stderr + result.stdout
     grids = {}
     for job in ("0", "1"):
-        metrics = json.loads(
-            (tmp_path / "sweep" / job / "reports/seed_layout/metrics.json").read_text()
-        )
-        grids[metrics["grid"]["cell_m"]] = metrics["grid"]["nx"]
-        assert (tmp_path / "sweep" / job / "data/layouts/seed/objects.parquet").is_file()
+        seed = tmp_path / "sweep" / job / "data/layouts/seed"
+        grid = json.loads((seed / "grid.json").read_text())
+        grids[grid["cell"]] = grid["nx"]
+        assert (seed / "objects.parquet").is_file()
+        assert (tmp_path / "sweep" / job / "reports/sim_configs/metrics.json").is_file()
     assert grids == {1.0: 100, 0.5: 200}
     assert not (REPO / "multirun").joinpath(tmp_path.name).exists()
 
@@ -55,4 +55,4 @@ def test_unknown_stage_is_refused(tmp_path: Path) -> None:
         timeout=120,
     )
     assert result.returncode != 0
-    assert "stage must be one of seed_layout, detections" in result.stderr
+    assert "stage must be one of samples, layouts, sim_configs, detections" in result.stderr

@@ -164,17 +164,42 @@ def check_layout(
         )
     if not regions.gates:
         return Check("gate", "no gate in the picture")
-    ok = standable(picture, cell_m, constraints.worker_radius_m)
-    gate = np.asarray(picture) == GATE
-    reach = reachable_from(gate, ok)
+    rects = [r for r, _ in regions.stations] + regions.coffees
+    access, missing = find_access(picture, rects, cell_m, constraints.worker_radius_m)
+    if missing is not None:
+        return Check(
+            "reachability",
+            f"object at rows {missing.r0}-{missing.r1 - 1}, columns "
+            f"{missing.c0}-{missing.c1 - 1} cannot be reached from the gate",
+        )
+    return Check(access=access, free_share=free_share)
+
+
+def entrances(picture: NDArray[np.integer]) -> NDArray[np.bool_]:
+    """Where workers enter: gate cells, and floor cells on the picture's border (the seed
+    factory's 10 m gap in its top wall; its gate object stands outside the heatmap area)."""
+    p = np.asarray(picture)
+    start = p == GATE
+    border = np.zeros_like(start)
+    border[0, :] = border[-1, :] = border[:, 0] = border[:, -1] = True
+    return start | (border & (p == FLOOR))
+
+
+def find_access(
+    picture: NDArray[np.integer], rects: list[Rect], cell_m: float, radius_m: float
+) -> tuple[dict[Rect, Access], Rect | None]:
+    """Access points of ``rects`` for a worker entering at :func:`entrances`.
+
+    Returns:
+        ``(access, missing)``: the access point of every rectangle, or the first rectangle that
+        no worker can reach (then ``access`` is incomplete).
+    """
+    ok = standable(picture, cell_m, radius_m)
+    reach = reachable_from(entrances(picture), ok)
     access: dict[Rect, Access] = {}
-    for rect in [r for r, _ in regions.stations] + regions.coffees:
+    for rect in rects:
         a = access_point(rect, reach)
         if a is None:
-            return Check(
-                "reachability",
-                f"object at rows {rect.r0}-{rect.r1 - 1}, columns "
-                f"{rect.c0}-{rect.c1 - 1} cannot be reached from the gate",
-            )
+            return access, rect
         access[rect] = a
-    return Check(access=access, free_share=free_share)
+    return access, None

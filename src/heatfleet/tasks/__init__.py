@@ -14,10 +14,18 @@ Task = Callable[[HeatfleetConfig, Path], dict[str, Any]]
 
 def get_task(stage: str) -> Task:
     """The task function of a stage, imported lazily (stages pull in heavy libraries)."""
-    if stage == "seed_layout":
-        from heatfleet.tasks.seed_layout import run_seed_layout
+    if stage == "samples":
+        from heatfleet.tasks.samples import run_samples
 
-        return run_seed_layout
+        return run_samples
+    if stage == "layouts":
+        from heatfleet.tasks.layouts import run_layouts
+
+        return run_layouts
+    if stage == "sim_configs":
+        from heatfleet.tasks.sim_configs import run_sim_configs
+
+        return run_sim_configs
     if stage == "detections":
         from heatfleet.tasks.detections import run_detections
 
@@ -25,5 +33,5 @@ def get_task(stage: str) -> Task:
     raise KeyError(f"unknown stage {stage!r}; known: {', '.join(STAGES)}")
 
 
-STAGES = ("seed_layout", "detections")
+STAGES = ("samples", "layouts", "sim_configs", "detections")
 """Stages in DAG order."""

@@ -1,0 +1,83 @@
+"""Stage ``layouts`` (workflow steps 2–3): WFC layouts that meet the constraints."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from heatfleet.config import HeatfleetConfig
+from heatfleet.io import atomic_dir
+from heatfleet.layout.generate import LayoutGenerator
+from heatfleet.layout.picture import read_picture, write_picture
+from heatfleet.tasks.layout_setup import (
+    constraints,
+    generator_params,
+    palette,
+    pictures_dir,
+    samples_dir,
+)
+from heatfleet.viz import plot_pictures
+
+SEED_STRIDE = 100_000
+"""Generated layouts draw seeds from ``seed * SEED_STRIDE`` on, one after the other."""
+
+
+def run_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+    """Generate ``layout.count`` accepted pictures, samples taken in turn, into
+    ``data/pictures/wfc_<k>.png`` with ``wfc_<k>.json`` summaries; rejections are counted.
+
+    Returns:
+        Metrics: accepted layouts, attempts, attempts per accepted layout, rejections by reason.
+    """
+    pal = palette(cfg)
+    params = generator_params(cfg)
+    cons = constraints(cfg)
+    samples = {
+        name: read_picture(samples_dir(cfg, root) / f"{name}.png", pal)
+        for name in cfg.layout.samples
+    }
+    generators = {name: LayoutGenerator(s, params, cons) for name, s in samples.items()}
+    rejections: Counter = Counter()
+    attempts = 0
+    next_seed = cfg.seed * SEED_STRIDE
+    shown = []
+    with atomic_dir(pictures_dir(cfg, root)) as out:
+        for k in tqdm(range(cfg.layout.count), desc="layouts", unit="layout"):
+            name = cfg.layout.samples[k % len(cfg.layout.samples)]
+            g = generators[name].generate(next_seed)
+            next_seed = g.seed + 1
+            attempts += g.attempts
+            rejections.update(g.rejections)
+            layout_id = f"wfc_{k:03d}"
+            write_picture(out / f"{layout_id}.png", g.picture, pal)
+            summary = {
+                "id": layout_id,
+                "sample": name,
+                "seed": g.seed,
+                "attempts": g.attempts,
+                "rejections": dict(sorted(g.rejections.items())),
+                "size_cells": [params.width_cells, params.height_cells],
+                "cell_m": params.cell_m,
+                "stations": len(g.regions.stations),
+                "coffee_machines": len(g.regions.coffees),
+                "free_share": round(g.check.free_share, 4),
+            }
+            (out / f"{layout_id}.json").write_text(
+                json.dumps(summary, indent=2, sort_keys=True) + "\n"
+            )
+            if len(shown) < 12:
+                shown.append((f"{layout_id} ({name}, seed {g.seed})", pal.to_rgb(g.picture)))
+    reports = root / cfg.paths.reports / "layouts"
+    tiles = [(f"sample {n}", pal.to_rgb(s)) for n, s in samples.items()]
+    plot_pictures(tiles + shown, reports / "gallery.png", columns=max(3, len(samples)))
+    accepted = cfg.layout.count
+    return {
+        "accepted": accepted,
+        "attempts": attempts,
+        "attempts_per_layout": attempts / accepted if accepted else 0.0,
+        "rejections": {reason: rejections[reason] for reason in sorted(rejections)},
+    }

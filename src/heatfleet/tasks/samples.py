@@ -1,0 +1,32 @@
+"""Stage ``samples`` (workflow step 1): the factory sample pictures for WFC."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from heatfleet.config import HeatfleetConfig
+from heatfleet.io import atomic_dir
+from heatfleet.layout.picture import write_picture
+from heatfleet.layout.samples import sample
+from heatfleet.tasks.layout_setup import palette, samples_dir
+from heatfleet.viz import plot_pictures
+
+
+def run_samples(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+    """Draw every sample of ``layout.samples`` to ``data/samples/<name>.png`` (one pixel per
+    tile) and a preview to ``reports/samples/samples.png``."""
+    pal = palette(cfg)
+    pictures = {name: sample(name) for name in cfg.layout.samples}
+    with atomic_dir(samples_dir(cfg, root)) as out:
+        for name, pic in pictures.items():
+            write_picture(out / f"{name}.png", pic, pal)
+    plot_pictures(
+        [(f"sample {n}", pal.to_rgb(p)) for n, p in pictures.items()],
+        root / cfg.paths.reports / "samples" / "samples.png",
+        columns=len(pictures),
+    )
+    return {
+        name: {"width_tiles": p.shape[1], "height_tiles": p.shape[0]}
+        for name, p in pictures.items()
+    }

@@ -1,0 +1,150 @@
+"""Stage ``sim_configs`` (workflow step 4): Objects.xml and per-cell data for every layout.
+
+Each layout, the seed factory included, gets ``data/layouts/<id>/`` with ``objects.xml`` (the
+seed's schema), ``objects.parquet`` (objects per heatmap cell), ``walkable.npy`` (``[ny, nx]``),
+``grid.json``, ``picture.png`` and ``stations.json`` (every station and coffee machine with its
+access point: where a worker stands to use it).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from heatfleet.config import HeatfleetConfig
+from heatfleet.errors import LayoutFormatError
+from heatfleet.grid import GridSpec
+from heatfleet.heatmap.parquet import write_objects
+from heatfleet.io import atomic_dir
+from heatfleet.layout.constraints import check_layout, find_access
+from heatfleet.layout.from_picture import (
+    cell_centre,
+    layout_from_regions,
+    picture_grid,
+    rasterize_classes,
+)
+from heatfleet.layout.objects_xml import Layout, format_objects_xml, read_objects_xml
+from heatfleet.layout.picture import Palette, read_picture, write_picture
+from heatfleet.layout.raster import object_cells, rasterize_objects, walkable_mask
+from heatfleet.layout.regions import Rect, extract_regions
+from heatfleet.tasks.layout_setup import constraints, layouts_dir, palette, pictures_dir
+from heatfleet.viz import plot_layout
+
+
+def _write_layout(
+    out: Path,
+    layout: Layout,
+    grid: GridSpec,
+    picture: np.ndarray,
+    pal: Palette,
+    stations: list[dict[str, Any]],
+) -> None:
+    out.mkdir(parents=True)
+    (out / "objects.xml").write_text(format_objects_xml(layout), encoding="utf-8")
+    write_objects(out / "objects.parquet", rasterize_objects(layout, grid), layout.layout_id)
+    np.save(out / "walkable.npy", walkable_mask(layout, grid))
+    (out / "grid.json").write_text(json.dumps(grid.to_dict(), indent=2, sort_keys=True) + "\n")
+    write_picture(out / "picture.png", picture, pal)
+    (out / "stations.json").write_text(json.dumps(stations, indent=2) + "\n")
+
+
+def _entry(
+    name: str, kind: str, station_type: int, pos: tuple[float, ...], access: tuple[float, float]
+) -> dict[str, Any]:
+    return {
+        "name": name,
+        "kind": kind,
+        "station_type": station_type,
+        "x": round(pos[0], 6),
+        "y": round(pos[1], 6),
+        "access": [round(access[0], 6), round(access[1], 6)],
+    }
+
+
+def seed_config(
+    cfg: HeatfleetConfig, root: Path
+) -> tuple[Layout, GridSpec, np.ndarray, list[dict[str, Any]]]:
+    """The seed factory: its layout, grid, rasterised picture and stations with access points."""
+    s = cfg.layout.seed
+    layout = read_objects_xml(root / cfg.paths.shared / s.objects_xml, layout_id=s.id)
+    grid = layout.heatmap_grid(s.cell_m, tuple(s.bounds) if s.bounds else None)  # type: ignore[arg-type]
+    picture = rasterize_classes(layout, grid)
+    targets = [o for o in layout.objects if o.kind in ("station", "coffee")]
+    rects = []
+    for o in targets:
+        i, j = grid.unflat(object_cells(grid, o))
+        rows = grid.ny - 1 - j
+        rects.append(Rect(int(rows.min()), int(i.min()), int(rows.max()) + 1, int(i.max()) + 1))
+    access, missing = find_access(picture, rects, s.cell_m, cfg.layout.constraints.worker_radius_m)
+    if missing is not None:
+        name = targets[rects.index(missing)].label
+        raise LayoutFormatError(
+            s.objects_xml, f"{name} cannot be reached by a worker from the entrance"
+        )
+    stations = [
+        _entry(o.label, o.kind, o.station_type, o.pos, cell_centre(grid, access[r]))
+        for o, r in zip(targets, rects, strict=True)
+    ]
+    return layout, grid, picture, stations
+
+
+def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+    """Write the simulation config of the seed factory and of every picture in ``data/pictures``.
+
+    Returns:
+        Metrics: layouts written, objects per kind, and whether every generated layout's
+        Objects.xml rasterises back to its picture (``round_trip_exact``).
+    """
+    pal = palette(cfg)
+    cons = constraints(cfg)
+    gen = cfg.layout.generator
+    pictures = sorted(pictures_dir(cfg, root).glob("*.png"))
+    exact = 0
+    totals = {"wall": 0, "station": 0, "coffee": 0, "gate": 0}
+    figures = root / cfg.paths.reports / "sim_configs" / "figures"
+    with atomic_dir(layouts_dir(cfg, root)) as out, atomic_dir(figures) as fig:
+        layout, grid, picture, stations = seed_config(cfg, root)
+        _write_layout(out / layout.layout_id, layout, grid, picture, pal, stations)
+        plot_layout(layout, grid, rasterize_objects(layout, grid), fig / f"{layout.layout_id}.png")
+        for k, path in enumerate(tqdm(pictures, desc="sim_configs", unit="layout")):
+            pic = read_picture(path, pal)
+            regions = extract_regions(pic, gen.max_station_cells)
+            check = check_layout(pic, regions, cons, gen.cell_m)
+            if not check.ok:
+                raise LayoutFormatError(
+                    path, f"breaks the constraints: {check.reason}: {check.detail}"
+                )
+            grid = picture_grid(*pic.shape, gen.cell_m)
+            layout, named = layout_from_regions(regions, grid, path.stem)
+            if np.array_equal(rasterize_classes(layout, grid), pic):
+                exact += 1
+            else:
+                raise LayoutFormatError(path, "Objects.xml does not rasterise back to the picture")
+            stations = [
+                _entry(
+                    o.label,
+                    o.kind,
+                    o.station_type,
+                    o.pos,
+                    cell_centre(grid, check.access[named[o.label]]),
+                )
+                for o in layout.objects
+                if o.kind in ("station", "coffee")
+            ]
+            _write_layout(out / layout.layout_id, layout, grid, pic, pal, stations)
+            for o in layout.objects:
+                totals[o.kind] += 1
+            if k < 2:  # pictures of the objects of the first generated layouts
+                plot_layout(
+                    layout, grid, rasterize_objects(layout, grid), fig / f"{layout.layout_id}.png"
+                )
+    return {
+        "layouts": len(pictures) + 1,
+        "generated": len(pictures),
+        "round_trip_exact": exact,
+        "objects": totals,
+    }
