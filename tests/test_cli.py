@@ -174,3 +174,61 @@ def test_config_show_and_write(tmp_path: Path) -> None:
         app, ["config", "write-params", "profile=tiny", "--out", str(tmp_path / "p.yaml")]
     )
     assert r.exit_code == 0 and "profile_name: tiny" in (tmp_path / "p.yaml").read_text()
+
+
+WFC_SAMPLES = Path(__file__).resolve().parents[2] / "shared/data/wfc-samples"
+
+
+def test_wfc_command(shared: Path, tmp_path: Path) -> None:
+    out = tmp_path / "flowers.png"
+    r = runner.invoke(
+        app,
+        [
+            "wfc",
+            str(WFC_SAMPLES / "Flowers.png"),
+            "--n",
+            "3",
+            "--size",
+            "32",
+            "--periodic",
+            "--symmetry",
+            "2",
+            "--ground",
+            "--seed",
+            "4",
+            "--out",
+            str(out),
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    assert "complete" in r.output
+    from PIL import Image
+
+    assert Image.open(out).size == (32, 32)
+    r = runner.invoke(
+        app, ["wfc", str(WFC_SAMPLES / "RedMaze.png"), "--n", "5", "--out", str(tmp_path / "x.png")]
+    )
+    assert r.exit_code == 2 and "larger than the 4×4 sample" in r.output
+    r = runner.invoke(
+        app,
+        ["wfc", str(WFC_SAMPLES / "RedMaze.png"), "--size", "0", "--out", str(tmp_path / "x.png")],
+    )
+    assert r.exit_code == 2 and "--size: must be a positive number" in r.output
+    assert not (tmp_path / "x.png").exists()
+    r = runner.invoke(
+        app,
+        [
+            "wfc",
+            str(WFC_SAMPLES / "Chess.png"),
+            "--n",
+            "2",
+            "--size",
+            "47",
+            "--periodic",
+            "--max-attempts",
+            "3",
+            "--out",
+            str(tmp_path / "c.png"),
+        ],
+    )
+    assert r.exit_code == 1 and "failed 3 attempt(s)" in r.output

@@ -19,6 +19,10 @@ class InputError(ValueError):
         prefix = self.source if where is None else f"{self.source}:{where}"
         super().__init__(f"{prefix}: {message}")
 
+    def __reduce__(self) -> tuple:
+        """Pickle with the constructor's arguments (errors cross process pools in sweeps)."""
+        return (type(self), (self.source, self.reason, self.where))
+
 
 class HeatmapFormatError(InputError):
     """A raw log, Parquet heatmap or detections file does not follow its format."""

@@ -7,11 +7,12 @@ the cell grid: a cell centre is *standable* when the worker's disk there overlap
 (:func:`heatfleet.grid.disk_cells`), and workers move between 4-adjacent standable centres (the
 swept band between two such centres touches no other cell). A station's *access point* is the
 reachable standable cell beside it where a worker stands to work: next to the middle of a long
-side when possible.
+side when possible (the nearest such cell when the worker's radius keeps it off the object).
 """
 
 from __future__ import annotations
 
+import math
 from collections import Counter, deque
 from dataclasses import dataclass, field
 
@@ -82,8 +83,11 @@ def obstacles(picture: NDArray[np.integer]) -> NDArray[np.bool_]:
 
 
 def standable(picture: NDArray[np.integer], cell_m: float, radius_m: float) -> NDArray[np.bool_]:
-    """``[H, W]`` True where a worker's disk centred on the cell overlaps no obstacle cell and
-    stays inside the picture."""
+    """``[H, W]`` True where a worker's disk centred on the cell overlaps no obstacle cell.
+
+    Beyond the picture counts as open (the seed's workers come in from a gate outside it;
+    generated layouts are closed by their wall ring anyway).
+    """
     h, w = picture.shape
     grid = GridSpec(0.0, 0.0, cell_m, w, h)  # picture rows as grid rows: the same geometry
     blocked = obstacles(picture).reshape(-1)
@@ -91,10 +95,7 @@ def standable(picture: NDArray[np.integer], cell_m: float, radius_m: float) -> N
     disk, cells = disk_cells(grid, xs, ys, radius_m)
     bad = np.zeros(h * w, dtype=bool)
     np.logical_or.at(bad, disk, blocked[cells])
-    outside = (
-        (xs < radius_m) | (ys < radius_m) | (xs + radius_m > grid.x1) | (ys + radius_m > grid.y1)
-    )
-    return (~bad & ~outside).reshape(h, w)
+    return ~bad.reshape(h, w)
 
 
 def reachable_from(start: NDArray[np.bool_], free: NDArray[np.bool_]) -> NDArray[np.bool_]:
@@ -115,29 +116,27 @@ def reachable_from(start: NDArray[np.bool_], free: NDArray[np.bool_]) -> NDArray
     return seen
 
 
-def access_point(rect: Rect, ok: NDArray[np.bool_]) -> Access | None:
-    """The reachable standable cell beside ``rect`` nearest the middle of a long side."""
+def access_point(rect: Rect, ok: NDArray[np.bool_], margin: int = 1) -> Access | None:
+    """The reachable standable cell nearest ``rect`` (at most ``margin`` cells away), beside a
+    long side and nearest its middle when there is a choice."""
     h, w = ok.shape
     mid_r = (rect.r0 + rect.r1 - 1) / 2
     mid_c = (rect.c0 + rect.c1 - 1) / 2
-    candidates = []
-    for r in range(rect.r0 - 1, rect.r1 + 1):
-        for c in range(rect.c0 - 1, rect.c1 + 1):
-            inside_r = rect.r0 <= r < rect.r1
-            inside_c = rect.c0 <= c < rect.c1
-            if inside_r == inside_c:  # the rectangle itself or a diagonal corner
+    best: tuple[int, int, float, int, int] | None = None  # (distance, rank, to middle, r, c)
+    for r in range(max(rect.r0 - margin, 0), min(rect.r1 + margin, h)):
+        for c in range(max(rect.c0 - margin, 0), min(rect.c1 + margin, w)):
+            if not ok[r, c]:
                 continue
-            if not (0 <= r < h and 0 <= c < w) or not ok[r, c]:
+            dr = max(rect.r0 - r, r - rect.r1 + 1, 0)
+            dc = max(rect.c0 - c, c - rect.c1 + 1, 0)
+            if dr == dc == 0:  # inside
                 continue
-            on_long = (inside_r and rect.height >= rect.width) or (
-                inside_c and rect.width > rect.height
-            )
-            dist = abs(r - mid_r) + abs(c - mid_c)
-            candidates.append((0 if on_long else 1, dist, r, c))
-    if not candidates:
-        return None
-    _, _, r, c = min(candidates)
-    return Access(r, c)
+            beside_long = (dc and rect.height >= rect.width) or (dr and rect.width > rect.height)
+            rank = 2 if (dr and dc) else (0 if beside_long else 1)  # off a corner comes last
+            key = (max(dr, dc), rank, abs(r - mid_r) + abs(c - mid_c), r, c)
+            if best is None or key < best:
+                best = key
+    return None if best is None else Access(best[3], best[4])
 
 
 def check_layout(
@@ -196,9 +195,10 @@ def find_access(
     """
     ok = standable(picture, cell_m, radius_m)
     reach = reachable_from(entrances(picture), ok)
+    margin = math.ceil(radius_m / cell_m + 0.5)  # nearest ring whose centres clear the radius
     access: dict[Rect, Access] = {}
     for rect in rects:
-        a = access_point(rect, reach)
+        a = access_point(rect, reach, margin)
         if a is None:
             return access, rect
         access[rect] = a
