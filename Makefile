@@ -36,6 +36,7 @@ test: lint  ## lint, unit and integration tests, then the tiny DAG
 bench: install  ## benchmarks -> reports/benchmarks/*.json
 	$(BIN)/python benchmarks/heatmap_io.py
 	$(BIN)/python benchmarks/rasterize.py
+	$(BIN)/python benchmarks/wfc.py
 
 clean:
 	rm -rf $(VENV) multirun outputs
