@@ -1,0 +1,255 @@
+"""Distance fields over a cost grid: Field D* (interpolated, any-angle) and 8-connected Dijkstra.
+
+Both work on the lattice of cell *corners* (``[ny+1, nx+1]`` nodes; node ``(i, j)`` at
+``(x0 + i·cell, y0 + j·cell)``) with per-cell traversal costs ``[ny, nx]`` (``inf``: obstacle).
+A field value is the least cost·metres to reach the goal set; with unit costs it is a distance in
+metres.
+
+**Field D*** (Ferguson & Stentz 2006) lets a path leave a node through *any point* of the edges
+around it, the cost at that point interpolated linearly between the edge's two end nodes, which
+removes the 45° bias of grid graphs. Each node's value is the minimum over its 8 triangles
+``(s, straight neighbour, diagonal neighbour)`` of the closed-form optimum of that interpolation;
+nodes are settled in Dijkstra order with a binary heap (static fields need no replanning).
+
+**Dijkstra-8** is the baseline: straight edges cost the cheaper of their two cells, diagonals
+``√2`` times their cell's cost.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+Method = Literal["field_dstar", "dijkstra8"]
+SQRT2 = math.sqrt(2.0)
+# The 8 neighbours of a node in counter-clockwise order, starting east.
+NBR_DI = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
+NBR_DJ = np.array([0, 1, 1, 1, 0, -1, -1, -1], dtype=np.int64)
+
+
+class PlanningError(ValueError):
+    """Bad planning input: costs, goals or queries (the message says which and where)."""
+
+
+@numba.njit(cache=True, inline="always")
+def _cell_cost(cost, i, j):  # type: ignore[no-untyped-def]
+    ny, nx = cost.shape
+    if i < 0 or j < 0 or i >= nx or j >= ny:
+        return np.inf
+    return cost[j, i]
+
+
+@numba.njit(cache=True)
+def _interp_cost(g1, g2, c, b):  # type: ignore[no-untyped-def]
+    """Ferguson & Stentz's ComputeCost for one triangle, in cell units.
+
+    ``g1``: value at the straight neighbour s1, ``g2``: at the diagonal neighbour s2, ``c``: cost
+    of the cell holding s, s1, s2, ``b``: cost of the other cell along edge s–s1.
+    """
+    m = min(c, b)
+    if m == np.inf:
+        return np.inf
+    if g1 <= g2:
+        return m + g1
+    f = g1 - g2
+    if f <= b:
+        if c <= f:
+            return c * SQRT2 + g2
+        y = min(f / math.sqrt(c * c - f * f), 1.0)
+        return c * math.sqrt(1.0 + y * y) + f * (1.0 - y) + g2
+    if c <= b:
+        return c * SQRT2 + g2
+    x = 1.0 - min(b / math.sqrt(c * c - b * b), 1.0)
+    return c * math.sqrt(1.0 + (1.0 - x) * (1.0 - x)) + b * x + g2
+
+
+@numba.njit(cache=True)
+def _node_value(g, cost, i, j):  # type: ignore[no-untyped-def]
+    """Best Field D* value of node (i, j) from its neighbours' current values."""
+    nny, nnx = g.shape
+    best = np.inf
+    for k in range(8):
+        # the triangle between neighbour k and neighbour k+1: one is straight, one diagonal
+        ka = k
+        kb = (k + 1) % 8
+        if ka % 2 == 0:
+            ks, kd = ka, kb
+        else:
+            ks, kd = kb, ka
+        i1 = i + NBR_DI[ks]
+        j1 = j + NBR_DJ[ks]
+        i2 = i + NBR_DI[kd]
+        j2 = j + NBR_DJ[kd]
+        if i1 < 0 or j1 < 0 or i1 >= nnx or j1 >= nny:
+            continue
+        g1 = g[j1, i1]
+        g2 = np.inf
+        if 0 <= i2 < nnx and 0 <= j2 < nny:
+            g2 = g[j2, i2]
+        if g1 == np.inf and g2 == np.inf:
+            continue
+        # cell of the triangle: lower-left corner at min of the three nodes' indices
+        ci = min(i, i1, i2)
+        cj = min(j, j1, j2)
+        c = _cell_cost(cost, ci, cj)
+        # the other cell along the straight edge s-s1: mirrored across that edge
+        if NBR_DI[ks] == 0:  # vertical edge: cells left and right of it
+            bi = ci - 1 if ci == i else ci + 1
+            b = _cell_cost(cost, bi, cj)
+        else:  # horizontal edge: cells below and above it
+            bj = cj - 1 if cj == j else cj + 1
+            b = _cell_cost(cost, ci, bj)
+        if g2 == np.inf:  # only the straight edge is usable
+            v = min(c, b) + g1
+        else:
+            v = _interp_cost(g1, g2, c, b)
+        if v < best:
+            best = v
+    return best
+
+
+@numba.njit(cache=True)
+def _dijkstra8_value(g, cost, i, j):  # type: ignore[no-untyped-def]
+    nny, nnx = g.shape
+    best = np.inf
+    for k in range(8):
+        i1 = i + NBR_DI[k]
+        j1 = j + NBR_DJ[k]
+        if i1 < 0 or j1 < 0 or i1 >= nnx or j1 >= nny or g[j1, i1] == np.inf:
+            continue
+        if k % 2 == 0:  # straight: the two cells beside the edge
+            if NBR_DI[k] == 0:
+                cj = min(j, j1)
+                c = min(_cell_cost(cost, i - 1, cj), _cell_cost(cost, i, cj))
+            else:
+                ci = min(i, i1)
+                c = min(_cell_cost(cost, ci, j - 1), _cell_cost(cost, ci, j))
+            v = g[j1, i1] + c
+        else:
+            v = g[j1, i1] + SQRT2 * _cell_cost(cost, min(i, i1), min(j, j1))
+        if v < best:
+            best = v
+    return best
+
+
+@numba.njit(cache=True)
+def _heap_push(keys, vals, size, key, val):  # type: ignore[no-untyped-def]
+    k = size
+    keys[k] = key
+    vals[k] = val
+    while k > 0:
+        parent = (k - 1) >> 1
+        if keys[parent] <= keys[k]:
+            break
+        keys[parent], keys[k] = keys[k], keys[parent]
+        vals[parent], vals[k] = vals[k], vals[parent]
+        k = parent
+    return size + 1
+
+
+@numba.njit(cache=True)
+def _heap_pop(keys, vals, size):  # type: ignore[no-untyped-def]
+    key = keys[0]
+    val = vals[0]
+    size -= 1
+    keys[0] = keys[size]
+    vals[0] = vals[size]
+    k = 0
+    while True:
+        left = 2 * k + 1
+        if left >= size:
+            break
+        child = left
+        if left + 1 < size and keys[left + 1] < keys[left]:
+            child = left + 1
+        if keys[k] <= keys[child]:
+            break
+        keys[child], keys[k] = keys[k], keys[child]
+        vals[child], vals[k] = vals[k], vals[child]
+        k = child
+    return key, val, size
+
+
+@numba.njit(cache=True)
+def _solve(cost, g, interpolated):  # type: ignore[no-untyped-def]
+    """Settle every node from the finite seeds of ``g`` (in place), Dijkstra order."""
+    nny, nnx = g.shape
+    cap = nny * nnx * 9 + 16
+    keys = np.empty(cap, dtype=np.float64)
+    vals = np.empty(cap, dtype=np.int64)
+    size = 0
+    for j in range(nny):
+        for i in range(nnx):
+            if g[j, i] < np.inf:
+                size = _heap_push(keys, vals, size, g[j, i], j * nnx + i)
+    done = np.zeros((nny, nnx), dtype=np.bool_)
+    while size > 0:
+        d, node, size = _heap_pop(keys, vals, size)
+        j = node // nnx
+        i = node % nnx
+        if done[j, i] or d > g[j, i]:
+            continue
+        done[j, i] = True
+        for k in range(8):
+            i2 = i + NBR_DI[k]
+            j2 = j + NBR_DJ[k]
+            if i2 < 0 or j2 < 0 or i2 >= nnx or j2 >= nny or done[j2, i2]:
+                continue
+            v = _node_value(g, cost, i2, j2) if interpolated else _dijkstra8_value(g, cost, i2, j2)
+            if v < g[j2, i2]:
+                g[j2, i2] = v
+                if size >= cap:  # cannot happen: each node is pushed at most 9 times
+                    return
+                size = _heap_push(keys, vals, size, v, j2 * nnx + i2)
+
+
+def check_cost(cost: NDArray[np.floating], name: str = "cost") -> NDArray[np.float64]:
+    """A cost grid ``[ny, nx]`` as float64; NaN, negative or zero costs are errors."""
+    cost = np.asarray(cost, dtype=np.float64)
+    if cost.ndim != 2 or cost.size == 0:
+        raise PlanningError(f"{name} must be a non-empty [ny, nx] array, got shape {cost.shape}")
+    if np.isnan(cost).any():
+        j, i = np.argwhere(np.isnan(cost))[0]
+        raise PlanningError(f"{name} has NaN at cell (i={i}, j={j})")
+    if (cost <= 0).any():
+        j, i = np.argwhere(cost <= 0)[0]
+        raise PlanningError(
+            f"{name} must be > 0 (inf for obstacles), got {cost[j, i]} at cell (i={i}, j={j})"
+        )
+    return cost
+
+
+def distance_field(
+    cost: NDArray[np.floating],
+    goal: NDArray[np.floating],
+    cell: float = 1.0,
+    method: Method = "field_dstar",
+) -> NDArray[np.float64]:
+    """The distance field to a goal.
+
+    Args:
+        cost: traversal cost per cell ``[ny, nx]`` (> 0; ``inf`` for obstacles).
+        goal: initial node values ``[ny+1, nx+1]`` in metres: 0 (or the exact cost to the goal)
+            at goal nodes, ``inf`` elsewhere; see :mod:`heatfleet.planning.goals`.
+        cell: cell size in metres.
+        method: ``field_dstar`` (default) or ``dijkstra8``.
+
+    Returns:
+        Node values ``[ny+1, nx+1]`` in cost·metres; ``inf`` where the goal cannot be reached.
+    """
+    cost = check_cost(cost)
+    goal = np.asarray(goal, dtype=np.float64)
+    if goal.shape != (cost.shape[0] + 1, cost.shape[1] + 1):
+        nodes = (cost.shape[0] + 1, cost.shape[1] + 1)
+        raise PlanningError(f"goal must have the node shape {nodes}, got {goal.shape}")
+    if not np.isfinite(goal).any():
+        raise PlanningError("the goal has no node: every initial value is inf")
+    if method not in ("field_dstar", "dijkstra8"):
+        raise PlanningError(f"method must be field_dstar or dijkstra8, got {method!r}")
+    g = goal / cell
+    _solve(cost, g, method == "field_dstar")
+    return g * cell

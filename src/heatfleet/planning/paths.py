@@ -1,0 +1,167 @@
+"""Reading distance fields: values anywhere, direction fields, and any-angle paths.
+
+A field lives on cell corners; inside a cell it is the bilinear interpolation of the cell's four
+corner values, so it has a gradient everywhere a cell is free. Paths descend that interpolated
+field in small steps (any angle, no staircase), never entering an obstacle cell, and stop at the
+goal; a start that cannot reach the goal is refused instead of looping.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heatfleet.grid import GridSpec
+from heatfleet.planning.fields import PlanningError
+
+
+def _cell_and_frac(grid: GridSpec, x: NDArray[np.float64], y: NDArray[np.float64]):  # type: ignore[no-untyped-def]
+    fx = (x - grid.x0) / grid.cell
+    fy = (y - grid.y0) / grid.cell
+    i = np.clip(np.floor(fx).astype(np.int64), 0, grid.nx - 1)
+    j = np.clip(np.floor(fy).astype(np.int64), 0, grid.ny - 1)
+    return i, j, fx - i, fy - j
+
+
+def sample(
+    field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
+) -> NDArray[np.float64]:
+    """Field values at world points (bilinear in their cells), shape of ``x``."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    i, j, u, v = _cell_and_frac(grid, x, y)
+    g00, g10 = field[j, i], field[j, i + 1]
+    g01, g11 = field[j + 1, i], field[j + 1, i + 1]
+    with np.errstate(invalid="ignore"):
+        out = (1 - u) * (1 - v) * g00 + u * (1 - v) * g10 + (1 - u) * v * g01 + u * v * g11
+    return np.where(np.isnan(out), np.inf, out)
+
+
+def gradient(
+    field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Gradient of the bilinear field at world points (cost per metre)."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    i, j, u, v = _cell_and_frac(grid, x, y)
+    g00, g10 = field[j, i], field[j, i + 1]
+    g01, g11 = field[j + 1, i], field[j + 1, i + 1]
+    with np.errstate(invalid="ignore"):
+        gx = ((1 - v) * (g10 - g00) + v * (g11 - g01)) / grid.cell
+        gy = ((1 - u) * (g01 - g00) + u * (g11 - g10)) / grid.cell
+    return gx, gy
+
+
+def direction_field(field: NDArray[np.float64], grid: GridSpec) -> NDArray[np.float64]:
+    """Unit direction of steepest descent at every cell centre, ``[ny, nx, 2]`` (0 where
+    undefined: obstacles, unreachable cells, flat goal cells)."""
+    xs, ys = grid.cell_centers()
+    gx, gy = gradient(field, grid, xs, ys)
+    norm = np.hypot(gx, gy)
+    ok = np.isfinite(norm) & (norm > 1e-12)
+    out = np.zeros((*grid.shape, 2))
+    out[ok, 0] = -gx[ok] / norm[ok]
+    out[ok, 1] = -gy[ok] / norm[ok]
+    return out
+
+
+@dataclass(frozen=True)
+class Path:
+    """A path: world points ``[K, 2]`` from start to goal, its length (m) and cost (cost·m)."""
+
+    points: NDArray[np.float64]
+    length: float
+    cost: float
+
+
+def path_metrics(
+    points: NDArray[np.float64], cost: NDArray[np.float64], grid: GridSpec
+) -> tuple[float, float]:
+    """Length and cost (segment length × cost of the cell under its midpoint) of a polyline."""
+    seg = np.diff(points, axis=0)
+    lengths = np.hypot(seg[:, 0], seg[:, 1])
+    mid = (points[1:] + points[:-1]) / 2
+    i, j = grid.cell_of(mid[:, 0], mid[:, 1])
+    i = np.clip(i, 0, grid.nx - 1)
+    j = np.clip(j, 0, grid.ny - 1)
+    return float(lengths.sum()), float((lengths * cost[j, i]).sum())
+
+
+def extract_path(
+    field: NDArray[np.float64],
+    cost: NDArray[np.float64],
+    grid: GridSpec,
+    start: tuple[float, float],
+    step: float = 0.2,
+    goal_tolerance: float = 1e-6,
+    goal: tuple[float, float] | None = None,
+) -> Path:
+    """Descend the field from ``start`` to the goal.
+
+    Args:
+        field: node values ``[ny+1, nx+1]``.
+        cost: the cell costs it was computed on ``[ny, nx]``.
+        grid: the grid.
+        start: world point.
+        step: step length in cells.
+        goal_tolerance: stop when the field value falls below this (cost·m).
+        goal: the goal point of a point goal; the path ends with a straight segment to it once
+            descent reaches the goal's cell, where the field is flat.
+
+    Raises:
+        PlanningError: the start is off the grid, in an obstacle, or cannot reach the goal, or
+            descent stalls (a bounded number of steps).
+    """
+    x, y = float(start[0]), float(start[1])
+    if not (grid.x0 <= x < grid.x1 and grid.y0 <= y < grid.y1):
+        raise PlanningError(f"start ({x:g}, {y:g}) is off the grid {grid.extent}")
+    ci, cj = (int(v) for v in grid.cell_of(x, y))
+    if not math.isfinite(cost[cj, ci]):
+        raise PlanningError(f"start ({x:g}, {y:g}) lies in an obstacle cell (i={ci}, j={cj})")
+    value = float(sample(field, grid, x, y))
+    if not math.isfinite(value):
+        raise PlanningError(f"goal is unreachable from ({x:g}, {y:g})")
+    h = step * grid.cell
+    points = [(x, y)]
+    max_steps = int(4 * (value / grid.cell / step + grid.nx + grid.ny)) + 100
+    for _ in range(max_steps):
+        if value <= goal_tolerance:
+            break
+        gx, gy = gradient(field, grid, x, y)
+        norm = math.hypot(float(gx), float(gy))
+        moved = False
+        if math.isfinite(norm) and norm > 1e-12:
+            for scale in (1.0, 0.5, 0.25):  # shorten the step if it would climb or hit a wall
+                nx_, ny_ = x - h * scale * float(gx) / norm, y - h * scale * float(gy) / norm
+                ii, jj = (int(v) for v in grid.cell_of(nx_, ny_))
+                if not (0 <= ii < grid.nx and 0 <= jj < grid.ny) or not math.isfinite(cost[jj, ii]):
+                    continue
+                nv = float(sample(field, grid, nx_, ny_))
+                if nv < value:
+                    x, y, value, moved = nx_, ny_, nv, True
+                    break
+        if not moved:  # at a cell edge or corner: jump to the best corner of the current cell
+            i0, j0 = (int(v) for v in grid.cell_of(x, y))
+            corners = [
+                (field[j0 + dj, i0 + di], i0 + di, j0 + dj) for di in (0, 1) for dj in (0, 1)
+            ]
+            best, bi, bj = min(corners)
+            if not best < value:
+                if goal is not None and math.hypot(x - goal[0], y - goal[1]) <= 1.5 * grid.cell:
+                    break
+                raise PlanningError(f"path descent stalled at ({x:g}, {y:g}) with value {value:g}")
+            x, y, value = grid.x0 + bi * grid.cell, grid.y0 + bj * grid.cell, float(best)
+            # a corner belongs to four cells; continue inside a free one
+            x = min(max(x, grid.x0), grid.x1 - 1e-9)
+            y = min(max(y, grid.y0), grid.y1 - 1e-9)
+        points.append((x, y))
+    else:
+        raise PlanningError(f"path from {start} did not reach the goal in {max_steps} steps")
+    if goal is not None and points[-1] != (goal[0], goal[1]):
+        points.append((float(goal[0]), float(goal[1])))
+    pts = np.asarray(points)
+    length, path_cost = path_metrics(pts, cost, grid)
+    return Path(pts, length, path_cost)
