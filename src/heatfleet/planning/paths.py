@@ -77,17 +77,69 @@ class Path:
     cost: float
 
 
+def _touching_cells(grid: GridSpec, x: float, y: float) -> list[tuple[int, int]]:
+    """Cells whose closed square holds the point (1, 2 or 4 of them), on the grid."""
+    fx = (x - grid.x0) / grid.cell
+    fy = (y - grid.y0) / grid.cell
+    eps = 1e-9
+    cols = {math.floor(fx)} | ({round(fx) - 1, round(fx)} if abs(fx - round(fx)) < eps else set())
+    rows = {math.floor(fy)} | ({round(fy) - 1, round(fy)} if abs(fy - round(fy)) < eps else set())
+    return [(i, j) for i in cols for j in rows if 0 <= i < grid.nx and 0 <= j < grid.ny]
+
+
+def point_cost(cost: NDArray[np.float64], grid: GridSpec, x: float, y: float) -> float:
+    """Cost at a world point: its cell's, or on a cell edge or corner the cheapest cell that
+    touches it (a path may run along an obstacle's boundary); inf off the grid."""
+    return min((float(cost[j, i]) for i, j in _touching_cells(grid, x, y)), default=math.inf)
+
+
 def path_metrics(
     points: NDArray[np.float64], cost: NDArray[np.float64], grid: GridSpec
 ) -> tuple[float, float]:
-    """Length and cost (segment length × cost of the cell under its midpoint) of a polyline."""
+    """Length and cost (segment length × cost at its midpoint) of a polyline ``[K, 2]``."""
     seg = np.diff(points, axis=0)
     lengths = np.hypot(seg[:, 0], seg[:, 1])
     mid = (points[1:] + points[:-1]) / 2
-    i, j = grid.cell_of(mid[:, 0], mid[:, 1])
-    i = np.clip(i, 0, grid.nx - 1)
-    j = np.clip(j, 0, grid.ny - 1)
-    return float(lengths.sum()), float((lengths * cost[j, i]).sum())
+    costs = np.array([point_cost(cost, grid, float(x), float(y)) for x, y in mid])
+    return float(lengths.sum()), float((lengths * costs).sum()) if len(costs) else 0.0
+
+
+def free_value(
+    field: NDArray[np.float64], cost: NDArray[np.float64], grid: GridSpec, x: float, y: float
+) -> float:
+    """Field value at a point as seen from the free cells that touch it (inf if none)."""
+    best = math.inf
+    for i, j in _touching_cells(grid, x, y):
+        if not math.isfinite(cost[j, i]):
+            continue
+        u = min(max((x - grid.x0) / grid.cell - i, 0.0), 1.0)
+        v = min(max((y - grid.y0) / grid.cell - j, 0.0), 1.0)
+        g = (1 - u) * (1 - v) * field[j, i] + u * (1 - v) * field[j, i + 1]
+        g += (1 - u) * v * field[j + 1, i] + u * v * field[j + 1, i + 1]
+        if g < best:
+            best = float(g)
+    return best
+
+
+def _segment_free(
+    cost: NDArray[np.float64], grid: GridSpec, a: tuple[float, float], b: tuple[float, float]
+) -> bool:
+    """Whether a short segment (under a cell long) keeps out of obstacle interiors."""
+    for t in (0.25, 0.5, 0.75, 1.0):
+        x = a[0] + t * (b[0] - a[0])
+        y = a[1] + t * (b[1] - a[1])
+        if not math.isfinite(point_cost(cost, grid, x, y)):
+            return False
+    return True
+
+
+HEADINGS = np.stack(
+    [
+        np.cos(np.linspace(0, 2 * np.pi, 32, endpoint=False)),
+        np.sin(np.linspace(0, 2 * np.pi, 32, endpoint=False)),
+    ],
+    axis=1,
+)
 
 
 def extract_path(
@@ -99,7 +151,11 @@ def extract_path(
     goal_tolerance: float = 1e-6,
     goal: tuple[float, float] | None = None,
 ) -> Path:
-    """Descend the field from ``start`` to the goal.
+    """Descend the field from ``start`` to the goal, any angle, never into an obstacle.
+
+    Each step goes ``step`` cells along the steepest descent of the interpolated field (the
+    gradient, or the best of 32 headings where the gradient is undefined or blocked), shorter
+    when needed, and must lower the value.
 
     Args:
         field: node values ``[ny+1, nx+1]``.
@@ -118,10 +174,9 @@ def extract_path(
     x, y = float(start[0]), float(start[1])
     if not (grid.x0 <= x < grid.x1 and grid.y0 <= y < grid.y1):
         raise PlanningError(f"start ({x:g}, {y:g}) is off the grid {grid.extent}")
-    ci, cj = (int(v) for v in grid.cell_of(x, y))
-    if not math.isfinite(cost[cj, ci]):
-        raise PlanningError(f"start ({x:g}, {y:g}) lies in an obstacle cell (i={ci}, j={cj})")
-    value = float(sample(field, grid, x, y))
+    if not math.isfinite(point_cost(cost, grid, x, y)):
+        raise PlanningError(f"start ({x:g}, {y:g}) lies in an obstacle cell")
+    value = free_value(field, cost, grid, x, y)
     if not math.isfinite(value):
         raise PlanningError(f"goal is unreachable from ({x:g}, {y:g})")
     h = step * grid.cell
@@ -132,31 +187,27 @@ def extract_path(
             break
         gx, gy = gradient(field, grid, x, y)
         norm = math.hypot(float(gx), float(gy))
-        moved = False
+        dirs = list(HEADINGS)
         if math.isfinite(norm) and norm > 1e-12:
-            for scale in (1.0, 0.5, 0.25):  # shorten the step if it would climb or hit a wall
-                nx_, ny_ = x - h * scale * float(gx) / norm, y - h * scale * float(gy) / norm
-                ii, jj = (int(v) for v in grid.cell_of(nx_, ny_))
-                if not (0 <= ii < grid.nx and 0 <= jj < grid.ny) or not math.isfinite(cost[jj, ii]):
-                    continue
-                nv = float(sample(field, grid, nx_, ny_))
-                if nv < value:
-                    x, y, value, moved = nx_, ny_, nv, True
-                    break
-        if not moved:  # at a cell edge or corner: jump to the best corner of the current cell
-            i0, j0 = (int(v) for v in grid.cell_of(x, y))
-            corners = [
-                (field[j0 + dj, i0 + di], i0 + di, j0 + dj) for di in (0, 1) for dj in (0, 1)
-            ]
-            best, bi, bj = min(corners)
-            if not best < value:
-                if goal is not None and math.hypot(x - goal[0], y - goal[1]) <= 1.5 * grid.cell:
-                    break
-                raise PlanningError(f"path descent stalled at ({x:g}, {y:g}) with value {value:g}")
-            x, y, value = grid.x0 + bi * grid.cell, grid.y0 + bj * grid.cell, float(best)
-            # a corner belongs to four cells; continue inside a free one
-            x = min(max(x, grid.x0), grid.x1 - 1e-9)
-            y = min(max(y, grid.y0), grid.y1 - 1e-9)
+            dirs.insert(0, np.array([-float(gx) / norm, -float(gy) / norm]))
+        moved = False
+        for scale in (1.0, 0.5, 0.25, 0.1):
+            best = (value, x, y)
+            for d in dirs:
+                nx_, ny_ = x + h * scale * d[0], y + h * scale * d[1]
+                nv = free_value(field, cost, grid, nx_, ny_)
+                if nv < best[0] - 1e-12 and _segment_free(cost, grid, (x, y), (nx_, ny_)):
+                    best = (nv, nx_, ny_)
+                    if d is dirs[0] and len(dirs) > len(HEADINGS):
+                        break  # the gradient step works: take it
+            if best[0] < value:
+                value, x, y = best
+                moved = True
+                break
+        if not moved:
+            if goal is not None and math.hypot(x - goal[0], y - goal[1]) <= 1.5 * grid.cell:
+                break
+            raise PlanningError(f"path descent stalled at ({x:g}, {y:g}) with value {value:g}")
         points.append((x, y))
     else:
         raise PlanningError(f"path from {start} did not reach the goal in {max_steps} steps")
