@@ -85,3 +85,43 @@ stages:
     metrics:
       - reports/detections/metrics.json:
           cache: false
+
+  average:
+    cmd: python pipeline/average.py
+    deps:
+      - pipeline/average.py
+      - data/heatmaps/real
+      - src/heatfleet/tasks/average.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/heatmap
+      - src/heatfleet/viz.py
+    params:
+      - paths
+    outs:
+      - data/average
+      - reports/average/figures
+    metrics:
+      - reports/average/metrics.json:
+          cache: false
+
+  costmaps:
+    cmd: python pipeline/costmaps.py
+    deps:
+      - pipeline/costmaps.py
+      - data/layouts
+      - data/average
+      - src/heatfleet/tasks/costmaps.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/planning
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap/average.py
+      - src/heatfleet/viz.py
+    params:
+      - costmap
+      - paths
+    outs:
+      - data/costmaps
+      - reports/costmaps/figures
+    metrics:
+      - reports/costmaps/metrics.json:
+          cache: false

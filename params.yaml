@@ -31,4 +31,9 @@ detections:
     zara1: {file: data/trajectories/zara1/crowds_zara01.txt, format: eth-ucy, frame_period_s: 0.04}
     univ: {file: data/trajectories/univ/students003.txt, format: eth-ucy, frame_period_s: 0.04}
   use: [eth, hotel, zara1]
+costmap:
+  thresholds: [0.01, 0.03, 0.06, 0.12]
+  level_costs: [1.0, 2.0, 4.0, 8.0, 16.0]
+  robot_radius_m: 0.35
+  figures: 3
 tracking: {uri: null, experiment: heatfleet}

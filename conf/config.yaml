@@ -5,6 +5,7 @@ defaults:
   - layout: default
   - heatmap: default
   - detections: eth_ucy
+  - costmap: default
   - tracking: default
   - profile: small
 

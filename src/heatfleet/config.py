@@ -102,6 +102,15 @@ class DetectionsConfig(_Strict):
     use: list[str] = Field(min_length=1)
 
 
+class CostmapConfig(_Strict):
+    """Average heatmap → cost map → distance fields."""
+
+    thresholds: list[float] = Field(min_length=1)
+    level_costs: list[float] = Field(min_length=2)
+    robot_radius_m: float = Field(ge=0)
+    figures: int = Field(ge=0)
+
+
 class TrackingConfig(_Strict):
     """MLflow tracking."""
 
@@ -118,6 +127,7 @@ class HeatfleetConfig(_Strict):
     layout: LayoutConfig
     heatmap: HeatmapConfig
     detections: DetectionsConfig
+    costmap: CostmapConfig
     tracking: TrackingConfig
 
 
@@ -177,6 +187,14 @@ def validate(data: dict[str, Any], source: str = "config") -> HeatfleetConfig:
     except ValidationError as exc:
         lines = [_describe(e) for e in exc.errors()]
         raise ConfigError(f"{source}: " + "; ".join(lines)) from None
+    c = cfg.costmap
+    if len(c.level_costs) != len(c.thresholds) + 1:
+        raise ConfigError(
+            f"{source}: costmap.level_costs must have one value more than costmap.thresholds "
+            f"({len(c.thresholds) + 1}), got {len(c.level_costs)}"
+        )
+    if any(b <= a for a, b in zip(c.thresholds, c.thresholds[1:], strict=False)):
+        raise ConfigError(f"{source}: costmap.thresholds must increase, got {c.thresholds}")
     for name in cfg.detections.use:
         if name not in cfg.detections.scenes:
             raise ConfigError(

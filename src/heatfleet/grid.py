@@ -288,3 +288,25 @@ def box_cells(
         pmax = p0 + np.maximum(ex, 0.0) + np.maximum(ey, 0.0)
         hit &= (pmax > centre - half + e) & (pmin < centre + half - e)
     return np.sort(grid.flat(ii[hit], jj[hit]))
+
+
+def dilate_by_disk(grid: GridSpec, blocked: NDArray[np.bool_], radius: float) -> NDArray[np.bool_]:
+    """Cells whose centre is too close to a blocked cell for a disk of ``radius``.
+
+    Args:
+        grid: the grid.
+        blocked: ``[ny, nx]`` True for blocked cells.
+        radius: disk radius (m), > 0.
+
+    Returns:
+        ``[ny, nx]`` True where a disk centred on the cell centre overlaps a blocked cell
+        (blocked cells included): the configuration-space obstacles of a round body.
+    """
+    blocked = np.asarray(blocked, dtype=bool)
+    if blocked.shape != grid.shape:
+        raise GridError(f"blocked must have the grid's shape {grid.shape}, got {blocked.shape}")
+    xs, ys = (a.ravel() for a in grid.cell_centers())
+    disk, cells = disk_cells(grid, xs, ys, radius)
+    out = np.zeros(grid.n_cells, dtype=bool)
+    np.logical_or.at(out, disk, blocked.reshape(-1)[cells])
+    return out.reshape(grid.shape) | blocked

@@ -187,3 +187,104 @@ def plot_pictures(
         ax.set_title(title, fontsize=8)
     fig.tight_layout()
     _save(fig, out)
+
+
+LEVEL_COLOURS = ["#ffffff", "#1a9850", "#fee08b", "#fc8d59", "#d73027", "#7f0000", "#40004b"]
+
+
+def plot_cost_levels(
+    levels: NDArray[np.integer],
+    cost: NDArray[np.float64],
+    grid: GridSpec,
+    thresholds: list[float],
+    out: str | Path,
+    title: str = "",
+) -> None:
+    """Cost levels of a cost map like the seed's Figure 26 (the hotter, the more to avoid)."""
+    n = len(thresholds) + 1
+    img = np.asarray(levels, dtype=float)
+    img = np.where(np.isfinite(cost), img, n)  # obstacles last
+    cmap = ListedColormap([*LEVEL_COLOURS[:n], "#3c3c3c"])
+    fig, ax = plt.subplots(figsize=(7, 6.4))
+    ax.imshow(
+        img,
+        extent=grid.extent,
+        origin="lower",
+        cmap=cmap,
+        vmin=-0.5,
+        vmax=n + 0.5,
+        interpolation="nearest",
+    )
+    labels = (
+        [f"< {thresholds[0]:g}"]
+        + [
+            f"{a:g} – {b:g}"
+            for a, b in zip(thresholds, [*thresholds[1:], None], strict=True)
+            if b is not None
+        ]
+        + [f">= {thresholds[-1]:g}"]
+    )
+    handles = [
+        plt.Line2D([], [], color=LEVEL_COLOURS[k], lw=6, label=f"level {k}: {labels[k]}")
+        for k in range(n)
+    ]
+    handles.append(plt.Line2D([], [], color="#3c3c3c", lw=6, label="obstacle (robot-inflated)"))
+    ax.legend(
+        handles=handles,
+        loc="upper left",
+        bbox_to_anchor=(1, 1),
+        fontsize=7,
+        title="occupancy probability",
+        title_fontsize=7,
+    )
+    ax.set_title(title)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    _save(fig, out)
+
+
+def plot_field(
+    field: NDArray[np.float64],
+    cost: NDArray[np.float64],
+    grid: GridSpec,
+    paths: list[NDArray[np.float64]],
+    out: str | Path,
+    title: str = "",
+    goals: list[tuple[float, float]] | None = None,
+) -> None:
+    """A distance field with contour lines and paths, like the seed's Figure 27."""
+    fig, ax = plt.subplots(figsize=(7, 6.4))
+    f = np.ma.masked_invalid(np.where(np.isfinite(field), field, np.nan))
+    ext = (grid.x0, grid.x1, grid.y0, grid.y1)
+    im = ax.imshow(f, extent=ext, origin="lower", cmap="viridis_r", interpolation="bilinear")
+    xs = grid.x0 + np.arange(grid.nx + 1) * grid.cell
+    ys = grid.y0 + np.arange(grid.ny + 1) * grid.cell
+    if np.isfinite(field).sum() > 4:
+        ax.contour(xs, ys, f, levels=15, colors="white", linewidths=0.4)
+    ax.imshow(
+        np.where(np.isfinite(cost), np.nan, 1.0),
+        extent=grid.extent,
+        origin="lower",
+        cmap=ListedColormap(["#3c3c3c"]),
+        interpolation="nearest",
+    )
+    expensive = np.where(np.isfinite(cost) & (cost > cost[np.isfinite(cost)].min()), cost, np.nan)
+    if np.isfinite(expensive).any():
+        ax.imshow(
+            expensive,
+            extent=grid.extent,
+            origin="lower",
+            cmap="Reds",
+            alpha=0.35,
+            interpolation="nearest",
+        )
+    for p in paths:
+        ax.plot(p[:, 0], p[:, 1], color="tab:orange", lw=1.6)
+        ax.plot(*p[0], "o", color="tab:orange", ms=4)
+    for gx, gy in goals or []:
+        ax.plot(gx, gy, "*", color="tab:red", ms=10)
+    plt.colorbar(im, ax=ax, label="cost to the goal (cost·m)", shrink=0.8)
+    ax.set_title(title)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    _save(fig, out)

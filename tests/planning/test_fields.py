@@ -105,7 +105,7 @@ def test_field_matches_the_visibility_graph(name: str) -> None:
     assert abs(errors["field_dstar"]) < 0.02, errors
     assert errors["field_dstar"] < errors["dijkstra8"]
     field = distance_field(cost, point_goal(g, cost, *goal), 1.0)
-    path = extract_path(field, cost, g, start, goal=goal)
+    path = extract_path(field, cost, g, start, goals=[goal])
     assert exact <= path.length + 1e-6 and path.length < exact * 1.03
     i, j = g.cell_of(path.points[:, 0], path.points[:, 1])
     assert np.isfinite(cost[np.clip(j, 0, 29), np.clip(i, 0, 39)]).all()  # never in an obstacle
@@ -139,7 +139,7 @@ def test_paths_bend_around_expensive_cells() -> None:
     crowded[5:15, 15:25] = 20.0  # a crowded area between start and goal
     for cost, detour in ((cheap, False), (crowded, True)):
         field = distance_field(cost, point_goal(g, cost, 35.5, 10.5), 1.0)
-        path = extract_path(field, cost, g, (4.5, 10.5), goal=(35.5, 10.5))
+        path = extract_path(field, cost, g, (4.5, 10.5), goals=[(35.5, 10.5)])
         core = (path.points[:, 0] > 16) & (path.points[:, 0] < 24)
         inside = core & (np.abs(path.points[:, 1] - 10) < 4)  # well inside, not along its rim
         assert inside.any() != detour, path.points[core]

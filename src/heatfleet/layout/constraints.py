@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from heatfleet.grid import GridSpec, disk_cells
+from heatfleet.grid import GridSpec, dilate_by_disk
 from heatfleet.layout.picture import FLOOR, GATE
 from heatfleet.layout.regions import Rect, Regions
 
@@ -90,12 +90,7 @@ def standable(picture: NDArray[np.integer], cell_m: float, radius_m: float) -> N
     """
     h, w = picture.shape
     grid = GridSpec(0.0, 0.0, cell_m, w, h)  # picture rows as grid rows: the same geometry
-    blocked = obstacles(picture).reshape(-1)
-    xs, ys = (a.ravel() for a in grid.cell_centers())
-    disk, cells = disk_cells(grid, xs, ys, radius_m)
-    bad = np.zeros(h * w, dtype=bool)
-    np.logical_or.at(bad, disk, blocked[cells])
-    return ~bad.reshape(h, w)
+    return ~dilate_by_disk(grid, obstacles(picture), radius_m)
 
 
 def reachable_from(start: NDArray[np.bool_], free: NDArray[np.bool_]) -> NDArray[np.bool_]:

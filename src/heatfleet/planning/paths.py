@@ -9,6 +9,7 @@ goal; a start that cannot reach the goal is refused instead of looping.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,7 +150,7 @@ def extract_path(
     start: tuple[float, float],
     step: float = 0.2,
     goal_tolerance: float = 1e-6,
-    goal: tuple[float, float] | None = None,
+    goals: Sequence[tuple[float, float]] = (),
 ) -> Path:
     """Descend the field from ``start`` to the goal, any angle, never into an obstacle.
 
@@ -164,8 +165,8 @@ def extract_path(
         start: world point.
         step: step length in cells.
         goal_tolerance: stop when the field value falls below this (cost·m).
-        goal: the goal point of a point goal; the path ends with a straight segment to it once
-            descent reaches the goal's cell, where the field is flat.
+        goals: the goal points of point goals; the path ends with a straight segment to the
+            nearest once descent reaches its cell, where the field is flat.
 
     Raises:
         PlanningError: the start is off the grid, in an obstacle, or cannot reach the goal, or
@@ -205,14 +206,17 @@ def extract_path(
                 moved = True
                 break
         if not moved:
-            if goal is not None and math.hypot(x - goal[0], y - goal[1]) <= 1.5 * grid.cell:
+            near = [p for p in goals if math.hypot(x - p[0], y - p[1]) <= 1.5 * grid.cell]
+            if near:
                 break
             raise PlanningError(f"path descent stalled at ({x:g}, {y:g}) with value {value:g}")
         points.append((x, y))
     else:
         raise PlanningError(f"path from {start} did not reach the goal in {max_steps} steps")
-    if goal is not None and points[-1] != (goal[0], goal[1]):
-        points.append((float(goal[0]), float(goal[1])))
+    if goals:
+        end = min(goals, key=lambda p: math.hypot(x - p[0], y - p[1]))
+        if math.hypot(x - end[0], y - end[1]) <= 1.5 * grid.cell and points[-1] != tuple(end):
+            points.append((float(end[0]), float(end[1])))
     pts = np.asarray(points)
     length, path_cost = path_metrics(pts, cost, grid)
     return Path(pts, length, path_cost)

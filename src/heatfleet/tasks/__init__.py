@@ -26,6 +26,14 @@ def get_task(stage: str) -> Task:
         from heatfleet.tasks.sim_configs import run_sim_configs
 
         return run_sim_configs
+    if stage == "average":
+        from heatfleet.tasks.average import run_average
+
+        return run_average
+    if stage == "costmaps":
+        from heatfleet.tasks.costmaps import run_costmaps
+
+        return run_costmaps
     if stage == "detections":
         from heatfleet.tasks.detections import run_detections
 
@@ -33,5 +41,5 @@ def get_task(stage: str) -> Task:
     raise KeyError(f"unknown stage {stage!r}; known: {', '.join(STAGES)}")
 
 
-STAGES = ("samples", "layouts", "sim_configs", "detections")
+STAGES = ("samples", "layouts", "sim_configs", "detections", "average", "costmaps")
 """Stages in DAG order."""

@@ -20,7 +20,8 @@ from heatfleet.errors import LayoutFormatError
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.parquet import write_objects
 from heatfleet.io import atomic_dir
-from heatfleet.layout.constraints import check_layout, find_access
+from heatfleet.layout.access import access_points
+from heatfleet.layout.constraints import check_layout
 from heatfleet.layout.from_picture import (
     cell_centre,
     layout_from_regions,
@@ -29,8 +30,8 @@ from heatfleet.layout.from_picture import (
 )
 from heatfleet.layout.objects_xml import Layout, format_objects_xml, read_objects_xml
 from heatfleet.layout.picture import Palette, read_picture, write_picture
-from heatfleet.layout.raster import object_cells, rasterize_objects, walkable_mask
-from heatfleet.layout.regions import Rect, extract_regions
+from heatfleet.layout.raster import rasterize_objects, walkable_mask
+from heatfleet.layout.regions import extract_regions
 from heatfleet.tasks.layout_setup import constraints, layouts_dir, palette, pictures_dir
 from heatfleet.viz import plot_layout
 
@@ -72,24 +73,13 @@ def seed_config(
     s = cfg.layout.seed
     layout = read_objects_xml(root / cfg.paths.shared / s.objects_xml, layout_id=s.id)
     grid = layout.heatmap_grid(s.cell_m, tuple(s.bounds) if s.bounds else None)  # type: ignore[arg-type]
-    picture = rasterize_classes(layout, grid)
-    targets = [o for o in layout.objects if o.kind in ("station", "coffee")]
-    rects = []
-    for o in targets:
-        i, j = grid.unflat(object_cells(grid, o))
-        rows = grid.ny - 1 - j
-        rects.append(Rect(int(rows.min()), int(i.min()), int(rows.max()) + 1, int(i.max()) + 1))
-    access, missing = find_access(picture, rects, s.cell_m, cfg.layout.constraints.worker_radius_m)
-    if missing is not None:
-        name = targets[rects.index(missing)].label
-        raise LayoutFormatError(
-            s.objects_xml, f"{name} cannot be reached by a worker from the entrance"
-        )
+    access = access_points(layout, grid, cfg.layout.constraints.worker_radius_m)
     stations = [
-        _entry(o.label, o.kind, o.station_type, o.pos, cell_centre(grid, access[r]))
-        for o, r in zip(targets, rects, strict=True)
+        _entry(o.label, o.kind, o.station_type, o.pos, access[o.label])
+        for o in layout.objects
+        if o.kind in ("station", "coffee")
     ]
-    return layout, grid, picture, stations
+    return layout, grid, rasterize_classes(layout, grid), stations
 
 
 def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:

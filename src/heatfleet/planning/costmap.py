@@ -1,0 +1,78 @@
+"""Cost maps from average heatmaps (seed §5.2, Figure 26) and fields to station groups (Fig. 27).
+
+The average occupancy probability of each cell is discretised by thresholds into cost levels
+(level 0 below the first threshold); each level has a traversal cost; obstacles, and cells too
+close to them for the robot's body, cost ``inf``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heatfleet.grid import GridSpec, dilate_by_disk
+from heatfleet.planning.fields import PlanningError, distance_field
+from heatfleet.planning.goals import point_goal
+
+
+def cost_levels(occupancy: NDArray[np.floating], thresholds: Sequence[float]) -> NDArray[np.int64]:
+    """Level of every cell ``[ny, nx]``: how many thresholds its occupancy reaches."""
+    t = np.asarray(thresholds, dtype=np.float64)
+    if t.ndim != 1 or t.size == 0 or np.any(np.diff(t) <= 0):
+        raise PlanningError(f"costmap.thresholds must be increasing, got {list(thresholds)}")
+    occ = np.asarray(occupancy, dtype=np.float64)
+    if np.isnan(occ).any() or (occ < 0).any():
+        raise PlanningError("occupancy must be >= 0 and not NaN")
+    return np.searchsorted(t, occ, side="right").astype(np.int64)
+
+
+def cost_map(
+    grid: GridSpec,
+    occupancy: NDArray[np.floating],
+    obstacles: NDArray[np.bool_],
+    thresholds: Sequence[float],
+    level_costs: Sequence[float],
+    robot_radius_m: float = 0.0,
+) -> NDArray[np.float64]:
+    """Traversal cost per cell ``[ny, nx]``: level costs, ``inf`` on (inflated) obstacles."""
+    costs = np.asarray(level_costs, dtype=np.float64)
+    if costs.size != len(thresholds) + 1:
+        need = len(thresholds) + 1
+        raise PlanningError(f"costmap.level_costs needs {need} values, got {costs.size}")
+    if np.any(costs <= 0) or not np.all(np.isfinite(costs)):
+        raise PlanningError(f"costmap.level_costs must be finite and > 0, got {list(level_costs)}")
+    cost = costs[cost_levels(occupancy, thresholds)]
+    blocked = np.asarray(obstacles, dtype=bool)
+    if robot_radius_m > 0:
+        blocked = dilate_by_disk(grid, blocked, robot_radius_m)
+    cost[blocked] = np.inf
+    return cost
+
+
+def group_goal(
+    grid: GridSpec, cost: NDArray[np.float64], points: Sequence[tuple[float, float]]
+) -> NDArray[np.float64]:
+    """Initial node values for a goal made of several points (a station group's access points)."""
+    if not points:
+        raise PlanningError("a station group needs at least one access point")
+    return np.minimum.reduce([point_goal(grid, cost, x, y) for x, y in points])
+
+
+def group_fields(
+    grid: GridSpec, cost: NDArray[np.float64], groups: Mapping[str, Sequence[tuple[float, float]]]
+) -> NDArray[np.float64]:
+    """Field D* fields to every group, ``[G, ny+1, nx+1]`` in the order of ``groups``."""
+    return np.stack(
+        [distance_field(cost, group_goal(grid, cost, pts), grid.cell) for pts in groups.values()]
+    )
+
+
+def station_groups(stations: Sequence[Mapping]) -> dict[str, list[tuple[float, float]]]:
+    """Access points by group: ``station<k>`` for working stations of type k, ``coffee``."""
+    groups: dict[str, list[tuple[float, float]]] = {}
+    for s in stations:
+        key = "coffee" if s["kind"] == "coffee" else f"station{int(s['station_type'])}"
+        groups.setdefault(key, []).append((float(s["access"][0]), float(s["access"][1])))
+    return dict(sorted(groups.items(), key=lambda kv: (kv[0] == "coffee", kv[0])))
