@@ -37,6 +37,7 @@ bench: install  ## benchmarks -> reports/benchmarks/*.json
 	$(BIN)/python benchmarks/heatmap_io.py
 	$(BIN)/python benchmarks/rasterize.py
 	$(BIN)/python benchmarks/wfc.py
+	$(BIN)/python benchmarks/planning.py
 
 clean:
 	rm -rf $(VENV) multirun outputs

@@ -232,3 +232,75 @@ def test_wfc_command(shared: Path, tmp_path: Path) -> None:
         ],
     )
     assert r.exit_code == 1 and "failed 3 attempt(s)" in r.output
+
+
+def test_plan_commands(shared: Path, tmp_path: Path) -> None:
+    r = runner.invoke(
+        app,
+        [
+            "plan",
+            "field",
+            str(SEED_XML),
+            "--goal",
+            "station3",
+            "--bounds=-50,-50,50,50",
+            "--out",
+            str(tmp_path / "f.npy"),
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    field = np.load(tmp_path / "f.npy")
+    assert field.shape == (101, 101) and np.isfinite(field).mean() > 0.8
+    r = runner.invoke(
+        app,
+        [
+            "plan",
+            "path",
+            str(SEED_XML),
+            "--from=-45,45",
+            "--to",
+            "WS8B",
+            "--bounds=-50,-50,50,50",
+            "--out",
+            str(tmp_path / "p.png"),
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    assert "path of" in r.output and (tmp_path / "p.png").stat().st_size > 10_000
+    r = runner.invoke(
+        app,
+        [
+            "plan",
+            "path",
+            str(SEED_XML),
+            "--from=0,4.77",
+            "--to",
+            "WS8B",
+            "--bounds=-50,-50,50,50",
+            "--out",
+            str(tmp_path / "q.png"),
+        ],
+    )
+    assert r.exit_code == 2 and "lies in an obstacle" in r.output
+    r = runner.invoke(
+        app, ["plan", "field", str(SEED_XML), "--goal", "nowhere", "--out", str(tmp_path / "g.npy")]
+    )
+    assert r.exit_code == 2 and "is no station" in r.output and not (tmp_path / "g.npy").exists()
+    bad = tmp_path / "cost.npy"
+    np.save(bad, np.ones((3, 3)))
+    r = runner.invoke(
+        app,
+        [
+            "plan",
+            "field",
+            str(SEED_XML),
+            "--goal",
+            "coffee",
+            "--cost",
+            str(bad),
+            "--bounds=-50,-50,50,50",
+            "--out",
+            str(tmp_path / "h.npy"),
+        ],
+    )
+    assert r.exit_code == 2 and "cost grid has shape (3, 3)" in r.output

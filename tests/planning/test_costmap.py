@@ -1,0 +1,118 @@
+"""Cost maps: levels, inflation, station groups; the costmap stage on synthetic heatmaps."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heatfleet.config import compose
+from heatfleet.errors import ConfigError
+from heatfleet.grid import GridSpec, count_disks
+from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.parquet import HeatmapWriter
+from heatfleet.planning.costmap import cost_levels, cost_map, group_fields, station_groups
+from heatfleet.planning.fields import PlanningError
+from heatfleet.planning.paths import extract_path
+from heatfleet.tasks.runner import execute
+from tests.conftest import REPO
+
+
+def test_levels_follow_the_thresholds() -> None:
+    occ = np.array([[0.0, 0.009, 0.01, 0.2, 0.99]])
+    assert cost_levels(occ, [0.01, 0.03, 0.06, 0.12]).tolist() == [[0, 0, 1, 4, 4]]
+    with pytest.raises(PlanningError, match="increasing"):
+        cost_levels(occ, [0.1, 0.05])
+    with pytest.raises(PlanningError, match="NaN"):
+        cost_levels(np.array([[np.nan]]), [0.1])
+
+
+def test_cost_map_inflates_obstacles_by_the_robot() -> None:
+    g = GridSpec(0, 0, 0.5, 10, 10)
+    obstacles = np.zeros(g.shape, dtype=bool)
+    obstacles[5, 5] = True
+    occ = np.zeros(g.shape)
+    occ[0, 0] = 0.5
+    cost = cost_map(g, occ, obstacles, [0.1], [1.0, 5.0], robot_radius_m=0.3)
+    assert cost[0, 0] == 5.0 and cost[9, 9] == 1.0
+    assert np.isinf(cost[5, 5]) and np.isinf(cost[5, 4])  # a neighbour's centre is 0.25 m off
+    assert np.isfinite(cost[4, 4])  # the diagonal one is 0.354 m off the obstacle's corner
+    assert np.isfinite(cost[5, 3])  # 0.75 m off
+    wider = cost_map(g, occ, obstacles, [0.1], [1.0, 5.0], robot_radius_m=0.36)
+    assert np.isinf(wider[4, 4])
+    with pytest.raises(PlanningError, match="needs 2 values"):
+        cost_map(g, occ, obstacles, [0.1], [1.0])
+
+
+def test_station_groups_and_batch_fields() -> None:
+    stations = [
+        {"name": "WS1A", "kind": "station", "station_type": 1, "access": [1.5, 1.5]},
+        {"name": "WS1B", "kind": "station", "station_type": 1, "access": [8.5, 8.5]},
+        {"name": "coffee1", "kind": "coffee", "station_type": 0, "access": [5.5, 1.5]},
+    ]
+    groups = station_groups(stations)
+    assert list(groups) == ["station1", "coffee"]
+    g = GridSpec(0, 0, 1.0, 10, 10)
+    cost = np.ones(g.shape)
+    fields = group_fields(g, cost, groups)
+    assert fields.shape == (2, 11, 11)
+    # the group's field is the nearer of its two stations
+    assert fields[0, 8, 8] < 1.0 and fields[0, 2, 2] < 1.0 and fields[0, 1, 9] > 5
+
+
+def test_costmap_config_is_checked() -> None:
+    with pytest.raises(ConfigError, match="one value more than costmap.thresholds"):
+        compose(["costmap.level_costs=[1.0,2.0]"], REPO)
+    with pytest.raises(ConfigError, match="costmap.thresholds must increase"):
+        compose(["costmap.thresholds=[0.1,0.05,0.2,0.3]"], REPO)
+
+
+@pytest.mark.integration
+def test_stage_on_synthetic_heatmaps_bends_paths_around_the_crowd(
+    shared: Path, tmp_path: Path, monkeypatch
+) -> None:  # type: ignore[no-untyped-def]
+    """Crowd recorded with the heatmap core across the seed factory's middle aisle: the
+    costmap stage must price it and the path from the entrance to WS5B must go around."""
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    params = compose(["profile=tiny", "layout.count=0"], REPO)
+    params["paths"].update(
+        shared=str((REPO / "../shared").resolve()),
+        data=str(tmp_path / "data"),
+        reports=str(tmp_path / "reports"),
+        models=str(tmp_path / "models"),
+    )
+    params["tracking"]["uri"] = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    for stage in ("samples", "layouts", "sim_configs"):
+        execute(stage, params, REPO)
+    grid = GridSpec.from_dict(json.loads((tmp_path / "data/layouts/seed/grid.json").read_text()))
+    rng = np.random.default_rng(0)
+    # 30 workers milling in the open floor around (-10..10, -5..3), for 200 s
+    meta = RunMeta(grid, "synthetic0", "seed", duration_s=200, n_workers=30)
+    run = tmp_path / "data/heatmaps/real/synthetic0/heatmaps.parquet"
+    with HeatmapWriter(run, meta) as w:
+        for t in range(200):
+            x = rng.uniform(-12, 12, 30)
+            y = rng.uniform(-8, 3, 30)
+            w.write(t, count_disks(grid, x, y, 0.3))
+    avg = execute("average", params, REPO)
+    assert avg["by_layout"]["seed"]["runs"] == 1
+    cm = execute("costmaps", params, REPO)
+    assert cm["by_layout"]["seed"]["runs"] == 1 and cm["by_layout"]["seed"]["mean_cost"] > 1.0
+    out = tmp_path / "data/costmaps/seed"
+    cost = np.load(out / "cost.npy")
+    groups = json.loads((out / "groups.json").read_text())
+    fields = np.load(out / "fields.npy").astype(np.float64)
+    k = groups["groups"].index("station5")
+    path = extract_path(
+        fields[k],
+        cost,
+        grid,
+        (-45.0, -20.0),
+        goals=[tuple(p) for p in groups["access"]["station5"]],
+    )
+    # the crowd sits in x -12..12, y -8..3: the path goes below it
+    crossing = (np.abs(path.points[:, 0]) < 8) & (path.points[:, 1] > -6) & (path.points[:, 1] < 1)
+    assert not crossing.any()
+    assert (tmp_path / "reports/costmaps/figures/seed_levels.png").stat().st_size > 10_000
