@@ -1,0 +1,1 @@
+"""Crowd simulation of factory workers: world, ORCA, behaviour, recorders (core writes no files)."""
