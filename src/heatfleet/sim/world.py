@@ -1,0 +1,216 @@
+"""The simulated world of a layout: wall segments, navigation fields, targets, queues, the gate.
+
+Everything here is computed once per layout: the obstacle boxes as line segments (cut to at
+most 2 m and hashed), a navigation grid over the whole world (the seed's gate stands outside its
+walls, so workers walk around the outside to the 10 m gap), the access point and queue slots of
+every station and coffee machine, one Field D* field and descent-direction field per target.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heatfleet.errors import LayoutFormatError
+from heatfleet.grid import GridSpec, dilate_by_disk
+from heatfleet.layout.access import access_points
+from heatfleet.layout.objects_xml import Layout, SceneObject
+from heatfleet.layout.raster import obstacle_mask
+from heatfleet.planning.fields import distance_field
+from heatfleet.planning.goals import point_goal
+
+SEGMENT_MAX_M = 2.0
+HASH_CELL_M = 2.0
+QUEUE_SPACING_M = 0.8
+
+
+@dataclass(frozen=True)
+class Target:
+    """A place workers go to: a working station or a coffee machine."""
+
+    name: str
+    kind: str
+    station_type: int
+    access: tuple[float, float]
+    slots: tuple[tuple[float, float], ...]
+    """Queue slots in front of the access point, nearest first."""
+
+
+@dataclass
+class World:
+    """Static data of a simulation (see the module docstring)."""
+
+    layout: Layout
+    nav: GridSpec
+    targets: list[Target]
+    fields: NDArray[np.float64]
+    """``[T, ny+1, nx+1]`` Field D* values to each target's access point (m)."""
+    dirs: NDArray[np.float64]
+    """``[T, ny+1, nx+1, 2]`` unit descent directions."""
+    segments: NDArray[np.float64]
+    seg_start: NDArray[np.int64]
+    seg_idx: NDArray[np.int64]
+    hash_grid: GridSpec
+    gate: SceneObject
+    radius: float
+
+    def of_type(self, station_type: int) -> list[int]:
+        """Indices of the targets that are stations of a type."""
+        return [
+            k
+            for k, t in enumerate(self.targets)
+            if t.kind == "station" and t.station_type == station_type
+        ]
+
+    @property
+    def coffees(self) -> list[int]:
+        """Indices of the coffee machines."""
+        return [k for k, t in enumerate(self.targets) if t.kind == "coffee"]
+
+    def path_distance(self, target: int, x: float, y: float) -> float:
+        """Walking distance (m) from (x, y) to a target's access point: bilinear on its field,
+        or, next to walls where a corner is unreachable, the best nearby node plus the straight
+        distance to it."""
+        f = self.fields[target]
+        g = self.nav
+        fx = (x - g.x0) / g.cell
+        fy = (y - g.y0) / g.cell
+        i = min(max(int(math.floor(fx)), 0), g.nx - 1)
+        j = min(max(int(math.floor(fy)), 0), g.ny - 1)
+        block = f[j : j + 2, i : i + 2]
+        if np.isfinite(block).all():
+            u, v = fx - i, fy - j
+            return float(
+                (1 - u) * (1 - v) * block[0, 0]
+                + u * (1 - v) * block[0, 1]
+                + (1 - u) * v * block[1, 0]
+                + u * v * block[1, 1]
+            )
+        j0, j1 = max(j - 2, 0), min(j + 4, g.ny + 1)
+        i0, i1 = max(i - 2, 0), min(i + 4, g.nx + 1)
+        jj, ii = np.mgrid[j0:j1, i0:i1]
+        d = np.hypot(g.x0 + ii * g.cell - x, g.y0 + jj * g.cell - y)
+        return float(np.min(f[j0:j1, i0:i1] + d))
+
+
+def _segments(layout: Layout) -> NDArray[np.float64]:
+    out = []
+    for o in layout.objects:
+        if not o.is_obstacle:
+            continue
+        c = o.corners()
+        for a, b in zip(c, np.roll(c, -1, axis=0), strict=True):
+            k = max(1, math.ceil(float(np.hypot(*(b - a))) / SEGMENT_MAX_M))
+            for s in range(k):
+                p = a + (b - a) * s / k
+                q = a + (b - a) * (s + 1) / k
+                out.append((p[0], p[1], q[0], q[1]))
+    return np.asarray(out, dtype=np.float64).reshape(-1, 4)
+
+
+def _hash_segments(
+    seg: NDArray[np.float64], grid: GridSpec, reach: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """CSR of the segments whose bounding box, grown by ``reach``, touches each hash cell."""
+    cells: list[list[int]] = [[] for _ in range(grid.n_cells)]
+    for s, (ax, ay, bx, by) in enumerate(seg):
+        i0, j0 = grid.cell_of(min(ax, bx) - reach, min(ay, by) - reach)
+        i1, j1 = grid.cell_of(max(ax, bx) + reach, max(ay, by) + reach)
+        for j in range(max(int(j0), 0), min(int(j1), grid.ny - 1) + 1):
+            for i in range(max(int(i0), 0), min(int(i1), grid.nx - 1) + 1):
+                cells[j * grid.nx + i].append(s)
+    start = np.zeros(grid.n_cells + 1, dtype=np.int64)
+    start[1:] = np.cumsum([len(c) for c in cells])
+    idx = np.asarray([s for c in cells for s in c], dtype=np.int64)
+    return start, idx
+
+
+def descent_directions(field: NDArray[np.float64], cell: float) -> NDArray[np.float64]:
+    """Unit descent direction at every node ``[ny+1, nx+1, 2]``: the mean of the bilinear
+    gradients of the free cells around it (cells with an unreachable corner are skipped)."""
+    g00, g10, g01, g11 = field[:-1, :-1], field[:-1, 1:], field[1:, :-1], field[1:, 1:]
+    ok = np.isfinite(g00) & np.isfinite(g10) & np.isfinite(g01) & np.isfinite(g11)
+    with np.errstate(invalid="ignore"):
+        gx = np.where(ok, (g10 + g11 - g00 - g01) / (2 * cell), 0.0)
+        gy = np.where(ok, (g01 + g11 - g00 - g10) / (2 * cell), 0.0)
+    sx = np.zeros(field.shape)
+    sy = np.zeros(field.shape)
+    for dj in (0, 1):
+        for di in (0, 1):
+            sx[dj : dj + gx.shape[0], di : di + gx.shape[1]] += gx
+            sy[dj : dj + gy.shape[0], di : di + gy.shape[1]] += gy
+    norm = np.hypot(sx, sy)
+    out = np.zeros((*field.shape, 2))
+    nz = norm > 1e-12
+    out[nz, 0] = -sx[nz] / norm[nz]
+    out[nz, 1] = -sy[nz] / norm[nz]
+    # nodes without a free cell around (inside the inflated zone a crowd may push a worker
+    # into): point to the neighbour with the least value + step, so nobody is left without way
+    value = np.where(np.isfinite(field), field, np.inf)
+    best = np.full(field.shape, np.inf)
+    bdx = np.zeros(field.shape)
+    bdy = np.zeros(field.shape)
+    padded = np.pad(value, 1, constant_values=np.inf)
+    ny, nx = field.shape
+    for dj in (-1, 0, 1):
+        for di in (-1, 0, 1):
+            if di == dj == 0:
+                continue
+            cand = padded[1 + dj : 1 + dj + ny, 1 + di : 1 + di + nx] + cell * math.hypot(di, dj)
+            better = cand < best
+            best = np.where(better, cand, best)
+            bdx = np.where(better, di / math.hypot(di, dj), bdx)
+            bdy = np.where(better, dj / math.hypot(di, dj), bdy)
+    fill = ~nz & np.isfinite(best) & (best < value + cell * 1.5)
+    out[fill, 0] = bdx[fill]
+    out[fill, 1] = bdy[fill]
+    return out
+
+
+def build_world(
+    layout: Layout, radius: float = 0.3, nav_cell: float = 0.5, margin: float = 2.0
+) -> World:
+    """Compile a layout into a :class:`World`.
+
+    Raises:
+        LayoutFormatError: naming the layout when it has no gate, or a station or coffee
+            machine no worker can reach.
+    """
+    gates = layout.by_kind("gate")
+    if not gates:
+        raise LayoutFormatError(
+            layout.layout_id, "layout has no gate: workers have nowhere to enter"
+        )
+    pts = np.concatenate([o.corners() for o in layout.objects])
+    lo = pts.min(axis=0) - margin
+    hi = pts.max(axis=0) + margin
+    nav = GridSpec.covering(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]), nav_cell)
+    blocked = dilate_by_disk(nav, obstacle_mask(layout, nav), radius)
+    cost = np.where(blocked, np.inf, 1.0)
+    access = access_points(layout, nav, radius)
+    targets, fields = [], []
+    for o in layout.objects:
+        if o.kind not in ("station", "coffee"):
+            continue
+        ax, ay = access[o.label]
+        n = np.array([ax - o.pos[0], ay - o.pos[1]])
+        n = n / max(float(np.hypot(*n)), 1e-9)
+        slots = []
+        for k in range(1, 7):
+            sx, sy = ax + n[0] * QUEUE_SPACING_M * k, ay + n[1] * QUEUE_SPACING_M * k
+            i, j = nav.cell_of(sx, sy)
+            if not (nav.contains(i, j) and np.isfinite(cost[j, i])):
+                break
+            slots.append((float(sx), float(sy)))
+        targets.append(Target(o.label, o.kind, o.station_type, (ax, ay), tuple(slots)))
+        fields.append(distance_field(cost, point_goal(nav, cost, ax, ay), nav.cell))
+    f = np.stack(fields)
+    dirs = np.stack([descent_directions(x, nav.cell) for x in f])
+    seg = _segments(layout)
+    hash_grid = GridSpec.covering(nav.x0, nav.y0, nav.x1, nav.y1, HASH_CELL_M)
+    reach = 2.0 * 1.5 * 2.0 + radius + HASH_CELL_M  # obstacle horizon × top speed + margins
+    start, idx = _hash_segments(seg, hash_grid, reach)
+    return World(layout, nav, targets, f, dirs, seg, start, idx, hash_grid, gates[0], radius)
