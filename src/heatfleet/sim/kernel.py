@@ -56,8 +56,8 @@ def _direction(x, y, target, dirs, gx0, gy0, gcell):  # type: ignore[no-untyped-
     nnx = dirs.shape[2]
     fx = (x - gx0) / gcell
     fy = (y - gy0) / gcell
-    i = min(max(int(math.floor(fx)), 0), nnx - 2)
-    j = min(max(int(math.floor(fy)), 0), nny - 2)
+    i = min(max(math.floor(fx), 0), nnx - 2)
+    j = min(max(math.floor(fy), 0), nny - 2)
     u = min(max(fx - i, 0.0), 1.0)
     v = min(max(fy - j, 0.0), 1.0)
     dx = (

@@ -78,8 +78,8 @@ class World:
         g = self.nav
         fx = (x - g.x0) / g.cell
         fy = (y - g.y0) / g.cell
-        i = min(max(int(math.floor(fx)), 0), g.nx - 1)
-        j = min(max(int(math.floor(fy)), 0), g.ny - 1)
+        i = min(max(math.floor(fx), 0), g.nx - 1)
+        j = min(max(math.floor(fy), 0), g.ny - 1)
         block = f[j : j + 2, i : i + 2]
         if np.isfinite(block).all():
             u, v = fx - i, fy - j
