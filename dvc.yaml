@@ -65,6 +65,42 @@ stages:
       - reports/sim_configs/metrics.json:
           cache: false
 
+  workers:
+    cmd: python pipeline/workers.py
+    deps:
+      - pipeline/workers.py
+      - src/heatfleet/tasks/workers.py
+      - src/heatfleet/sim/profiles.py
+    params:
+      - workers
+    outs:
+      - data/workers/profiles.yaml
+    metrics:
+      - reports/workers/metrics.json:
+          cache: false
+
+  simulate:
+    cmd: python pipeline/simulate.py
+    deps:
+      - pipeline/simulate.py
+      - data/layouts
+      - data/workers/profiles.yaml
+      - src/heatfleet/tasks/simulate.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/sim
+      - src/heatfleet/planning
+      - src/heatfleet/layout
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap
+    params:
+      - sim
+    outs:
+      - data/heatmaps/sim
+      - reports/simulate/figures
+    metrics:
+      - reports/simulate/metrics.json:
+          cache: false
+
   detections:
     cmd: python pipeline/detections.py
     deps:
@@ -91,6 +127,7 @@ stages:
     deps:
       - pipeline/average.py
       - data/heatmaps/real
+      - data/heatmaps/sim
       - src/heatfleet/tasks/average.py
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/heatmap

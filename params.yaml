@@ -31,6 +31,48 @@ detections:
     zara1: {file: data/trajectories/zara1/crowds_zara01.txt, format: eth-ucy, frame_period_s: 0.04}
     univ: {file: data/trajectories/univ/students003.txt, format: eth-ucy, frame_period_s: 0.04}
   use: [eth, hotel, zara1]
+workers:
+  profiles:
+    Engineer1:
+      share: 0.25
+      cycle: [1, 2, 3]
+    Engineer2:
+      share: 0.25
+      cycle: [5, 6, 7, 8]
+    Engineer3:
+      share: 0.25
+      cycle: [4, 3, 6, 8]
+    Engineer4:
+      share: 0.25
+      cycle: [7, 2, 4, 5, 1]
+  work_time:
+    type1: {dist: normal, mean: 30, sd: 6}
+    type2: {dist: normal, mean: 30, sd: 6}
+    type3: {dist: normal, mean: 10, sd: 2}
+    type4: {dist: normal, mean: 30, sd: 6}
+    type5: {dist: normal, mean: 30, sd: 6}
+    type6: {dist: normal, mean: 10, sd: 2}
+    type7: {dist: normal, mean: 30, sd: 6}
+    type8: {dist: normal, mean: 30, sd: 6}
+  coffee_probability: 0.1
+  coffee_time: {dist: normal, mean: 20, sd: 5}
+  speed: {mean: 1.3, sd: 0.15, min: 0.8, max: 1.8}
+  radius_m: 0.3
+  arrival: {process: uniform, window_s: 200}
+sim:
+  layouts: all
+  worker_counts: [50, 100]
+  seeds: [0]
+  duration_s: 1800
+  trajectories: first
+  backend: loky
+  n_jobs: 2
+  dt: 0.2
+  neighbor_dist: 3.0
+  max_neighbors: 8
+  time_horizon: 2.0
+  time_horizon_obst: 1.0
+  render_seconds: 120
 costmap:
   thresholds: [0.01, 0.03, 0.06, 0.12]
   level_costs: [1.0, 2.0, 4.0, 8.0, 16.0]

@@ -5,6 +5,8 @@ defaults:
   - layout: default
   - heatmap: default
   - detections: eth_ucy
+  - workers: seed
+  - sim: default
   - costmap: default
   - tracking: default
   - profile: small

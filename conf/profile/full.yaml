@@ -1,6 +1,11 @@
 # @package _global_
 # The seed's scale (many layouts, 2 h runs, 100 workers); GPU and cluster for later stages.
 profile_name: full
+sim:
+  worker_counts: [25, 50, 100]
+  seeds: [0, 1, 2]
+  duration_s: 7200
+  trajectories: none
 layout:
   seed:
     cell_m: 0.5

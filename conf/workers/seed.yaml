@@ -6,14 +6,14 @@ profiles:
   Engineer3: {share: 0.25, cycle: [4, 3, 6, 8]}
   Engineer4: {share: 0.25, cycle: [7, 2, 4, 5, 1]}
 work_time:
-  1: {dist: normal, mean: 30, sd: 6}
-  2: {dist: normal, mean: 30, sd: 6}
-  3: {dist: normal, mean: 10, sd: 2}
-  4: {dist: normal, mean: 30, sd: 6}
-  5: {dist: normal, mean: 30, sd: 6}
-  6: {dist: normal, mean: 10, sd: 2}
-  7: {dist: normal, mean: 30, sd: 6}
-  8: {dist: normal, mean: 30, sd: 6}
+  type1: {dist: normal, mean: 30, sd: 6}
+  type2: {dist: normal, mean: 30, sd: 6}
+  type3: {dist: normal, mean: 10, sd: 2}
+  type4: {dist: normal, mean: 30, sd: 6}
+  type5: {dist: normal, mean: 30, sd: 6}
+  type6: {dist: normal, mean: 10, sd: 2}
+  type7: {dist: normal, mean: 30, sd: 6}
+  type8: {dist: normal, mean: 30, sd: 6}
 coffee_probability: 0.1
 coffee_time: {dist: normal, mean: 20, sd: 5}
 speed: {mean: 1.3, sd: 0.15, min: 0.8, max: 1.8}

@@ -17,6 +17,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from heatfleet.errors import ConfigError
+from heatfleet.sim.profiles import WorkerProfiles
 
 
 class _Strict(BaseModel):
@@ -111,6 +112,24 @@ class CostmapConfig(_Strict):
     figures: int = Field(ge=0)
 
 
+class SimConfig(_Strict):
+    """Crowd simulation runs (see :class:`heatfleet.sim.simulation.SimParams`)."""
+
+    layouts: Literal["all"] | list[str]
+    worker_counts: list[int] = Field(min_length=1)
+    seeds: list[int] = Field(min_length=1)
+    duration_s: int = Field(gt=0)
+    trajectories: Literal["none", "first", "all"]
+    backend: Literal["loky", "ray"]
+    n_jobs: int = Field(ge=1)
+    dt: float = Field(gt=0, le=1)
+    neighbor_dist: float = Field(gt=0)
+    max_neighbors: int = Field(ge=0, le=32)
+    time_horizon: float = Field(gt=0)
+    time_horizon_obst: float = Field(gt=0)
+    render_seconds: int = Field(ge=1)
+
+
 class TrackingConfig(_Strict):
     """MLflow tracking."""
 
@@ -127,6 +146,8 @@ class HeatfleetConfig(_Strict):
     layout: LayoutConfig
     heatmap: HeatmapConfig
     detections: DetectionsConfig
+    workers: WorkerProfiles
+    sim: SimConfig
     costmap: CostmapConfig
     tracking: TrackingConfig
 
@@ -172,6 +193,8 @@ def _describe(err: dict[str, Any]) -> str:
     what = template.format(**ctx) if template else err["msg"]
     if err["type"] in ("missing", "extra_forbidden"):
         return f"{_dotted(err['loc'])} {what}"
+    if err["type"] == "value_error":  # a model's own check: its message says what is wrong
+        return f"{_dotted(err['loc'])}: {err['msg'].removeprefix('Value error, ')}"
     return f"{_dotted(err['loc'])} {what}, got {err['input']!r}"
 
 
@@ -187,6 +210,8 @@ def validate(data: dict[str, Any], source: str = "config") -> HeatfleetConfig:
     except ValidationError as exc:
         lines = [_describe(e) for e in exc.errors()]
         raise ConfigError(f"{source}: " + "; ".join(lines)) from None
+    if any(n <= 0 for n in cfg.sim.worker_counts):
+        raise ConfigError(f"{source}: sim.worker_counts must be > 0, got {cfg.sim.worker_counts}")
     c = cfg.costmap
     if len(c.level_costs) != len(c.thresholds) + 1:
         raise ConfigError(

@@ -76,7 +76,8 @@ class WorkerProfiles(_Strict):
     """The whole worker-profile file."""
 
     profiles: dict[str, Profile] = Field(min_length=1)
-    work_time: dict[int, Duration]
+    work_time: dict[str, Duration]
+    """Work time per station type, keys ``type1`` … ``type8``."""
     coffee_probability: float = Field(ge=0, le=1)
     coffee_time: Duration
     speed: Speed
@@ -88,13 +89,20 @@ class WorkerProfiles(_Strict):
         total = sum(p.share for p in self.profiles.values())
         if abs(total - 1.0) > 1e-6:
             raise ValueError(f"profile shares must sum to 1, got {total:g}")
+        bad = [k for k in self.work_time if k not in {f"type{t}" for t in range(1, 9)}]
+        if bad:
+            raise ValueError(f"work_time keys must be type1..type8, got {bad}")
         needed = {t for p in self.profiles.values() for t in p.cycle}
-        missing = sorted(needed - set(self.work_time))
+        missing = sorted(t for t in needed if f"type{t}" not in self.work_time)
         if missing:
             raise ValueError(f"work_time lacks station types {missing} used by the cycles")
         if self.speed.min > self.speed.max:
             raise ValueError("speed.min must be <= speed.max")
         return self
+
+    def work(self, station_type: int) -> Duration:
+        """The work-time distribution of a station type."""
+        return self.work_time[f"type{station_type}"]
 
     def station_types(self) -> set[int]:
         """Every station type some profile visits."""

@@ -202,7 +202,7 @@ class Simulation:
         dur = (
             self.profiles.coffee_time
             if tgt.kind == "coffee"
-            else self.profiles.work_time[tgt.station_type]
+            else self.profiles.work(tgt.station_type)
         ).draw(self.rng)
         self.places[k].occupant = w
         self.state[w] = WORKING

@@ -26,6 +26,14 @@ def get_task(stage: str) -> Task:
         from heatfleet.tasks.sim_configs import run_sim_configs
 
         return run_sim_configs
+    if stage == "workers":
+        from heatfleet.tasks.workers import run_workers
+
+        return run_workers
+    if stage == "simulate":
+        from heatfleet.tasks.simulate import run_simulate
+
+        return run_simulate
     if stage == "average":
         from heatfleet.tasks.average import run_average
 
@@ -41,5 +49,14 @@ def get_task(stage: str) -> Task:
     raise KeyError(f"unknown stage {stage!r}; known: {', '.join(STAGES)}")
 
 
-STAGES = ("samples", "layouts", "sim_configs", "detections", "average", "costmaps")
+STAGES = (
+    "samples",
+    "layouts",
+    "sim_configs",
+    "workers",
+    "simulate",
+    "detections",
+    "average",
+    "costmaps",
+)
 """Stages in DAG order."""

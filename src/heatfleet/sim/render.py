@@ -1,0 +1,104 @@
+"""Pictures of a simulation run: workers over the layout (GIF, like seed Figure 8) and the
+average heatmap (PNG, like Figure 11)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pyarrow.parquet as pq
+from matplotlib.patches import Polygon
+from PIL import Image
+
+from heatfleet.heatmap.average import average_heatmaps
+from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.io import atomic_path
+from heatfleet.layout.objects_xml import Layout, read_objects_xml
+from heatfleet.sim.simulation import STATES
+from heatfleet.viz import KIND_COLOURS, _station_colour, animate_heatmaps, plot_heatmap
+
+STATE_COLOURS = {
+    "walking": "#1f77b4",
+    "queuing": "#d62728",
+    "working": "#2ca02c",
+    "outside": "#999999",
+}
+
+
+def _draw_layout(ax: plt.Axes, layout: Layout) -> None:
+    for o in layout.objects:
+        colour = _station_colour(o.station_type) if o.kind == "station" else KIND_COLOURS[o.kind]
+        ax.add_patch(
+            Polygon(o.corners(), closed=True, facecolor=colour, edgecolor=colour, alpha=0.6)
+        )
+
+
+def animate_workers(
+    traj_file: Path, layout: Layout, out: Path, seconds: int, fps: float = 8.0
+) -> int:
+    """GIF of the first ``seconds`` of a trajectories file; workers coloured by state."""
+    table = pq.read_table(traj_file, filters=[("t", "<", seconds)])
+    t = table.column("t").to_numpy()
+    x, y = table.column("x").to_numpy(), table.column("y").to_numpy()
+    state = table.column("state").to_numpy()
+    pts = np.concatenate([o.corners() for o in layout.objects])
+    fig, ax = plt.subplots(figsize=(6.4, 6.4))
+    _draw_layout(ax, layout)
+    ax.set_xlim(pts[:, 0].min() - 2, pts[:, 0].max() + 2)
+    ax.set_ylim(pts[:, 1].min() - 2, pts[:, 1].max() + 2)
+    ax.set_aspect("equal")
+    dots = ax.scatter([], [], s=9)
+    for name, colour in STATE_COLOURS.items():
+        if name != "outside":
+            ax.scatter([], [], s=9, color=colour, label=name)
+    ax.legend(loc="lower left", fontsize=7)
+    title = ax.set_title("")
+    images = []
+    palette = np.array([plt.matplotlib.colors.to_rgba(STATE_COLOURS[s]) for s in STATES])
+    for second in range(int(t.max()) + 1 if t.size else 0):
+        m = t == second
+        dots.set_offsets(np.c_[x[m], y[m]])
+        dots.set_facecolors(palette[state[m]])
+        title.set_text(f"{layout.layout_id}: {int(m.sum())} workers, t = {second} s")
+        fig.canvas.draw()
+        rgba = np.asarray(fig.canvas.buffer_rgba())
+        images.append(Image.fromarray(rgba[..., :3]).quantize(colors=64, dither=Image.Dither.NONE))
+    plt.close(fig)
+    if not images:
+        raise ValueError(f"{traj_file}: no frames in the first {seconds} s")
+    with atomic_path(out, suffix=".gif") as tmp:
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=int(1000 / fps),
+            loop=0,
+        )
+    return len(images)
+
+
+def render_run(run_dir: Path, objects_xml: Path, out_dir: Path, seconds: int = 120) -> list[Path]:
+    """The run's GIF (workers if trajectories were recorded, else heatmaps) and average PNG."""
+    layout = read_objects_xml(objects_xml, layout_id=run_dir.parent.name)
+    written = []
+    gif = out_dir / f"{layout.layout_id}_{run_dir.name}.gif"
+    if (run_dir / "trajectories.parquet").is_file():
+        animate_workers(run_dir / "trajectories.parquet", layout, gif, seconds)
+    else:
+        f = HeatmapFile(run_dir / "heatmaps.parquet")
+        n = min(seconds, f.meta.n_frames)
+        animate_heatmaps(f.iter_frames(0, n), f.meta.grid, gif, total=n, title=layout.layout_id)
+    written.append(gif)
+    avg = average_heatmaps([run_dir / "heatmaps.parquet"])
+    png = out_dir / f"{layout.layout_id}_{run_dir.name}_average.png"
+    plot_heatmap(
+        avg.occupancy,
+        avg.grid,
+        png,
+        label="occupancy probability",
+        title=f"{layout.layout_id} {run_dir.name}: average over {avg.n_frames} s",
+    )
+    written.append(png)
+    return written

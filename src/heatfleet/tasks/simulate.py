@@ -1,0 +1,141 @@
+"""Stage ``simulate`` (workflow step 6): runs over layouts × worker counts × seeds, in parallel.
+
+Each run writes ``data/heatmaps/sim/<layout>/<run>/`` (see :mod:`heatfleet.sim.run`) and the
+layout's ``objects.parquet`` beside its runs. Runs go through joblib (``loky`` processes by
+default, ``ray`` with the ``cluster`` extra); a run's bytes depend only on its layout, profiles,
+worker count and seed, never on the backend or the order.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from joblib import Parallel, delayed
+from tqdm import tqdm
+
+from heatfleet.config import HeatfleetConfig
+from heatfleet.errors import ConfigError
+from heatfleet.grid import GridSpec
+from heatfleet.io import atomic_dir
+from heatfleet.layout.objects_xml import read_objects_xml
+from heatfleet.sim.profiles import read_profiles
+from heatfleet.sim.run import simulate_run
+from heatfleet.sim.simulation import SimParams
+from heatfleet.sim.world import build_world
+from heatfleet.tasks.layout_setup import layouts_dir
+from heatfleet.tasks.workers import profiles_path
+
+
+def sim_params(cfg: HeatfleetConfig) -> SimParams:
+    """``sim`` as simulation parameters."""
+    s = cfg.sim
+    return SimParams(
+        dt=s.dt,
+        neighbor_dist=s.neighbor_dist,
+        max_neighbors=s.max_neighbors,
+        time_horizon=s.time_horizon,
+        time_horizon_obst=s.time_horizon_obst,
+    )
+
+
+def run_one(
+    layout_dir: str,
+    profiles_file: str,
+    n: int,
+    seed: int,
+    duration: int,
+    out: str,
+    params: SimParams,
+    trajectories: bool,
+) -> dict[str, Any]:
+    """One job: build the layout's world and simulate one run (picklable for process pools)."""
+    folder = Path(layout_dir)
+    layout = read_objects_xml(folder / "objects.xml", layout_id=folder.name)
+    grid = GridSpec.from_dict(json.loads((folder / "grid.json").read_text()))
+    world = build_world(layout, radius=read_profiles(profiles_file).radius_m)
+    return simulate_run(
+        world, grid, read_profiles(profiles_file), n, seed, duration, out, params, trajectories
+    )
+
+
+def run_simulate(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+    """All runs of the profile, then a GIF of the first and the average heatmap pictures.
+
+    Returns:
+        Metrics: per run, and the worst validity figures over all runs.
+    """
+    s = cfg.sim
+    available = sorted(p.name for p in layouts_dir(cfg, root).iterdir() if p.is_dir())
+    names = available if s.layouts == "all" else list(s.layouts)
+    missing = [n for n in names if n not in available]
+    if missing:
+        raise ConfigError(
+            f"sim.layouts names {missing}, not among data/layouts ({', '.join(available)})"
+        )
+    profiles = profiles_path(cfg, root)
+    params = sim_params(cfg)
+    out_root = root / cfg.paths.data / "heatmaps" / "sim"
+    jobs = []
+    with atomic_dir(out_root) as out:
+        for name in names:
+            (out / name).mkdir()
+            shutil.copyfile(
+                layouts_dir(cfg, root) / name / "objects.parquet", out / name / "objects.parquet"
+            )
+            first = True
+            for n in s.worker_counts:
+                for seed in s.seeds:
+                    run = f"n{n:03d}_s{seed:02d}"
+                    traj = s.trajectories == "all" or (s.trajectories == "first" and first)
+                    first = False
+                    jobs.append(
+                        (
+                            str(layouts_dir(cfg, root) / name),
+                            str(profiles),
+                            n,
+                            seed,
+                            s.duration_s,
+                            str(out / name / run),
+                            params,
+                            traj,
+                        )
+                    )
+        backend = s.backend
+        if backend == "ray":
+            from ray.util.joblib import register_ray
+
+            register_ray()
+        results = Parallel(n_jobs=s.n_jobs, backend=backend)(
+            delayed(run_one)(*job) for job in tqdm(jobs, desc="simulate", unit="run")
+        )
+    runs = {f"{r['layout']}/{r['run_id']}": r for r in results}
+    first_run = out_root / Path(jobs[0][5]).relative_to(out) if jobs else None
+    _pictures(cfg, root, names[0], first_run)
+    worst = {
+        "wall_penetrations": int(sum(r["wall_penetrations"] for r in results)),
+        "overlap_p99_m": float(max(r["overlap_p99_m"] for r in results)),
+        "overlap_max_m": float(max(r["overlap_max_m"] for r in results)),
+        "stuck_events": int(sum(r["stuck_events"] for r in results)),
+        "cycles_mean": float(np.mean([r["cycles_mean"] for r in results])),
+    }
+    return {"runs": len(results), "all": worst, "by_run": runs}
+
+
+def _pictures(cfg: HeatfleetConfig, root: Path, layout: str, run_dir: Path | None) -> None:
+    """The GIF of workers over the layout and the average heatmap of the first run."""
+    from heatfleet.sim.render import render_run
+
+    if run_dir is None:
+        return
+    figures = root / cfg.paths.reports / "simulate" / "figures"
+    with atomic_dir(figures) as fig:
+        render_run(
+            run_dir,
+            layouts_dir(cfg, root) / layout / "objects.xml",
+            fig,
+            seconds=cfg.sim.render_seconds,
+        )

@@ -1,0 +1,27 @@
+"""Stage ``workers`` (workflow step 5): the generic worker-behaviour profiles file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from heatfleet.config import HeatfleetConfig
+from heatfleet.io import write_text_atomic
+
+
+def profiles_path(cfg: HeatfleetConfig, root: Path) -> Path:
+    """``data/workers/profiles.yaml``."""
+    return root / cfg.paths.data / "workers" / "profiles.yaml"
+
+
+def run_workers(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+    """Write the validated ``workers`` config as the profile file the simulator reads."""
+    data = cfg.workers.model_dump(mode="json")
+    write_text_atomic(profiles_path(cfg, root), yaml.safe_dump(data, sort_keys=True))
+    return {
+        "profiles": len(cfg.workers.profiles),
+        "station_types": len(cfg.workers.station_types()),
+        "coffee_probability": cfg.workers.coffee_probability,
+    }
