@@ -5,10 +5,11 @@ BIN := $(VENV)/bin
 
 .PHONY: install repro tiny test lint bench clean
 
-$(BIN)/heatfleet: pyproject.toml constraints.txt
+$(BIN)/heatfleet: pyproject.toml constraints.txt requirements-peers.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/pip install -q -c constraints.txt -e '.[dev]'
+	$(BIN)/pip install -q --no-deps -r requirements-peers.txt
 	touch $@
 
 install: $(BIN)/heatfleet  ## create .venv and install heatfleet with the pinned dependencies

@@ -53,5 +53,7 @@ def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, mon
         metrics["sim_configs"]["round_trip_exact"] == 2 and metrics["sim_configs"]["layouts"] == 3
     )
     assert metrics["detections"]["zara1"]["seconds"] == 120
+    assert metrics["simulate"]["runs"] == 2 and metrics["simulate"]["all"]["wall_penetrations"] == 0
+    assert metrics["costmaps"]["by_layout"]["seed"]["runs"] == 1  # the simulated run priced it
     hf = HeatmapFile(tmp_path / "0/data/heatmaps/real/zara1/heatmaps.parquet")
     assert hf.meta.duration_s == 120 and np.count_nonzero(hf.to_dense()) == hf.num_rows

@@ -55,4 +55,4 @@ def test_unknown_stage_is_refused(tmp_path: Path) -> None:
         timeout=120,
     )
     assert result.returncode != 0
-    assert "stage must be one of samples, layouts, sim_configs, detections" in result.stderr
+    assert "stage must be one of samples, layouts, sim_configs, workers, simulate" in result.stderr

@@ -112,12 +112,12 @@ def reachable_from(start: NDArray[np.bool_], free: NDArray[np.bool_]) -> NDArray
 
 
 def access_point(rect: Rect, ok: NDArray[np.bool_], margin: int = 1) -> Access | None:
-    """The reachable standable cell nearest ``rect`` (at most ``margin`` cells away), beside a
-    long side and nearest its middle when there is a choice."""
+    """The reachable standable cell beside ``rect`` (at most ``margin`` cells away): beside a
+    long side if any, then the nearest ring, then nearest the side's middle."""
     h, w = ok.shape
     mid_r = (rect.r0 + rect.r1 - 1) / 2
     mid_c = (rect.c0 + rect.c1 - 1) / 2
-    best: tuple[int, int, float, int, int] | None = None  # (distance, rank, to middle, r, c)
+    best: tuple[int, int, float, int, int] | None = None  # (rank, ring, to middle, r, c)
     for r in range(max(rect.r0 - margin, 0), min(rect.r1 + margin, h)):
         for c in range(max(rect.c0 - margin, 0), min(rect.c1 + margin, w)):
             if not ok[r, c]:
@@ -128,7 +128,7 @@ def access_point(rect: Rect, ok: NDArray[np.bool_], margin: int = 1) -> Access |
                 continue
             beside_long = (dc and rect.height >= rect.width) or (dr and rect.width > rect.height)
             rank = 2 if (dr and dc) else (0 if beside_long else 1)  # off a corner comes last
-            key = (max(dr, dc), rank, abs(r - mid_r) + abs(c - mid_c), r, c)
+            key = (rank, max(dr, dc), abs(r - mid_r) + abs(c - mid_c), r, c)
             if best is None or key < best:
                 best = key
     return None if best is None else Access(best[3], best[4])

@@ -41,6 +41,7 @@ class SimParams:
     arrive_tol: float = 0.35
     direct_dist: float = 1.0
     queue_join_dist: float = 3.0
+    step_up_dist: float = 1.0
     stuck_after_s: float = 60.0
 
     def __post_init__(self) -> None:
@@ -237,6 +238,7 @@ class Simulation:
             self.state[head] = WALKING
             self.mode[head] = kernel.MODE_HOLD
             self.goal[head] = tgt.access
+            self.best_t[head] = t
             self._place_queue(k)
         if tgt.kind == "station":
             cycle = self.profiles.profiles[self.kind[w]].cycle
@@ -348,8 +350,8 @@ class Simulation:
             k = int(self.target[w])
             if s == WALKING:
                 place = self.places[k]
-                if place.occupant == w:  # the queue's head stepping up
-                    if dist[w] < self.params.arrive_tol:
+                if place.occupant == w:  # the queue's head stepping up (crowds may block the spot)
+                    if dist[w] < self.params.step_up_dist or t - self.best_t[w] > 15:
                         self._start_work(w, t)
                     continue
                 busy = place.occupant >= 0 or bool(place.queue)

@@ -25,6 +25,7 @@ from heatfleet.planning.goals import point_goal
 SEGMENT_MAX_M = 2.0
 HASH_CELL_M = 2.0
 QUEUE_SPACING_M = 0.8
+QUEUE_SLOTS = 8
 
 
 @dataclass(frozen=True)
@@ -128,6 +129,35 @@ def _hash_segments(
     return start, idx
 
 
+def queue_slots(
+    nav: GridSpec,
+    cost: NDArray[np.float64],
+    centre: tuple[float, float],
+    access: tuple[float, float],
+    count: int = QUEUE_SLOTS,
+) -> tuple[tuple[float, float], ...]:
+    """FIFO queue slots in front of an access point, nearest first: straight out from the
+    object, turning aside (left, then right) where the straight way is blocked, every slot on
+    walkable floor and no closer than 0.7 spacing to earlier slots."""
+    n = np.array([access[0] - centre[0], access[1] - centre[1]])
+    n = n / max(float(np.hypot(*n)), 1e-9)
+    heads = [n, np.array([-n[1], n[0]]), np.array([n[1], -n[0]])]
+    placed = [np.array(access, dtype=np.float64)]
+    for _ in range(count):
+        for d in heads:
+            p = placed[-1] + QUEUE_SPACING_M * d
+            i, j = nav.cell_of(p[0], p[1])
+            if not (nav.contains(i, j) and np.isfinite(cost[j, i])):
+                continue
+            if min(float(np.hypot(*(p - q))) for q in placed) < 0.7 * QUEUE_SPACING_M:
+                continue
+            placed.append(p)
+            break
+        else:
+            break
+    return tuple((float(p[0]), float(p[1])) for p in placed[1:])
+
+
 def descent_directions(field: NDArray[np.float64], cell: float) -> NDArray[np.float64]:
     """Unit descent direction at every node ``[ny+1, nx+1, 2]``: the mean of the bilinear
     gradients of the free cells around it (cells with an unreachable corner are skipped)."""
@@ -196,16 +226,8 @@ def build_world(
         if o.kind not in ("station", "coffee"):
             continue
         ax, ay = access[o.label]
-        n = np.array([ax - o.pos[0], ay - o.pos[1]])
-        n = n / max(float(np.hypot(*n)), 1e-9)
-        slots = []
-        for k in range(1, 7):
-            sx, sy = ax + n[0] * QUEUE_SPACING_M * k, ay + n[1] * QUEUE_SPACING_M * k
-            i, j = nav.cell_of(sx, sy)
-            if not (nav.contains(i, j) and np.isfinite(cost[j, i])):
-                break
-            slots.append((float(sx), float(sy)))
-        targets.append(Target(o.label, o.kind, o.station_type, (ax, ay), tuple(slots)))
+        slots = queue_slots(nav, cost, (o.pos[0], o.pos[1]), (ax, ay))
+        targets.append(Target(o.label, o.kind, o.station_type, (ax, ay), slots))
         fields.append(distance_field(cost, point_goal(nav, cost, ax, ay), nav.cell))
     f = np.stack(fields)
     dirs = np.stack([descent_directions(x, nav.cell) for x in f])

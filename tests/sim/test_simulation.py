@@ -1,0 +1,146 @@
+"""The crowd simulation on the seed factory: validity, behaviour, determinism, bad input."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import yaml
+
+from heatfleet.errors import ConfigError, LayoutFormatError
+from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.layout.objects_xml import Layout, read_objects_xml
+from heatfleet.sim.profiles import parse_profiles
+from heatfleet.sim.recorders import Recorders, UsageRecorder
+from heatfleet.sim.run import simulate_run
+from heatfleet.sim.simulation import Simulation
+from heatfleet.sim.world import build_world
+from tests.conftest import REPO, SHARED
+
+SEED_XML = SHARED / "data/layouts/seed_factory_objects.xml"
+PROFILES = yaml.safe_load((REPO / "conf/workers/seed.yaml").read_text())
+
+
+@pytest.fixture(scope="module")
+def seed_world():  # type: ignore[no-untyped-def]
+    return build_world(read_objects_xml(SEED_XML, layout_id="seed"))
+
+
+@pytest.fixture(scope="module")
+def hundred(seed_world):  # type: ignore[no-untyped-def]
+    """100 workers for 15 simulated minutes."""
+    sim = Simulation(seed_world, parse_profiles(PROFILES), 100, 0)
+    usage = UsageRecorder()
+    stats = sim.run(900, Recorders(usage))
+    return sim, stats, usage
+
+
+def test_world_of_the_seed_factory(seed_world) -> None:  # type: ignore[no-untyped-def]
+    assert len(seed_world.targets) == 23 and len(seed_world.coffees) == 3
+    assert [len(seed_world.of_type(k)) for k in range(1, 9)] == [2, 3, 2, 3, 3, 2, 2, 3]
+    # the gate stands outside the top wall: the navigation grid covers it
+    assert seed_world.nav.y1 > 55.79 and seed_world.gate.pos[1] > 55
+    # walking from the gate to WS5A goes round through the 10 m gap at the top left
+    k = next(i for i, t in enumerate(seed_world.targets) if t.name == "WS5A")
+    d = seed_world.path_distance(k, seed_world.gate.pos[0], seed_world.gate.pos[1] - 0.3)
+    assert d > 150  # ~86 m to the gap along the outside, then down to y = -18
+    assert all(len(t.slots) >= 4 for t in seed_world.targets)
+
+
+def test_hundred_workers_are_valid(hundred) -> None:  # type: ignore[no-untyped-def]
+    sim, stats, _ = hundred
+    s = stats.summary(sim.world)
+    assert s["wall_penetrations"] == 0 and s["max_wall_depth_m"] == 0.0
+    assert s["overlap_p99_m"] < 0.06 and s["overlap_max_m"] < 0.2  # of a 0.6 m body
+    assert sim.active.all()  # everyone came in through the gate
+    assert s["cycles_mean"] > 0.5
+    assert 1.0 < s["speed_p50"] < 1.5
+
+
+def test_workers_follow_their_process(hundred) -> None:  # type: ignore[no-untyped-def]
+    sim, _, usage = hundred
+    names = {t.name: t for t in sim.world.targets}
+    by_worker: dict[int, list[str]] = {}
+    for w, station, arrive, start, end in usage.rows:
+        assert arrive <= start <= end
+        by_worker.setdefault(w, []).append(station)
+        tgt = names[station]
+        if tgt.kind == "station":
+            dur = end - start
+            mean = 10 if tgt.station_type in (3, 6) else 30
+            assert 1 <= dur <= mean * 3
+    for w, visits in by_worker.items():
+        cycle = sim.profiles.profiles[sim.kind[w]].cycle
+        types = [names[v].station_type for v in visits if names[v].kind == "station"]
+        expected = [cycle[i % len(cycle)] for i in range(len(types))]
+        assert types == expected, (w, sim.kind[w], types)
+    queued = [(w, s) for w, s, arrive, start, end in usage.rows if start - arrive > 5]
+    assert queued  # with 100 workers someone queues
+
+
+def test_one_worker_takes_the_nearest_station(seed_world) -> None:  # type: ignore[no-untyped-def]
+    prof = dict(PROFILES, coffee_probability=0.0, profiles={"solo": {"share": 1.0, "cycle": [4]}})
+    sim = Simulation(seed_world, parse_profiles(prof), 1, 3)
+    usage = UsageRecorder()
+    sim.run(400, Recorders(usage))
+    first = usage.rows[0][1]
+    gate = seed_world.gate.pos
+    dists = {
+        seed_world.targets[k].name: seed_world.path_distance(k, gate[0], gate[1] - 0.3)
+        for k in seed_world.of_type(4)
+    }
+    assert first == min(dists, key=dists.get)
+
+
+def test_runs_are_byte_identical(seed_world, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    from heatfleet.grid import count_disks
+
+    grid = seed_world.layout.heatmap_grid(1.0, (-50.0, -50.0, 50.0, 50.0))
+    prof = parse_profiles(PROFILES)
+    digests = []
+    for k in range(2):
+        run = tmp_path / f"copy{k}" / "r0"  # the folder name is the run id in the metadata
+        simulate_run(seed_world, grid, prof, 40, 7, 300, run, trajectories=True)
+        digests.append(
+            {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(run.iterdir())}
+        )
+    assert digests[0] == digests[1] and len(digests[0]) == 3
+    first = tmp_path / "copy0" / "r0"
+    other = simulate_run(seed_world, grid, prof, 40, 8, 300, tmp_path / "other" / "r0")
+    assert other["seed"] == 8
+    assert (tmp_path / "other/r0/heatmaps.parquet").read_bytes() != (
+        first / "heatmaps.parquet"
+    ).read_bytes()
+    hf = HeatmapFile(first / "heatmaps.parquet")
+    assert hf.meta.grid == grid and hf.meta.n_workers == 40 and hf.meta.duration_s == 300
+    traj = pq.read_table(first / "trajectories.parquet")
+    assert traj.column_names == ["t", "worker", "x", "y", "state"]
+    at = traj.filter(traj.column("t").to_numpy() == 250)
+    x = at.column("x").to_numpy().astype(np.float64)
+    y = at.column("y").to_numpy().astype(np.float64)
+    expected = count_disks(grid, x, y, 0.3)  # from float32 positions: a rim may flip a cell
+    assert np.abs(hf.to_dense(250, 251)[0].astype(int) - expected).sum() <= 2
+    assert expected.sum() > 0
+
+
+def test_bad_input_is_refused_before_the_run(seed_world, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    no_gate = Layout(tuple(o for o in seed_world.layout.objects if o.kind != "gate"), "nogate")
+    with pytest.raises(LayoutFormatError, match="nogate: layout has no gate"):
+        build_world(no_gate)
+    no_type8 = Layout(tuple(o for o in seed_world.layout.objects if o.station_type != 8), "no8")
+    with pytest.raises(ConfigError, match=r"no8 has no working station of type\(s\) \[8\]"):
+        Simulation(build_world(no_type8), parse_profiles(PROFILES), 10, 0)
+    bad = dict(
+        PROFILES, profiles={"a": {"share": 0.6, "cycle": [1]}, "b": {"share": 0.6, "cycle": [2]}}
+    )
+    with pytest.raises(ConfigError, match="shares must sum to 1, got 1.2"):
+        parse_profiles(bad)
+    bad = dict(PROFILES, work_time={**PROFILES["work_time"], "type3": {"mean": -10}})
+    with pytest.raises(ConfigError, match=r"work_time.type3.mean"):
+        parse_profiles(bad)
+    with pytest.raises(ConfigError, match="n_workers must be > 0"):
+        Simulation(seed_world, parse_profiles(PROFILES), 0, 0)
+    assert not list(tmp_path.iterdir())
