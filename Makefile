@@ -39,6 +39,7 @@ bench: install  ## benchmarks -> reports/benchmarks/*.json
 	$(BIN)/python benchmarks/rasterize.py
 	$(BIN)/python benchmarks/wfc.py
 	$(BIN)/python benchmarks/planning.py
+	$(BIN)/python benchmarks/simulate.py
 
 clean:
 	rm -rf $(VENV) multirun outputs

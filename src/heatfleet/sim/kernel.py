@@ -299,3 +299,39 @@ def step(
             pos[i, 0] += vx * dt
             pos[i, 1] += vy * dt
     return cut
+
+
+@numba.njit(cache=True)
+def clearances(pts, seg, seg_start, seg_idx, hx0, hy0, hcell, hnx, hny):  # type: ignore[no-untyped-def]
+    """Distance from every point ``[M, 2]`` to the nearest hashed wall segment ``[M]``."""
+    out = np.empty(pts.shape[0])
+    for k in range(pts.shape[0]):
+        out[k] = _clearance(
+            pts[k, 0], pts[k, 1], 0.0, seg, seg_start, seg_idx, hx0, hy0, hcell, hnx, hny
+        )
+    return out
+
+
+@numba.njit(cache=True)
+def field_values(fields, target, pos, which, gx0, gy0, gcell):  # type: ignore[no-untyped-def]
+    """Bilinear value of each agent's target field at its position (inf near walls where a
+    corner is unreachable), for the agents listed in ``which``."""
+    nny = fields.shape[1]
+    nnx = fields.shape[2]
+    out = np.empty(which.shape[0])
+    for m in range(which.shape[0]):
+        i_ag = which[m]
+        fx = (pos[i_ag, 0] - gx0) / gcell
+        fy = (pos[i_ag, 1] - gy0) / gcell
+        i = min(max(math.floor(fx), 0), nnx - 2)
+        j = min(max(math.floor(fy), 0), nny - 2)
+        u = min(max(fx - i, 0.0), 1.0)
+        v = min(max(fy - j, 0.0), 1.0)
+        f = fields[target[i_ag]]
+        out[m] = (
+            (1 - u) * (1 - v) * f[j, i]
+            + u * (1 - v) * f[j, i + 1]
+            + (1 - u) * v * f[j + 1, i]
+            + u * v * f[j + 1, i + 1]
+        )
+    return out

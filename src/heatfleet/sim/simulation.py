@@ -285,13 +285,16 @@ class Simulation:
     def _clearance(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
         w = self.world
         h = w.hash_grid
-        return np.array(
-            [
-                kernel._clearance(
-                    x, y, 0.0, w.segments, w.seg_start, w.seg_idx, h.x0, h.y0, h.cell, h.nx, h.ny
-                )
-                for x, y in pts
-            ]
+        return kernel.clearances(
+            np.ascontiguousarray(pts, dtype=np.float64),
+            w.segments,
+            w.seg_start,
+            w.seg_idx,
+            h.x0,
+            h.y0,
+            h.cell,
+            h.nx,
+            h.ny,
         )
 
     def run(self, duration_s: int, recorder: Recorder, progress: bool = False) -> RunStats:
@@ -345,6 +348,12 @@ class Simulation:
 
     def _events(self, t: float, recorder: Recorder, stats: RunStats) -> None:
         dist = np.hypot(*(self.goal - self.pos).T)
+        walking = np.flatnonzero(self.active & (self.state == WALKING))
+        nav = self.world.nav
+        progress = np.full(self.n, np.inf)
+        progress[walking] = kernel.field_values(
+            self.world.fields, self.target, self.pos, walking, nav.x0, nav.y0, nav.cell
+        )
         for w in np.flatnonzero(self.active):
             s = self.state[w]
             k = int(self.target[w])
@@ -362,8 +371,9 @@ class Simulation:
                     self._start_work(w, t)
                 elif self.arrived[w]:
                     self._join_queue(w, t)
-                # progress watch
-                d = self.world.path_distance(k, *self.pos[w])
+                d = progress[w]  # progress watch (inf right next to walls: no verdict)
+                if not np.isfinite(d):
+                    continue
                 if d < self.best_dist[w] - 0.5:
                     self.best_dist[w] = d
                     self.best_t[w] = t

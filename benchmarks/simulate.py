@@ -1,0 +1,207 @@
+"""Benchmark: the crowd simulation and its ORCA kernel.
+
+1. The seed factory, 100 workers, 2 simulated hours, 1 Hz heatmaps at 1 m and at 0.5 m: wall
+   time of the run (world built beforehand and timed apart), peak memory (each case in its own
+   process, ``ru_maxrss``), Parquet size. Median of ``--repeats`` runs (different seeds).
+2. RVO2's Circle scenario (250 agents on a 200 m circle crossing to the antipode, RVO2's
+   example parameters) for ``--circle-steps`` steps: agent-steps per second of heatfleet's
+   compiled kernel and of pyrvo (RVO2's C++ through Python bindings) in the same run.
+
+Writes ``reports/benchmarks/simulate.json``. Run: ``python benchmarks/simulate.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import machine
+
+ROOT = Path(__file__).resolve().parents[1]
+SEED = ROOT.parent / "shared" / "data" / "layouts" / "seed_factory_objects.xml"
+
+
+def one_case(cell: float, seed: int, duration: int) -> dict:
+    """One run in this process (called in a child process by :func:`main`)."""
+    import yaml
+
+    from heatfleet.layout.objects_xml import read_objects_xml
+    from heatfleet.sim.profiles import parse_profiles
+    from heatfleet.sim.run import simulate_run
+    from heatfleet.sim.world import build_world
+
+    layout = read_objects_xml(SEED, layout_id="seed")
+    start = time.perf_counter()
+    world = build_world(layout)
+    world_s = time.perf_counter() - start
+    grid = layout.heatmap_grid(cell, (-50.0, -50.0, 50.0, 50.0))
+    profiles = parse_profiles(yaml.safe_load((ROOT / "conf/workers/seed.yaml").read_text()))
+    with tempfile.TemporaryDirectory() as tmp:
+        simulate_run(
+            world, grid, profiles, 100, seed + 1000, 60, Path(tmp) / "warm"
+        )  # numba warm-up
+        start = time.perf_counter()
+        m = simulate_run(world, grid, profiles, 100, seed, duration, Path(tmp) / "run")
+        run_s = time.perf_counter() - start
+        size = (Path(tmp) / "run" / "heatmaps.parquet").stat().st_size
+    return {
+        "world_s": world_s,
+        "run_s": run_s,
+        "parquet_bytes": size,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "wall_penetrations": m["wall_penetrations"],
+        "cycles_mean": m["cycles_mean"],
+    }
+
+
+def circle(n: int = 250, steps: int = 300) -> dict:
+    """RVO2's Circle example with both implementations."""
+    import pyrvo
+
+    from heatfleet.sim import kernel
+
+    ang = 2 * np.pi * np.arange(n) / n
+    start = 200.0 * np.c_[np.cos(ang), np.sin(ang)]
+    goal = -start
+    dt, nd, mn, th, tho, r, ms = 0.25, 15.0, 10, 10.0, 10.0, 1.5, 2.0
+    sim = pyrvo.RVOSimulator(dt, nd, mn, th, tho, r, ms)
+    for p in start:
+        sim.add_agent(p.tolist())
+    t_pyrvo = 0.0
+    t_pyrvo_step = 0.0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for i in range(n):
+            p = np.array(sim.get_agent_position(i).to_tuple())
+            d = goal[i] - p
+            norm = float(np.hypot(*d))
+            sim.set_agent_pref_velocity(
+                i, (d / norm * min(norm, ms) if norm > 1e-9 else d).tolist()
+            )
+        s0 = time.perf_counter()
+        sim.do_step()
+        t_pyrvo_step += time.perf_counter() - s0
+    t_pyrvo = time.perf_counter() - t0
+    pos = start.copy()
+    vel = np.zeros((n, 2))
+    args = dict(
+        active=np.ones(n, dtype=np.bool_),
+        mode=np.zeros(n, dtype=np.int64),
+        target=np.zeros(n, dtype=np.int64),
+        goal=goal,
+        speed=np.full(n, ms),
+        radius=np.full(n, r),
+        arrived=np.zeros(n, dtype=np.bool_),
+        dirs=np.zeros((1, 2, 2, 2)),
+    )
+    hx0 = hy0 = -260.0
+    hcell, hnx, hny = 20.0, 26, 26
+    seg = np.zeros((0, 4))
+    seg_start = np.zeros(hnx * hny + 1, dtype=np.int64)
+    seg_idx = np.zeros(0, dtype=np.int64)
+
+    def run(p, v, k):  # type: ignore[no-untyped-def]
+        kernel.step(
+            p,
+            v,
+            args["active"],
+            args["mode"],
+            args["target"],
+            args["goal"],
+            args["speed"] / 1.5,
+            args["radius"],
+            args["arrived"],
+            args["dirs"],
+            0.0,
+            0.0,
+            1.0,
+            seg,
+            seg_start,
+            seg_idx,
+            hx0,
+            hy0,
+            hcell,
+            hnx,
+            hny,
+            dt,
+            k,
+            nd,
+            mn,
+            th,
+            tho,
+            0.1,
+            1e9,
+        )
+
+    run(pos.copy(), vel.copy(), 2)  # compile / load
+    t0 = time.perf_counter()
+    run(pos, vel, steps)
+    t_ours = time.perf_counter() - t0
+    return {
+        "agents": n,
+        "steps": steps,
+        "heatfleet_agent_steps_per_s": n * steps / t_ours,
+        "pyrvo_agent_steps_per_s": n * steps / t_pyrvo,
+        "pyrvo_do_step_only_agent_steps_per_s": n * steps / t_pyrvo_step,
+        "heatfleet_min_gap_m": float(_min_gap(pos, r)),
+    }
+
+
+def _min_gap(pos: np.ndarray, r: float) -> float:
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(pos).query(pos, k=2)
+    return float(d[:, 1].min() - 2 * r)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--duration", type=int, default=7200)
+    ap.add_argument("--circle-steps", type=int, default=300)
+    ap.add_argument("--one", nargs=3, metavar=("CELL", "SEED", "DURATION"), help=argparse.SUPPRESS)
+    ap.add_argument("--out", type=Path, default=ROOT / "reports" / "benchmarks" / "simulate.json")
+    args = ap.parse_args()
+    if args.one:
+        print(json.dumps(one_case(float(args.one[0]), int(args.one[1]), int(args.one[2]))))
+        return
+    result: dict = {"benchmark": "simulate", "machine": machine(), "seed_factory": {}}
+    for cell in (1.0, 0.5):
+        runs = []
+        for seed in range(args.repeats):
+            out = subprocess.run(
+                [sys.executable, __file__, "--one", str(cell), str(seed), str(args.duration)],
+                capture_output=True,
+                text=True,
+                check=True,
+                cwd=ROOT,
+            )
+            runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+        result["seed_factory"][f"{cell:g} m"] = {
+            "workers": 100,
+            "simulated_s": args.duration,
+            "run_s_median": statistics.median(r["run_s"] for r in runs),
+            "world_s_median": statistics.median(r["world_s"] for r in runs),
+            "parquet_mb_median": statistics.median(r["parquet_bytes"] for r in runs) / 1e6,
+            "peak_rss_mb_max": max(r["peak_rss_mb"] for r in runs),
+            "wall_penetrations": sum(r["wall_penetrations"] for r in runs),
+            "cycles_mean": statistics.mean(r["cycles_mean"] for r in runs),
+        }
+        print(cell, json.dumps(result["seed_factory"][f"{cell:g} m"]))
+    result["circle"] = circle(steps=args.circle_steps)
+    print(json.dumps(result["circle"]))
+    from heatfleet.io import write_json_atomic
+
+    write_json_atomic(args.out, result)
+
+
+if __name__ == "__main__":
+    main()
