@@ -3,7 +3,10 @@
 1. The seed factory, 100 workers, 2 simulated hours, 1 Hz heatmaps at 1 m and at 0.5 m: wall
    time of the run (world built beforehand and timed apart), peak memory (each case in its own
    process, ``ru_maxrss``), Parquet size. Median of ``--repeats`` runs (different seeds).
-2. RVO2's Circle scenario (250 agents on a 200 m circle crossing to the antipode, RVO2's
+2. JuPedSim (``benchmarks/jupedsim_peer.py``, the same geometry, journeys and waiting) at dt
+   0.05 s for the whole duration and at its default 0.01 s for ``--jupedsim-short`` seconds,
+   as wall seconds per simulated hour and the ratio to heatfleet.
+3. RVO2's Circle scenario (250 agents on a 200 m circle crossing to the antipode, RVO2's
    example parameters) for ``--circle-steps`` steps: agent-steps per second of heatfleet's
    compiled kernel and of pyrvo (RVO2's C++ through Python bindings) in the same run.
 
@@ -167,6 +170,12 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--duration", type=int, default=7200)
     ap.add_argument("--circle-steps", type=int, default=300)
+    ap.add_argument(
+        "--jupedsim-short",
+        type=int,
+        default=1200,
+        help="simulated seconds of the JuPedSim run at its default dt 0.01 (extrapolated per hour)",
+    )
     ap.add_argument("--one", nargs=3, metavar=("CELL", "SEED", "DURATION"), help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "benchmarks" / "simulate.json")
     args = ap.parse_args()
@@ -196,6 +205,21 @@ def main() -> None:
             "cycles_mean": statistics.mean(r["cycles_mean"] for r in runs),
         }
         print(cell, json.dumps(result["seed_factory"][f"{cell:g} m"]))
+    peer = {}
+    for dt, duration in ((0.05, args.duration), (0.01, args.jupedsim_short)):
+        out = subprocess.run(
+            [sys.executable, str(ROOT / "benchmarks" / "jupedsim_peer.py"), str(dt), str(duration)],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=ROOT,
+        )
+        peer[f"dt {dt:g}"] = json.loads(out.stdout.strip().splitlines()[-1])
+        print("jupedsim", json.dumps(peer[f"dt {dt:g}"]))
+    ours_per_hour = result["seed_factory"]["1 m"]["run_s_median"] / args.duration * 3600
+    for v in peer.values():
+        v["ratio_to_heatfleet"] = v["wall_s_per_simulated_hour"] / ours_per_hour
+    result["jupedsim"] = peer
     result["circle"] = circle(steps=args.circle_steps)
     print(json.dumps(result["circle"]))
     from heatfleet.io import write_json_atomic

@@ -156,6 +156,7 @@ class Simulation:
         self.cycle_pos = np.zeros(n_workers, dtype=np.int64)
         self.cycles = np.zeros(n_workers, dtype=np.int64)
         self.coffee_trip = np.zeros(n_workers, dtype=np.bool_)
+        self.stepping = np.zeros(n_workers, dtype=np.bool_)  # a queue's head walking up
         self.work_end = np.zeros(n_workers)
         self.arrive_t = np.zeros(n_workers)
         self.start_t = np.zeros(n_workers)
@@ -206,6 +207,7 @@ class Simulation:
             else self.profiles.work(tgt.station_type)
         ).draw(self.rng)
         self.places[k].occupant = w
+        self.stepping[w] = False
         self.state[w] = WORKING
         self.mode[w] = kernel.MODE_HOLD
         self.goal[w] = tgt.access
@@ -238,6 +240,7 @@ class Simulation:
             self.state[head] = WALKING
             self.mode[head] = kernel.MODE_HOLD
             self.goal[head] = tgt.access
+            self.stepping[head] = True
             self.best_t[head] = t
             self._place_queue(k)
         if tgt.kind == "station":
@@ -347,41 +350,42 @@ class Simulation:
         return stats
 
     def _events(self, t: float, recorder: Recorder, stats: RunStats) -> None:
+        p = self.params
         dist = np.hypot(*(self.goal - self.pos).T)
-        walking = np.flatnonzero(self.active & (self.state == WALKING))
+        walking = self.active & (self.state == WALKING)
+        # progress watch of the walkers, vectorised (inf right next to walls: no verdict)
+        idx = np.flatnonzero(walking & ~self.stepping)
         nav = self.world.nav
-        progress = np.full(self.n, np.inf)
-        progress[walking] = kernel.field_values(
-            self.world.fields, self.target, self.pos, walking, nav.x0, nav.y0, nav.cell
+        d = kernel.field_values(
+            self.world.fields, self.target, self.pos, idx, nav.x0, nav.y0, nav.cell
         )
-        for w in np.flatnonzero(self.active):
-            s = self.state[w]
+        ok = np.isfinite(d)
+        better = ok & (d < self.best_dist[idx] - 0.5)
+        self.best_dist[idx[better]] = d[better]
+        self.best_t[idx[better]] = t
+        late = ok & ~better & (t - self.best_t[idx] > p.stuck_after_s)
+        stats.stuck_events += int(late.sum())
+        self.best_t[idx[late]] = t
+        # decisions, only for the workers something can happen to
+        near = walking & (
+            self.arrived | self.stepping | (dist < max(p.queue_join_dist, p.step_up_dist))
+        )
+        due = self.active & (self.state == WORKING) & (self.work_end <= t)
+        for w in np.flatnonzero(near | due):
             k = int(self.target[w])
-            if s == WALKING:
-                place = self.places[k]
-                if place.occupant == w:  # the queue's head stepping up (crowds may block the spot)
-                    if dist[w] < self.params.step_up_dist or t - self.best_t[w] > 15:
-                        self._start_work(w, t)
-                    continue
+            place = self.places[k]
+            if self.state[w] == WORKING:
+                self._finish(w, t, recorder)
+            elif place.occupant == w:  # the queue's head stepping up (crowds may block the spot)
+                if dist[w] < p.step_up_dist or t - self.best_t[w] > 15:
+                    self._start_work(w, t)
+            else:
                 busy = place.occupant >= 0 or bool(place.queue)
-                if busy and dist[w] < self.params.queue_join_dist:
+                if busy and (dist[w] < p.queue_join_dist or self.arrived[w]):
                     self._join_queue(w, t)
-                elif self.arrived[w] and not busy:
+                elif self.arrived[w]:
                     self.arrive_t[w] = t
                     self._start_work(w, t)
-                elif self.arrived[w]:
-                    self._join_queue(w, t)
-                d = progress[w]  # progress watch (inf right next to walls: no verdict)
-                if not np.isfinite(d):
-                    continue
-                if d < self.best_dist[w] - 0.5:
-                    self.best_dist[w] = d
-                    self.best_t[w] = t
-                elif t - self.best_t[w] > self.params.stuck_after_s:
-                    stats.stuck_events += 1
-                    self.best_t[w] = t
-            elif s == WORKING and t >= self.work_end[w]:
-                self._finish(w, t, recorder)
         for k, place in enumerate(self.places):
             name = self.world.targets[k].name
             if place.occupant >= 0 and self.state[place.occupant] == WORKING:
