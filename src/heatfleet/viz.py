@@ -136,6 +136,26 @@ def _draw_heatmap(
     ax.set_aspect("equal")
 
 
+def grab(fig: plt.Figure) -> Image.Image:
+    """The figure's current canvas as a 64-colour GIF frame."""
+    fig.canvas.draw()
+    rgba = np.asarray(fig.canvas.buffer_rgba())
+    return Image.fromarray(rgba[..., :3]).quantize(colors=64, dither=Image.Dither.NONE)
+
+
+def save_gif(images: list[Image.Image], out: str | Path, fps: float) -> None:
+    """Write frames as a looping GIF, atomically."""
+    with atomic_path(out, suffix=".gif") as tmp:
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=int(1000 / fps),
+            loop=0,
+        )
+
+
 def animate_heatmaps(
     frames: Iterable[tuple[int, NDArray[np.integer]]],
     grid: GridSpec,
@@ -153,22 +173,11 @@ def animate_heatmaps(
         ax.clear()
         _draw_heatmap(ax, np.asarray(counts, dtype=np.float64), grid, objects, vmax, None)
         ax.set_title(f"{title}  t = {t} s".strip())
-        fig.canvas.draw()
-        rgba = np.asarray(fig.canvas.buffer_rgba())
-        images.append(Image.fromarray(rgba[..., :3]).quantize(colors=64, dither=Image.Dither.NONE))
+        images.append(grab(fig))
     plt.close(fig)
     if not images:
         raise ValueError("no frames to animate")
-    out = Path(out)
-    with atomic_path(out, suffix=".gif") as tmp:
-        images[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=images[1:],
-            duration=int(1000 / fps),
-            loop=0,
-        )
+    save_gif(images, out, fps)
     return len(images)
 
 

@@ -27,15 +27,21 @@ def _cell_and_frac(grid: GridSpec, x: NDArray[np.float64], y: NDArray[np.float64
     return i, j, fx - i, fy - j
 
 
+def _corners(
+    field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
+):  # type: ignore[no-untyped-def]
+    """Fractions inside the containing cells and the four corner values of each."""
+    i, j, u, v = _cell_and_frac(
+        grid, np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    )
+    return u, v, field[j, i], field[j, i + 1], field[j + 1, i], field[j + 1, i + 1]
+
+
 def sample(
     field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
 ) -> NDArray[np.float64]:
     """Field values at world points (bilinear in their cells), shape of ``x``."""
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    i, j, u, v = _cell_and_frac(grid, x, y)
-    g00, g10 = field[j, i], field[j, i + 1]
-    g01, g11 = field[j + 1, i], field[j + 1, i + 1]
+    u, v, g00, g10, g01, g11 = _corners(field, grid, x, y)
     with np.errstate(invalid="ignore"):
         out = (1 - u) * (1 - v) * g00 + u * (1 - v) * g10 + (1 - u) * v * g01 + u * v * g11
     return np.where(np.isnan(out), np.inf, out)
@@ -45,11 +51,7 @@ def gradient(
     field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Gradient of the bilinear field at world points (cost per metre)."""
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    i, j, u, v = _cell_and_frac(grid, x, y)
-    g00, g10 = field[j, i], field[j, i + 1]
-    g01, g11 = field[j + 1, i], field[j + 1, i + 1]
+    u, v, g00, g10, g01, g11 = _corners(field, grid, x, y)
     with np.errstate(invalid="ignore"):
         gx = ((1 - v) * (g10 - g00) + v * (g11 - g01)) / grid.cell
         gy = ((1 - u) * (g01 - g00) + u * (g11 - g10)) / grid.cell

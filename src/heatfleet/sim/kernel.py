@@ -14,7 +14,7 @@ import math
 import numba
 import numpy as np
 
-from heatfleet.sim.orca import agent_line, solve
+from heatfleet.sim.orca import agent_line, insert_neighbor, solve
 
 MODE_HOLD = 0  # stay at the target point (working, waiting in a queue slot)
 MODE_FIELD = 1  # follow the target's direction field, then the last metre straight
@@ -234,17 +234,10 @@ def step(
                             dy = py - pos[j, 1]
                             dsq = dx * dx + dy * dy
                             if dsq < range_sq:
-                                if cnt < max_neighbors:
-                                    cnt += 1
-                                m = cnt - 1
-                                while m > 0 and dsq < nb_dist[m - 1]:
-                                    nb_dist[m] = nb_dist[m - 1]
-                                    nb_idx[m] = nb_idx[m - 1]
-                                    m -= 1
-                                nb_dist[m] = dsq
-                                nb_idx[m] = j
-                                if cnt == max_neighbors:
-                                    range_sq = nb_dist[cnt - 1]
+                                cnt, shrunk = insert_neighbor(
+                                    j, dsq, cnt, max_neighbors, nb_idx, nb_dist
+                                )
+                                range_sq = min(range_sq, shrunk)
             for m in range(cnt):
                 j = nb_idx[m]
                 agent_line(

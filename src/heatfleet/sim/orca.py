@@ -190,6 +190,22 @@ def solve(lines, n_lines, n_obst, max_speed, pref_x, pref_y, result, proj):  # t
         lp3(lines, n_lines, n_obst, fail, max_speed, result, proj)
 
 
+@numba.njit(cache=True, inline="always")
+def insert_neighbor(j, dsq, cnt, max_neighbors, idx, dist):  # type: ignore[no-untyped-def]
+    """Insert neighbour ``j`` at squared distance ``dsq`` into the sorted k-nearest list (as
+    RVO2's ``insertAgentNeighbor``); returns the new count and the new squared range."""
+    if cnt < max_neighbors:
+        cnt += 1
+    k = cnt - 1
+    while k > 0 and dsq < dist[k - 1]:
+        dist[k] = dist[k - 1]
+        idx[k] = idx[k - 1]
+        k -= 1
+    dist[k] = dsq
+    idx[k] = j
+    return cnt, (dist[cnt - 1] if cnt == max_neighbors else np.inf)
+
+
 @numba.njit(cache=True)
 def _nearest_neighbors(i, pos, neighbor_dist, max_neighbors, idx, dist):  # type: ignore[no-untyped-def]
     """Brute-force k nearest (strictly within range), sorted by distance; returns the count."""
@@ -202,17 +218,8 @@ def _nearest_neighbors(i, pos, neighbor_dist, max_neighbors, idx, dist):  # type
         dy = pos[i, 1] - pos[j, 1]
         d = dx * dx + dy * dy
         if d < range_sq:
-            if n < max_neighbors:
-                n += 1
-            k = n - 1
-            while k > 0 and d < dist[k - 1]:
-                dist[k] = dist[k - 1]
-                idx[k] = idx[k - 1]
-                k -= 1
-            dist[k] = d
-            idx[k] = j
-            if n == max_neighbors:
-                range_sq = dist[n - 1]
+            n, shrunk = insert_neighbor(j, d, n, max_neighbors, idx, dist)
+            range_sq = min(range_sq, shrunk)
     return n
 
 

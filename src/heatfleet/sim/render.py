@@ -9,14 +9,19 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pyarrow.parquet as pq
 from matplotlib.patches import Polygon
-from PIL import Image
 
 from heatfleet.heatmap.average import average_heatmaps
 from heatfleet.heatmap.parquet import HeatmapFile
-from heatfleet.io import atomic_path
 from heatfleet.layout.objects_xml import Layout, read_objects_xml
 from heatfleet.sim.simulation import STATES
-from heatfleet.viz import KIND_COLOURS, _station_colour, animate_heatmaps, plot_heatmap
+from heatfleet.viz import (
+    KIND_COLOURS,
+    _station_colour,
+    animate_heatmaps,
+    grab,
+    plot_heatmap,
+    save_gif,
+)
 
 STATE_COLOURS = {
     "walking": "#1f77b4",
@@ -61,21 +66,11 @@ def animate_workers(
         dots.set_offsets(np.c_[x[m], y[m]])
         dots.set_facecolors(palette[state[m]])
         title.set_text(f"{layout.layout_id}: {int(m.sum())} workers, t = {second} s")
-        fig.canvas.draw()
-        rgba = np.asarray(fig.canvas.buffer_rgba())
-        images.append(Image.fromarray(rgba[..., :3]).quantize(colors=64, dither=Image.Dither.NONE))
+        images.append(grab(fig))
     plt.close(fig)
     if not images:
         raise ValueError(f"{traj_file}: no frames in the first {seconds} s")
-    with atomic_path(out, suffix=".gif") as tmp:
-        images[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=images[1:],
-            duration=int(1000 / fps),
-            loop=0,
-        )
+    save_gif(images, out, fps)
     return len(images)
 
 
