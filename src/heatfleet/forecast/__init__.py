@@ -1,0 +1,1 @@
+"""Heatmap forecasting (seed §4): windows over runs, baselines, the seed's metrics."""
