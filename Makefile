@@ -14,15 +14,18 @@ $(BIN)/heatfleet: pyproject.toml constraints.txt requirements-peers.txt
 
 install: $(BIN)/heatfleet  ## create .venv and install heatfleet with the pinned dependencies
 
+# Stage commands call `python`: the venv's, so put it first on PATH.
+RUN := PATH=$(CURDIR)/$(BIN):$$PATH
+
 repro: install  ## run the whole DAG on the default (small) profile
-	$(BIN)/dvc repro
+	$(RUN) $(BIN)/dvc repro
 
 # `dvc exp run` records the experiment as a git commit: give it an identity where git has none.
 GIT_ID := $(if $(shell git config user.email),,GIT_AUTHOR_NAME=heatfleet GIT_AUTHOR_EMAIL=heatfleet@localhost \
 	GIT_COMMITTER_NAME=heatfleet GIT_COMMITTER_EMAIL=heatfleet@localhost)
 
 tiny: install  ## run the whole DAG on the tiny profile (as CI does) and check nothing is left to do
-	$(GIT_ID) PATH=$(CURDIR)/$(BIN):$$PATH $(BIN)/dvc exp run -S profile=tiny
+	$(GIT_ID) $(RUN) $(BIN)/dvc exp run -S profile=tiny
 	@$(BIN)/dvc status --json | $(BIN)/python -c "import json,sys; s=json.load(sys.stdin); \
 	  sys.exit(f'dvc status is not clean: {s}' if s else 0)"
 	@echo "dvc status: nothing to do"
