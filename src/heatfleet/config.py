@@ -17,6 +17,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from heatfleet.errors import ConfigError
+from heatfleet.io import read_yaml_mapping
 from heatfleet.sim.profiles import WorkerProfiles
 
 
@@ -269,15 +270,7 @@ def compose(overrides: list[str] | None = None, root: str | Path | None = None) 
 
 def load_params(path: str | Path = "params.yaml") -> tuple[dict[str, Any], HeatfleetConfig]:
     """Read and validate ``params.yaml``: the raw mapping and the typed config."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: not found; compose it with `heatfleet config write-params`")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
+    data = read_yaml_mapping(path, "not found; compose it with `heatfleet config write-params`")
     return data, validate(data, str(path))
 
 

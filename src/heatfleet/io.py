@@ -71,3 +71,21 @@ def write_text_atomic(dst: str | Path, text: str) -> None:
 def write_json_atomic(dst: str | Path, data: Any) -> None:
     """Write ``data`` as indented, key-sorted JSON to ``dst`` atomically (deterministic bytes)."""
     write_text_atomic(dst, json.dumps(data, indent=2, sort_keys=True) + "\n")
+
+
+def read_yaml_mapping(path: str | Path, missing_hint: str) -> dict[str, Any]:
+    """A YAML file that must hold a mapping; errors name the file (``ConfigError``)."""
+    import yaml
+
+    from heatfleet.errors import ConfigError
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: {missing_hint}")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    return data

@@ -11,10 +11,10 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from heatfleet.errors import ConfigError
+from heatfleet.io import read_yaml_mapping
 
 
 class _Strict(BaseModel):
@@ -134,13 +134,4 @@ def parse_profiles(data: dict, source: str = "workers") -> WorkerProfiles:
 
 def read_profiles(path: str | Path) -> WorkerProfiles:
     """Read a worker-profile YAML file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such worker-profile file")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping")
-    return parse_profiles(data, str(path))
+    return parse_profiles(read_yaml_mapping(path, "no such worker-profile file"), str(path))
