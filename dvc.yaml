@@ -162,3 +162,30 @@ stages:
     metrics:
       - reports/costmaps/metrics.json:
           cache: false
+
+  forecaster:
+    cmd: python pipeline/forecaster.py
+    deps:
+      - pipeline/forecaster.py
+      - data/heatmaps/sim
+      - data/heatmaps/real
+      - data/layouts
+      - src/heatfleet/tasks/forecaster.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/forecast
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap
+      - src/heatfleet/tracking.py
+      - src/heatfleet/viz.py
+    params:
+      - seed
+      - forecast
+    outs:
+      - models/forecaster
+      - reports/forecast/evaluation.json
+      - reports/forecast/tables.md:
+          cache: false
+      - reports/forecast/figures
+    metrics:
+      - reports/forecast/metrics.json:
+          cache: false

@@ -62,7 +62,7 @@ workers:
 sim:
   layouts: all
   worker_counts: [50, 100]
-  seeds: [0]
+  seeds: [0, 1, 2]
   duration_s: 1800
   trajectories: first
   backend: loky
@@ -78,4 +78,31 @@ costmap:
   level_costs: [1.0, 2.0, 4.0, 8.0, 16.0]
   robot_radius_m: 0.35
   figures: 3
+forecast:
+  q: 5
+  p: 40
+  features: [wall, coffee, workbench]
+  target: occupancy
+  workers: null
+  graph_layout: seed
+  split:
+    val_seeds: [1]
+    test_seeds: [2]
+    test_layouts: [wfc_006, wfc_007]
+  stride: {train: 5, val: 20, test: 10}
+  batch_size: 32
+  train: [cnn, stgnn, stgnn_unweighted, stgnn_transfer]
+  models:
+    cnn: {kind: cnn, q: 3, dropout: 0.2, lr: 0.001, weight_decay: 0.0, epochs: 8, layouts: seen, every: 2,
+      crop: 32}
+    stgnn: {kind: stgnn, edge_mode: learnable, q: 5, hidden: 32, lr: 0.01, weight_decay: 0.05, epochs: 5,
+      layouts: graph, every: 1, crop: null}
+    stgnn_unweighted: {kind: stgnn, edge_mode: none, q: 5, hidden: 32, lr: 0.01, weight_decay: 0.05, epochs: 5,
+      layouts: graph, every: 1, crop: null}
+    stgnn_transfer: {kind: stgnn, edge_mode: transferable, q: 5, hidden: 32, lr: 0.01, weight_decay: 0.05,
+      epochs: 3, layouts: seen, every: 4, crop: null}
+  accelerator: cpu
+  devices: 1
+  real_scenes: [eth, hotel, zara1]
+  real_stride: 5
 tracking: {uri: null, experiment: heatfleet}

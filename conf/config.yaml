@@ -8,6 +8,7 @@ defaults:
   - workers: seed
   - sim: default
   - costmap: default
+  - forecast: default
   - tracking: default
   - profile: small
 

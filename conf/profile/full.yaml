@@ -19,3 +19,17 @@ layout:
 detections:
   use: [eth, hotel, zara1, univ]
   render_seconds: 120
+forecast:
+  split:
+    test_layouts: [wfc_190, wfc_191, wfc_192, wfc_193, wfc_194, wfc_195, wfc_196, wfc_197, wfc_198, wfc_199]
+  stride:
+    train: 1
+    val: 10
+    test: 5
+  models:
+    cnn: {epochs: 100, lr: 1.0e-4, every: 1}   # the seed's 100 epochs at 1e-4
+    stgnn: {hidden: 256}    # the seed's 256 hidden units, 5 epochs
+    stgnn_unweighted: {hidden: 256}
+    stgnn_transfer: {hidden: 256, epochs: 5, every: 1}
+  accelerator: auto         # a GPU when there is one
+  real_scenes: [eth, hotel, zara1, univ]

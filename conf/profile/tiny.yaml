@@ -12,3 +12,18 @@ detections:
   use: [zara1]
   max_seconds: 120
   render_seconds: 20
+forecast:
+  split:
+    test_layouts: [wfc_000]
+  stride:
+    train: 10
+    val: 40
+    test: 20
+  batch_size: 16
+  models:
+    cnn: {epochs: 1, lr: 1.0e-3}
+    stgnn: {epochs: 1, hidden: 8}
+    stgnn_unweighted: {epochs: 1, hidden: 8}
+    stgnn_transfer: {epochs: 1, hidden: 8}
+  real_scenes: [zara1]
+  real_stride: 20

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from heatfleet.errors import ConfigError
 from heatfleet.io import read_yaml_mapping
@@ -131,6 +131,68 @@ class SimConfig(_Strict):
     render_seconds: int = Field(ge=1)
 
 
+class ForecastModelConfig(_Strict):
+    """One forecaster to train (see :func:`heatfleet.forecast.models.build_model`)."""
+
+    kind: Literal["cnn", "stgnn"]
+    q: int = Field(ge=1)
+    edge_mode: Literal["learnable", "none", "transferable"] | None = None
+    hidden: int = Field(default=32, ge=1)
+    dropout: float = Field(default=0.2, ge=0, lt=1)
+    lr: float = Field(gt=0)
+    weight_decay: float = Field(ge=0)
+    epochs: int = Field(ge=1)
+    layouts: Literal["graph", "seen"]
+    every: int = Field(default=1, ge=1)
+    crop: int | None = Field(default=None, ge=4)
+
+
+class ForecastSplitConfig(_Strict):
+    """Whole runs by simulation seed; whole layouts held out."""
+
+    val_seeds: list[int]
+    test_seeds: list[int] = Field(min_length=1)
+    test_layouts: list[str]
+
+
+class ForecastStridesConfig(_Strict):
+    """Window stride (s) per split."""
+
+    train: int = Field(ge=1)
+    val: int = Field(ge=1)
+    test: int = Field(ge=1)
+
+
+class ForecastConfig(_Strict):
+    """Heatmap forecasters (workflow step 7, seed §4)."""
+
+    q: int = Field(ge=1)
+    p: int = Field(ge=1)
+    features: list[Literal["wall", "coffee", "workbench"]]
+    target: Literal["occupancy", "counts"]
+    workers: list[int] | None = None
+    graph_layout: str = Field(min_length=1)
+    split: ForecastSplitConfig
+    stride: ForecastStridesConfig
+    batch_size: int = Field(ge=1)
+    train: list[str]
+    models: dict[str, ForecastModelConfig]
+    accelerator: Literal["cpu", "gpu", "auto"]
+    devices: int = Field(ge=1)
+    real_scenes: list[str]
+    real_stride: int = Field(ge=1)
+
+    @model_validator(mode="after")
+    def _known_models(self) -> ForecastConfig:
+        unknown = [m for m in self.train if m not in self.models]
+        if unknown:
+            raise ValueError(f"forecast.train names {unknown}, not in forecast.models")
+        for name, m in self.models.items():
+            if m.kind == "stgnn" and m.edge_mode is None:
+                raise ValueError(f"forecast.models.{name}.edge_mode is required for an stgnn")
+        return self
+
+
 class TrackingConfig(_Strict):
     """MLflow tracking."""
 
@@ -150,6 +212,7 @@ class HeatfleetConfig(_Strict):
     workers: WorkerProfiles
     sim: SimConfig
     costmap: CostmapConfig
+    forecast: ForecastConfig
     tracking: TrackingConfig
 
 

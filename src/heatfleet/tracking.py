@@ -137,3 +137,39 @@ def stage_run(
         for i in range(0, len(items), 100):  # MLflow takes at most 100 params per batch
             mlflow.log_params(dict(items[i : i + 100]))
         yield StageRun(run)
+
+
+@contextlib.contextmanager
+def model_run(name: str, params: Mapping[str, Any]) -> Iterator[Any]:
+    """A nested MLflow run for one trained model under the active stage run, handed out as
+    Lightning's ``MLFlowLogger`` (training curves, hyperparameters); the stage's tags are copied
+    so the model runs filter and compare like the stage runs in the MLflow UI."""
+    import mlflow
+    from lightning.pytorch.loggers import MLFlowLogger
+
+    parent = mlflow.active_run()
+    if parent is None:
+        raise RuntimeError("model_run needs an active stage run (see stage_run)")
+    tags = {
+        k: v
+        for k, v in mlflow.get_run(parent.info.run_id).data.tags.items()
+        if k in ("stage", "profile", "git_commit", "seed")
+    }
+    with mlflow.start_run(run_name=name, nested=True, tags={**tags, "model": name}) as run:
+        logger = MLFlowLogger(tracking_uri=mlflow.get_tracking_uri(), run_id=run.info.run_id)
+        logger.log_hyperparams(dict(params))
+        yield logger
+
+
+def log_run_metrics(run_id: str, metrics: Mapping[str, Any]) -> None:
+    """Log the numeric leaves of ``metrics`` to a run (also one that has ended)."""
+    import time
+
+    from mlflow.entities import Metric
+    from mlflow.tracking import MlflowClient
+
+    stamp = int(time.time() * 1000)
+    rows = [Metric(k, v, stamp, 0) for k, v in numeric_metrics(metrics).items()]
+    client = MlflowClient()
+    for i in range(0, len(rows), 1000):  # MLflow takes at most 1000 metrics per batch
+        client.log_batch(run_id, metrics=rows[i : i + 1000])

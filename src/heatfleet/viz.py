@@ -43,7 +43,8 @@ def _background(objects: CellObjects | None, grid: GridSpec) -> NDArray[np.float
     return img.reshape(*grid.shape, 4)
 
 
-def _save(fig: plt.Figure, out: str | Path) -> None:
+def save_figure(fig: plt.Figure, out: str | Path) -> None:
+    """Save a figure (format from the suffix) atomically and close it."""
     out = Path(out)
     with atomic_path(out, suffix=out.suffix) as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format=out.suffix.lstrip(".") or "png")
@@ -93,7 +94,7 @@ def plot_layout(
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title or f"layout {layout.layout_id}")
-    _save(fig, out)
+    save_figure(fig, out)
 
 
 def plot_heatmap(
@@ -107,12 +108,12 @@ def plot_heatmap(
 ) -> None:
     """Picture of one frame or an average ``[ny, nx]`` over the static objects."""
     fig, ax = plt.subplots(figsize=(7, 6))
-    _draw_heatmap(ax, np.asarray(values, dtype=np.float64), grid, objects, vmax, label)
+    draw_heatmap(ax, np.asarray(values, dtype=np.float64), grid, objects, vmax, label)
     ax.set_title(title)
-    _save(fig, out)
+    save_figure(fig, out)
 
 
-def _draw_heatmap(
+def draw_heatmap(
     ax: plt.Axes,
     values: NDArray[np.float64],
     grid: GridSpec,
@@ -171,7 +172,7 @@ def animate_heatmaps(
     fig, ax = plt.subplots(figsize=(6, 5.4))
     for t, counts in tqdm(frames, total=total, desc="render", unit="frame", leave=False):
         ax.clear()
-        _draw_heatmap(ax, np.asarray(counts, dtype=np.float64), grid, objects, vmax, None)
+        draw_heatmap(ax, np.asarray(counts, dtype=np.float64), grid, objects, vmax, None)
         ax.set_title(f"{title}  t = {t} s".strip())
         images.append(grab(fig))
     plt.close(fig)
@@ -195,7 +196,7 @@ def plot_pictures(
         ax.imshow(rgb, interpolation="nearest")
         ax.set_title(title, fontsize=8)
     fig.tight_layout()
-    _save(fig, out)
+    save_figure(fig, out)
 
 
 LEVEL_COLOURS = ["#ffffff", "#1a9850", "#fee08b", "#fc8d59", "#d73027", "#7f0000", "#40004b"]
@@ -249,7 +250,7 @@ def plot_cost_levels(
     ax.set_title(title)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    _save(fig, out)
+    save_figure(fig, out)
 
 
 def plot_field(
@@ -296,4 +297,4 @@ def plot_field(
     ax.set_title(title)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    _save(fig, out)
+    save_figure(fig, out)

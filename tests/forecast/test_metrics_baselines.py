@@ -10,8 +10,8 @@ import pytest
 
 from heatfleet.errors import HeatmapFormatError
 from heatfleet.forecast.baselines import history_mean, layout_average, persistence
-from heatfleet.forecast.metrics import classification, confusion, evaluate
-from heatfleet.forecast.windows import Windows, dense_frames, split_by_run
+from heatfleet.forecast.metrics import MetricAccumulator, classification, confusion, evaluate
+from heatfleet.forecast.windows import Windows, dense_frames
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import RunMeta
 from heatfleet.heatmap.parquet import write_heatmaps
@@ -101,9 +101,18 @@ def test_windows_refuse_mixed_grids_and_short_runs(tmp_path: Path) -> None:
         Windows.from_runs([tmp_path / "a.parquet"], q=5, p=40)
 
 
-def test_split_by_run_keeps_runs_whole() -> None:
-    train, test = split_by_run(10, 0.2, seed=3)
-    assert sorted(train + test) == list(range(10)) and len(test) == 2
-    assert split_by_run(10, 0.2, seed=3) == (train, test)
-    with pytest.raises(ValueError, match="two runs"):
-        split_by_run(1, 0.5, 0)
+def test_streaming_accumulator_equals_one_shot_evaluation() -> None:
+    rng = np.random.default_rng(4)
+    pred = rng.random((9, 4, 12))
+    target = (rng.random((9, 4, 12)) < 0.25) * rng.integers(1, 3, (9, 4, 12))
+    whole = evaluate(pred, target, thresholds=(0.0, 0.3, 0.6))
+    acc = MetricAccumulator(4, (0.0, 0.3, 0.6))
+    for chunk in (slice(0, 2), slice(2, 7), slice(7, 9)):
+        acc.add(pred[chunk], target[chunk])
+    streamed = acc.result()
+    assert streamed["mse"] == pytest.approx(whole["mse"])
+    for th in ("0.00", "0.30", "0.60"):
+        for k, v in whole["by_threshold"][th].items():
+            assert streamed["by_threshold"][th][k] == pytest.approx(v, nan_ok=True)
+    with pytest.raises(ValueError, match="no windows"):
+        MetricAccumulator(4).result()

@@ -17,6 +17,8 @@ SEED_THRESHOLDS = (0.0, 0.05, 0.10, 0.15, 0.25, 0.60)
 """The thresholds of the seed's Tables 4–6."""
 CNN_THRESHOLDS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
 """The thresholds of the seed's Table 1."""
+ALL_THRESHOLDS = tuple(sorted(set(SEED_THRESHOLDS) | set(CNN_THRESHOLDS)))
+"""Every threshold the seed reports (0.00–0.70)."""
 
 
 def confusion(
@@ -52,6 +54,74 @@ def classification(tp: int, fp: int, tn: int, fn: int) -> dict[str, float]:
     }
 
 
+class MetricAccumulator:
+    """Streams windows into the figures of :func:`evaluate` (sums of squared errors and
+    confusion counts per horizon and threshold), so a test set never has to fit in memory.
+
+    Args:
+        horizon: P.
+        thresholds: classification thresholds.
+    """
+
+    def __init__(self, horizon: int, thresholds: Sequence[float] = SEED_THRESHOLDS) -> None:
+        self.horizon = horizon
+        self.thresholds = tuple(float(t) for t in thresholds)
+        self.sse = np.zeros(horizon)
+        self.n = np.zeros(horizon, dtype=np.int64)
+        # counts[t, h] = (tp, fp, tn, fn)
+        self.counts = np.zeros((len(self.thresholds), horizon, 4), dtype=np.int64)
+
+    def add(self, pred: NDArray[np.floating], target: NDArray[np.floating]) -> None:
+        """Add scores and counts (or occupancy) ``[N, P, C]`` of the kept cells."""
+        pred = np.asarray(pred, dtype=np.float64)
+        occ = np.asarray(target) > 0
+        if pred.shape != occ.shape or pred.ndim != 3 or pred.shape[1] != self.horizon:
+            raise ValueError(
+                f"pred and target must both be [N, {self.horizon}, C], "
+                f"got {pred.shape} and {occ.shape}"
+            )
+        self.sse += ((pred - occ) ** 2).sum(axis=(0, 2))
+        self.n += pred.shape[0] * pred.shape[2]
+        n_pos = occ.sum(axis=(0, 2))
+        size = pred.shape[0] * pred.shape[2]
+        for k, th in enumerate(self.thresholds):
+            p = pred > th
+            tp = (p & occ).sum(axis=(0, 2))
+            fp = p.sum(axis=(0, 2)) - tp
+            fn = n_pos - tp
+            self.counts[k, :, 0] += tp
+            self.counts[k, :, 1] += fp
+            self.counts[k, :, 2] += size - tp - fp - fn
+            self.counts[k, :, 3] += fn
+
+    def result(self) -> dict[str, object]:
+        """The figures so far, laid out as :func:`evaluate` returns them."""
+        if not self.n.all():
+            raise ValueError("no windows were added")
+        mse = self.sse / self.n
+        out: dict[str, object] = {
+            "mse": mse.tolist(),
+            "rmse": np.sqrt(mse).tolist(),
+            "mean_mse": float(mse.mean()),
+            "mean_rmse": float(np.sqrt(mse).mean()),
+        }
+        by: dict[str, dict[str, object]] = {}
+        for k, th in enumerate(self.thresholds):
+            per = [
+                classification(*(int(v) for v in self.counts[k, h])) for h in range(self.horizon)
+            ]
+            entry: dict[str, object] = {}
+            for name in per[0]:
+                values = np.array([m[name] for m in per])
+                entry[name] = values.tolist()
+                entry[f"mean_{name}"] = (
+                    float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
+                )
+            by[f"{th:.2f}"] = entry
+        out["by_threshold"] = by
+        return out
+
+
 def evaluate(
     pred: NDArray[np.floating],
     target: NDArray[np.floating],
@@ -71,34 +141,16 @@ def evaluate(
         "mean_<metric>": float}}}``; the mean of a classification metric is over horizons.
     """
     pred = np.asarray(pred, dtype=np.float64)
-    occ = np.asarray(target) > 0
-    if pred.shape != occ.shape or pred.ndim != 3:
+    target = np.asarray(target)
+    if pred.shape != target.shape or pred.ndim != 3:
         raise ValueError(
-            f"pred and target must both be [N, P, C], got {pred.shape} and {occ.shape}"
+            f"pred and target must both be [N, P, C], got {pred.shape} and {target.shape}"
         )
     if mask is not None:
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != (pred.shape[2],):
             raise ValueError(f"mask must be [C] = [{pred.shape[2]}], got {mask.shape}")
-        pred, occ = pred[:, :, mask], occ[:, :, mask]
-    err = (pred - occ) ** 2
-    mse = err.mean(axis=(0, 2))
-    out: dict[str, object] = {
-        "mse": mse.tolist(),
-        "rmse": np.sqrt(mse).tolist(),
-        "mean_mse": float(mse.mean()),
-        "mean_rmse": float(np.sqrt(mse).mean()),
-    }
-    by: dict[str, dict[str, object]] = {}
-    for th in thresholds:
-        per = [classification(*confusion(pred[:, h], occ[:, h], th)) for h in range(pred.shape[1])]
-        entry: dict[str, object] = {}
-        for name in per[0]:
-            values = np.array([m[name] for m in per])
-            entry[name] = values.tolist()
-            entry[f"mean_{name}"] = (
-                float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
-            )
-        by[f"{th:.2f}"] = entry
-    out["by_threshold"] = by
-    return out
+        pred, target = pred[:, :, mask], target[:, :, mask]
+    acc = MetricAccumulator(pred.shape[1], thresholds)
+    acc.add(pred, target)
+    return acc.result()

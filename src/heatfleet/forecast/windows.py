@@ -1,12 +1,13 @@
 """Windows of heatmap runs for forecasting: q past frames → p future frames.
 
 Frames are kept as dense uint8 arrays ``[T, C]`` (counts clipped at 255), one per run, saved as
-``.npy`` so datasets larger than memory are opened memory-mapped. Splits go by run (never
-windows of one run on both sides: overlapping windows leak).
+``.npy`` so datasets larger than memory are opened memory-mapped. Splits go by whole run
+(:class:`heatfleet.forecast.data.SplitRule`; overlapping windows of one run would leak).
 """
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,6 +37,11 @@ def dense_frames(
     return f.meta.grid, frames
 
 
+def _cache_name(path: str | Path) -> str:
+    """A file name unique to a run's resolved path."""
+    return hashlib.sha1(str(Path(path).resolve()).encode()).hexdigest()[:16]
+
+
 @dataclass
 class Windows:
     """All (run, start) windows of a set of runs on one grid.
@@ -55,19 +61,26 @@ class Windows:
 
     @classmethod
     def from_runs(
-        cls, paths: list[str | Path], q: int = 5, p: int = 40, stride: int = 1
+        cls,
+        paths: list[str | Path],
+        q: int = 5,
+        p: int = 40,
+        stride: int = 1,
+        cache_dir: str | Path | None = None,
     ) -> Windows:
         """Windows over ``paths``; every run must share the first run's grid.
+
+        With ``cache_dir``, each run's dense frames are saved there once (named by its path) and
+        memory-mapped, so a dataset larger than memory stays on disk.
 
         Raises:
             HeatmapFormatError: naming the run with another grid, or one too short for q + p.
         """
-        if q < 1 or p < 1 or stride < 1:
-            raise ValueError(f"q, p and stride must be >= 1, got {q}, {p}, {stride}")
         grid = None
-        runs, index = [], []
-        for r, path in enumerate(paths):
-            g, frames = dense_frames(path)
+        runs = []
+        for path in paths:
+            cache = None if cache_dir is None else Path(cache_dir) / f"{_cache_name(path)}.npy"
+            g, frames = dense_frames(path, cache)
             if grid is None:
                 grid = g
             elif g != grid:
@@ -80,9 +93,26 @@ class Windows:
                     path, f"{frames.shape[0]} frames are too few for q + p = {q + p}"
                 )
             runs.append(frames)
+        if grid is None:
+            raise ValueError("no runs given")
+        return cls.from_arrays(grid, runs, q, p, stride)
+
+    @classmethod
+    def from_arrays(
+        cls, grid: GridSpec, runs: list[NDArray[np.uint8]], q: int = 5, p: int = 40, stride: int = 1
+    ) -> Windows:
+        """Windows over frames ``[T_r, C]`` already in memory (or memory-mapped)."""
+        if q < 1 or p < 1 or stride < 1:
+            raise ValueError(f"q, p and stride must be >= 1, got {q}, {p}, {stride}")
+        index = []
+        for r, frames in enumerate(runs):
+            if frames.shape != (frames.shape[0], grid.n_cells) or frames.shape[0] < q + p:
+                raise ValueError(
+                    f"run {r}: frames {frames.shape} must be [T >= {q + p}, {grid.n_cells}]"
+                )
             starts = np.arange(q, frames.shape[0] - p + 1, stride)
             index.append(np.c_[np.full(starts.size, r), starts])
-        if grid is None:
+        if not runs:
             raise ValueError("no runs given")
         return cls(grid, runs, q, p, np.concatenate(index).astype(np.int64))
 
@@ -101,12 +131,3 @@ class Windows:
         for frames in self.runs:
             seen |= np.asarray(frames).max(axis=0) > 0
         return ~seen
-
-
-def split_by_run(n_runs: int, test_share: float, seed: int) -> tuple[list[int], list[int]]:
-    """Train and test run indices (whole runs on each side), seeded; at least one of each."""
-    if n_runs < 2:
-        raise ValueError("a split by run needs at least two runs")
-    order = np.random.default_rng(seed).permutation(n_runs)
-    n_test = min(max(1, round(test_share * n_runs)), n_runs - 1)
-    return sorted(order[n_test:].tolist()), sorted(order[:n_test].tolist())

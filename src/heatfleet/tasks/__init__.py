@@ -31,5 +31,19 @@ STAGES = (
     "detections",
     "average",
     "costmaps",
+    "forecaster",
 )
 """Stages in DAG order."""
+
+REPORT_FOLDERS = {"forecaster": "forecast"}
+"""Stages whose reports folder is not named after the stage (``reports/forecast/``)."""
+
+
+def report_folder(stage: str) -> str:
+    """The folder under ``paths.reports`` where ``stage`` writes ``metrics.json``."""
+    return REPORT_FOLDERS.get(stage, stage)
+
+
+READS_DATA_ONLY = frozenset({"forecaster"})
+"""Stages that read ``paths.data`` but write only models and reports (a sweep job keeps their
+``paths.data`` on the repository's data)."""

@@ -10,15 +10,15 @@ from typing import Any
 from heatfleet.config import HeatfleetConfig, load_params, validate
 from heatfleet.errors import ConfigError, InputError
 from heatfleet.io import write_json_atomic
-from heatfleet.tasks import get_task
+from heatfleet.tasks import get_task, report_folder
 from heatfleet.tracking import stage_run
 
 
 def execute(stage: str, params: dict[str, Any], root: Path) -> dict[str, Any]:
     """Run ``stage`` on a composed config mapping under an MLflow run; write its metrics.
 
-    Metrics go to ``<paths.reports>/<stage>/metrics.json`` and to MLflow under ``<stage>/…``,
-    with ``<stage>/wall_s`` added.
+    Metrics go to ``<paths.reports>/<stage>/metrics.json`` (see :func:`report_folder`) and to
+    MLflow under ``<stage>/…``, with ``<stage>/wall_s`` added.
     """
     cfg: HeatfleetConfig = validate(params)
     task = get_task(stage)
@@ -29,7 +29,7 @@ def execute(stage: str, params: dict[str, Any], root: Path) -> dict[str, Any]:
         metrics = task(cfg, root)
         metrics["wall_s"] = round(time.perf_counter() - start, 3)
         run.log_metrics({stage: metrics})
-    write_json_atomic(root / cfg.paths.reports / stage / "metrics.json", metrics)
+    write_json_atomic(root / cfg.paths.reports / report_folder(stage) / "metrics.json", metrics)
     return metrics
 
 

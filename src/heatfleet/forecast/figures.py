@@ -1,0 +1,109 @@
+"""The seed's forecasting figures for our models: Figure 22 (edge-weight histogram), 23
+(balanced accuracy over the horizon), 24 (predicted heatmaps) and 25 (occupancy grids), and
+the MSE over the horizon of every model against the baselines."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from numpy.typing import NDArray
+
+from heatfleet.grid import GridSpec
+from heatfleet.heatmap.frame import CellObjects
+from heatfleet.viz import draw_heatmap, save_figure
+
+SNAPSHOT_SECONDS = (1, 10, 20, 40)
+"""The horizons the seed's Figures 24 and 25 show."""
+
+
+def plot_edge_weights(weights: NDArray[np.floating], out: str | Path, title: str) -> None:
+    """Histogram of learned (ReLU'd) edge weights, with the initial 1/8 marked (Figure 22)."""
+    w = np.asarray(weights, dtype=float)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.hist(w, bins=60, color="tab:blue")
+    ax.axvline(1 / 8, color="k", ls="--", label="initial 1/8")
+    ax.set_xlabel("edge weight (after ReLU)")
+    ax.set_ylabel("edges")
+    ax.set_title(f"{title}\nmean {w.mean():.3f}, sd {w.std():.3f}, max {w.max():.3f}")
+    ax.legend()
+    save_figure(fig, out)
+
+
+def plot_over_horizon(
+    series: Mapping[str, Sequence[float]],
+    out: str | Path,
+    ylabel: str,
+    title: str,
+    dashed: Sequence[str] = (),
+) -> None:
+    """One line per named series against the horizon in seconds (Figure 23 and MSE plots)."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for name, values in series.items():
+        t = np.arange(1, len(values) + 1)
+        ax.plot(t, values, ls="--" if name in dashed else "-", label=name)
+    ax.set_xlabel("seconds ahead")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    save_figure(fig, out)
+
+
+def _snapshots(p: int) -> list[int]:
+    return [s for s in SNAPSHOT_SECONDS if s <= p]
+
+
+def plot_predicted_heatmaps(
+    beliefs: NDArray[np.floating],
+    truth: NDArray[np.floating],
+    grid: GridSpec,
+    objects: CellObjects | None,
+    out: str | Path,
+    title: str,
+) -> None:
+    """Beliefs ``[P, C]`` (top) and the true occupancy (bottom) at the snapshot seconds
+    (Figure 24)."""
+    secs = _snapshots(beliefs.shape[0])
+    fig, axes = plt.subplots(2, len(secs), figsize=(4 * len(secs), 7), squeeze=False)
+    for k, s in enumerate(secs):
+        draw_heatmap(axes[0, k], beliefs[s - 1].reshape(grid.shape), grid, objects, 1.0, None)
+        axes[0, k].set_title(f"belief, t+{s} s")
+        draw_heatmap(axes[1, k], truth[s - 1].reshape(grid.shape), grid, objects, 1.0, None)
+        axes[1, k].set_title(f"occupied, t+{s} s")
+    fig.suptitle(title)
+    save_figure(fig, out)
+
+
+def plot_occupancy_grids(
+    beliefs: NDArray[np.floating],
+    grid: GridSpec,
+    objects: CellObjects | None,
+    thresholds: Sequence[float],
+    out: str | Path,
+    title: str,
+) -> None:
+    """Cells predicted occupied (belief > threshold) per threshold and second (Figure 25)."""
+    secs = _snapshots(beliefs.shape[0])
+    fig, axes = plt.subplots(
+        len(thresholds), len(secs), figsize=(3.6 * len(secs), 3.4 * len(thresholds)), squeeze=False
+    )
+    for r, th in enumerate(thresholds):
+        for k, s in enumerate(secs):
+            occ = (beliefs[s - 1] > th).astype(float).reshape(grid.shape)
+            draw_heatmap(axes[r, k], occ, grid, objects, 1.0, None)
+            axes[r, k].set_title(f"> {th:.2f}, t+{s} s", fontsize=9)
+    fig.suptitle(title)
+    save_figure(fig, out)
+
+
+def horizon_series(
+    results: Mapping[str, Mapping[str, Any]], metric: str, threshold: str | None = None
+) -> dict[str, list[float]]:
+    """``{predictor: values over the horizon}`` of one metric (at one threshold)."""
+    if threshold is None:
+        return {name: list(m[metric]) for name, m in results.items()}
+    return {name: list(m["by_threshold"][threshold][metric]) for name, m in results.items()}

@@ -1,0 +1,363 @@
+"""Stage ``forecaster`` (workflow step 7): train the configured forecasters on the simulated
+runs, evaluate them beside the baselines on held-out runs, held-out layouts and, zero-shot, on
+the real ETH/UCY scenes; write checkpoints, the seed's tables and figures."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from heatfleet.config import ForecastConfig, HeatfleetConfig
+from heatfleet.errors import HeatmapFormatError, InputError
+from heatfleet.forecast import figures, tables
+from heatfleet.forecast.data import LayoutSet, RunInfo, SplitRule, build_layout_sets, find_runs
+from heatfleet.forecast.evaluate import (
+    Predictor,
+    baseline_predictors,
+    evaluate_predictors,
+    model_predictor,
+)
+from heatfleet.forecast.features import coarsen_occupancy
+from heatfleet.forecast.graph import grid_graph
+from heatfleet.forecast.models import scores
+from heatfleet.forecast.module import save_checkpoint
+from heatfleet.forecast.train import Fitted, fit
+from heatfleet.forecast.windows import Windows, dense_frames
+from heatfleet.heatmap.parquet import HeatmapFile, read_objects
+from heatfleet.io import atomic_dir, write_text_atomic
+from heatfleet.tracking import log_run_metrics, model_run
+
+SUMMARY_SECONDS = (1, 5, 10, 20, 40)
+"""Horizons whose MSE the summary lists."""
+TARGET_BA_010 = 0.88
+TARGET_F2_015 = 0.75
+"""The issue's targets for the STGNN on the seed factory with 100 workers."""
+
+
+def split_rule(f: ForecastConfig) -> SplitRule:
+    """The configured split."""
+    return SplitRule(
+        tuple(f.split.val_seeds),
+        tuple(f.split.test_seeds),
+        tuple(f.split.test_layouts),
+        None if f.workers is None else tuple(f.workers),
+    )
+
+
+def real_layout_sets(
+    f: ForecastConfig, real_dir: Path, cell_m: float, n_features: int
+) -> list[LayoutSet]:
+    """The real scenes as test-only layouts on the training cell size (occupancy coarsened
+    exactly), with no contextual features (nothing is known of their static objects)."""
+    out = []
+    for scene in f.real_scenes:
+        path = real_dir / scene / "heatmaps.parquet"
+        if not path.is_file():
+            raise InputError(path, f"real scene {scene!r} (forecast.real_scenes) has no heatmaps")
+        meta = HeatmapFile(path).meta
+        grid, frames = dense_frames(path)
+        grid, occ = coarsen_occupancy(grid, frames, cell_m, path)
+        if occ.shape[0] < f.q + f.p:
+            raise HeatmapFormatError(path, f"{occ.shape[0]} frames are too few for q + p")
+        windows = Windows.from_arrays(grid, [occ], f.q, f.p, f.real_stride)
+        out.append(
+            LayoutSet(
+                meta.layout_id,
+                grid,
+                False,
+                np.zeros((grid.n_cells, n_features), dtype=np.float32),
+                grid_graph(np.ones(grid.shape, dtype=bool)),
+                {"test": windows},
+                {"test": [RunInfo(path, meta.layout_id, meta.n_workers, meta.seed)]},
+            )
+        )
+    return out
+
+
+def group_of_factory(graph_layout: str):
+    """Groups a window counts in: the graph layout (also by worker count), held-out layouts,
+    real scenes (also each scene)."""
+
+    def group_of(ls: LayoutSet, n_workers: int) -> list[str]:
+        if ls.key.startswith("real:"):
+            return ["real", ls.key]
+        if not ls.seen:
+            return ["held_out"]
+        return [graph_layout, f"{graph_layout}/n{n_workers:03d}"]
+
+    return group_of
+
+
+def fitted_predictor(fm: Fitted, layouts: Sequence[LayoutSet], graph_layout: str) -> Predictor:
+    """A fitted model's predictor; a per-edge STGNN runs on its own layout and, with the mean of
+    its weights on every edge, on held-out layouts (never on other seen ones nor real scenes)."""
+    tensors = [ls.tensors() for ls in layouts]
+    inner = model_predictor(fm.model, tensors)
+    if not fm.per_edge:
+        return inner
+    fm.model.edges.on_unseen_graph = "mean"
+
+    def predict(history: Any, i: int) -> Any:
+        ls = layouts[i]
+        if ls.key == graph_layout or (not ls.seen and not ls.key.startswith("real:")):
+            return inner(history, i)
+        return None
+
+    return predict
+
+
+def summarise(results: dict[str, dict[str, dict[str, Any]]]) -> dict[str, Any]:
+    """The headline numbers per group and predictor."""
+    out: dict[str, Any] = {}
+    for group, by in results.items():
+        out[group] = {}
+        for name, m in by.items():
+            p = len(m["mse"])
+            out[group][name] = {
+                "mse": m["mean_mse"],
+                "ba_0.10": m["by_threshold"]["0.10"]["mean_balanced_accuracy"],
+                "f2_0.15": m["by_threshold"]["0.15"]["mean_f2"],
+                "recall_0.10": m["by_threshold"]["0.10"]["mean_recall"],
+                "precision_0.10": m["by_threshold"]["0.10"]["mean_precision"],
+                "mse_at_s": {str(s): m["mse"][s - 1] for s in SUMMARY_SECONDS if s <= p},
+            }
+    return out
+
+
+def beats_persistence(m: dict[str, Any], persistence: dict[str, Any], from_s: int = 5) -> bool:
+    """Whether a model's MSE is below persistence's at every horizon from ``from_s`` on."""
+    a, b = np.asarray(m["mse"]), np.asarray(persistence["mse"])
+    return bool(np.all(a[from_s - 1 :] < b[from_s - 1 :]))
+
+
+def targets(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) -> dict[str, Any]:
+    """The issue's acceptance figures, measured."""
+    out: dict[str, Any] = {}
+    counts = sorted(
+        int(g.rsplit("/n", 1)[1]) for g in results if g.startswith(f"{f.graph_layout}/n")
+    )
+    if counts:
+        group = f"{f.graph_layout}/n{max(counts):03d}"
+        stgnn = results[group].get("stgnn")
+        if stgnn is not None:
+            ba = stgnn["by_threshold"]["0.10"]["mean_balanced_accuracy"]
+            f2 = stgnn["by_threshold"]["0.15"]["mean_f2"]
+            out["stgnn_group"] = group
+            out["stgnn_ba_0.10"] = {
+                "value": ba,
+                "target": TARGET_BA_010,
+                "met": ba >= TARGET_BA_010,
+            }
+            out["stgnn_f2_0.15"] = {
+                "value": f2,
+                "target": TARGET_F2_015,
+                "met": f2 >= TARGET_F2_015,
+            }
+    beats: dict[str, Any] = {}
+    for group, by in results.items():
+        if "persistence" not in by:
+            continue
+        for name, m in by.items():
+            if name in ("persistence", "history_mean", "layout_average"):
+                continue
+            beats.setdefault(name, {})[group] = beats_persistence(m, by["persistence"])
+    out["beats_persistence_from_5s"] = beats
+    return out
+
+
+def write_tables(
+    results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig, out: Path
+) -> None:
+    """``tables.md``: the seed's Tables 1–6 beside ours, then transfer and zero-shot tables."""
+    g = f.graph_layout
+
+    def get(group: str, name: str) -> dict[str, Any] | None:
+        return results.get(group, {}).get(name)
+
+    feats = tables.feature_key(f.features)
+    parts = [
+        "# Forecasting results beside the seed's\n",
+        "Seed figures come from the seed's simulations, ours from heatfleet's (different data, "
+        f"different simulator). Ours: test runs (seeds {f.split.test_seeds}) of layout `{g}`, "
+        "never seen in training; metrics exclude cells never occupied in training (seed "
+        f"§4.3.3). Horizon {f.p} s.\n",
+        "## Table 1: CNN, all horizons, per threshold\n",
+        tables.table1({w: get(f"{g}/n{w:03d}", "cnn") for w in (50, 100)}),
+        f"\n## Table 2: CNN per horizon, 50 workers (threshold {tables.TABLE23_THRESHOLD})\n",
+        tables.table23(get(f"{g}/n050", "cnn"), 50),
+        f"\n## Table 3: CNN per horizon, 100 workers (threshold {tables.TABLE23_THRESHOLD})\n",
+        tables.table23(get(f"{g}/n100", "cnn"), 100),
+        "\n## Table 4: STGNN, learnable against unweighted edges (100 workers)\n",
+        tables.table4(get(f"{g}/n100", "stgnn"), get(f"{g}/n100", "stgnn_unweighted")),
+        "\n## Table 5: STGNN by contextual features (this run's feature set only; the factorial "
+        "is `heatfleet forecast compare` over the sweep in the README)\n",
+        tables.table5({feats: m} if (m := get(f"{g}/n100", "stgnn")) else {}),
+        "\n## Table 6: STGNN by contextual features, first 10 s\n",
+        tables.table6({feats: m} if (m := get(f"{g}/n100", "stgnn")) else {}),
+        "\n## Every model and baseline, per evaluation group\n",
+        overview(results),
+    ]
+    write_text_atomic(out, "\n".join(parts) + "\n")
+
+
+def overview(results: dict[str, dict[str, dict[str, Any]]]) -> str:
+    """Mean MSE, BA@0.10 and F2@0.15 of every predictor in every group."""
+    lines = [
+        "| group | predictor | MSE | MSE at 5 s | MSE at 20 s | BA@0.10 | F2@0.15 |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for group in sorted(results):
+        for name, m in sorted(results[group].items()):
+            at = [m["mse"][s - 1] if s <= len(m["mse"]) else None for s in (5, 20)]
+            lines.append(
+                f"| {group} | {name} | {tables.fmt(m['mean_mse'])} | {tables.fmt(at[0])} | "
+                f"{tables.fmt(at[1])} | "
+                f"{tables.fmt(m['by_threshold']['0.10']['mean_balanced_accuracy'])} | "
+                f"{tables.fmt(m['by_threshold']['0.15']['mean_f2'])} |"
+            )
+    return "\n".join(lines)
+
+
+def draw(
+    results: dict[str, dict[str, dict[str, Any]]],
+    fitted: dict[str, Fitted],
+    layouts: Sequence[LayoutSet],
+    f: ForecastConfig,
+    objects_dir: Path,
+    fig: Path,
+) -> None:
+    """The seed's Figures 22–25 and MSE over the horizon per group."""
+    for name in ("stgnn", "stgnn_transfer"):
+        fm = fitted.get(name)
+        graph_ls = next((ls for ls in layouts if ls.key == f.graph_layout), None)
+        if fm is None or fm.spec["kind"] != "stgnn" or fm.spec["edge_mode"] == "none":
+            continue
+        if graph_ls is None:
+            continue
+        w = fm.model.edges(graph_ls.tensors()).detach().numpy()
+        figures.plot_edge_weights(
+            w, fig / f"fig22_edge_weights_{name}.png", f"{name}: edge weights on {f.graph_layout}"
+        )
+    for group, by in sorted(results.items()):
+        slug = group.replace("/", "_").replace(":", "_")
+        figures.plot_over_horizon(
+            figures.horizon_series(by, "mse"),
+            fig / f"mse_{slug}.png",
+            "MSE",
+            f"{group}: MSE over the horizon",
+            dashed=("persistence", "history_mean", "layout_average"),
+        )
+    groups = sorted((g for g in results if g.startswith(f"{f.graph_layout}/n")), reverse=True)
+    main = next((n for n in ("stgnn", "stgnn_transfer", "cnn") if n in fitted), None)
+    if not groups or main is None:
+        return
+    by = results[groups[0]]
+    series = {
+        f"{main} > {th}": by[main]["by_threshold"][th]["balanced_accuracy"]
+        for th in ("0.00", "0.05", "0.10", "0.15", "0.25", "0.60")
+    }
+    series["persistence"] = by["persistence"]["by_threshold"]["0.10"]["balanced_accuracy"]
+    figures.plot_over_horizon(
+        series,
+        fig / "fig23_balanced_accuracy.png",
+        "balanced accuracy",
+        f"{groups[0]}: {main} balanced accuracy over the horizon",
+        dashed=("persistence",),
+    )
+    ls = next(ls for ls in layouts if ls.key == f.graph_layout)
+    w = ls.windows["test"]
+    runs = ls.runs["test"]
+    r = max(range(len(runs)), key=lambda k: runs[k].n_workers)
+    rows = np.flatnonzero(w.index[:, 0] == r)
+    hist, targ = w.batch(rows[len(rows) // 2 : len(rows) // 2 + 1])
+    from torch import from_numpy
+
+    fm = fitted[main]
+    belief = scores(fm.model(from_numpy((hist > 0).astype(np.float32)), ls.tensors()))
+    belief = belief.detach().numpy()[0]
+    objects = read_objects(objects_dir / ls.key / "objects.parquet")
+    title = f"{main} on {ls.key}, {runs[r].n_workers} workers, test run seed {runs[r].seed}"
+    figures.plot_predicted_heatmaps(
+        belief, (targ[0] > 0).astype(float), ls.grid, objects, fig / "fig24_predicted.png", title
+    )
+    figures.plot_occupancy_grids(
+        belief, ls.grid, objects, (0.05, 0.10, 0.25, 0.60), fig / "fig25_occupancy.png", title
+    )
+
+
+def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+    """Train ``forecast.train``, evaluate everything, write models/forecaster/ and
+    reports/forecast/ (see the module docstring)."""
+    f = cfg.forecast
+    data = root / cfg.paths.data
+    runs = find_runs(data / "heatmaps" / "sim")
+    if not runs:
+        raise InputError(data / "heatmaps" / "sim", "no simulated runs (stage simulate)")
+    strides = f.stride.model_dump()
+    with tempfile.TemporaryDirectory(prefix="heatfleet-frames-") as cache:
+        layouts = build_layout_sets(
+            runs, split_rule(f), data / "layouts", f.features, f.q, f.p, strides, cache
+        )
+        fitted: dict[str, Fitted] = {}
+        run_ids: dict[str, str] = {}
+        for name in f.train:
+            with model_run(name, f.models[name].model_dump()) as logger:
+                fitted[name] = fit(name, f, layouts, cfg.seed, logger)
+                run_ids[name] = logger.run_id
+        cell_m = next(ls.grid.cell for ls in layouts)
+        real = real_layout_sets(f, data / "heatmaps" / "real", cell_m, len(f.features))
+        # test windows of the graph layout, of held-out layouts and of the real scenes
+        tested = [ls for ls in layouts if ls.key == f.graph_layout or not ls.seen]
+        evaluated = [*tested, *real]
+        predictors = baseline_predictors(evaluated, f.p)
+        for name, fm in fitted.items():
+            predictors[name] = fitted_predictor(fm, evaluated, f.graph_layout)
+        results = evaluate_predictors(
+            predictors, evaluated, group_of_factory(f.graph_layout), batch_size=f.batch_size
+        )
+        summary = summarise(results)
+        measured = targets(results, f)
+        models_dir = root / cfg.paths.models / "forecaster"
+        reports = root / cfg.paths.reports / "forecast"
+        with atomic_dir(models_dir) as mdir:
+            for name, fm in fitted.items():
+                info = {
+                    "name": name,
+                    "features": list(f.features),
+                    "cell_m": cell_m,
+                    "trained_on": fm.layouts,
+                }
+                if fm.per_edge:
+                    ls = next(ls for ls in layouts if ls.key == f.graph_layout)
+                    info.update(layout=ls.key, grid=ls.grid.to_dict())
+                save_checkpoint(mdir / f"{name}.pt", fm.model, fm.spec, info)
+        with atomic_dir(reports / "figures") as fig:
+            draw(results, fitted, layouts, f, data / "layouts", fig)
+        write_text_atomic(
+            reports / "evaluation.json", json.dumps(results, indent=1, sort_keys=True) + "\n"
+        )
+        write_tables(results, f, reports / "tables.md")
+    training = {
+        name: {
+            "layouts": fm.layouts,
+            "train_windows": fm.train_windows,
+            "epoch_s_median": float(np.median(fm.epoch_s)) if fm.epoch_s else None,
+            "parameters": int(sum(p.numel() for p in fm.model.parameters())),
+        }
+        for name, fm in fitted.items()
+    }
+    for name, run_id in run_ids.items():
+        log_run_metrics(run_id, {g: by[name] for g, by in summary.items() if name in by})
+    return {
+        "layouts": {
+            ls.key: {"seen": ls.seen, "nodes": ls.graph.n_nodes} for ls in [*layouts, *real]
+        },
+        "training": training,
+        "summary": summary,
+        "targets": measured,
+    }

@@ -1,0 +1,139 @@
+"""Datasets: whole runs per split, node sets, batches of one layout; evaluation groups."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heatfleet.errors import HeatmapFormatError
+from heatfleet.forecast.data import (
+    ForecastDataModule,
+    LayoutBatchSampler,
+    RunInfo,
+    SplitRule,
+    WindowDataset,
+    build_layout_sets,
+    find_runs,
+)
+from heatfleet.forecast.evaluate import baseline_predictors, evaluate_predictors, train_occupancy
+from heatfleet.grid import GridSpec
+from heatfleet.heatmap.frame import CellObject, CellObjects, RunMeta
+from heatfleet.heatmap.parquet import write_heatmaps, write_objects
+
+GRID = GridSpec(0.0, 0.0, 1.0, 6, 4)
+
+
+def make_world(tmp: Path, frames_of=None) -> Path:
+    """Two layouts (a, b) with runs of seeds 0–2 and 5/10 workers; walls on the bottom row."""
+    rng = np.random.default_rng(0)
+    for layout in ("a", "b"):
+        folder = tmp / "layouts" / layout
+        folder.mkdir(parents=True)
+        walk = np.ones(GRID.shape, dtype=bool)
+        walk[0] = False
+        np.save(folder / "walkable.npy", walk)
+        rows = tuple(CellObject(c, f"w{c}", "wall") for c in range(6))
+        write_objects(folder / "objects.parquet", CellObjects(GRID.n_cells, rows), layout)
+        for seed in (0, 1, 2):
+            for n in (5, 10):
+                frames = (rng.random((30, *GRID.shape)) < 0.2).astype(np.uint16)
+                frames[:, 0] = 0
+                frames[:, 3, 5] = 0  # never occupied
+                if frames_of is not None:
+                    frames = frames_of(layout, seed, n)
+                meta = RunMeta(GRID, f"n{n}_s{seed}", layout, 30, n_workers=n, seed=seed)
+                write_heatmaps(
+                    tmp / "sim" / layout / f"n{n}_s{seed}" / "heatmaps.parquet", meta, frames
+                )
+    return tmp
+
+
+def test_split_rule() -> None:
+    rule = SplitRule(val_seeds=(1,), test_seeds=(2,), test_layouts=("b",), workers=(10,))
+    run = lambda layout, seed, n: RunInfo(Path("x"), layout, n, seed)  # noqa: E731
+    assert rule.assign(run("a", 0, 10)) == "train"
+    assert rule.assign(run("a", 1, 10)) == "val"
+    assert rule.assign(run("a", 2, 10)) == "test"
+    assert rule.assign(run("b", 0, 10)) == "test"
+    assert rule.assign(run("a", 0, 5)) is None
+    with pytest.raises(ValueError, match="both"):
+        SplitRule(val_seeds=(1,), test_seeds=(1,))
+
+
+def test_layout_sets_split_whole_runs_and_pick_node_sets(tmp_path: Path) -> None:
+    world = make_world(tmp_path)
+    runs = find_runs(world / "sim")
+    assert len(runs) == 12
+    rule = SplitRule((1,), (2,), ("b",))
+    sets = build_layout_sets(
+        runs, rule, world / "layouts", ["wall"], 3, 4, {"train": 2}, tmp_path / "c"
+    )
+    a, b = sets
+    assert a.seen and not b.seen
+    assert sorted(a.windows) == ["test", "train", "val"] and list(b.windows) == ["test"]
+    assert {r.seed for r in a.runs["train"]} == {0} and len(b.runs["test"]) == 6
+    # a: nodes are the cells occupied in training; b: every cell a body can touch
+    assert a.graph.n_nodes == 17 and 23 not in a.graph.cells
+    assert b.graph.n_nodes == 24
+    assert a.context[:6, 0].tolist() == [1] * 6 and a.context[6:].sum() == 0
+    assert len(a.windows["train"]) == 2 * len(range(3, 27, 2))
+    assert any((tmp_path / "c").iterdir())  # memory-mapped frame cache
+    assert train_occupancy(a)[:6].sum() == 0
+
+
+def test_layouts_refuse_missing_files_and_mixed_grids(tmp_path: Path) -> None:
+    world = make_world(tmp_path)
+    runs = find_runs(world / "sim")
+    rule = SplitRule((1,), (2,))
+    (world / "layouts" / "b" / "walkable.npy").unlink()
+    with pytest.raises(FileNotFoundError, match="walkable.npy"):
+        build_layout_sets(runs, rule, world / "layouts", [], 3, 4, {})
+    other = RunMeta(GridSpec(0, 0, 1.0, 3, 3), "odd", "a", 30, n_workers=5, seed=0)
+    write_heatmaps(world / "sim" / "a" / "odd" / "heatmaps.parquet", other, np.zeros((30, 3, 3)))
+    with pytest.raises(HeatmapFormatError, match="one grid"):
+        build_layout_sets(find_runs(world / "sim"), rule, world / "layouts", [], 3, 4, {})
+
+
+def test_batches_never_mix_layouts_and_cover_each_window_once(tmp_path: Path) -> None:
+    world = make_world(tmp_path)
+    sets = build_layout_sets(
+        find_runs(world / "sim"), SplitRule((1,), (2,)), world / "layouts", [], 3, 4, {}
+    )
+    ds = WindowDataset(sets, "train")
+    sampler = LayoutBatchSampler(ds, 7, shuffle=True, seed=3)
+    epoch1, epoch2 = list(sampler), list(sampler)
+    assert epoch1 != epoch2 and len(epoch1) == len(sampler)
+    for batches in (epoch1, epoch2):
+        flat = sorted(i for b in batches for i in b)
+        assert flat == list(range(len(ds)))
+        assert all(len(set(ds.items[b, 0])) == 1 for b in batches)
+    again = LayoutBatchSampler(ds, 7, shuffle=True, seed=3)
+    assert list(again) == epoch1  # seeded
+    batch = ds.collate([ds[i] for i in epoch1[0]])
+    assert batch["history"].shape[1:] == (3, 24) and batch["target"].shape[1:] == (4, 24)
+    assert set(batch["history"].unique().tolist()) <= {0.0, 1.0}
+    with pytest.raises(ValueError, match="mixes layouts"):
+        ds.collate([ds[0], ds[len(ds) - 1]])
+    dm = ForecastDataModule(sets, batch_size=5)
+    assert dm.has("val") and len(dm.train_dataloader()) == len(LayoutBatchSampler(ds, 5, True))
+
+
+def test_evaluation_groups_and_a_perfect_persistence(tmp_path: Path) -> None:
+    still = np.zeros((30, *GRID.shape), dtype=np.uint16)
+    still[:, 2, 2] = 1  # one worker standing still: persistence is exact
+    world = make_world(tmp_path, frames_of=lambda layout, seed, n: still)
+    sets = build_layout_sets(
+        find_runs(world / "sim"), SplitRule((1,), (2,), ("b",)), world / "layouts", [], 3, 4, {}
+    )
+    res = evaluate_predictors(
+        baseline_predictors(sets, 4),
+        sets,
+        lambda ls, n: ["seen" if ls.seen else "held_out", f"{ls.key}/n{n}"],
+    )
+    assert sorted(res) == ["a/n10", "a/n5", "b/n10", "b/n5", "held_out", "seen"]
+    assert res["seen"]["persistence"]["mean_mse"] == 0.0
+    assert res["seen"]["layout_average"]["mean_mse"] == 0.0  # the cell is always occupied
+    assert "layout_average" not in res["held_out"]  # no training runs: no average
+    assert res["held_out"]["persistence"]["by_threshold"]["0.10"]["mean_recall"] == 1.0
