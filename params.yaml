@@ -89,18 +89,18 @@ forecast:
     val_seeds: [1]
     test_seeds: [2]
     test_layouts: [wfc_006, wfc_007]
-  stride: {train: 5, val: 20, test: 10}
+  stride: {train: 5, val: 120, test: 30}
   batch_size: 32
   train: [cnn, stgnn, stgnn_unweighted, stgnn_transfer]
   models:
-    cnn: {kind: cnn, q: 3, dropout: 0.2, lr: 0.001, weight_decay: 0.0, epochs: 8, layouts: seen, every: 2,
+    cnn: {kind: cnn, q: 3, dropout: 0.2, lr: 0.001, weight_decay: 0.0, epochs: 6, layouts: seen, every: 2,
       crop: 32}
     stgnn: {kind: stgnn, edge_mode: learnable, q: 5, hidden: 32, lr: 0.01, weight_decay: 0.05, epochs: 5,
       layouts: graph, every: 1, crop: null}
     stgnn_unweighted: {kind: stgnn, edge_mode: none, q: 5, hidden: 32, lr: 0.01, weight_decay: 0.05, epochs: 5,
       layouts: graph, every: 1, crop: null}
     stgnn_transfer: {kind: stgnn, edge_mode: transferable, q: 5, hidden: 32, lr: 0.01, weight_decay: 0.05,
-      epochs: 3, layouts: seen, every: 4, crop: null}
+      epochs: 3, layouts: seen, every: 8, crop: null}
   accelerator: cpu
   devices: 1
   real_scenes: [eth, hotel, zara1]

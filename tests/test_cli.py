@@ -30,6 +30,9 @@ ZARA = Path(__file__).resolve().parents[2] / "shared/data/trajectories/zara1/cro
         ["config"],
         ["config", "show"],
         ["config", "write-params"],
+        ["forecast"],
+        ["forecast", "predict"],
+        ["forecast", "compare"],
     ],
 )
 def test_help_everywhere(args: list[str]) -> None:

@@ -11,8 +11,8 @@ split:                     # whole runs and whole layouts, never windows of one 
   test_layouts: [wfc_006, wfc_007]   # never seen in training (transfer)
 stride:                    # window stride (s) per split
   train: 5
-  val: 20
-  test: 10
+  val: 120
+  test: 30
 batch_size: 32
 train: [cnn, stgnn, stgnn_unweighted, stgnn_transfer]   # the models the stage trains
 models:
@@ -20,9 +20,9 @@ models:
     kind: cnn
     q: 3
     dropout: 0.2
-    lr: 1.0e-3             # 8 epochs on CPU need the larger step
+    lr: 1.0e-3             # 6 epochs on CPU need the larger step
     weight_decay: 0.0
-    epochs: 8
+    epochs: 6
     layouts: seen          # every layout with training runs
     every: 2               # every 2nd training window per epoch
     crop: 32               # train on random 32x32 windows (fully convolutional: predicts whole grids)
@@ -57,7 +57,7 @@ models:
     weight_decay: 0.05      # the seed's L2, decoupled (AdamW)
     epochs: 3
     layouts: seen
-    every: 4
+    every: 8
     crop: null
 accelerator: cpu           # cpu | gpu | auto (Lightning)
 devices: 1

@@ -116,3 +116,15 @@ def test_streaming_accumulator_equals_one_shot_evaluation() -> None:
             assert streamed["by_threshold"][th][k] == pytest.approx(v, nan_ok=True)
     with pytest.raises(ValueError, match="no windows"):
         MetricAccumulator(4).result()
+
+
+def test_accumulator_counts_equal_direct_confusion_at_ties_and_unsorted_thresholds() -> None:
+    rng = np.random.default_rng(7)
+    pred = rng.choice([0.0, 0.05, 0.1, 0.2, 0.5, 1.0], size=(5, 3, 40))  # scores on thresholds
+    target = rng.random((5, 3, 40)) < 0.3
+    thresholds = (0.5, 0.0, 0.1, 0.05)
+    acc = MetricAccumulator(3, thresholds)
+    acc.add(pred, target)
+    for k, th in enumerate(thresholds):
+        for h in range(3):
+            assert tuple(acc.counts[k, h]) == confusion(pred[:, h], target[:, h], th)

@@ -33,7 +33,7 @@ def _digests(folder: Path) -> dict[str, str]:
     return {
         str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
         for p in sorted(folder.rglob("*"))
-        if p.is_file() and p.suffix in (".parquet", ".npy", ".xml", ".json")
+        if p.is_file() and p.suffix in (".parquet", ".npy", ".xml", ".json", ".pt")
     }
 
 
@@ -44,7 +44,7 @@ def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, mon
         out = tmp_path / str(k)
         params = _params(out)
         metrics = {stage: execute(stage, params, REPO) for stage in STAGES}
-        runs.append(_digests(out / "data"))
+        runs.append({**_digests(out / "data"), **_digests(out / "models")})
         assert (out / "reports/layouts/gallery.png").stat().st_size > 10_000
         assert (out / "reports/detections/figures/zara1.gif").stat().st_size > 10_000
     assert runs[0] == runs[1] and len(runs[0]) >= 5
@@ -53,7 +53,17 @@ def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, mon
         metrics["sim_configs"]["round_trip_exact"] == 2 and metrics["sim_configs"]["layouts"] == 3
     )
     assert metrics["detections"]["zara1"]["seconds"] == 120
-    assert metrics["simulate"]["runs"] == 2 and metrics["simulate"]["all"]["wall_penetrations"] == 0
-    assert metrics["costmaps"]["by_layout"]["seed"]["runs"] == 1  # the simulated run priced it
+    assert metrics["simulate"]["runs"] == 6 and metrics["simulate"]["all"]["wall_penetrations"] == 0
+    assert metrics["costmaps"]["by_layout"]["seed"]["runs"] == 3  # the simulated runs priced it
+    fc = metrics["forecaster"]
+    assert set(fc["training"]) == {"cnn", "stgnn", "stgnn_unweighted", "stgnn_transfer"}
+    assert fc["layouts"]["wfc_000"] == {"seen": False, "nodes": fc["layouts"]["wfc_000"]["nodes"]}
+    assert {"seed", "seed/n030", "held_out", "real", "real:zara1"} <= set(fc["summary"])
+    assert "stgnn" not in fc["summary"]["real"]  # per-edge weights do not exist on real scenes
+    assert "stgnn" in fc["summary"]["held_out"]  # … but run with their mean on held-out layouts
+    for name in ("fig22_edge_weights_stgnn", "fig23_balanced_accuracy", "fig24_predicted"):
+        assert (tmp_path / f"0/reports/forecast/figures/{name}.png").stat().st_size > 10_000
+    assert "Table 4" in (tmp_path / "0/reports/forecast/tables.md").read_text()
+    assert sum(name.endswith(".pt") for name in runs[0]) == 4
     hf = HeatmapFile(tmp_path / "0/data/heatmaps/real/zara1/heatmaps.parquet")
     assert hf.meta.duration_s == 120 and np.count_nonzero(hf.to_dense()) == hf.num_rows

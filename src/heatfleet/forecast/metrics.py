@@ -70,9 +70,16 @@ class MetricAccumulator:
         self.n = np.zeros(horizon, dtype=np.int64)
         # counts[t, h] = (tp, fp, tn, fn)
         self.counts = np.zeros((len(self.thresholds), horizon, 4), dtype=np.int64)
+        self._order = np.argsort(self.thresholds, kind="stable")
+        self._sorted = np.asarray(self.thresholds)[self._order]
 
     def add(self, pred: NDArray[np.floating], target: NDArray[np.floating]) -> None:
-        """Add scores and counts (or occupancy) ``[N, P, C]`` of the kept cells."""
+        """Add scores and counts (or occupancy) ``[N, P, C]`` of the kept cells.
+
+        One pass for all thresholds: each score's bin is the number of thresholds below it,
+        so "score > threshold k" is "bin > k", and the confusion counts of every threshold are
+        cumulative sums of two histograms per horizon (occupied cells, all cells).
+        """
         pred = np.asarray(pred, dtype=np.float64)
         occ = np.asarray(target) > 0
         if pred.shape != occ.shape or pred.ndim != 3 or pred.shape[1] != self.horizon:
@@ -82,17 +89,24 @@ class MetricAccumulator:
             )
         self.sse += ((pred - occ) ** 2).sum(axis=(0, 2))
         self.n += pred.shape[0] * pred.shape[2]
-        n_pos = occ.sum(axis=(0, 2))
-        size = pred.shape[0] * pred.shape[2]
-        for k, th in enumerate(self.thresholds):
-            p = pred > th
-            tp = (p & occ).sum(axis=(0, 2))
-            fp = p.sum(axis=(0, 2)) - tp
+        k = len(self._sorted)
+        size = (k + 1) * self.horizon
+        key = np.searchsorted(self._sorted, pred, side="left")
+        key += (k + 1) * np.arange(self.horizon)[None, :, None]
+        hist_all = np.bincount(key.ravel(), minlength=size).reshape(self.horizon, k + 1)
+        hist_pos = np.bincount(key[occ], minlength=size).reshape(self.horizon, k + 1)
+        above_all = hist_all[:, ::-1].cumsum(axis=1)[:, ::-1]  # [:, j] = count of bins >= j
+        above_pos = hist_pos[:, ::-1].cumsum(axis=1)[:, ::-1]
+        n_cells = hist_all.sum(axis=1)
+        n_pos = hist_pos.sum(axis=1)
+        for j, idx in enumerate(self._order):
+            tp = above_pos[:, j + 1]
+            fp = above_all[:, j + 1] - tp
             fn = n_pos - tp
-            self.counts[k, :, 0] += tp
-            self.counts[k, :, 1] += fp
-            self.counts[k, :, 2] += size - tp - fp - fn
-            self.counts[k, :, 3] += fn
+            self.counts[idx, :, 0] += tp
+            self.counts[idx, :, 1] += fp
+            self.counts[idx, :, 2] += n_cells - tp - fp - fn
+            self.counts[idx, :, 3] += fn
 
     def result(self) -> dict[str, object]:
         """The figures so far, laid out as :func:`evaluate` returns them."""

@@ -93,8 +93,10 @@ class CNNForecaster(nn.Module):
         layers: list[nn.Module] = []
         c_in = q + n_features
         for c_out, k in ((128, 5), (64, 2), (32, 1)):
+            before = (k - 1) // 2  # "same" size; an even kernel pads one more after
             layers += [
-                nn.Conv2d(c_in, c_out, k, padding="same"),
+                nn.ZeroPad2d((before, k - 1 - before, before, k - 1 - before)),
+                nn.Conv2d(c_in, c_out, k),
                 nn.ReLU(),
                 nn.MaxPool2d(3, stride=1, padding=1),
             ]

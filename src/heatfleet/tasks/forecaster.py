@@ -199,20 +199,29 @@ def write_tables(
         tables.table5({feats: m} if (m := get(f"{g}/n100", "stgnn")) else {}),
         "\n## Table 6: STGNN by contextual features, first 10 s\n",
         tables.table6({feats: m} if (m := get(f"{g}/n100", "stgnn")) else {}),
+        "\n## Held-out layouts (never seen in training)\n",
+        "`stgnn` runs there with the mean of its learned weights on every edge (its per-edge "
+        "weights exist only on its own layout's graph); nodes and metrics are the reachable "
+        "cells.\n",
+        overview(results, ["held_out"]),
+        "\n## Real scenes, zero-shot (ETH/UCY, trained on simulated factories only)\n",
+        "Occupancy coarsened exactly to the training cell size; no contextual features.\n",
+        overview(results, sorted(g for g in results if g.startswith("real"))),
         "\n## Every model and baseline, per evaluation group\n",
         overview(results),
     ]
     write_text_atomic(out, "\n".join(parts) + "\n")
 
 
-def overview(results: dict[str, dict[str, dict[str, Any]]]) -> str:
-    """Mean MSE, BA@0.10 and F2@0.15 of every predictor in every group."""
+def overview(results: dict[str, dict[str, dict[str, Any]]], groups: Sequence[str] = ()) -> str:
+    """Mean MSE, MSE at 5 and 20 s, BA@0.10 and F2@0.15 of every predictor in ``groups``
+    (default: every group)."""
     lines = [
         "| group | predictor | MSE | MSE at 5 s | MSE at 20 s | BA@0.10 | F2@0.15 |",
         "|---|---|---|---|---|---|---|",
     ]
-    for group in sorted(results):
-        for name, m in sorted(results[group].items()):
+    for group in groups or sorted(results):
+        for name, m in sorted(results.get(group, {}).items()):
             at = [m["mse"][s - 1] if s <= len(m["mse"]) else None for s in (5, 20)]
             lines.append(
                 f"| {group} | {name} | {tables.fmt(m['mean_mse'])} | {tables.fmt(at[0])} | "
