@@ -105,4 +105,5 @@ forecast:
   devices: 1
   real_scenes: [eth, hotel, zara1]
   real_stride: 5
+  evaluate: [graph, held_out, real]
 tracking: {uri: null, experiment: heatfleet}

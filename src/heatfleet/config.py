@@ -181,6 +181,7 @@ class ForecastConfig(_Strict):
     devices: int = Field(ge=1)
     real_scenes: list[str]
     real_stride: int = Field(ge=1)
+    evaluate: list[Literal["graph", "held_out", "real"]] = Field(min_length=1)
 
     @model_validator(mode="after")
     def _known_models(self) -> ForecastConfig:

@@ -22,7 +22,9 @@ def test_forecast_predict(tmp_path: Path) -> None:
     write_heatmaps(tmp_path / "run.parquet", meta, frames)
     torch.manual_seed(0)
     spec = {"kind": "cnn", "q": 3, "p": 6, "n_features": 0}
-    save_checkpoint(tmp_path / "cnn.pt", build_model(spec).eval(), spec, {"features": [], "cell_m": 0.8})
+    save_checkpoint(
+        tmp_path / "cnn.pt", build_model(spec).eval(), spec, {"features": [], "cell_m": 0.8}
+    )
     out = tmp_path / "f.npy"
     args = ["forecast", "predict", str(tmp_path / "cnn.pt"), str(tmp_path / "run.parquet")]
     result = runner.invoke(app, [*args, "--t", "10", "--out", str(out)])

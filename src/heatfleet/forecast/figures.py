@@ -68,7 +68,9 @@ def plot_predicted_heatmaps(
     """Beliefs ``[P, C]`` (top) and the true occupancy (bottom) at the snapshot seconds
     (Figure 24)."""
     secs = _snapshots(beliefs.shape[0])
-    fig, axes = plt.subplots(2, len(secs), figsize=(4 * len(secs), 7), squeeze=False)
+    fig, axes = plt.subplots(
+        2, len(secs), figsize=(4 * len(secs), 7.5), squeeze=False, layout="constrained"
+    )
     for k, s in enumerate(secs):
         draw_heatmap(axes[0, k], beliefs[s - 1].reshape(grid.shape), grid, objects, 1.0, None)
         axes[0, k].set_title(f"belief, t+{s} s")
@@ -89,7 +91,11 @@ def plot_occupancy_grids(
     """Cells predicted occupied (belief > threshold) per threshold and second (Figure 25)."""
     secs = _snapshots(beliefs.shape[0])
     fig, axes = plt.subplots(
-        len(thresholds), len(secs), figsize=(3.6 * len(secs), 3.4 * len(thresholds)), squeeze=False
+        len(thresholds),
+        len(secs),
+        figsize=(3.6 * len(secs), 3.6 * len(thresholds)),
+        squeeze=False,
+        layout="constrained",
     )
     for r, th in enumerate(thresholds):
         for k, s in enumerate(secs):

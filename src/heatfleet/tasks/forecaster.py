@@ -319,9 +319,18 @@ def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                 fitted[name] = fit(name, f, layouts, cfg.seed, logger)
                 run_ids[name] = logger.run_id
         cell_m = next(ls.grid.cell for ls in layouts)
-        real = real_layout_sets(f, data / "heatmaps" / "real", cell_m, len(f.features))
+        real = (
+            real_layout_sets(f, data / "heatmaps" / "real", cell_m, len(f.features))
+            if "real" in f.evaluate
+            else []
+        )
         # test windows of the graph layout, of held-out layouts and of the real scenes
-        tested = [ls for ls in layouts if ls.key == f.graph_layout or not ls.seen]
+        tested = [
+            ls
+            for ls in layouts
+            if (ls.key == f.graph_layout and "graph" in f.evaluate)
+            or (not ls.seen and "held_out" in f.evaluate)
+        ]
         evaluated = [*tested, *real]
         predictors = baseline_predictors(evaluated, f.p)
         for name, fm in fitted.items():
