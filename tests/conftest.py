@@ -39,3 +39,18 @@ def random_run(
         seed=seed,
     )
     return meta, frames.astype(np.uint16)
+
+
+def tiny_params(tmp: Path) -> dict:
+    """The tiny profile's composed config with outputs (and the MLflow store) under ``tmp``."""
+    from heatfleet.config import compose
+
+    params = compose(["profile=tiny"], REPO)
+    params["paths"].update(
+        shared=str((REPO / params["paths"]["shared"]).resolve()),
+        data=str(tmp / "data"),
+        models=str(tmp / "models"),
+        reports=str(tmp / "reports"),
+    )
+    params["tracking"]["uri"] = f"sqlite:///{tmp / 'mlflow.db'}"
+    return params

@@ -12,9 +12,8 @@ import pytest
 from typer.testing import CliRunner
 
 from heatfleet.cli import app
-from heatfleet.config import compose
 from heatfleet.tasks.runner import execute
-from tests.conftest import REPO
+from tests.conftest import REPO, tiny_params
 
 pytestmark = pytest.mark.integration
 
@@ -22,13 +21,7 @@ pytestmark = pytest.mark.integration
 def test_feature_sweep_and_compare(shared: Path, tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     db = f"sqlite:///{tmp_path / 'mlflow.db'}"
     monkeypatch.setenv("MLFLOW_TRACKING_URI", db)
-    params = compose(["profile=tiny"], REPO)
-    params["paths"].update(
-        shared=str((REPO / params["paths"]["shared"]).resolve()),
-        data=str(tmp_path / "data"),
-        models=str(tmp_path / "models"),
-        reports=str(tmp_path / "reports"),
-    )
+    params = tiny_params(tmp_path)
     for stage in ("samples", "layouts", "sim_configs", "workers", "simulate", "detections"):
         execute(stage, params, REPO)
     result = subprocess.run(

@@ -8,25 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from heatfleet.config import compose
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.tasks import STAGES
 from heatfleet.tasks.runner import execute
-from tests.conftest import REPO
+from tests.conftest import REPO, tiny_params
 
 pytestmark = pytest.mark.integration
-
-
-def _params(tmp: Path) -> dict:
-    params = compose(["profile=tiny"], REPO)
-    params["paths"].update(
-        shared=str((REPO / params["paths"]["shared"]).resolve()),
-        data=str(tmp / "data"),
-        models=str(tmp / "models"),
-        reports=str(tmp / "reports"),
-    )
-    params["tracking"]["uri"] = f"sqlite:///{tmp / 'mlflow.db'}"
-    return params
 
 
 def _digests(folder: Path) -> dict[str, str]:
@@ -42,7 +29,7 @@ def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, mon
     runs = []
     for k in range(2):
         out = tmp_path / str(k)
-        params = _params(out)
+        params = tiny_params(out)
         metrics = {stage: execute(stage, params, REPO) for stage in STAGES}
         runs.append({**_digests(out / "data"), **_digests(out / "models")})
         assert (out / "reports/layouts/gallery.png").stat().st_size > 10_000
