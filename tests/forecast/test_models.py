@@ -224,3 +224,12 @@ def test_cnn_crop_loss_matches_the_whole_grid_and_crops_smaller() -> None:
     assert torch.allclose(small.loss(batch), torch.mean(
         (small.model.forward_nodes(batch["history"], lt) - batch["target"][:, :, lt.cells]) ** 2
     ))  # fmt: skip
+
+
+def test_checkpoints_are_byte_identical(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    spec = {"kind": "cnn", "q": 2, "p": 1, "n_features": 0}
+    model = build_model(spec)
+    for name in ("a.pt", "b.pt"):  # the file name must not leak into the bytes
+        save_checkpoint(tmp_path / name, model, spec, {"features": [], "cell_m": 1.0})
+    assert (tmp_path / "a.pt").read_bytes() == (tmp_path / "b.pt").read_bytes()

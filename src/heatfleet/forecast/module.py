@@ -9,6 +9,7 @@ weights belong to one layout's graph, that layout's id and grid.
 
 from __future__ import annotations
 
+import io
 import pickle
 from pathlib import Path
 from typing import Any
@@ -130,8 +131,10 @@ def save_checkpoint(
         "info": dict(info),
         "state_dict": state,
     }
+    buffer = io.BytesIO()  # a file name would become the archive's root folder: random bytes
+    torch.save(payload, buffer)
     with atomic_path(path, suffix=".pt") as tmp:
-        torch.save(payload, tmp)
+        tmp.write_bytes(buffer.getvalue())
 
 
 def load_checkpoint(path: str | Path) -> tuple[nn.Module, dict[str, Any], dict[str, Any]]:
