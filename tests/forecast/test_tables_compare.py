@@ -32,9 +32,10 @@ def test_tables_show_the_seeds_figures_beside_ours() -> None:
     t3 = tables.table23(m, 100)
     assert f"| 1 | 0.123 / {m['rmse'][0]:.3f} |" in t3 and "| 60 | 0.865 / – |" in t3
     t4 = tables.table4(m, None)
-    assert "| learnable | 0.10 | 0.858 / " in t4 and "| unweighted | MSE | 0.450 / – |" in t4
-    t5 = tables.table5({("wall",): m})
-    assert f"| Wall | 0.415 / {m['mean_mse']:.3f} |" in t5 and "| None | 0.422 / – |" in t5
+    assert "| learnable | 0.10 | 0.858 / " in t4 and "| unweighted | MSE | 0.4501 / – |" in t4
+    t5 = tables.table5({("wall",): m, tables.feature_key(["wall", "coffee"]): m})
+    assert f"| Wall | 0.4149 / {m['mean_mse']:.4f} |" in t5 and "| None | 0.4219 / – |" in t5
+    assert f"| Coffee + Wall | 0.4145 / {m['mean_mse']:.4f} |" in t5
     t6 = tables.table6({(): m})
     ba10 = np.nanmean(m["by_threshold"]["0.10"]["balanced_accuracy"][:10])
     assert f"0.882 / {ba10:.3f}" in t6
@@ -67,7 +68,7 @@ def test_compare_collects_a_sweep(tmp_path: Path) -> None:
         "forecast.workers=[50]",
     ]
     text = compare_tables(jobs)
-    assert f"| None | 0.422 / {jobs[0].results['seed/n100']['stgnn']['mean_mse']:.3f} |" in text
+    assert f"| None | 0.4219 / {jobs[0].results['seed/n100']['stgnn']['mean_mse']:.4f} |" in text
     cnn50 = jobs[2].results["seed/n050"]["cnn"]
     assert f"| 1 | 0.080 / {cnn50['rmse'][0]:.3f} |" in text
     with pytest.raises(InputError, match="no finished forecaster job"):

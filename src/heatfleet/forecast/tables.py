@@ -37,7 +37,7 @@ SEED_TABLE4 = {  # variant -> threshold -> (balanced accuracy, recall, precision
 SEED_TABLE4_MSE = {"learnable": 0.4095, "unweighted": 0.4501}
 SEED_TABLE5 = {  # feature set -> MSE
     ("workbench", "coffee", "wall"): 0.4095, ("workbench", "wall"): 0.4132,
-    ("workbench", "coffee"): 0.4128, ("wall", "coffee"): 0.4145, ("workbench",): 0.4164,
+    ("workbench", "coffee"): 0.4128, ("coffee", "wall"): 0.4145, ("workbench",): 0.4164,
     ("coffee",): 0.4177, ("wall",): 0.4149, (): 0.4219,
 }  # fmt: skip
 SEED_TABLE6 = {  # feature set -> metric -> values at 0.00, 0.05, 0.10, 0.15, 0.25, 0.60
@@ -63,11 +63,11 @@ Metrics = Mapping[str, Any]
 """One predictor's output of :func:`heatfleet.forecast.metrics.MetricAccumulator.result`."""
 
 
-def fmt(value: float | None) -> str:
-    """Three decimals; ``–`` for a missing or undefined figure."""
+def fmt(value: float | None, digits: int = 3) -> str:
+    """``digits`` decimals; ``–`` for a missing or undefined figure."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "–"
-    return f"{value:.3f}"
+    return f"{value:.{digits}f}"
 
 
 def _th(m: Metrics, th: float) -> Mapping[str, Any]:
@@ -147,7 +147,7 @@ def table4(learnable: Metrics | None, unweighted: Metrics | None) -> str:
             lines.append(f"| {variant} | {th:.2f} | {cells} |")
         ours_mse = None if m is None else m["mean_mse"]
         lines.append(
-            f"| {variant} | MSE | {fmt(SEED_TABLE4_MSE[variant])} / {fmt(ours_mse)} | | | |"
+            f"| {variant} | MSE | {fmt(SEED_TABLE4_MSE[variant], 4)} / {fmt(ours_mse, 4)} | | | |"
         )
     return "\n".join(lines)
 
@@ -163,7 +163,8 @@ def table5(ours: Mapping[tuple[str, ...], Metrics]) -> str:
     for key, seed in SEED_TABLE5.items():
         m = ours.get(key)
         label = " + ".join(f.capitalize() for f in key) or "None"
-        lines.append(f"| {label} | {fmt(seed)} / {fmt(None if m is None else m['mean_mse'])} |")
+        ours_mse = None if m is None else m["mean_mse"]
+        lines.append(f"| {label} | {fmt(seed, 4)} / {fmt(ours_mse, 4)} |")
     return "\n".join(lines)
 
 
