@@ -104,7 +104,7 @@ def _train_one(name: str, queue: mp.Queue) -> None:
     runs = find_runs(ROOT / cfg.paths.data / "heatmaps" / "sim")
     sets = build_layout_sets(
         runs, split_rule(f), ROOT / cfg.paths.data / "layouts", f.features, f.q, f.p,
-        {"train": f.stride.train},
+        f.stride.model_dump(),
     )  # fmt: skip
     sets = [ls for ls in sets if "train" in ls.windows]
     start = time.perf_counter()
