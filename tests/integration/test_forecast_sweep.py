@@ -40,7 +40,8 @@ def test_feature_sweep_and_compare(shared: Path, tmp_path: Path, monkeypatch) ->
     out = CliRunner().invoke(app, ["forecast", "compare", str(tmp_path / "sweep")])
     assert out.exit_code == 0, out.output
     text = (tmp_path / "sweep" / "tables.md").read_text()
-    rows = [line for line in text.splitlines() if line.startswith(("| None |", "| Wall |"))]
+    table5 = text.split("## Table 5")[1].split("## Table 6")[0]
+    rows = [line for line in table5.splitlines() if line.startswith(("| None |", "| Wall |"))]
     assert len(rows) == 2 and all(" / –" not in r for r in rows)  # both feature sets measured
 
     import mlflow
