@@ -349,6 +349,17 @@ PlanOpts = {
 }
 
 
+def _goal_field(grid, grid_cost, goals, method: str, option: str):  # type: ignore[no-untyped-def]
+    """The distance field to ``goals``; a planning error becomes bad input naming ``option``."""
+    from heatfleet.planning.costmap import group_goal
+    from heatfleet.planning.fields import PlanningError, distance_field
+
+    try:
+        return distance_field(grid_cost, group_goal(grid, grid_cost, goals), grid.cell, method)  # type: ignore[arg-type]
+    except PlanningError as exc:
+        raise InputError(option, str(exc)) from None
+
+
 @plan_app.command("field")
 @_guard
 def plan_field(
@@ -365,19 +376,9 @@ def plan_field(
     import numpy as np
 
     from heatfleet.io import atomic_path
-    from heatfleet.planning.costmap import group_goal
-    from heatfleet.planning.fields import PlanningError, distance_field
 
     layout, grid, grid_cost, access = _planning_inputs(objects_xml, cell, bounds, cost, radius)
-    try:
-        field = distance_field(
-            grid_cost,
-            group_goal(grid, grid_cost, _goal_points(goal, layout, access)),
-            grid.cell,
-            method,
-        )  # type: ignore[arg-type]
-    except PlanningError as exc:
-        raise InputError("--goal", str(exc)) from None
+    field = _goal_field(grid, grid_cost, _goal_points(goal, layout, access), method, "--goal")
     with atomic_path(out, suffix=".npy") as tmp, open(tmp, "wb") as fh:
         np.save(fh, field)
     reach = float(np.isfinite(field).mean())
@@ -399,16 +400,15 @@ def plan_path(
     method: Annotated[str, PlanOpts["method"]] = "field_dstar",
 ) -> None:
     """Any-angle path from a point to a goal, drawn over its distance field."""
-    from heatfleet.planning.costmap import group_goal
-    from heatfleet.planning.fields import PlanningError, distance_field
+    from heatfleet.planning.fields import PlanningError
     from heatfleet.planning.paths import extract_path
     from heatfleet.viz import plot_field
 
     layout, grid, grid_cost, access = _planning_inputs(objects_xml, cell, bounds, cost, radius)
     goals = _goal_points(to, layout, access)
     sx, sy = _floats(start, 2, "--from")
+    field = _goal_field(grid, grid_cost, goals, method, "--from/--to")
     try:
-        field = distance_field(grid_cost, group_goal(grid, grid_cost, goals), grid.cell, method)  # type: ignore[arg-type]
         path = extract_path(field, grid_cost, grid, (sx, sy), goals=goals)
     except PlanningError as exc:
         raise InputError("--from/--to", str(exc)) from None

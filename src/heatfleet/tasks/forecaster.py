@@ -241,12 +241,10 @@ def draw(
     fig: Path,
 ) -> None:
     """The seed's Figures 22–25 and MSE over the horizon per group."""
+    graph_ls = next((ls for ls in layouts if ls.key == f.graph_layout), None)
     for name in ("stgnn", "stgnn_transfer"):
         fm = fitted.get(name)
-        graph_ls = next((ls for ls in layouts if ls.key == f.graph_layout), None)
-        if fm is None or fm.spec["kind"] != "stgnn" or fm.spec["edge_mode"] == "none":
-            continue
-        if graph_ls is None:
+        if graph_ls is None or fm is None or fm.spec.get("edge_mode") in (None, "none"):
             continue
         w = fm.model.edges(graph_ls.tensors()).detach().numpy()
         figures.plot_edge_weights(
@@ -278,7 +276,8 @@ def draw(
         f"{groups[0]}: {main} balanced accuracy over the horizon",
         dashed=("persistence",),
     )
-    ls = next(ls for ls in layouts if ls.key == f.graph_layout)
+    ls = graph_ls
+    assert ls is not None  # groups of the graph layout exist, so it does
     w = ls.windows["test"]
     runs = ls.runs["test"]
     r = max(range(len(runs)), key=lambda k: runs[k].n_workers)
