@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from heatfleet.errors import HeatmapFormatError
+from heatfleet.errors import HeatmapFormatError, InputError
 from heatfleet.forecast.data import (
     ForecastDataModule,
     LayoutBatchSampler,
@@ -88,7 +88,7 @@ def test_layouts_refuse_missing_files_and_mixed_grids(tmp_path: Path) -> None:
     runs = find_runs(world / "sim")
     rule = SplitRule((1,), (2,))
     (world / "layouts" / "b" / "walkable.npy").unlink()
-    with pytest.raises(FileNotFoundError, match="walkable.npy"):
+    with pytest.raises(InputError, match="walkable.npy: missing"):
         build_layout_sets(runs, rule, world / "layouts", [], 3, 4, {})
     other = RunMeta(GridSpec(0, 0, 1.0, 3, 3), "odd", "a", 30, n_workers=5, seed=0)
     write_heatmaps(world / "sim" / "a" / "odd" / "heatmaps.parquet", other, np.zeros((30, 3, 3)))
@@ -137,3 +137,20 @@ def test_evaluation_groups_and_a_perfect_persistence(tmp_path: Path) -> None:
     assert res["seen"]["layout_average"]["mean_mse"] == 0.0  # the cell is always occupied
     assert "layout_average" not in res["held_out"]  # no training runs: no average
     assert res["held_out"]["persistence"]["by_threshold"]["0.10"]["mean_recall"] == 1.0
+
+
+def test_a_graph_layout_without_training_runs_is_a_config_error(tmp_path: Path) -> None:
+    from heatfleet.config import compose, validate
+    from heatfleet.errors import ConfigError
+    from heatfleet.forecast.train import training_layouts
+
+    f = validate(compose(["profile=tiny"])).forecast
+    world = make_world(tmp_path)
+    sets = build_layout_sets(
+        find_runs(world / "sim"), SplitRule((1,), (2,)), world / "layouts", [], 3, 4, {}
+    )
+    with pytest.raises(
+        ConfigError, match=r"forecast.models.stgnn: no training runs on layout 'seed'"
+    ):
+        training_layouts("stgnn", f.models["stgnn"], f, sets)
+    assert [ls.key for ls in training_layouts("cnn", f.models["cnn"], f, sets)] == ["a", "b"]

@@ -19,7 +19,7 @@ import torch
 from numpy.typing import NDArray
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from heatfleet.errors import HeatmapFormatError
+from heatfleet.errors import HeatmapFormatError, InputError
 from heatfleet.forecast.features import context_features, reachable_cells
 from heatfleet.forecast.graph import GridGraph, grid_graph
 from heatfleet.forecast.models import LayoutTensors
@@ -124,7 +124,7 @@ def build_layout_sets(
 
     Raises:
         HeatmapFormatError: a run on another grid than its layout's other runs, or too short.
-        FileNotFoundError: naming a layout folder that lacks its files.
+        InputError: naming a layout file that is missing.
     """
     from heatfleet.heatmap.parquet import read_objects
 
@@ -149,7 +149,9 @@ def build_layout_sets(
         folder = Path(layouts_dir) / key
         for name in ("objects.parquet", "walkable.npy"):
             if not (folder / name).is_file():
-                raise FileNotFoundError(f"{folder / name}: layout {key!r} needs it (sim_configs)")
+                raise InputError(
+                    folder / name, f"missing: layout {key!r} needs it (stage sim_configs)"
+                )
         objects: CellObjects = read_objects(folder / "objects.parquet")
         seen = "train" in windows
         if seen:
