@@ -189,3 +189,33 @@ stages:
     metrics:
       - reports/forecast/metrics.json:
           cache: false
+
+  rl:
+    cmd: python pipeline/rl.py
+    deps:
+      - pipeline/rl.py
+      - data/layouts
+      - data/costmaps
+      - data/heatmaps/sim
+      - models/forecaster
+      - src/heatfleet/tasks/rl.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/rl
+      - src/heatfleet/planning
+      - src/heatfleet/forecast
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap
+      - src/heatfleet/tracking.py
+      - src/heatfleet/viz.py
+    params:
+      - seed
+      - rl
+    outs:
+      - models/rl
+      - reports/rl/evaluation.json
+      - reports/rl/table.md:
+          cache: false
+      - reports/rl/figures
+    metrics:
+      - reports/rl/metrics.json:
+          cache: false

@@ -106,4 +106,51 @@ forecast:
   real_scenes: [eth, hotel, zara1]
   real_stride: 5
   evaluate: [graph, held_out, real]
+rl:
+  env:
+    speed_mps: 1.0
+    substep_m: 0.25
+    goal_radius_m: 0.5
+    guidance: costmap
+    window_cells: 15
+    forecast: oracle
+    horizons: [2, 5]
+    forecaster: stgnn_transfer
+    time_factor: 2.5
+    slack_s: 30
+    max_episode_s: 400
+    min_path_m: 10.0
+    max_path_m: null
+    reward: {progress: 1.0, time: 0.1, occupied: 1.0, near: 0.2, goal: 10.0, bump: 0.1}
+  curriculum:
+    workers: [0, 50, 100]
+    threshold: 0.9
+    eval_every: 5000
+    eval_episodes: 20
+    max_stage_steps: 60000
+  train:
+    timesteps: 150000
+    n_envs: 4
+    learning_rate: 0.0005
+    buffer_size: 100000
+    learning_starts: 2000
+    batch_size: 64
+    gamma: 0.97
+    train_freq: 4
+    gradient_steps: 1
+    target_update_interval: 2000
+    exploration_fraction: 0.2
+    exploration_final_eps: 0.05
+    features_dim: 128
+    channels: [16, 32]
+    net_arch: [128]
+    threads: 1
+  baselines: {occupied_cost: 20.0, horizon_s: 10}
+  evaluate:
+    episodes: 50
+    workers: [100]
+    gif_seconds: 120
+  train_seeds: [0, 1]
+  test_seeds: [2]
+  test_layouts: [wfc_006, wfc_007]
 tracking: {uri: null, experiment: heatfleet}

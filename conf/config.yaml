@@ -9,6 +9,7 @@ defaults:
   - sim: default
   - costmap: default
   - forecast: default
+  - rl: default
   - tracking: default
   - profile: small
 

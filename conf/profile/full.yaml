@@ -33,3 +33,17 @@ forecast:
     stgnn_transfer: {hidden: 256, epochs: 5, every: 1}
   accelerator: auto         # a GPU when there is one
   real_scenes: [eth, hotel, zara1, univ]
+rl:
+  curriculum:
+    workers: [0, 25, 50, 100]
+    eval_episodes: 50
+    eval_every: 20000
+    max_stage_steps: 500000
+  train:
+    timesteps: 2000000
+    buffer_size: 500000
+    n_envs: 8
+  evaluate:
+    episodes: 200
+    workers: [25, 50, 100]
+  test_layouts: [wfc_190, wfc_191, wfc_192, wfc_193, wfc_194, wfc_195, wfc_196, wfc_197, wfc_198, wfc_199]

@@ -27,3 +27,22 @@ forecast:
     stgnn_transfer: {epochs: 1, hidden: 8}
   real_scenes: [zara1]
   real_stride: 20
+rl:
+  env:
+    max_episode_s: 150
+    max_path_m: 50.0
+  curriculum:
+    workers: [0, 30]
+    eval_every: 1000
+    eval_episodes: 5
+    max_stage_steps: 1500
+  train:
+    timesteps: 3000
+    n_envs: 2
+    learning_starts: 500
+    buffer_size: 5000
+  evaluate:
+    episodes: 6
+    workers: [30]
+    gif_seconds: 30
+  test_layouts: [wfc_000]

@@ -194,6 +194,104 @@ class ForecastConfig(_Strict):
         return self
 
 
+class RLRewardConfig(_Strict):
+    """Reward weights of the path follower (per step of one second)."""
+
+    progress: float = Field(ge=0)
+    time: float = Field(ge=0)
+    occupied: float = Field(ge=0)
+    near: float = Field(ge=0)
+    goal: float = Field(ge=0)
+    bump: float = Field(ge=0)
+
+
+class RLEnvConfig(_Strict):
+    """The path-following environment (``heatfleet.rl.env``)."""
+
+    speed_mps: float = Field(gt=0)
+    substep_m: float = Field(gt=0)
+    goal_radius_m: float = Field(gt=0)
+    window_cells: int = Field(ge=3)
+    guidance: Literal["costmap", "obstacles"]
+    forecast: Literal["oracle", "learned", "none"]
+    horizons: list[int] = Field(min_length=1)
+    forecaster: str = Field(min_length=1)
+    time_factor: float = Field(ge=1)
+    slack_s: int = Field(ge=0)
+    max_episode_s: int = Field(gt=0)
+    min_path_m: float = Field(ge=0)
+    max_path_m: float | None = Field(default=None, gt=0)
+    reward: RLRewardConfig
+
+
+class RLCurriculumConfig(_Strict):
+    """Stages over worker counts, promoted on the evaluation success rate."""
+
+    workers: list[int] = Field(min_length=1)
+    threshold: float = Field(gt=0, le=1)
+    eval_every: int = Field(ge=1)
+    eval_episodes: int = Field(ge=1)
+    max_stage_steps: int = Field(ge=1)
+
+
+class RLTrainConfig(_Strict):
+    """Double DQN hyperparameters (SB3 names where they exist)."""
+
+    timesteps: int = Field(ge=1)
+    n_envs: int = Field(ge=1)
+    learning_rate: float = Field(gt=0)
+    buffer_size: int = Field(ge=1)
+    learning_starts: int = Field(ge=0)
+    batch_size: int = Field(ge=1)
+    gamma: float = Field(gt=0, le=1)
+    train_freq: int = Field(ge=1)
+    gradient_steps: int = Field(ge=1)
+    target_update_interval: int = Field(ge=1)
+    exploration_fraction: float = Field(gt=0, le=1)
+    exploration_final_eps: float = Field(ge=0, le=1)
+    features_dim: int = Field(ge=1)
+    channels: list[int] = Field(min_length=1)
+    net_arch: list[int]
+    threads: int = Field(ge=1)
+
+
+class RLBaselinesConfig(_Strict):
+    """Planning baselines (c) and (d): cost added per worker in a cell when replanning."""
+
+    occupied_cost: float = Field(ge=0)
+    horizon_s: int = Field(ge=0)
+
+
+class RLEvaluateConfig(_Strict):
+    """Held-out evaluation: episodes per group and worker counts evaluated."""
+
+    episodes: int = Field(ge=1)
+    workers: list[int] = Field(min_length=1)
+    gif_seconds: int = Field(ge=1)
+
+
+class RLConfig(_Strict):
+    """The RL path follower (workflow step 10)."""
+
+    env: RLEnvConfig
+    curriculum: RLCurriculumConfig
+    train: RLTrainConfig
+    baselines: RLBaselinesConfig
+    evaluate: RLEvaluateConfig
+    train_seeds: list[int] = Field(min_length=1)
+    test_seeds: list[int] = Field(min_length=1)
+    test_layouts: list[str]
+
+    @model_validator(mode="after")
+    def _disjoint(self) -> RLConfig:
+        both = set(self.train_seeds) & set(self.test_seeds)
+        if both:
+            raise ValueError(f"seeds {sorted(both)} are in both train_seeds and test_seeds")
+        if any(h < 1 for h in self.env.horizons):
+            raise ValueError(f"env.horizons must be >= 1 s, got {self.env.horizons}")
+        return self
+
+
 class TrackingConfig(_Strict):
     """MLflow tracking."""
 
@@ -214,6 +312,7 @@ class HeatfleetConfig(_Strict):
     sim: SimConfig
     costmap: CostmapConfig
     forecast: ForecastConfig
+    rl: RLConfig
     tracking: TrackingConfig
 
 

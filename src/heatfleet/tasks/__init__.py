@@ -32,6 +32,7 @@ STAGES = (
     "average",
     "costmaps",
     "forecaster",
+    "rl",
 )
 """Stages in DAG order."""
 
@@ -44,6 +45,6 @@ def report_folder(stage: str) -> str:
     return REPORT_FOLDERS.get(stage, stage)
 
 
-READS_DATA_ONLY = frozenset({"forecaster"})
+READS_DATA_ONLY = frozenset({"forecaster", "rl"})
 """Stages that read ``paths.data`` but write only models and reports (a sweep job keeps their
 ``paths.data`` on the repository's data)."""

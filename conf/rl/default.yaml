@@ -1,0 +1,58 @@
+# RL robot path follower (workflow step 10, seed §5.3): Double DQN with a curriculum over
+# worker counts, against planning baselines (a)-(d) on held-out layouts and runs.
+env:
+  speed_mps: 1.0          # robot speed; one step is one heatmap frame (1 s)
+  substep_m: 0.25         # moves are cut into sub-steps this long (no corner cutting)
+  goal_radius_m: 0.5
+  guidance: costmap       # the field followed: costmap (average-heatmap cost map, seed 5.2-5.3) | obstacles
+  window_cells: 15        # egocentric map window, cells a side, rotated to the guidance direction
+  forecast: oracle        # forecast layers: oracle (the recording's t+h frames, seed 10b) | learned | none
+  horizons: [2, 5]        # seconds ahead of each forecast layer
+  forecaster: stgnn_transfer   # models/forecaster/<name>.pt when forecast: learned (runs on any layout)
+  time_factor: 2.5        # an episode ends after time_factor x the shortest time + slack_s
+  slack_s: 30
+  max_episode_s: 400
+  min_path_m: 10.0        # start-goal pairs at least this far apart (obstacle-only path)
+  max_path_m: null
+  reward:
+    progress: 1.0         # per metre of progress along the distance field
+    time: 0.1             # per second
+    occupied: 1.0         # per worker in the robot's cell, per second
+    near: 0.2             # per worker in the 8 cells around it, per second
+    goal: 10.0
+    bump: 0.1             # per move cut short by an obstacle
+curriculum:
+  workers: [0, 50, 100]   # stages; 0 = no workers, others use runs recorded with that count
+  threshold: 0.9          # promote when the evaluation success rate reaches this
+  eval_every: 5000        # environment steps between evaluations
+  eval_episodes: 20
+  max_stage_steps: 60000  # promote anyway after this many steps in a stage (reported)
+train:
+  timesteps: 150000
+  n_envs: 4
+  learning_rate: 5.0e-4
+  buffer_size: 100000
+  learning_starts: 2000
+  batch_size: 64
+  gamma: 0.97
+  train_freq: 4
+  gradient_steps: 1
+  target_update_interval: 2000
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.05
+  features_dim: 128
+  channels: [16, 32]
+  net_arch: [128]
+  threads: 1
+baselines:
+  occupied_cost: 20.0     # (c), (d): added cost per worker in a cell (and half of it next to one)
+  horizon_s: 10           # (d): oracle frames up to this far ahead, by arrival time
+evaluate:
+  episodes: 50            # per evaluation group
+  workers: [100]
+  gif_seconds: 120
+# Training uses runs of these seeds on layouts not in test_layouts; evaluation uses test_seeds
+# on the training layouts and every run of test_layouts (never seen in training).
+train_seeds: [0, 1]
+test_seeds: [2]
+test_layouts: [wfc_006, wfc_007]

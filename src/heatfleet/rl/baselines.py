@@ -1,0 +1,96 @@
+"""Planning baselines for the path follower, driven through the same environment.
+
+Each baseline is a distance field to the goal and a greedy follower: at every second it tries
+all 36 headings with the environment's own kinematics (:func:`heatfleet.rl.motion.move`) and
+takes the one whose end point has the lowest field value, so it moves exactly as the agent can.
+
+(a) ``shortest``: the obstacle-only field, ignoring workers.
+(b) ``costmap``: the average-heatmap cost map's field (seed §5.2, planning-level avoidance).
+(c) ``replan``: replanned every second on the cost map plus ``occupied_cost`` per worker in a
+    cell (half of it in the eight cells around), from the current heatmap.
+(d) ``replan_oracle``: as (c) but each cell's workers are read ``τ`` seconds ahead in the
+    recording, ``τ`` the robot's straight-line arrival time there (at most ``horizon_s``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import convolve
+
+from heatfleet.config import RLBaselinesConfig
+from heatfleet.planning.fields import distance_field
+from heatfleet.planning.goals import point_goal
+from heatfleet.rl.env import PathFollowEnv, bilinear
+from heatfleet.rl.evaluate import Policy
+from heatfleet.rl.motion import N_HEADINGS, STOP, move
+
+FieldFn = Callable[[PathFollowEnv], NDArray[np.float64]]
+
+_RING = np.array([[0.5, 0.5, 0.5], [0.5, 1.0, 0.5], [0.5, 0.5, 0.5]])
+
+
+def greedy_action(env: PathFollowEnv, field: NDArray[np.float64]) -> int:
+    """The action whose 1-s move ends lowest on ``field`` (stop when none improves on staying)."""
+    lay, c = env.layout, env.cfg
+    best, best_k = bilinear(field, lay.grid, env.x, env.y)[0], -1
+    for k in range(N_HEADINGS):
+        m = move(
+            lay.grid,
+            lay.blocked,
+            env.x,
+            env.y,
+            k,
+            c.speed_mps,
+            c.substep_m,
+            env.goal,
+            c.goal_radius_m,
+        )
+        if m.reached:
+            return env.action_for_heading(k)
+        v = bilinear(field, lay.grid, m.x, m.y)[0]
+        if v < best - 1e-9:
+            best, best_k = v, k
+    return STOP if best_k < 0 else env.action_for_heading(best_k)
+
+
+def field_policy(field_of: FieldFn) -> Policy:
+    """A greedy follower of the field ``field_of(env)`` recomputed at every call."""
+    return lambda env, obs: greedy_action(env, field_of(env))
+
+
+def _worker_cost(counts: NDArray[np.floating], occupied_cost: float) -> NDArray[np.float64]:
+    return occupied_cost * convolve(counts.astype(np.float64), _RING, mode="constant")
+
+
+def _field(env: PathFollowEnv, cost: NDArray[np.float64]) -> NDArray[np.float64]:
+    return distance_field(cost, point_goal(env.layout.grid, cost, *env.goal))
+
+
+def baselines(cfg: RLBaselinesConfig) -> dict[str, Policy]:
+    """The four baselines by name, in the order (a)–(d)."""
+
+    def replan(env: PathFollowEnv) -> NDArray[np.float64]:
+        counts = env.run.frames[env.t]
+        return _field(env, env.layout.cost + _worker_cost(counts, cfg.occupied_cost))
+
+    def replan_oracle(env: PathFollowEnv) -> NDArray[np.float64]:
+        g = env.layout.grid
+        xs, ys = g.cell_centers()
+        tau = np.minimum(
+            np.rint(np.hypot(xs - env.x, ys - env.y) / env.cfg.speed_mps), cfg.horizon_s
+        ).astype(np.int64)
+        frames = env.run.frames
+        rows = np.minimum(env.t + np.arange(cfg.horizon_s + 1), frames.shape[0] - 1)
+        ahead = np.stack([_worker_cost(frames[r], cfg.occupied_cost) for r in rows])
+        extra = np.take_along_axis(ahead, tau[None], axis=0)[0]
+        return _field(env, env.layout.cost + extra)
+
+    return {
+        "shortest": field_policy(lambda env: env.layout.field(env.goal, "obstacles")),
+        "costmap": field_policy(lambda env: env.layout.field(env.goal, "costmap")),
+        "replan": field_policy(replan),
+        "replan_oracle": field_policy(replan_oracle),
+    }

@@ -1,0 +1,331 @@
+"""The path-following environment (seed §5.3): a robot drives from one station to another
+through a replayed heatmap run; workers do not react to it (seed step 10a).
+
+Guidance. The robot follows a Field D* distance field to the goal (``rl.env.guidance``): by
+default the average-heatmap cost map's (seed §5.2–5.3: the RL follower rides on the planning
+level's distance map), or the obstacle-only field. Progress, the episode's time limit and the
+remaining distance are always measured on the obstacle-only field, in metres.
+
+Frame of reference. At every step the observation window and the 36 headings are expressed
+relative to the guidance heading ``g`` (the nearest of the 36 headings to the field's steepest
+descent at the robot): action ``a < 36`` drives along heading ``(g + a) mod 36`` (``a = 0``:
+follow the guidance), action 36 stops. The same situation rotated in the world is the same
+observation, so the policy learns avoidance once rather than for every direction.
+
+Observation (a dict):
+    ``map`` ``[C, W, W]`` float32, rows forward and columns to the left of the guidance heading,
+    centred on the robot: obstacles (1; outside the grid too), the guidance field relative to
+    the robot's ``(f - f_robot) / R`` clipped to [-1, 1] (``R`` the window's half width in
+    metres; 1 on obstacles), the current occupancy (1 where a worker is), and one occupancy
+    forecast per horizon (oracle or learned beliefs).
+    ``scalars`` ``[4]``: remaining distance / 100 m (clipped to 1), the guidance's offset from
+    heading ``g`` in half-steps (-1..1), elapsed / allowed time, whether the last move bumped.
+
+Reward per step (weights in ``rl.env.reward``): ``progress`` × metres gained (obstacle-only
+field),
+minus ``time``, minus ``occupied`` × workers in the robot's cell and ``near`` × workers in the
+eight cells around it (at the new second), minus ``bump`` when an obstacle cut the move short,
+plus ``goal`` on arrival. An episode ends at the goal (terminated) or after
+``time_factor`` × the shortest time + ``slack_s`` (truncated, at most ``max_episode_s``).
+
+Every step's ``info`` carries the episode's running totals: ``occupied_s`` (seconds in a cell
+with a worker), ``exposure`` (worker-seconds shared with the robot's cell), ``path_m`` and
+``min_clearance_m`` (distance to the nearest occupied cell centre, capped at the window's half
+width: a proxy, the heatmap knows cells, not bodies), plus ``is_success``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from heatfleet.config import RLEnvConfig
+from heatfleet.errors import InputError
+from heatfleet.rl.beliefs import Beliefs, OracleBeliefs
+from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, STOP, heading_index, move
+from heatfleet.rl.scenario import Episode, Layout, Run, sample_episodes
+
+N_SCALARS = 4
+
+
+def window_offsets(w: int) -> NDArray[np.float64]:
+    """Window sample offsets ``[36, W*W, 2]`` in cells: for each guidance heading, the cell
+    centres of a ``W × W`` window whose rows run forward and columns to the left."""
+    r = (w - 1) / 2
+    u, v = np.meshgrid(np.arange(w) - r, np.arange(w) - r, indexing="ij")
+    u, v = u.ravel(), v.ravel()
+    th = np.arange(N_HEADINGS) * HEADING_STEP
+    c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+    return np.stack([u * c - v * s, u * s + v * c], axis=-1)
+
+
+def bilinear(
+    field: NDArray[np.float64], grid: Any, x: float, y: float
+) -> tuple[float, float, float]:
+    """Field value and gradient (per metre) at a point, in scalar arithmetic (the hot path)."""
+    fx, fy = (x - grid.x0) / grid.cell, (y - grid.y0) / grid.cell
+    i = min(max(math.floor(fx), 0), grid.nx - 1)
+    j = min(max(math.floor(fy), 0), grid.ny - 1)
+    u, v = fx - i, fy - j
+    g00, g10, g01, g11 = field[j, i], field[j, i + 1], field[j + 1, i], field[j + 1, i + 1]
+    val = (1 - u) * (1 - v) * g00 + u * (1 - v) * g10 + (1 - u) * v * g01 + u * v * g11
+    gx = ((1 - v) * (g10 - g00) + v * (g11 - g01)) / grid.cell
+    gy = ((1 - u) * (g01 - g00) + u * (g11 - g10)) / grid.cell
+    return float(val), float(gx), float(gy)
+
+
+class PathFollowEnv(gym.Env):
+    """Drive from a start station to a goal station through replayed workers.
+
+    Args:
+        layouts: layouts by id.
+        runs: recorded runs of those layouts (workers replayed).
+        pairs: (start, goal) station pairs per layout to sample episodes from.
+        cfg: ``rl.env``.
+        beliefs: forecast layers (default: the oracle at ``cfg.horizons``; ignored when
+            ``cfg.forecast`` is ``none``).
+        workers: sample only runs with this many workers (None: any; see :meth:`set_workers`).
+
+    Raises:
+        InputError: when the observation window does not fit the map, a run's layout is unknown
+            or a run is too short for an episode.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+
+    def __init__(
+        self,
+        layouts: dict[str, Layout],
+        runs: Sequence[Run],
+        pairs: dict[str, list[tuple[str, str]]],
+        cfg: RLEnvConfig,
+        beliefs: Beliefs | None = None,
+        workers: int | None = None,
+    ) -> None:
+        super().__init__()
+        self.layouts, self.runs, self.pairs, self.cfg = layouts, list(runs), pairs, cfg
+        for r in self.runs:
+            if r.layout_id not in layouts:
+                raise InputError(r.name, f"layout {r.layout_id!r} is not among the layouts loaded")
+            lay = layouts[r.layout_id]
+            if r.frames.shape[1:] != lay.grid.shape:
+                raise InputError(r.name, f"frames {r.frames.shape[1:]} on grid {lay.grid.shape}")
+            if cfg.window_cells > min(lay.grid.shape):
+                raise InputError(
+                    "rl.env.window_cells",
+                    f"{cfg.window_cells} cells is larger than layout {lay.key!r} "
+                    f"({lay.grid.nx} x {lay.grid.ny} cells)",
+                )
+            if not pairs.get(r.layout_id):
+                raise InputError(r.name, "its layout has no start-goal pair to drive")
+        self.beliefs: Beliefs | None = None
+        if cfg.forecast != "none":
+            self.beliefs = (
+                beliefs if beliefs is not None else OracleBeliefs(self.runs, cfg.horizons)
+            )
+        n_layers = 3 + (len(cfg.horizons) if self.beliefs is not None else 0)
+        w = cfg.window_cells
+        self.observation_space = spaces.Dict(
+            {
+                "map": spaces.Box(-1.0, 1.0, (n_layers, w, w), np.float32),
+                "scalars": spaces.Box(-1.0, 1.0, (N_SCALARS,), np.float32),
+            }
+        )
+        self.action_space = spaces.Discrete(N_HEADINGS + 1)
+        self._offsets = window_offsets(w)
+        self._radius_m = (w - 1) / 2
+        self.workers = workers
+        self._episode: Episode | None = None
+        self.trace: list[tuple[int, float, float]] = []
+
+    # -- episode pool ---------------------------------------------------------------------------
+    def set_workers(self, workers: int | None) -> None:
+        """Sample later episodes from runs with ``workers`` workers (the curriculum's stage)."""
+        if workers is not None and not any(r.n_workers == workers for r in self.runs):
+            raise InputError("rl.curriculum.workers", f"no run with {workers} workers")
+        self.workers = workers
+
+    @property
+    def episode_frames(self) -> int:
+        """Seconds of recording one episode can use, forecast horizons included."""
+        extra = max(self.cfg.horizons) if self.beliefs is not None else 0
+        return self.cfg.max_episode_s + extra + 1
+
+    def _sample(self) -> Episode:
+        pool = [k for k, r in enumerate(self.runs) if self.workers in (None, r.n_workers)]
+        k = pool[int(self.np_random.integers(len(pool)))]
+        return sample_episodes(
+            self.np_random, self.runs, self.pairs, 1, self.episode_frames, [k], self.history_s
+        )[0]
+
+    @property
+    def history_s(self) -> int:
+        """Seconds of recording the forecast layers need before an episode's first second."""
+        return self.beliefs.history_s if self.beliefs is not None else 0
+
+    # -- gymnasium API --------------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, NDArray[np.float32]], dict[str, Any]]:
+        """Start an episode: ``options={"episode": Episode}`` replays that one, else one is
+        sampled from the runs of the current stage."""
+        super().reset(seed=seed)
+        ep = (options or {}).get("episode") or self._sample()
+        run = self.runs[ep.run]
+        lay = self.layouts[run.layout_id]
+        if ep.t0 < self.history_s or ep.t0 + self.episode_frames > run.frames.shape[0]:
+            raise InputError(run.name, f"episode at t0 = {ep.t0} s does not fit its recording")
+        self._episode, self.run, self.layout = ep, run, lay
+        self.goal = lay.access[ep.goal]
+        self.field = lay.field(self.goal, self.cfg.guidance)
+        self.distance = lay.field(self.goal, "obstacles")
+        self.x, self.y = lay.access[ep.start]
+        self.f, gx, gy = bilinear(self.field, lay.grid, self.x, self.y)
+        self.d = bilinear(self.distance, lay.grid, self.x, self.y)[0]
+        if not (math.isfinite(self.f) and math.isfinite(self.d)):
+            raise InputError(
+                f"layout {lay.key}", f"goal {ep.goal!r} is unreachable from start {ep.start!r}"
+            )
+        self.shortest_m = self.d
+        self.limit = min(
+            self.cfg.max_episode_s,
+            math.ceil(self.cfg.time_factor * self.d / self.cfg.speed_mps) + self.cfg.slack_s,
+        )
+        # the relative field on cell centres, obstacles 1 (for the window's second layer)
+        self._field_c = _centres(self.field)
+        self._blocked_flat = lay.blocked.ravel()
+        self.steps, self.t, self.bumped = 0, ep.t0, False
+        self.totals = {
+            "occupied_s": 0,
+            "exposure": 0,
+            "path_m": 0.0,
+            "min_clearance_m": self._radius_m,
+        }
+        self.trace = [(self.t, self.x, self.y)]
+        self._guide(gx, gy)
+        return self._observe(), {"shortest_m": self.shortest_m, "limit_s": self.limit}
+
+    def _guide(self, gx: float, gy: float) -> None:
+        if math.isfinite(gx) and math.isfinite(gy) and math.hypot(gx, gy) > 1e-12:
+            ang = math.atan2(-gy, -gx)
+            self.g = heading_index(-gx, -gy)
+            off = (ang - self.g * HEADING_STEP + math.pi) % (2 * math.pi) - math.pi
+            self.g_offset = off / (HEADING_STEP / 2)
+        else:  # flat (at the goal) or undefined: keep the last heading
+            self.g_offset = 0.0
+            self.g = getattr(self, "g", 0)
+
+    def action_for_heading(self, k: int) -> int:
+        """The action that drives along absolute heading ``k`` (0..35) from this state."""
+        return (int(k) - self.g) % N_HEADINGS
+
+    def step(
+        self, action: int
+    ) -> tuple[dict[str, NDArray[np.float32]], float, bool, bool, dict[str, Any]]:
+        """One second: move (or stop), advance the replay, score."""
+        a = int(action)
+        if not 0 <= a <= STOP:
+            raise ValueError(f"action {a} is not in 0..{STOP}")
+        lay, w = self.layout, self.cfg.reward
+        x0, y0 = self.x, self.y
+        reached = bumped = False
+        if a != STOP:
+            m = move(
+                lay.grid,
+                lay.blocked,
+                self.x,
+                self.y,
+                (self.g + a) % N_HEADINGS,
+                self.cfg.speed_mps,
+                self.cfg.substep_m,
+                self.goal,
+                self.cfg.goal_radius_m,
+            )
+            self.x, self.y, reached, bumped = m.x, m.y, m.reached, m.bumped
+        self.t += 1
+        self.steps += 1
+        self.f, gx, gy = bilinear(self.field, lay.grid, self.x, self.y)
+        d = bilinear(self.distance, lay.grid, self.x, self.y)[0]
+        progress, self.d = self.d - d, d
+        count, near, clearance = self._workers_around()
+        reward = (
+            w.progress * progress
+            - w.time
+            - w.occupied * count
+            - w.near * near
+            - (w.bump if bumped else 0.0)
+            + (w.goal if reached else 0.0)
+        )
+        self.bumped = bumped
+        self.trace.append((self.t, self.x, self.y))
+        self._guide(gx, gy)
+        truncated = not reached and self.steps >= self.limit
+        tot = self.totals
+        tot["occupied_s"] += int(count > 0)
+        tot["exposure"] += count
+        tot["path_m"] += math.hypot(self.x - x0, self.y - y0)
+        tot["min_clearance_m"] = min(tot["min_clearance_m"], clearance)
+        info = {"count": count, "near": near, "bumped": bumped, "is_success": reached, **tot}
+        return self._observe(), float(reward), reached, truncated, info
+
+    # -- observation ----------------------------------------------------------------------------
+    def _workers_around(self) -> tuple[int, int, float]:
+        """Workers in the robot's cell and in the 8 around it, and the distance (m) to the
+        nearest occupied cell centre within the window (the window's half width if none)."""
+        g = self.layout.grid
+        frame = self.run.frames[self.t]
+        i = int((self.x - g.x0) // g.cell)
+        j = int((self.y - g.y0) // g.cell)
+        count = int(frame[j, i])
+        near = int(frame[max(j - 1, 0) : j + 2, max(i - 1, 0) : i + 2].sum()) - count
+        r = int(self._radius_m / g.cell)
+        j0, i0 = max(j - r, 0), max(i - r, 0)
+        jj, ii = np.nonzero(frame[j0 : j + r + 1, i0 : i + r + 1])
+        if len(jj) == 0:
+            return count, near, self._radius_m
+        cx = g.x0 + (ii + i0 + 0.5) * g.cell
+        cy = g.y0 + (jj + j0 + 0.5) * g.cell
+        return count, near, float(min(np.hypot(cx - self.x, cy - self.y).min(), self._radius_m))
+
+    def _observe(self) -> dict[str, NDArray[np.float32]]:
+        g = self.layout.grid
+        off = self._offsets[self.g]
+        i = np.floor((self.x - g.x0) / g.cell + off[:, 0]).astype(np.int64)
+        j = np.floor((self.y - g.y0) / g.cell + off[:, 1]).astype(np.int64)
+        inside = (i >= 0) & (i < g.nx) & (j >= 0) & (j < g.ny)
+        flat = np.where(inside, j * g.nx + i, 0)
+        layers = [
+            np.where(inside, self._blocked_flat[flat], True).astype(np.float32),
+            np.where(
+                inside,
+                np.clip((self._field_c[flat] - self.f) / self._radius_m, -1.0, 1.0),
+                1.0,
+            ).astype(np.float32),
+            np.where(inside, self.run.frames[self.t].ravel()[flat] > 0, False).astype(np.float32),
+        ]
+        if self.beliefs is not None:
+            b = self.beliefs.at(self._episode.run, self.t)  # type: ignore[union-attr]
+            layers.extend(np.where(inside, b[:, flat], 0.0).astype(np.float32))
+        w = self.cfg.window_cells
+        scalars = np.array(
+            [
+                min(self.d / 100.0, 1.0),
+                self.g_offset,
+                min(self.steps / self.limit, 1.0),
+                float(self.bumped),
+            ],
+            dtype=np.float32,
+        )
+        return {"map": np.stack(layers).reshape(-1, w, w), "scalars": np.clip(scalars, -1, 1)}
+
+
+def _centres(field: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The bilinear field at cell centres, flat ``[ny*nx]`` (``inf`` where undefined)."""
+    c = 0.25 * (field[:-1, :-1] + field[1:, :-1] + field[:-1, 1:] + field[1:, 1:])
+    return np.where(np.isnan(c), np.inf, c).ravel()

@@ -1,0 +1,160 @@
+"""Playing policies on fixed episodes and summarising what they did."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from heatfleet.rl.env import PathFollowEnv
+from heatfleet.rl.scenario import Episode
+
+Policy = Callable[[PathFollowEnv, dict], int]
+"""A policy: (environment, observation) → action."""
+
+METRICS = ("success", "time_s", "path_m", "occupied_s", "exposure", "min_clearance_m")
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """What one policy did in one episode (times and distances of successful episodes are
+    what the table averages)."""
+
+    success: bool
+    time_s: int
+    path_m: float
+    occupied_s: int
+    exposure: int
+    min_clearance_m: float
+    shortest_m: float
+
+
+def play(env: PathFollowEnv, episode: Episode, policy: Policy) -> EpisodeResult:
+    """Play ``policy`` on ``episode`` to its end."""
+    obs, info0 = env.reset(options={"episode": episode})
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(env, obs))
+        if terminated or truncated:
+            return EpisodeResult(
+                bool(terminated),
+                env.steps,
+                float(info["path_m"]),
+                int(info["occupied_s"]),
+                int(info["exposure"]),
+                float(info["min_clearance_m"]),
+                float(info0["shortest_m"]),
+            )
+
+
+def model_policy(model: Any) -> Policy:
+    """An SB3 model's greedy (deterministic) action."""
+
+    def act(env: PathFollowEnv, obs: dict) -> int:
+        action, _ = model.predict(obs, deterministic=True)
+        return int(action)
+
+    return act
+
+
+def play_all(
+    env: PathFollowEnv,
+    episodes: Sequence[Episode],
+    policies: Mapping[str, Policy],
+    desc: str = "episodes",
+) -> dict[str, list[EpisodeResult]]:
+    """Every policy on every episode (the same episodes for all)."""
+    out: dict[str, list[EpisodeResult]] = {name: [] for name in policies}
+    for ep in tqdm(episodes, desc=desc, unit="episode", leave=False):
+        for name, policy in policies.items():
+            out[name].append(play(env, ep, policy))
+    return out
+
+
+def summarise(results: Sequence[EpisodeResult]) -> dict[str, float]:
+    """Success rate; mean time, path length and relative time of successful episodes; mean
+    occupied seconds, exposure and minimum clearance over all episodes."""
+    ok = [r for r in results if r.success]
+    out: dict[str, float] = {"episodes": len(results), "success": len(ok) / max(len(results), 1)}
+    for key in ("time_s", "path_m"):
+        out[key] = float(np.mean([getattr(r, key) for r in ok])) if ok else float("nan")
+    for key in ("occupied_s", "exposure", "min_clearance_m"):
+        out[key] = float(np.mean([getattr(r, key) for r in results]))
+    return out
+
+
+def paired_ratio(
+    results: Sequence[EpisodeResult], reference: Sequence[EpisodeResult], key: str
+) -> float:
+    """Mean of ``key`` over episodes both policies finished, relative to ``reference``'s."""
+    pairs = [(a, b) for a, b in zip(results, reference, strict=True) if a.success and b.success]
+    if not pairs:
+        return float("nan")
+    den = sum(getattr(b, key) for _, b in pairs)
+    return float(sum(getattr(a, key) for a, _ in pairs) / den) if den else float("nan")
+
+
+def as_rows(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
+    """Episode results as plain dicts (for JSON)."""
+    return [asdict(r) for r in results]
+
+
+def compare(
+    results: Mapping[str, Sequence[EpisodeResult]], reference: str = "shortest"
+) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, float]]]:
+    """Summaries per policy and each one's time relative to ``reference`` (paired)."""
+    summary = {name: summarise(v) for name, v in results.items()}
+    ratios = {
+        name: {"time_vs_shortest": paired_ratio(v, results[reference], "time_s")}
+        for name, v in results.items()
+    }
+    return summary, ratios
+
+
+LABELS = {
+    "agent": "RL agent (Double DQN)",
+    "shortest": "(a) shortest path, obstacles only",
+    "costmap": "(b) average-heatmap cost map",
+    "replan": "(c) replan every second, current heatmap",
+    "replan_oracle": "(d) replan every second, oracle forecast",
+}
+
+
+def markdown(
+    summary: dict[str, dict[str, dict[str, float]]], ratios: dict[str, dict[str, dict[str, float]]]
+) -> str:
+    """Markdown tables, one per group: every policy on the same episodes."""
+    lines = [
+        "# RL path follower against the planning baselines",
+        "",
+        "Same episodes for every policy (held out: never seen in training). Time and path: "
+        "means over successful episodes; time vs (a): paired over episodes both finished; "
+        "occupied: seconds in a cell with a worker; exposure: worker-seconds shared with "
+        "the robot's cell; clearance: distance to the nearest occupied cell centre (a proxy).",
+        "",
+    ]
+    for group, rows in summary.items():
+        n = int(next(iter(rows.values()))["episodes"])
+        lines += [
+            f"## {group} ({n} episodes)",
+            "",
+            (
+                "| policy | success | time (s) | time vs (a) | path (m) | occupied (s) "
+                "| exposure | exposure vs (a) | min clearance (m) |"
+            ),
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        a = rows["shortest"]["exposure"]
+        for name, m in rows.items():
+            rel = m["exposure"] / a if a else math.nan
+            lines.append(
+                f"| {LABELS.get(name, name)} | {m['success']:.3f} | {m['time_s']:.1f} | "
+                f"{ratios[group][name]['time_vs_shortest']:.3f} | {m['path_m']:.1f} | "
+                f"{m['occupied_s']:.2f} | {m['exposure']:.2f} | {rel:.3f} | "
+                f"{m['min_clearance_m']:.2f} |"
+            )
+        lines.append("")
+    return "\n".join(lines)

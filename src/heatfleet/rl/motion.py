@@ -1,0 +1,133 @@
+"""Robot kinematics on the grid: straight moves in sub-steps that never cut a wall corner.
+
+A move of ``dist`` metres along a heading is cut into sub-steps of at most ``substep`` metres.
+A sub-step is refused when the cell it ends in is blocked, or when it crosses a cell corner
+diagonally (both the column and the row change) and either of the two side cells is blocked:
+so a robot passes a wall's end only through free cells, never through the corner between two
+blocked ones. A refused sub-step slides: the robot keeps the sub-step's larger axis component
+alone, else the smaller one, else stays ("bumped" in every case). Sliding is what a robot does
+along a wall, and the shortest paths of Field D* graze walls. A move stops at the first
+sub-step within ``goal_radius`` of the goal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heatfleet.grid import GridSpec
+
+N_HEADINGS = 36
+"""Headings every 10 degrees; action ``N_HEADINGS`` is "stop"."""
+STOP = N_HEADINGS
+HEADING_STEP = 2 * math.pi / N_HEADINGS
+UNIT = np.stack(
+    [np.cos(np.arange(N_HEADINGS) * HEADING_STEP), np.sin(np.arange(N_HEADINGS) * HEADING_STEP)],
+    axis=1,
+)
+"""Unit vectors ``[36, 2]`` of the headings (heading k points at ``k * 10`` degrees from +x)."""
+
+
+def heading_index(dx: float, dy: float) -> int:
+    """The heading (0..35) nearest the direction ``(dx, dy)``."""
+    return round(math.atan2(dy, dx) / HEADING_STEP) % N_HEADINGS
+
+
+@dataclass(frozen=True)
+class Move:
+    """Outcome of one move: the end point, whether a sub-step was refused, whether the goal
+    was reached."""
+
+    x: float
+    y: float
+    bumped: bool
+    reached: bool
+
+
+def free(grid: GridSpec, blocked: NDArray[np.bool_], i: int, j: int) -> bool:
+    """Whether cell ``(i, j)`` exists and is not blocked."""
+    return 0 <= i < grid.nx and 0 <= j < grid.ny and not blocked[j, i]
+
+
+def _step_ok(
+    grid: GridSpec, blocked: NDArray[np.bool_], x: float, y: float, nx_: float, ny_: float
+) -> bool:
+    """Whether the sub-step from ``(x, y)`` to ``(nx_, ny_)`` is allowed (see the module)."""
+    i0, j0 = math.floor((x - grid.x0) / grid.cell), math.floor((y - grid.y0) / grid.cell)
+    i1, j1 = math.floor((nx_ - grid.x0) / grid.cell), math.floor((ny_ - grid.y0) / grid.cell)
+    if not free(grid, blocked, i1, j1):
+        return False
+    if i1 != i0 and j1 != j0:
+        return free(grid, blocked, i1, j0) and free(grid, blocked, i0, j1)
+    return True
+
+
+def move(
+    grid: GridSpec,
+    blocked: NDArray[np.bool_],
+    x: float,
+    y: float,
+    heading: int,
+    dist: float,
+    substep: float,
+    goal: tuple[float, float],
+    goal_radius: float,
+) -> Move:
+    """Move from ``(x, y)`` along ``heading`` (0..35) by ``dist`` metres.
+
+    Args:
+        grid: the grid of ``blocked``.
+        blocked: ``[ny, nx]`` cells the robot may not enter (outside the grid counts as blocked).
+        x, y: start, world metres (in a free cell).
+        heading: heading index.
+        dist: metres to travel (speed × step).
+        substep: longest sub-step, metres (at most half a cell keeps every crossing checked).
+        goal, goal_radius: the move stops at the first sub-step within ``goal_radius`` of goal.
+    """
+    n = max(1, math.ceil(dist / substep - 1e-9))
+    dx, dy = UNIT[heading, 0] * dist / n, UNIT[heading, 1] * dist / n
+    bumped = False
+    for _ in range(n):
+        if _step_ok(grid, blocked, x, y, x + dx, y + dy):
+            x, y = x + dx, y + dy
+        else:
+            bumped = True
+            first, second = ((dx, 0.0), (0.0, dy)) if abs(dx) >= abs(dy) else ((0.0, dy), (dx, 0.0))
+            for sx, sy in (first, second):
+                if (sx or sy) and _step_ok(grid, blocked, x, y, x + sx, y + sy):
+                    x, y = x + sx, y + sy
+                    break
+        if math.hypot(x - goal[0], y - goal[1]) <= goal_radius:
+            return Move(x, y, bumped, True)
+    return Move(x, y, bumped, False)
+
+
+def close_pinches(
+    blocked: NDArray[np.bool_], keep: NDArray[np.bool_] | None = None
+) -> NDArray[np.bool_]:
+    """``blocked`` with every diagonal pinch closed: where two blocked cells touch only at a
+    corner, the gap between them has zero width, yet a distance field on cell corners passes
+    through it. One of the two free cells of each such 2 × 2 block is blocked (the first one
+    not in ``keep``), repeated until no pinch is left, so the fields the robot follows only use
+    passages :func:`move` allows."""
+    b = blocked.copy()
+    keep = np.zeros_like(b) if keep is None else keep
+    while True:
+        a, c = b[:-1, :-1], b[1:, 1:]  # (j, i), (j+1, i+1)
+        d, e = b[:-1, 1:], b[1:, :-1]  # (j, i+1), (j+1, i)
+        changed = False
+        for first, second, pinch in (
+            ((0, 1), (1, 0), a & c & ~d & ~e),
+            ((0, 0), (1, 1), d & e & ~a & ~c),
+        ):
+            for j, i in zip(*np.nonzero(pinch), strict=True):
+                if b[j + first[0], i + first[1]] or b[j + second[0], i + second[1]]:
+                    continue  # closed by an earlier fix in this pass
+                dj, di = first if not keep[j + first[0], i + first[1]] else second
+                b[j + dj, i + di] = True
+                changed = True
+        if not changed:
+            return b

@@ -1,0 +1,225 @@
+"""What an RL episode is played on: a layout, a recorded heatmap run of it, a start and a goal.
+
+A :class:`Layout` is the robot's view of ``data/layouts/<id>/`` and ``data/costmaps/<id>/``:
+the robot-inflated obstacles (cells where ``cost.npy`` is ``inf``), the average-heatmap cost map
+(baseline (b)), the working stations' access points (starts and goals) and, cached per goal, the
+obstacle-only Field D* distance field that guides the robot. A :class:`Run` is one recorded run
+(workers replayed, they never react to the robot); a run with no workers is all zeros.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heatfleet.errors import HeatmapFormatError, InputError
+from heatfleet.forecast.data import RunInfo
+from heatfleet.forecast.windows import dense_frames
+from heatfleet.grid import GridSpec
+from heatfleet.heatmap.frame import CellObjects
+from heatfleet.heatmap.parquet import read_objects
+from heatfleet.planning.fields import distance_field
+from heatfleet.planning.goals import point_goal
+from heatfleet.planning.paths import sample
+from heatfleet.rl.motion import close_pinches
+
+Point = tuple[float, float]
+
+
+@dataclass
+class Layout:
+    """One layout as the robot sees it.
+
+    Attributes:
+        key: layout id.
+        grid: its grid.
+        blocked: ``[ny, nx]`` cells the robot may not enter: obstacles inflated by its radius
+            and diagonal pinches closed (:func:`heatfleet.rl.motion.close_pinches`).
+        cost: ``[ny, nx]`` the average-heatmap cost map (``inf`` where blocked).
+        access: working stations' access points by station name.
+        objects: static objects (for pictures).
+    """
+
+    key: str
+    grid: GridSpec
+    blocked: NDArray[np.bool_]
+    cost: NDArray[np.float64]
+    access: dict[str, Point]
+    objects: CellObjects | None = None
+    _fields: dict[tuple[str, Point], NDArray[np.float64]] = field(default_factory=dict, repr=False)
+
+    def field(self, goal: Point, kind: str = "obstacles") -> NDArray[np.float64]:
+        """A Field D* distance field to ``goal``, ``[ny+1, nx+1]``, cached: ``obstacles``
+        (metres, every free cell costs 1) or ``costmap`` (on :attr:`cost`)."""
+        key = (kind, goal)
+        if key not in self._fields:
+            if kind == "obstacles":
+                cost = np.where(self.blocked, np.inf, 1.0)
+            elif kind == "costmap":
+                cost = self.cost
+            else:
+                raise ValueError(f"unknown field kind {kind!r} (obstacles | costmap)")
+            self._fields[key] = distance_field(cost, point_goal(self.grid, cost, *goal))
+        return self._fields[key]
+
+    def distance(self, start: Point, goal: Point) -> float:
+        """Obstacle-only path length (m) from ``start`` to ``goal``; ``inf`` if unreachable."""
+        return float(sample(self.field(goal), self.grid, np.array(start[0]), np.array(start[1])))
+
+
+def load_layout(layouts_dir: Path, costmaps_dir: Path, key: str) -> Layout:
+    """Read a layout and its cost map.
+
+    Raises:
+        InputError: naming the file when a layout or cost map file is missing or a station's
+            access point lies on a blocked cell.
+    """
+    folder, cfolder = layouts_dir / key, costmaps_dir / key
+    for path in (folder / "grid.json", folder / "stations.json", cfolder / "cost.npy"):
+        if not path.is_file():
+            raise InputError(path, f"missing (layout {key!r}: run `dvc repro costmaps` first)")
+    grid = GridSpec.from_dict(json.loads((folder / "grid.json").read_text()))
+    cost = np.load(cfolder / "cost.npy").astype(np.float64)
+    if cost.shape != grid.shape:
+        raise InputError(cfolder / "cost.npy", f"shape {cost.shape}, the grid is {grid.shape}")
+    stations = json.loads((folder / "stations.json").read_text())
+    keep = np.zeros(grid.shape, dtype=bool)
+    for st in stations:
+        if st.get("access") is not None:
+            i, j = grid.cell_of(*st["access"])
+            if grid.contains(i, j):
+                keep[int(j), int(i)] = True
+    blocked = close_pinches(~np.isfinite(cost), keep)
+    cost = np.where(blocked, np.inf, cost)
+    access: dict[str, Point] = {}
+    for k, st in enumerate(stations):
+        if st.get("kind") != "station" or st.get("access") is None:
+            continue
+        x, y = float(st["access"][0]), float(st["access"][1])
+        i, j = grid.cell_of(x, y)
+        if not grid.contains(i, j) or blocked[int(j), int(i)]:
+            raise InputError(
+                folder / "stations.json",
+                f"station {st['name']!r}: access point ({x}, {y}) is on an obstacle or outside "
+                "the grid, the robot cannot start or stop there",
+                f"[{k}]",
+            )
+        access[str(st["name"])] = (x, y)
+    if len(access) < 2:
+        raise InputError(folder / "stations.json", "fewer than two working stations to drive")
+    objects = (
+        read_objects(folder / "objects.parquet") if (folder / "objects.parquet").is_file() else None
+    )
+    return Layout(key, grid, blocked, cost, access, objects)
+
+
+@dataclass(frozen=True)
+class Run:
+    """A recorded heatmap run, frames ``[T, ny, nx]`` of worker counts (uint8), one per second."""
+
+    name: str
+    layout_id: str
+    n_workers: int
+    seed: int
+    frames: NDArray[np.uint8]
+
+
+def load_run(info: RunInfo, layout: Layout, cache: Path | None = None) -> Run:
+    """Read a run of ``layout`` (memory-mapped from ``cache`` when given).
+
+    Raises:
+        HeatmapFormatError: naming the run when it records another layout or grid.
+    """
+    if info.layout_id != layout.key:
+        raise HeatmapFormatError(
+            info.path, f"records layout {info.layout_id!r}, expected {layout.key!r}"
+        )
+    grid, frames = dense_frames(info.path, cache)
+    if grid != layout.grid:
+        raise HeatmapFormatError(
+            info.path, f"its grid {grid} is not layout {layout.key!r}'s grid {layout.grid}"
+        )
+    name = f"{info.layout_id}/n{info.n_workers:03d}_s{info.seed:02d}"
+    return Run(name, info.layout_id, info.n_workers, info.seed, frames.reshape(-1, *grid.shape))
+
+
+def empty_run(layout: Layout, n_frames: int) -> Run:
+    """A run with no workers (the curriculum's first stage)."""
+    frames = np.zeros((n_frames, *layout.grid.shape), dtype=np.uint8)
+    return Run(f"{layout.key}/n000", layout.key, 0, 0, frames)
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One episode: a run (index into the pool), its first second, a start and a goal station."""
+
+    run: int
+    t0: int
+    start: str
+    goal: str
+
+
+def station_pairs(layout: Layout, min_m: float, max_m: float | None) -> list[tuple[str, str]]:
+    """Ordered (start, goal) station pairs whose obstacle-only path is ``min_m``..``max_m``
+    metres.
+
+    Raises:
+        InputError: naming the station whose access point no other station can reach.
+    """
+    names = sorted(layout.access)
+    out = []
+    for g in names:
+        for s in names:
+            if s == g:
+                continue
+            d = layout.distance(layout.access[s], layout.access[g])
+            if math.isfinite(d) and d >= min_m and (max_m is None or d <= max_m):
+                out.append((s, g))
+    for n in names:
+        if all(
+            not math.isfinite(layout.distance(layout.access[n], layout.access[m]))
+            for m in names
+            if m != n
+        ):
+            raise InputError(
+                f"layout {layout.key}", f"station {n!r}: no other station is reachable from it"
+            )
+    return out
+
+
+def sample_episodes(
+    rng: np.random.Generator,
+    runs: Sequence[Run],
+    pairs: dict[str, list[tuple[str, str]]],
+    n: int,
+    length_s: int,
+    pool: Sequence[int] | None = None,
+    t_min: int = 0,
+) -> list[Episode]:
+    """``n`` episodes over the runs ``pool`` (indices into ``runs``, default all; round robin),
+    random station pairs and first seconds ``t0 >= t_min`` that leave ``length_s`` seconds.
+
+    Raises:
+        InputError: naming the run when it is shorter than ``t_min + length_s``.
+    """
+    pool = list(range(len(runs))) if pool is None else list(pool)
+    out = []
+    for k in range(n):
+        idx = pool[k % len(pool)]
+        run = runs[idx]
+        spare = run.frames.shape[0] - length_s - t_min
+        if spare < 1:
+            raise InputError(
+                run.name,
+                f"{run.frames.shape[0]} s recorded, an episode needs {t_min + length_s} s "
+                "(shorten rl.env.max_episode_s or record longer runs)",
+            )
+        s, g = pairs[run.layout_id][int(rng.integers(len(pairs[run.layout_id])))]
+        out.append(Episode(idx, t_min + int(rng.integers(spare)), s, g))
+    return out

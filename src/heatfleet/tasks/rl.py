@@ -1,0 +1,264 @@
+"""Stage ``rl`` (workflow step 10, seed §5.3): train the Double DQN path follower with the
+curriculum over worker counts and evaluate it against the planning baselines (a)–(d) on held-out
+runs and held-out layouts.
+
+Inputs: layouts (``data/layouts``), cost maps (``data/costmaps``), simulated runs
+(``data/heatmaps/sim``) and, when ``rl.env.forecast`` is ``learned``, a forecaster checkpoint
+(``models/forecaster``). Outputs: ``models/rl/policy.zip`` (SB3) and ``models/rl/spec.json``;
+``reports/rl/`` ``metrics.json`` (headline figures and the issue's targets),
+``evaluation.json`` (every episode), ``table.md`` and ``figures/`` (learning curves, the
+policies' bars, a GIF of one held-out episode).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from heatfleet.config import HeatfleetConfig, RLConfig
+from heatfleet.errors import ConfigError, InputError
+from heatfleet.forecast.data import RunInfo, find_runs
+from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
+from heatfleet.rl.baselines import baselines
+from heatfleet.rl.beliefs import make_beliefs
+from heatfleet.rl.env import PathFollowEnv
+from heatfleet.rl.evaluate import EpisodeResult, as_rows, compare, markdown, model_policy, play_all
+from heatfleet.rl.figures import plot_learning_curves, plot_policies, render_episode
+from heatfleet.rl.scenario import (
+    Layout,
+    Run,
+    empty_run,
+    load_layout,
+    load_run,
+    sample_episodes,
+    station_pairs,
+)
+from heatfleet.rl.train import train_agent
+from heatfleet.tracking import model_run
+
+TARGET_SUCCESS = 0.98
+TARGET_EXPOSURE_VS_A = 0.5
+TARGET_TIME_VS_A = 1.15
+"""The issue's targets on held-out episodes with 100 workers."""
+
+
+def load_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Layout]:
+    """Every layout that has a cost map, by id."""
+    data = root / cfg.paths.data
+    costmaps = data / "costmaps"
+    if not costmaps.is_dir():
+        raise InputError(costmaps, "missing: run `dvc repro costmaps` first")
+    keys = sorted(p.name for p in costmaps.iterdir() if p.is_dir())
+    return {k: load_layout(data / "layouts", costmaps, k) for k in keys}
+
+
+def split_runs(
+    infos: list[RunInfo], r: RLConfig, layouts: dict[str, Layout]
+) -> tuple[list[RunInfo], dict[str, list[RunInfo]]]:
+    """Training runs (train seeds, training layouts, curriculum worker counts) and the held-out
+    groups ``held_out_runs/n<w>`` (test seeds of training layouts) and ``held_out_layouts/n<w>``
+    (every run of ``rl.test_layouts``) for the evaluated worker counts.
+
+    Raises:
+        ConfigError: naming the key when a test layout is unknown, a curriculum stage has no
+            training run or an evaluated worker count has no held-out run.
+    """
+    unknown = [k for k in r.test_layouts if k not in layouts]
+    if unknown:
+        raise ConfigError(
+            f"rl.test_layouts names {unknown}, which have no cost map (known: {sorted(layouts)})"
+        )
+    train_keys = [k for k in layouts if k not in r.test_layouts]
+    if not train_keys:
+        raise ConfigError("rl.test_layouts holds out every layout; none is left to train on")
+    train = [
+        i
+        for i in infos
+        if i.layout_id in train_keys
+        and i.seed in r.train_seeds
+        and i.n_workers in r.curriculum.workers
+    ]
+    for w in r.curriculum.workers:
+        if w and not any(i.n_workers == w for i in train):
+            raise ConfigError(
+                f"rl.curriculum.workers: no training run with {w} workers (seeds {r.train_seeds} "
+                f"on {train_keys}); simulate that count (sim.worker_counts) or drop the stage"
+            )
+    groups: dict[str, list[RunInfo]] = {}
+    for w in r.evaluate.workers:
+        seen = [
+            i
+            for i in infos
+            if i.layout_id in train_keys and i.seed in r.test_seeds and i.n_workers == w
+        ]
+        held = [i for i in infos if i.layout_id in r.test_layouts and i.n_workers == w]
+        for name, group in (("held_out_runs", seen), ("held_out_layouts", held)):
+            if group:
+                groups[f"{name}/n{w:03d}"] = group
+        if not seen and not held:
+            raise ConfigError(f"rl.evaluate.workers: no held-out run with {w} workers")
+    return train, groups
+
+
+def _load(infos: list[RunInfo], layouts: dict[str, Layout]) -> list[Run]:
+    return [load_run(i, layouts[i.layout_id]) for i in infos]
+
+
+def targets(
+    summary: dict[str, dict[str, float]], ratios: dict[str, dict[str, float]]
+) -> dict[str, Any]:
+    """The issue's targets on one evaluation group, with the shortfall where one is missed."""
+    agent, a, b = summary["agent"], summary["shortest"], summary["costmap"]
+    exp_a = agent["exposure"] / a["exposure"] if a["exposure"] else math.nan
+    time_a = ratios["agent"]["time_vs_shortest"]
+    out = {
+        "success": {
+            "value": agent["success"],
+            "target": f">= {TARGET_SUCCESS}",
+            "met": agent["success"] >= TARGET_SUCCESS,
+        },
+        "exposure_vs_a": {
+            "value": exp_a,
+            "target": f"<= {TARGET_EXPOSURE_VS_A}",
+            "met": bool(exp_a <= TARGET_EXPOSURE_VS_A),
+        },
+        "exposure_below_b": {
+            "value": agent["exposure"],
+            "baseline_b": b["exposure"],
+            "met": agent["exposure"] < b["exposure"],
+        },
+        "time_vs_a": {
+            "value": time_a,
+            "target": f"<= {TARGET_TIME_VS_A}",
+            "met": bool(time_a <= TARGET_TIME_VS_A),
+        },
+    }
+    out["all_met"] = all(v["met"] for v in out.values() if isinstance(v, dict))
+    return out
+
+
+def run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+    """Train the agent, evaluate it beside the baselines, write the policy and the reports."""
+    r = cfg.rl
+    layouts = load_layouts(cfg, root)
+    infos = find_runs(root / cfg.paths.data / "heatmaps" / "sim")
+    train_infos, groups = split_runs(infos, r, layouts)
+    pairs = {
+        k: station_pairs(lay, r.env.min_path_m, r.env.max_path_m) for k, lay in layouts.items()
+    }
+    for k, p in pairs.items():
+        if not p:
+            raise ConfigError(
+                f"rl.env.min_path_m / max_path_m leave no start-goal pair on layout {k!r}"
+            )
+    train_runs = _load(train_infos, layouts)
+    if 0 in r.curriculum.workers:
+        length = max(run.frames.shape[0] for run in train_runs)
+        train_runs += [
+            empty_run(layouts[k], length) for k in sorted({x.layout_id for x in train_infos})
+        ]
+    models_dir = root / cfg.paths.models
+    beliefs = make_beliefs(r.env, train_runs, layouts, models_dir / "forecaster")
+    params = {**r.train.model_dump(), "forecast": r.env.forecast, "stages": r.curriculum.workers}
+    with model_run("double_dqn", params) as logger:
+        model, log = train_agent(
+            layouts,
+            train_runs,
+            pairs,
+            r,
+            cfg.seed,
+            beliefs,
+            lambda m, step: logger.log_metrics(m, step=step),
+        )
+        run_id = logger.run_id
+    summary: dict[str, dict[str, dict[str, float]]] = {}
+    ratios: dict[str, dict[str, dict[str, float]]] = {}
+    episodes_out: dict[str, Any] = {}
+    policies = {"agent": model_policy(model), **baselines(r.baselines)}
+    gif_case = None
+    for gi, (group, group_infos) in enumerate(groups.items()):
+        runs = _load(group_infos, layouts)
+        env = PathFollowEnv(
+            layouts,
+            runs,
+            pairs,
+            r.env,
+            make_beliefs(r.env, runs, layouts, models_dir / "forecaster"),
+        )
+        eps = sample_episodes(
+            np.random.default_rng([cfg.seed, 11, gi]),
+            runs,
+            pairs,
+            r.evaluate.episodes,
+            env.episode_frames,
+            None,
+            env.history_s,
+        )
+        res: dict[str, list[EpisodeResult]] = play_all(env, eps, policies, desc=group)
+        summary[group], ratios[group] = compare(res)
+        episodes_out[group] = {
+            "episodes": [
+                {"run": runs[e.run].name, "t0": e.t0, "start": e.start, "goal": e.goal} for e in eps
+            ],
+            "results": {name: as_rows(v) for name, v in res.items()},
+        }
+        if gif_case is None or group.startswith("held_out_layouts"):
+            gif_case = (env, eps[0], group)
+    reports = root / cfg.paths.reports / "rl"
+    headline = (
+        next((g for g in summary if g.startswith("held_out_layouts/n100")), None)
+        or list(summary)[-1]
+    )
+    with atomic_dir(reports / "figures") as fig:
+        plot_learning_curves(log, fig / "learning_curves.png")
+        plot_policies(summary, fig / "policies.png")
+        env, ep, group = gif_case
+        render_episode(
+            env,
+            ep,
+            policies["agent"],
+            fig / "episode.gif",
+            r.evaluate.gif_seconds,
+            title=f"{group}: {ep.start} -> {ep.goal}",
+        )
+    write_json_atomic(
+        reports / "evaluation.json",
+        {
+            "summary": summary,
+            "ratios": ratios,
+            "episodes": episodes_out,
+            "curriculum": {"stages": log.stages, "evaluations": log.evaluations},
+        },
+    )
+    write_text_atomic(reports / "table.md", markdown(summary, ratios))
+    with atomic_dir(models_dir / "rl") as out:
+        model.save(out / "policy.zip")
+        write_json_atomic(
+            out / "spec.json",
+            {
+                "env": r.env.model_dump(),
+                "train": r.train.model_dump(),
+                "seed": cfg.seed,
+                "layouts": sorted({x.layout_id for x in train_infos}),
+                "curriculum": log.stages,
+            },
+        )
+    metrics: dict[str, Any] = {
+        "train_steps": r.train.timesteps,
+        "train_episodes": len(log.episodes),
+        "final_stage_workers": log.stages[-1]["workers"],
+        "stages": [{k: s[k] for k in ("step", "workers", "reason")} for s in log.stages],
+        "headline_group": headline,
+        "groups": {
+            g: {n: {k: round(v, 4) for k, v in m.items()} for n, m in rows.items()}
+            for g, rows in summary.items()
+        },
+        "targets": targets(summary[headline], ratios[headline]),
+    }
+    from heatfleet.tracking import log_run_metrics
+
+    log_run_metrics(run_id, {"evaluation": metrics["groups"]})
+    return metrics
