@@ -138,7 +138,7 @@ rl:
     gamma: 0.97
     train_freq: 4
     gradient_steps: 1
-    target_update_interval: 2000
+    target_update_interval: 10000
     exploration_fraction: 0.2
     exploration_final_eps: 0.05
     features_dim: 128

@@ -89,3 +89,16 @@ def read_yaml_mapping(path: str | Path, missing_hint: str) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level")
     return data
+
+
+def write_torch_atomic(dst: str | Path, payload: Any) -> None:
+    """``torch.save`` a payload atomically and reproducibly: serialised through memory, because
+    a file name would become the archive's root folder (random bytes of the temporary name)."""
+    import io
+
+    import torch
+
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    with atomic_path(dst, suffix=Path(dst).suffix) as tmp:
+        tmp.write_bytes(buffer.getvalue())

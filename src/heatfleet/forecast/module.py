@@ -9,7 +9,6 @@ weights belong to one layout's graph, that layout's id and grid.
 
 from __future__ import annotations
 
-import io
 import pickle
 from pathlib import Path
 from typing import Any
@@ -20,7 +19,7 @@ from torch import Tensor, nn
 
 from heatfleet.errors import InputError
 from heatfleet.forecast.models import LayoutTensors, build_model
-from heatfleet.io import atomic_path
+from heatfleet.io import write_torch_atomic
 
 CHECKPOINT_FORMAT = "heatfleet-forecaster/1"
 
@@ -131,10 +130,7 @@ def save_checkpoint(
         "info": dict(info),
         "state_dict": state,
     }
-    buffer = io.BytesIO()  # a file name would become the archive's root folder: random bytes
-    torch.save(payload, buffer)
-    with atomic_path(path, suffix=".pt") as tmp:
-        tmp.write_bytes(buffer.getvalue())
+    write_torch_atomic(path, payload)
 
 
 def load_checkpoint(path: str | Path) -> tuple[nn.Module, dict[str, Any], dict[str, Any]]:

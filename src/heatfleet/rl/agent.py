@@ -2,36 +2,73 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
-from heatfleet.config import RLEnvConfig
+import torch
+from gymnasium import spaces
+from stable_baselines3.dqn.policies import MultiInputPolicy
+
+from heatfleet.config import RLEnvConfig, RLTrainConfig
 from heatfleet.errors import InputError
 from heatfleet.forecast.data import RunInfo
 from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.io import write_json_atomic, write_torch_atomic
 from heatfleet.rl.beliefs import make_beliefs
 from heatfleet.rl.dqn import DoubleDQN
-from heatfleet.rl.env import PathFollowEnv
+from heatfleet.rl.env import PathFollowEnv, observation_space
+from heatfleet.rl.features import MapExtractor
+from heatfleet.rl.motion import N_HEADINGS
 from heatfleet.rl.scenario import Layout, Run, load_layout, load_run, station_pairs
 
+POLICY_FORMAT = "heatfleet-rl-policy/1"
 SPEC = "spec.json"
-"""Written beside ``policy.zip``: the environment the policy was trained in."""
+"""Written beside the policy: what it was trained on, readable (the policy file holds it too)."""
 
 
-def load_policy(path: str | Path) -> tuple[DoubleDQN, RLEnvConfig]:
-    """A trained policy (``models/rl/policy.zip``) and its environment config.
+def save_policy(path: str | Path, model: DoubleDQN, spec: dict[str, Any]) -> None:
+    """Write the trained Q-network and ``spec`` (``env``: the ``rl.env`` it was trained in,
+    ``train``: ``rl.train``, and whatever else describes it) as a plain ``torch`` dict, plus
+    ``spec.json`` beside it; byte-identical for the same training. (SB3's ``save`` zip carries
+    wall-clock times and object addresses, so it is not used.)"""
+    state = {k: v.detach().cpu() for k, v in model.policy.q_net.state_dict().items()}
+    write_torch_atomic(path, {"format": POLICY_FORMAT, "spec": spec, "q_net": state})
+    write_json_atomic(Path(path).with_name(SPEC), spec)
+
+
+def load_policy(path: str | Path) -> tuple[MultiInputPolicy, RLEnvConfig]:
+    """A trained policy (``models/rl/policy.pt``; loaded ``weights_only``) rebuilt as SB3's DQN
+    ``MultiInputPolicy``, and the environment config it was trained in.
 
     Raises:
-        InputError: naming the file when the policy or its ``spec.json`` is missing.
+        InputError: naming the file when it is missing or not a heatfleet policy.
     """
     path = Path(path)
-    spec = path.with_name(SPEC)
-    for p in (path, spec):
-        if not p.is_file():
-            raise InputError(p, "missing (train one with `dvc repro rl`)")
-    env_cfg = RLEnvConfig.model_validate(json.loads(spec.read_text())["env"])
-    return DoubleDQN.load(path, device="cpu"), env_cfg
+    if not path.is_file():
+        raise InputError(path, "missing (train one with `dvc repro rl`)")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise InputError(path, f"not a heatfleet RL policy ({exc.__class__.__name__})") from None
+    if not isinstance(payload, dict) or payload.get("format") != POLICY_FORMAT:
+        raise InputError(path, f"not a heatfleet RL policy (expected format {POLICY_FORMAT})")
+    spec = payload["spec"]
+    env_cfg = RLEnvConfig.model_validate(spec["env"])
+    train = RLTrainConfig.model_validate(spec["train"])
+    n_layers = 3 + (len(env_cfg.horizons) if env_cfg.forecast != "none" else 0)
+    policy = MultiInputPolicy(
+        observation_space(n_layers, env_cfg.window_cells),
+        spaces.Discrete(N_HEADINGS + 1),
+        lambda _: 0.0,
+        net_arch=list(train.net_arch),
+        features_extractor_class=MapExtractor,
+        features_extractor_kwargs={"features_dim": train.features_dim, "channels": train.channels},
+    )
+    policy.q_net.load_state_dict(payload["q_net"])
+    policy.q_net_target.load_state_dict(payload["q_net"])
+    policy.set_training_mode(False)
+    return policy, env_cfg
 
 
 def replay_env(

@@ -3,8 +3,11 @@ through a replayed heatmap run; workers do not react to it (seed step 10a).
 
 Guidance. The robot follows a Field D* distance field to the goal (``rl.env.guidance``): by
 default the average-heatmap cost map's (seed §5.2–5.3: the RL follower rides on the planning
-level's distance map), or the obstacle-only field. Progress, the episode's time limit and the
-remaining distance are always measured on the obstacle-only field, in metres.
+level's distance map), or the obstacle-only field. Progress is paid along the guidance field,
+scaled by the start's obstacle-only distance over its guidance value so that an episode's
+progress sums to its shortest distance in metres whatever the route (potential-based shaping:
+it steers learning towards the planned route without changing which policy is best). The time
+limit and the remaining distance are measured on the obstacle-only field.
 
 Frame of reference. At every step the observation window and the 36 headings are expressed
 relative to the guidance heading ``g`` (the nearest of the 36 headings to the field's steepest
@@ -21,8 +24,7 @@ Observation (a dict):
     ``scalars`` ``[4]``: remaining distance / 100 m (clipped to 1), the guidance's offset from
     heading ``g`` in half-steps (-1..1), elapsed / allowed time, whether the last move bumped.
 
-Reward per step (weights in ``rl.env.reward``): ``progress`` × metres gained (obstacle-only
-field),
+Reward per step (weights in ``rl.env.reward``): ``progress`` × (scaled) metres gained,
 minus ``time``, minus ``occupied`` × workers in the robot's cell and ``near`` × workers in the
 eight cells around it (at the new second), minus ``bump`` when an obstacle cut the move short,
 plus ``goal`` on arrival. An episode ends at the goal (terminated) or after
@@ -52,6 +54,16 @@ from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, STOP, heading_index, m
 from heatfleet.rl.scenario import Episode, Layout, Run, sample_episodes
 
 N_SCALARS = 4
+
+
+def observation_space(n_layers: int, window: int) -> spaces.Dict:
+    """The observation space: ``map`` ``[n_layers, window, window]`` and ``scalars``."""
+    return spaces.Dict(
+        {
+            "map": spaces.Box(-1.0, 1.0, (n_layers, window, window), np.float32),
+            "scalars": spaces.Box(-1.0, 1.0, (N_SCALARS,), np.float32),
+        }
+    )
 
 
 def window_offsets(w: int) -> NDArray[np.float64]:
@@ -131,12 +143,7 @@ class PathFollowEnv(gym.Env):
             )
         n_layers = 3 + (len(cfg.horizons) if self.beliefs is not None else 0)
         w = cfg.window_cells
-        self.observation_space = spaces.Dict(
-            {
-                "map": spaces.Box(-1.0, 1.0, (n_layers, w, w), np.float32),
-                "scalars": spaces.Box(-1.0, 1.0, (N_SCALARS,), np.float32),
-            }
-        )
+        self.observation_space = observation_space(n_layers, w)
         self.action_space = spaces.Discrete(N_HEADINGS + 1)
         self._offsets = window_offsets(w)
         self._radius_m = (w - 1) / 2
@@ -193,6 +200,7 @@ class PathFollowEnv(gym.Env):
                 f"layout {lay.key}", f"goal {ep.goal!r} is unreachable from start {ep.start!r}"
             )
         self.shortest_m = self.d
+        self._scale = self.d / self.f if self.f > 0 else 1.0  # guidance units -> metres
         self.limit = min(
             self.cfg.max_episode_s,
             math.ceil(self.cfg.time_factor * self.d / self.cfg.speed_mps) + self.cfg.slack_s,
@@ -250,9 +258,9 @@ class PathFollowEnv(gym.Env):
             self.x, self.y, reached, bumped = m.x, m.y, m.reached, m.bumped
         self.t += 1
         self.steps += 1
-        self.f, gx, gy = bilinear(self.field, lay.grid, self.x, self.y)
-        d = bilinear(self.distance, lay.grid, self.x, self.y)[0]
-        progress, self.d = self.d - d, d
+        f, gx, gy = bilinear(self.field, lay.grid, self.x, self.y)
+        progress, self.f = self._scale * (self.f - f), f
+        self.d = bilinear(self.distance, lay.grid, self.x, self.y)[0]
         count, near, clearance = self._workers_around()
         reward = (
             w.progress * progress

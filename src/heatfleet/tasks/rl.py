@@ -4,7 +4,8 @@ runs and held-out layouts.
 
 Inputs: layouts (``data/layouts``), cost maps (``data/costmaps``), simulated runs
 (``data/heatmaps/sim``) and, when ``rl.env.forecast`` is ``learned``, a forecaster checkpoint
-(``models/forecaster``). Outputs: ``models/rl/policy.zip`` (SB3) and ``models/rl/spec.json``;
+(``models/forecaster``). Outputs: ``models/rl/policy.pt`` (the Q-network; see
+:func:`heatfleet.rl.agent.load_policy`) and ``models/rl/spec.json``;
 ``reports/rl/`` ``metrics.json`` (headline figures and the issue's targets),
 ``evaluation.json`` (every episode), ``table.md`` and ``figures/`` (learning curves, the
 policies' bars, a GIF of one held-out episode).
@@ -22,6 +23,7 @@ from heatfleet.config import HeatfleetConfig, RLConfig
 from heatfleet.errors import ConfigError, InputError
 from heatfleet.forecast.data import RunInfo, find_runs
 from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
+from heatfleet.rl.agent import save_policy
 from heatfleet.rl.baselines import baselines
 from heatfleet.rl.beliefs import make_beliefs
 from heatfleet.rl.env import PathFollowEnv
@@ -235,15 +237,16 @@ def run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     )
     write_text_atomic(reports / "table.md", markdown(summary, ratios))
     with atomic_dir(models_dir / "rl") as out:
-        model.save(out / "policy.zip")
-        write_json_atomic(
-            out / "spec.json",
+        save_policy(
+            out / "policy.pt",
+            model,
             {
                 "env": r.env.model_dump(),
                 "train": r.train.model_dump(),
                 "seed": cfg.seed,
                 "layouts": sorted({x.layout_id for x in train_infos}),
                 "curriculum": log.stages,
+                "best_evaluation": log.best,
             },
         )
     metrics: dict[str, Any] = {

@@ -1,0 +1,138 @@
+"""Benchmark: the path-following environment's and Double DQN training's throughput on one core.
+
+Environment: steps per second on the seed factory (1 m, 100×100) replaying a small-profile run
+with 100 workers, oracle forecast layers (the default observation), for random actions and for
+following the guidance; also with the learned forecaster's layers (``stgnn_transfer``, when
+``models/forecaster`` has it) and the planning baselines' decisions per second for scale.
+Training: environment steps per second of ``DoubleDQN.learn`` with the small profile's
+hyperparameters (its vectorised environments, one torch thread), after the replay warm-up.
+Medians of ``--repeats`` runs. The quality targets are the ``rl`` stage's (read from
+``reports/rl/metrics.json`` when it exists). Needs ``dvc repro costmaps simulate`` first.
+Writes ``reports/benchmarks/rl.json``. Run: ``python benchmarks/rl.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from _common import machine, median_time
+
+from heatfleet.io import write_json_atomic
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGET_ENV_STEPS_S = 2000
+
+
+def _setup(forecast: str = "oracle") -> Any:
+    from heatfleet.config import compose, validate
+    from heatfleet.rl.agent import replay_env
+
+    cfg = validate(compose([f"rl.env.forecast={forecast}"], ROOT))
+    run = ROOT / "data" / "heatmaps" / "sim" / "seed" / "n100_s00" / "heatmaps.parquet"
+    env = replay_env(ROOT / "data", ROOT / "models", [run], cfg.rl.env)
+    return cfg, env
+
+
+def _steps(env: Any, n: int, act: Any) -> None:
+    env.reset(seed=0)
+    for _ in range(n):
+        _, _, term, trunc, _ = env.step(act(env))
+        if term or trunc:
+            env.reset()
+
+
+def environment(repeats: int, n: int) -> list[dict[str, Any]]:
+    """Env steps per second per policy and observation."""
+    from heatfleet.rl.baselines import baselines
+
+    cfg, env = _setup()
+    rng = np.random.default_rng(0)
+    rows = []
+    cases = {
+        "random actions": lambda e: int(rng.integers(e.action_space.n)),
+        "follow guidance": lambda e: 0,
+    }
+    for name, act in cases.items():
+        t = median_time(repeats, _steps, env, n, act)
+        rows.append({"case": name, "forecast": "oracle", "steps_per_s": round(n / t)})
+        print(rows[-1], flush=True)
+    pol = baselines(cfg.rl.baselines)
+    for name in ("shortest", "replan", "replan_oracle"):
+        k = max(n // 50, 20)
+        t = median_time(repeats, _steps, env, k, lambda e, p=pol[name]: p(e, None))
+        rows.append({"case": f"baseline {name}", "forecast": "-", "steps_per_s": round(k / t)})
+        print(rows[-1], flush=True)
+    if (ROOT / "models" / "forecaster" / f"{cfg.rl.env.forecaster}.pt").is_file():
+        _, lenv = _setup("learned")
+        k = max(n // 20, 50)
+        t = median_time(1, _steps, lenv, k, lambda e: 0)
+        rows.append(
+            {
+                "case": "follow guidance",
+                "forecast": f"learned ({cfg.rl.env.forecaster})",
+                "steps_per_s": round(k / t),
+            }
+        )
+        print(rows[-1], flush=True)
+    return rows
+
+
+def training(repeats: int, n: int) -> dict[str, Any]:
+    """Training throughput (environment steps per second of ``learn``)."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from heatfleet.rl.train import build_model
+
+    cfg, _ = _setup()
+    t = cfg.rl.train
+    torch.set_num_threads(t.threads)
+    times = []
+    for k in range(repeats):
+        venv = DummyVecEnv([lambda: Monitor(_setup()[1]) for _ in range(t.n_envs)])
+        model = build_model(venv, t.model_copy(update={"learning_starts": 1000}), k)
+        model.learn(1000)  # the replay warm-up, no gradient steps
+        start = time.perf_counter()
+        model.learn(n, reset_num_timesteps=False)
+        times.append(time.perf_counter() - start)
+        print({"repeat": k, "train_steps_per_s": round(n / times[-1])}, flush=True)
+    return {
+        "n_envs": t.n_envs,
+        "train_freq": t.train_freq,
+        "batch_size": t.batch_size,
+        "threads": t.threads,
+        "steps": n,
+        "train_steps_per_s": round(n / float(np.median(times))),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--train-steps", type=int, default=10000)
+    ap.add_argument("--out", type=Path, default=ROOT / "reports" / "benchmarks" / "rl.json")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    env_rows = environment(args.repeats, args.steps)
+    stage = ROOT / "reports" / "rl" / "metrics.json"
+    result = {
+        "machine": machine(),
+        "torch": torch.__version__,
+        "target_env_steps_per_s": TARGET_ENV_STEPS_S,
+        "environment": env_rows,
+        "training": training(max(1, args.repeats // 2), args.train_steps),
+        "quality_targets": json.loads(stage.read_text())["targets"] if stage.is_file() else None,
+    }
+    write_json_atomic(args.out, result)
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()

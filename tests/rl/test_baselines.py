@@ -1,0 +1,85 @@
+"""Planning baselines (a)-(d) and the evaluation summaries, on crafted halls."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from heatfleet.config import compose, validate
+from heatfleet.rl.baselines import baselines
+from heatfleet.rl.env import PathFollowEnv
+from heatfleet.rl.evaluate import EpisodeResult, compare, markdown, paired_ratio, play, summarise
+from heatfleet.rl.scenario import Episode, Run, empty_run
+from tests.rl.conftest import env_config, open_layout, still_run
+
+POLICIES = baselines(validate(compose()).rl.baselines)
+
+
+def _env(layout, run):  # type: ignore[no-untyped-def]
+    return PathFollowEnv({layout.key: layout}, [run], {layout.key: [("W", "E")]}, env_config())
+
+
+def test_every_baseline_drives_the_shortest_path_in_an_empty_hall() -> None:
+    layout = open_layout()
+    env = _env(layout, empty_run(layout, 200))
+    for name, policy in POLICIES.items():
+        r = play(env, Episode(0, 0, "W", "E"), policy)
+        assert r.success, name
+        assert r.time_s == math.ceil(25.0 - 0.5), name
+        assert r.exposure == 0 and r.occupied_s == 0
+
+
+def test_replanning_drives_around_workers_standing_in_the_way() -> None:
+    layout = open_layout(30, 20)
+    # a crowd standing across the middle row, rows 8..12 at x = 15: a detour of a few metres
+    run = still_run(layout, 200, [(15, j) for j in range(8, 13)])
+    env = _env(layout, run)
+    a = play(env, Episode(0, 0, "W", "E"), POLICIES["shortest"])
+    c = play(env, Episode(0, 0, "W", "E"), POLICIES["replan"])
+    d = play(env, Episode(0, 0, "W", "E"), POLICIES["replan_oracle"])
+    assert a.success and c.success and d.success
+    assert a.exposure >= 1 and c.exposure == 0 and d.exposure == 0
+    assert c.time_s > a.time_s  # the detour costs time
+
+
+def test_the_oracle_replanner_sees_a_worker_who_will_arrive() -> None:
+    """A worker steps onto the robot's straight path just when the robot would pass: the
+    current-heatmap replanner (c) cannot know, the oracle one (d) goes around."""
+    layout = open_layout(30, 20)
+    frames = np.zeros((200, *layout.grid.shape), dtype=np.uint8)
+    frames[10:, 8:13, 12] = 3  # from second 10 on a group blocks x = 12 as the robot arrives
+    run = Run("toy/arrive", "toy", 15, 0, frames)
+    env = _env(layout, run)
+    c = play(env, Episode(0, 0, "W", "E"), POLICIES["replan"])
+    d = play(env, Episode(0, 0, "W", "E"), POLICIES["replan_oracle"])
+    assert c.exposure > 0 and d.exposure == 0
+
+
+def test_the_costmap_baseline_follows_the_cost_map() -> None:
+    layout = open_layout(30, 20)
+    layout.cost[5:15, 10:20] = 16.0  # an expensive block in the middle of the hall
+    env = _env(layout, empty_run(layout, 200))
+    a = play(env, Episode(0, 0, "W", "E"), POLICIES["shortest"])
+    b = play(env, Episode(0, 0, "W", "E"), POLICIES["costmap"])
+    inside = [10.1 <= x < 19.9 and 5.1 <= y < 14.9 for _, x, y in env.trace]
+    assert b.success and b.path_m > a.path_m + 2 and not any(inside)  # around the block
+
+
+def _r(success: bool, t: int, exposure: int) -> EpisodeResult:
+    return EpisodeResult(success, t, float(t), exposure, exposure, 1.0, float(t))
+
+
+def test_summaries_and_paired_ratios() -> None:
+    a = [_r(True, 10, 2), _r(True, 20, 4), _r(True, 30, 0)]
+    b = [_r(True, 12, 0), _r(False, 99, 1), _r(True, 33, 0)]
+    s = summarise(b)
+    assert s["success"] == pytest.approx(2 / 3)
+    assert s["time_s"] == pytest.approx(22.5)  # successful episodes only
+    assert s["exposure"] == pytest.approx(1 / 3)  # every episode
+    assert paired_ratio(b, a, "time_s") == pytest.approx((12 + 33) / (10 + 30))
+    summary, ratios = compare({"shortest": a, "agent": b})
+    assert ratios["shortest"]["time_vs_shortest"] == 1.0
+    text = markdown({"g": summary}, {"g": ratios})
+    assert "| RL agent (Double DQN) | 0.667 | 22.5 | 1.125 |" in text
