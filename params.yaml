@@ -121,7 +121,7 @@ rl:
     max_episode_s: 400
     min_path_m: 10.0
     max_path_m: null
-    reward: {progress: 1.0, time: 0.1, occupied: 1.0, near: 0.2, goal: 10.0, bump: 0.1}
+    reward: {progress: 1.0, time: 0.1, occupied: 1.0, near: 0.2, goal: 10.0, bump: 0.1, deviate: 0.02}
   curriculum:
     workers: [0, 50, 100]
     threshold: 0.9
@@ -150,6 +150,7 @@ rl:
     episodes: 50
     workers: [100]
     gif_seconds: 120
+    learned_forecast: true
   train_seeds: [0, 1]
   test_seeds: [2]
   test_layouts: [wfc_006, wfc_007]

@@ -21,6 +21,7 @@ env:
     near: 0.2             # per worker in the 8 cells around it, per second
     goal: 10.0
     bump: 0.1             # per move cut short by an obstacle
+    deviate: 0.02         # per 10 degrees of heading away from the guidance (smooth driving)
 curriculum:
   workers: [0, 50, 100]   # stages; 0 = no workers, others use runs recorded with that count
   threshold: 0.9          # promote when the evaluation success rate reaches this
@@ -51,6 +52,7 @@ evaluate:
   episodes: 50            # per evaluation group
   workers: [100]
   gif_seconds: 120
+  learned_forecast: true  # also play the agent with the learned forecaster's layers (rl.env.forecaster)
 # Training uses runs of these seeds on layouts not in test_layouts; evaluation uses test_seeds
 # on the training layouts and every run of test_layouts (never seen in training).
 train_seeds: [0, 1]

@@ -203,6 +203,7 @@ class RLRewardConfig(_Strict):
     near: float = Field(ge=0)
     goal: float = Field(ge=0)
     bump: float = Field(ge=0)
+    deviate: float = Field(ge=0)
 
 
 class RLEnvConfig(_Strict):
@@ -268,6 +269,7 @@ class RLEvaluateConfig(_Strict):
     episodes: int = Field(ge=1)
     workers: list[int] = Field(min_length=1)
     gif_seconds: int = Field(ge=1)
+    learned_forecast: bool
 
 
 class RLConfig(_Strict):

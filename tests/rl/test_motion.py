@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from heatfleet.grid import GridSpec
-from heatfleet.rl.motion import N_HEADINGS, close_pinches, heading_index, move
+from heatfleet.rl.motion import N_HEADINGS, best_heading, close_pinches, heading_index, move
 
 GRID = GridSpec(0.0, 0.0, 1.0, 12, 12)
 FAR = (-100.0, -100.0)
@@ -106,3 +106,54 @@ def test_close_pinches_blocks_exactly_one_cell_of_a_lone_pinch() -> None:
         keep[spared] = True
         out = close_pinches(blocked, keep)
         assert not out[spared] and out[closed]
+
+
+def _field_to(goal: tuple[float, float], blocked: np.ndarray) -> np.ndarray:
+    from heatfleet.planning.fields import distance_field
+    from heatfleet.planning.goals import point_goal
+
+    cost = np.where(blocked, np.inf, 1.0)
+    return distance_field(cost, point_goal(GRID, cost, *goal))
+
+
+def test_best_heading_points_at_the_goal_in_open_space() -> None:
+    blocked = np.zeros(GRID.shape, dtype=bool)
+    field = _field_to((10.5, 6.5), blocked)
+    assert best_heading(GRID, blocked, field, 2.5, 6.5, 1.0, 0.25, (10.5, 6.5), 0.5) == 0
+    field = _field_to((2.5, 10.5), blocked)
+    assert best_heading(GRID, blocked, field, 2.5, 2.5, 1.0, 0.25, (2.5, 10.5), 0.5) == 9
+    # next to the goal the heading that reaches it wins
+    assert best_heading(GRID, blocked, field, 2.5, 9.8, 1.0, 0.25, (2.5, 10.5), 0.5) == 9
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_best_heading_is_the_lowest_unrefused_move(seed: int) -> None:
+    """Against :func:`move` heading by heading: no move that :func:`move` makes without a
+    bump ends lower than the chosen heading's."""
+    from heatfleet.planning.paths import sample
+
+    blocked = _free_map(seed, 0.2)
+    free = np.argwhere(~blocked)
+    rng = np.random.default_rng(seed)
+    gj, gi = free[rng.integers(len(free))]
+    goal = (gi + 0.5, gj + 0.5)
+    field = _field_to(goal, blocked)
+    for _ in range(20):
+        j, i = free[rng.integers(len(free))]
+        x, y = i + rng.random(), j + rng.random()
+        if not np.isfinite(sample(field, GRID, np.array(x), np.array(y))):
+            continue
+        k = best_heading(GRID, blocked, field, x, y, 1.0, 0.25, goal, 0.5)
+        moves = [move(GRID, blocked, x, y, h, 1.0, 0.25, goal, 0.5) for h in range(N_HEADINGS)]
+        if any(m.reached for m in moves):
+            assert k is not None and moves[k].reached
+            continue
+        clean = [
+            float(sample(field, GRID, np.array(m.x), np.array(m.y))) for m in moves if not m.bumped
+        ]
+        chosen = moves[k] if k is not None else None
+        if clean and chosen is not None and not chosen.bumped:
+            assert (
+                float(sample(field, GRID, np.array(chosen.x), np.array(chosen.y)))
+                <= min(clean) + 1e-9
+            )

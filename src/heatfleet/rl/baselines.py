@@ -1,8 +1,9 @@
 """Planning baselines for the path follower, driven through the same environment.
 
-Each baseline is a distance field to the goal and a greedy follower: at every second it tries
-all 36 headings with the environment's own kinematics (:func:`heatfleet.rl.motion.move`) and
-takes the one whose end point has the lowest field value, so it moves exactly as the agent can.
+Each baseline is a distance field to the goal and a greedy follower: at every second it looks
+at all 36 headings with the environment's own sub-step rules
+(:func:`heatfleet.rl.motion.best_heading`) and takes the one whose end point has the lowest
+field value, so it moves exactly as the agent can.
 
 (a) ``shortest``: the obstacle-only field, ignoring workers.
 (b) ``costmap``: the average-heatmap cost map's field (seed §5.2, planning-level avoidance).
@@ -23,9 +24,9 @@ from scipy.ndimage import convolve
 from heatfleet.config import RLBaselinesConfig
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
-from heatfleet.rl.env import PathFollowEnv, bilinear
+from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import Policy
-from heatfleet.rl.motion import N_HEADINGS, STOP, move
+from heatfleet.rl.motion import STOP, best_heading
 
 FieldFn = Callable[[PathFollowEnv], NDArray[np.float64]]
 
@@ -33,27 +34,12 @@ _RING = np.array([[0.5, 0.5, 0.5], [0.5, 1.0, 0.5], [0.5, 0.5, 0.5]])
 
 
 def greedy_action(env: PathFollowEnv, field: NDArray[np.float64]) -> int:
-    """The action whose 1-s move ends lowest on ``field`` (stop when none improves on staying)."""
+    """The action whose 1-s move ends lowest on ``field`` (stop when none improves on
+    staying); see :func:`heatfleet.rl.motion.best_heading`."""
     lay, c = env.layout, env.cfg
-    best, best_k = bilinear(field, lay.grid, env.x, env.y)[0], -1
-    for k in range(N_HEADINGS):
-        m = move(
-            lay.grid,
-            lay.blocked,
-            env.x,
-            env.y,
-            k,
-            c.speed_mps,
-            c.substep_m,
-            env.goal,
-            c.goal_radius_m,
-        )
-        if m.reached:
-            return env.action_for_heading(k)
-        v = bilinear(field, lay.grid, m.x, m.y)[0]
-        if v < best - 1e-9:
-            best, best_k = v, k
-    return STOP if best_k < 0 else env.action_for_heading(best_k)
+    k = best_heading(lay.grid, lay.blocked, field, env.x, env.y, c.speed_mps, c.substep_m,
+                     env.goal, c.goal_radius_m)  # fmt: skip
+    return STOP if k is None else env.action_for_heading(k)
 
 
 def field_policy(field_of: FieldFn) -> Policy:

@@ -10,10 +10,12 @@ it steers learning towards the planned route without changing which policy is be
 limit and the remaining distance are measured on the obstacle-only field.
 
 Frame of reference. At every step the observation window and the 36 headings are expressed
-relative to the guidance heading ``g`` (the nearest of the 36 headings to the field's steepest
-descent at the robot): action ``a < 36`` drives along heading ``(g + a) mod 36`` (``a = 0``:
-follow the guidance), action 36 stops. The same situation rotated in the world is the same
-observation, so the policy learns avoidance once rather than for every direction.
+relative to the guidance heading ``g`` (of the 36 headings, the one whose 1-s move ends
+lowest on the guidance field, as the planning baselines choose: see
+:func:`heatfleet.rl.motion.best_heading`): action ``a < 36`` drives along heading
+``(g + a) mod 36`` (``a = 0``: follow the guidance), action 36 stops. The same situation
+rotated in the world is the same observation, so the policy learns avoidance once rather than
+for every direction.
 
 Observation (a dict):
     ``map`` ``[C, W, W]`` float32, rows forward and columns to the left of the guidance heading,
@@ -21,13 +23,16 @@ Observation (a dict):
     the robot's ``(f - f_robot) / R`` clipped to [-1, 1] (``R`` the window's half width in
     metres; 1 on obstacles), the current occupancy (1 where a worker is), and one occupancy
     forecast per horizon (oracle or learned beliefs).
-    ``scalars`` ``[4]``: remaining distance / 100 m (clipped to 1), the guidance's offset from
-    heading ``g`` in half-steps (-1..1), elapsed / allowed time, whether the last move bumped.
+    ``scalars`` ``[4]``: remaining distance / 100 m (clipped to 1), the steepest descent's angle
+    from heading ``g`` over π (-1..1), elapsed / allowed time, whether the last move bumped.
 
 Reward per step (weights in ``rl.env.reward``): ``progress`` × (scaled) metres gained,
 minus ``time``, minus ``occupied`` × workers in the robot's cell and ``near`` × workers in the
 eight cells around it (at the new second), minus ``bump`` when an obstacle cut the move short,
-plus ``goal`` on arrival. An episode ends at the goal (terminated) or after
+minus ``deviate`` per 10° between the heading driven and the guidance heading, plus ``goal`` on
+arrival. (The progress lost by driving 10° off the guidance is 1.5 % of a metre, too little for
+DQN to tell the neighbouring headings apart; ``deviate`` makes following the guidance the
+default that avoidance must beat.) An episode ends at the goal (terminated) or after
 ``time_factor`` × the shortest time + ``slack_s`` (truncated, at most ``max_episode_s``).
 
 Every step's ``info`` carries the episode's running totals: ``occupied_s`` (seconds in a cell
@@ -50,7 +55,7 @@ from numpy.typing import NDArray
 from heatfleet.config import RLEnvConfig
 from heatfleet.errors import InputError
 from heatfleet.rl.beliefs import Beliefs, OracleBeliefs
-from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, STOP, heading_index, move
+from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, STOP, best_heading, move
 from heatfleet.rl.scenario import Episode, Layout, Run, sample_episodes
 
 N_SCALARS = 4
@@ -220,14 +225,17 @@ class PathFollowEnv(gym.Env):
         return self._observe(), {"shortest_m": self.shortest_m, "limit_s": self.limit}
 
     def _guide(self, gx: float, gy: float) -> None:
-        if math.isfinite(gx) and math.isfinite(gy) and math.hypot(gx, gy) > 1e-12:
-            ang = math.atan2(-gy, -gx)
-            self.g = heading_index(-gx, -gy)
-            off = (ang - self.g * HEADING_STEP + math.pi) % (2 * math.pi) - math.pi
-            self.g_offset = off / (HEADING_STEP / 2)
-        else:  # flat (at the goal) or undefined: keep the last heading
-            self.g_offset = 0.0
-            self.g = getattr(self, "g", 0)
+        """The guidance heading ``g`` (:func:`best_heading` on the guidance field, else the last
+        one) and the offset of the steepest descent from it."""
+        c, lay = self.cfg, self.layout
+        best = best_heading(lay.grid, lay.blocked, self.field, self.x, self.y, c.speed_mps,
+                            c.substep_m, self.goal, c.goal_radius_m)  # fmt: skip
+        descent = math.isfinite(gx) and math.isfinite(gy) and math.hypot(gx, gy) > 1e-12
+        self.g = best if best is not None else getattr(self, "g", 0)
+        self.g_offset = 0.0
+        if descent:
+            off = (math.atan2(-gy, -gx) - self.g * HEADING_STEP + math.pi) % (2 * math.pi) - math.pi
+            self.g_offset = max(-1.0, min(1.0, off / math.pi))
 
     def action_for_heading(self, k: int) -> int:
         """The action that drives along absolute heading ``k`` (0..35) from this state."""
@@ -268,6 +276,7 @@ class PathFollowEnv(gym.Env):
             - w.occupied * count
             - w.near * near
             - (w.bump if bumped else 0.0)
+            - (w.deviate * min(a, N_HEADINGS - a) if a != STOP else 0.0)
             + (w.goal if reached else 0.0)
         )
         self.bumped = bumped

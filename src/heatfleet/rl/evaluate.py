@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -116,6 +115,7 @@ def compare(
 
 LABELS = {
     "agent": "RL agent (Double DQN)",
+    "agent_learned": "RL agent, learned forecast layers",
     "shortest": "(a) shortest path, obstacles only",
     "costmap": "(b) average-heatmap cost map",
     "replan": "(c) replan every second, current heatmap",
@@ -149,11 +149,11 @@ def markdown(
         ]
         a = rows["shortest"]["exposure"]
         for name, m in rows.items():
-            rel = m["exposure"] / a if a else math.nan
+            rel = f"{m['exposure'] / a:.3f}" if a else "n/a"
             lines.append(
                 f"| {LABELS.get(name, name)} | {m['success']:.3f} | {m['time_s']:.1f} | "
                 f"{ratios[group][name]['time_vs_shortest']:.3f} | {m['path_m']:.1f} | "
-                f"{m['occupied_s']:.2f} | {m['exposure']:.2f} | {rel:.3f} | "
+                f"{m['occupied_s']:.2f} | {m['exposure']:.2f} | {rel} | "
                 f"{m['min_clearance_m']:.2f} |"
             )
         lines.append("")

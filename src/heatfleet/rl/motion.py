@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec
+from heatfleet.planning.paths import gradient, sample
 
 N_HEADINGS = 36
 """Headings every 10 degrees; action ``N_HEADINGS`` is "stop"."""
@@ -131,3 +132,65 @@ def close_pinches(
                 changed = True
         if not changed:
             return b
+
+
+def best_heading(
+    grid: GridSpec,
+    blocked: NDArray[np.bool_],
+    field: NDArray[np.float64],
+    x: float,
+    y: float,
+    dist: float,
+    substep: float,
+    goal: tuple[float, float],
+    goal_radius: float,
+) -> int | None:
+    """The heading whose straight 1-step move ends lowest on ``field`` (corner values
+    ``[ny+1, nx+1]``), looking at all 36 at once; of the headings that pass the goal, the one
+    passing closest wins. Each heading's move ends before its first sub-step that :func:`move`
+    would refuse (no sliding in the look-ahead). When no heading ends lower than staying (pressed against a wall, where only
+    sliding makes progress), the heading nearest the field's steepest descent; None where that
+    is undefined too (flat: at the goal, or no way on)."""
+    n = max(1, math.ceil(dist / substep - 1e-9))
+    frac = np.arange(1, n + 1) * (dist / n)
+    px = x + UNIT[:, 0:1] * frac  # [36, n]
+    py = y + UNIT[:, 1:2] * frac
+    fi = np.floor((px - grid.x0) / grid.cell).astype(np.int64)
+    fj = np.floor((py - grid.y0) / grid.cell).astype(np.int64)
+    i0, j0 = math.floor((x - grid.x0) / grid.cell), math.floor((y - grid.y0) / grid.cell)
+    pi = np.concatenate([np.full((N_HEADINGS, 1), i0), fi[:, :-1]], axis=1)
+    pj = np.concatenate([np.full((N_HEADINGS, 1), j0), fj[:, :-1]], axis=1)
+    bad = _blocked_cells(blocked, fi, fj)
+    bad |= (
+        (fi != pi)
+        & (fj != pj)
+        & (_blocked_cells(blocked, fi, pj) | _blocked_cells(blocked, pi, fj))
+    )
+    ok = np.cumprod(~bad, axis=1).astype(bool)  # sub-steps before the first refused one
+    gap = np.where(ok, np.hypot(px - goal[0], py - goal[1]), np.inf)
+    closest = gap.min(axis=1)
+    if closest.min() <= goal_radius:  # of the headings that reach the goal, the most direct
+        return int(np.argmin(closest))
+    last = ok.sum(axis=1) - 1
+    rows = np.arange(N_HEADINGS)
+    ex = np.where(last >= 0, px[rows, np.maximum(last, 0)], x)
+    ey = np.where(last >= 0, py[rows, np.maximum(last, 0)], y)
+    values = sample(field, grid, ex, ey)
+    here = float(sample(field, grid, np.array(x), np.array(y)))
+    k = int(np.argmin(values))
+    if values[k] < here - 1e-9:
+        return k
+    gx, gy = gradient(field, grid, np.array(x), np.array(y))
+    if np.isfinite(gx) and np.isfinite(gy) and math.hypot(gx, gy) > 1e-12:
+        return heading_index(-float(gx), -float(gy))
+    return None
+
+
+def _blocked_cells(
+    blocked: NDArray[np.bool_], i: NDArray[np.int64], j: NDArray[np.int64]
+) -> NDArray[np.bool_]:
+    ny, nx = blocked.shape
+    inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+    out = np.ones(i.shape, dtype=bool)
+    out[inside] = blocked[j[inside], i[inside]]
+    return out

@@ -180,16 +180,20 @@ def run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     ratios: dict[str, dict[str, dict[str, float]]] = {}
     episodes_out: dict[str, Any] = {}
     policies = {"agent": model_policy(model), **baselines(r.baselines)}
+    learned_row = r.evaluate.learned_forecast and r.env.forecast == "oracle"
     gif_case = None
     for gi, (group, group_infos) in enumerate(groups.items()):
         runs = _load(group_infos, layouts)
+        forecasters = models_dir / "forecaster"
         env = PathFollowEnv(
-            layouts,
-            runs,
-            pairs,
-            r.env,
-            make_beliefs(r.env, runs, layouts, models_dir / "forecaster"),
+            layouts, runs, pairs, r.env, make_beliefs(r.env, runs, layouts, forecasters)
         )
+        learned = None
+        if learned_row:  # the same agent, its forecast layers from the learned forecaster
+            lcfg = r.env.model_copy(update={"forecast": "learned"})
+            learned = PathFollowEnv(
+                layouts, runs, pairs, lcfg, make_beliefs(lcfg, runs, layouts, forecasters)
+            )
         eps = sample_episodes(
             np.random.default_rng([cfg.seed, 11, gi]),
             runs,
@@ -197,9 +201,12 @@ def run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             r.evaluate.episodes,
             env.episode_frames,
             None,
-            env.history_s,
+            max(env.history_s, learned.history_s if learned is not None else 0),
         )
         res: dict[str, list[EpisodeResult]] = play_all(env, eps, policies, desc=group)
+        if learned is not None:
+            agent = {"agent": policies["agent"]}
+            res["agent_learned"] = play_all(learned, eps, agent, desc=f"{group} learned")["agent"]
         summary[group], ratios[group] = compare(res)
         episodes_out[group] = {
             "episodes": [
