@@ -53,7 +53,7 @@ def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, mon
     assert "Table 4" in (tmp_path / "0/reports/forecast/tables.md").read_text()
     assert sum(name.endswith(".pt") for name in runs[0]) == 5  # 4 forecasters, the RL policy
     rl = metrics["rl"]
-    assert [(s["workers"], s["reason"]) for s in rl["stages"]][0] == (0, "start")
+    assert (rl["stages"][0]["workers"], rl["stages"][0]["reason"]) == (0, "start")
     assert rl["final_stage_workers"] == 30 and rl["train_episodes"] > 0
     assert set(rl["groups"]) == {"held_out_runs/n030", "held_out_layouts/n030"}
     for group in rl["groups"].values():
@@ -62,6 +62,8 @@ def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, mon
     assert set(rl["targets"]) >= {"success", "exposure_vs_a", "exposure_below_b", "time_vs_a"}
     for name in ("learning_curves.png", "policies.png", "episode.gif"):
         assert (tmp_path / f"0/reports/rl/figures/{name}").stat().st_size > 10_000
-    assert "(d) replan every second, oracle forecast" in (tmp_path / "0/reports/rl/table.md").read_text()
+    table = (tmp_path / "0/reports/rl/table.md").read_text()
+    assert "(d) replan every second, oracle forecast" in table
+    assert "RL agent, learned forecast layers" in table
     hf = HeatmapFile(tmp_path / "0/data/heatmaps/real/zara1/heatmaps.parquet")
     assert hf.meta.duration_s == 120 and np.count_nonzero(hf.to_dense()) == hf.num_rows

@@ -148,9 +148,9 @@ def best_heading(
     """The heading whose straight 1-step move ends lowest on ``field`` (corner values
     ``[ny+1, nx+1]``), looking at all 36 at once; of the headings that pass the goal, the one
     passing closest wins. Each heading's move ends before its first sub-step that :func:`move`
-    would refuse (no sliding in the look-ahead). When no heading ends lower than staying (pressed against a wall, where only
-    sliding makes progress), the heading nearest the field's steepest descent; None where that
-    is undefined too (flat: at the goal, or no way on)."""
+    would refuse (no sliding in the look-ahead). When no heading ends lower than staying
+    (pressed against a wall, where only sliding makes progress), the heading nearest the
+    field's steepest descent; None where that is undefined too (at the goal, or no way on)."""
     n = max(1, math.ceil(dist / substep - 1e-9))
     frac = np.arange(1, n + 1) * (dist / n)
     px = x + UNIT[:, 0:1] * frac  # [36, n]
