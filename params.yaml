@@ -121,17 +121,17 @@ rl:
     max_episode_s: 400
     min_path_m: 10.0
     max_path_m: null
-    reward: {progress: 1.0, time: 0.1, occupied: 1.0, near: 0.2, goal: 10.0, bump: 0.1, deviate: 0.02}
+    reward: {progress: 1.0, time: 0.1, occupied: 2.0, near: 0.3, goal: 10.0, bump: 0.1, deviate: 0.05}
   curriculum:
     workers: [0, 50, 100]
     threshold: 0.9
     eval_every: 5000
-    eval_episodes: 20
+    eval_episodes: 30
     max_stage_steps: 60000
   train:
     timesteps: 150000
     n_envs: 4
-    learning_rate: 0.0005
+    learning_rate: 0.00025
     buffer_size: 100000
     learning_starts: 2000
     batch_size: 64

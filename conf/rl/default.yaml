@@ -17,21 +17,21 @@ env:
   reward:
     progress: 1.0         # per metre of progress along the distance field
     time: 0.1             # per second
-    occupied: 1.0         # per worker in the robot's cell, per second
-    near: 0.2             # per worker in the 8 cells around it, per second
+    occupied: 2.0         # per worker in the robot's cell, per second
+    near: 0.3             # per worker in the 8 cells around it, per second
     goal: 10.0
     bump: 0.1             # per move cut short by an obstacle
-    deviate: 0.02         # per 10 degrees of heading away from the guidance (smooth driving)
+    deviate: 0.05         # per 10 degrees of heading away from the guidance (smooth driving)
 curriculum:
   workers: [0, 50, 100]   # stages; 0 = no workers, others use runs recorded with that count
   threshold: 0.9          # promote when the evaluation success rate reaches this
   eval_every: 5000        # environment steps between evaluations
-  eval_episodes: 20
+  eval_episodes: 30
   max_stage_steps: 60000  # promote anyway after this many steps in a stage (reported)
 train:
   timesteps: 150000
   n_envs: 4
-  learning_rate: 5.0e-4
+  learning_rate: 2.5e-4
   buffer_size: 100000
   learning_starts: 2000
   batch_size: 64

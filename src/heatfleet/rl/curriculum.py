@@ -5,7 +5,9 @@ steps the greedy policy plays fixed validation episodes of the current stage; wh
 rate reaches ``threshold`` the training environments move on to the next stage's runs. A stage
 that has not passed after ``max_stage_steps`` is promoted anyway, and the record says so
 (``reason: budget``), so a run always ends on the hardest stage and a reader sees how it got
-there. Finished training episodes are recorded for the learning curves.
+there. Finished training episodes are recorded for the learning curves; every evaluation logs
+the validation summary, the training episodes' means since the last one and SB3's training
+statistics (loss, exploration rate) to MLflow.
 
 DQN's greedy policy can collapse for a while between two good evaluations, so the weights kept
 at the end are those of the best evaluation on the last stage (highest success rate, then
@@ -120,9 +122,16 @@ class CurriculumCallback(BaseCallback):
         s = summarise(results)
         row = {"step": self.num_timesteps, "workers": self.workers, **s}
         self.log.evaluations.append(row)
-        self.log_metrics(
-            {f"eval/{k}": v for k, v in s.items() if np.isfinite(v)}, self.num_timesteps
-        )
+        recent = [e for e in self.log.episodes if e["step"] > self.num_timesteps - self.eval_every]
+        keys = ("return", "success", "exposure", "length") if recent else ()
+        train = {f"train/{k}": float(np.mean([e[k] for e in recent])) for k in keys}
+        sb3 = {
+            k: float(v)
+            for k, v in self.model.logger.name_to_value.items()
+            if k.startswith(("train/", "rollout/")) and isinstance(v, (int, float))
+        }
+        evals = {f"eval/{k}": v for k, v in s.items() if np.isfinite(v)}
+        self.log_metrics({**evals, **train, **sb3}, self.num_timesteps)
         if self.stage + 1 >= len(self.stages):
             self._keep_if_best(row)
             return

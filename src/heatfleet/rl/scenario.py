@@ -143,7 +143,7 @@ def load_run(info: RunInfo, layout: Layout, cache: Path | None = None) -> Run:
     grid, frames = dense_frames(info.path, cache)
     if grid != layout.grid:
         raise HeatmapFormatError(
-            info.path, f"its grid {grid} is not layout {layout.key!r}'s grid {layout.grid}"
+            info.path, f"its grid {grid} is not the grid of layout {layout.key!r}, {layout.grid}"
         )
     name = f"{info.layout_id}/n{info.n_workers:03d}_s{info.seed:02d}"
     return Run(name, info.layout_id, info.n_workers, info.seed, frames.reshape(-1, *grid.shape))
