@@ -617,8 +617,9 @@ def rl_evaluate(
     if with_baselines:
         policies.update(baselines(validate(compose()).rl.baselines))
     res = play_all(env, eps, policies)
-    summary, ratios = compare(res, "shortest" if with_baselines else "agent")
-    typer.echo(markdown({"replay": summary}, {"replay": ratios}))
+    reference = "shortest" if with_baselines else "agent"
+    summary, ratios = compare(res, reference)
+    typer.echo(markdown({"replay": summary}, {"replay": ratios}, reference))
     if out is not None:
         write_json_atomic(
             out,

@@ -67,3 +67,26 @@ def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, mon
     assert "RL agent, learned forecast layers" in table
     hf = HeatmapFile(tmp_path / "0/data/heatmaps/real/zara1/heatmaps.parquet")
     assert hf.meta.duration_s == 120 and np.count_nonzero(hf.to_dense()) == hf.num_rows
+    _rl_commands(tmp_path / "0")
+
+
+def _rl_commands(out: Path) -> None:
+    """`heatfleet rl evaluate` and `rl render` on the tiny stage's policy and runs."""
+    from typer.testing import CliRunner
+
+    from heatfleet.cli import app
+
+    run = str(out / "data/heatmaps/sim/wfc_000/n030_s00/heatmaps.parquet")
+    common = ["--policy", str(out / "models/rl/policy.pt"), "--data", str(out / "data")]
+    common += ["--models", str(out / "models")]
+    cli = CliRunner()
+    res = cli.invoke(app, ["rl", "evaluate", run, *common, "--episodes", "2", "--no-baselines"])
+    assert res.exit_code == 0, res.output
+    assert "| RL agent (Double DQN) |" in res.output
+    gif = out / "ep.gif"
+    res = cli.invoke(app, ["rl", "render", run, "--out", str(gif), *common, "--seconds", "5"])
+    assert res.exit_code == 0 and gif.stat().st_size > 1000, res.output
+    res = cli.invoke(app, ["rl", "render", run, "--out", str(gif), *common, "--goal", "NOPE"])
+    assert res.exit_code == 2 and "no station 'NOPE'" in res.output
+    res = cli.invoke(app, ["rl", "evaluate", run, "--policy", str(out / "missing.pt")])
+    assert res.exit_code == 2 and "missing.pt: missing" in res.output

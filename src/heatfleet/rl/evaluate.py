@@ -124,9 +124,12 @@ LABELS = {
 
 
 def markdown(
-    summary: dict[str, dict[str, dict[str, float]]], ratios: dict[str, dict[str, dict[str, float]]]
+    summary: dict[str, dict[str, dict[str, float]]],
+    ratios: dict[str, dict[str, dict[str, float]]],
+    reference: str = "shortest",
 ) -> str:
-    """Markdown tables, one per group: every policy on the same episodes."""
+    """Markdown tables, one per group: every policy on the same episodes (exposures relative
+    to ``reference``'s; n/a where it was not played or had none)."""
     lines = [
         "# RL path follower against the planning baselines",
         "",
@@ -147,7 +150,7 @@ def markdown(
             ),
             "|---|---|---|---|---|---|---|---|---|",
         ]
-        a = rows["shortest"]["exposure"]
+        a = rows[reference]["exposure"] if reference in rows else 0.0
         for name, m in rows.items():
             rel = f"{m['exposure'] / a:.3f}" if a else "n/a"
             lines.append(
