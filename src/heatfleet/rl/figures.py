@@ -57,15 +57,10 @@ def plot_learning_curves(log: CurriculumLog, out: str | Path, window: int = 50) 
         color="tab:orange",
         label="validation (greedy)",
     )
-    for st in log.stages:
-        axes[0].annotate(
-            f"{st['workers']} workers",
-            (st["step"], 1.0),
-            xycoords=("data", "axes fraction"),
-            xytext=(3, -12),
-            textcoords="offset points",
-            fontsize=8,
-        )
+    for k, st in enumerate(log.stages):  # staggered: early stages can be close together
+        axes[0].annotate(f"{st['workers']} workers", (st["step"], 1.0),
+                         xycoords=("data", "axes fraction"), xytext=(3, -12 - 11 * k),
+                         textcoords="offset points", fontsize=8)  # fmt: skip
     axes[1].legend(loc="lower right", fontsize=8)
     axes[0].legend(loc="lower right", fontsize=8)
     axes[-1].set_xlabel("environment steps (s of robot time)")
@@ -108,8 +103,8 @@ def render_episode(
     fps: float = 5.0,
 ) -> dict[str, Any]:
     """Play ``policy`` on ``episode`` and write a GIF of its first ``seconds`` seconds: workers'
-    counts (heatmap), the forecast layer of the farthest horizon (blue), the robot's trail and
-    the goal. Returns the episode's totals."""
+    counts (heatmap), the forecast layer of the farthest horizon (blue where the belief is at
+    least 0.1), the robot's trail and the goal. Returns the episode's totals."""
     obs, _ = env.reset(options={"episode": episode})
     frames: list[tuple[int, float, float, np.ndarray | None]] = []
     info: dict[str, Any] = {}
@@ -138,14 +133,9 @@ def render_episode(
         ax.clear()
         draw_heatmap(ax, env.run.frames[t].astype(np.float64), g, lay.objects, 2.0, None)
         if belief is not None:
-            ax.contour(
-                belief,
-                levels=[0.5],
-                extent=g.extent,
-                origin="lower",
-                colors="tab:blue",
-                linewidths=0.8,
-            )
+            shown = np.ma.masked_where(belief < 0.1, belief)
+            ax.imshow(shown, extent=g.extent, origin="lower", cmap="Blues", vmin=0, vmax=1,
+                      alpha=0.6)  # fmt: skip
         ax.plot(xs[: k + 1], ys[: k + 1], "-", color="tab:green", lw=1.5)
         ax.plot([x], [y], "o", color="tab:green", ms=7, mec="k")
         ax.plot([env.goal[0]], [env.goal[1]], "*", color="gold", ms=14, mec="k")
