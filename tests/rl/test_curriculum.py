@@ -82,3 +82,12 @@ def test_map_extractor_shapes() -> None:
     obs = {k: torch.as_tensor(v[None]) for k, v in env.reset(seed=0)[0].items()}
     batch = {k: v.repeat(5, *[1] * (v.dim() - 1)) for k, v in obs.items()}
     assert ext(batch).shape == (5, 64)
+
+
+def test_training_threads_are_restored_after_the_block() -> None:
+    from heatfleet.rl.train import torch_threads
+
+    before = torch.get_num_threads()
+    with torch_threads(1):
+        assert torch.get_num_threads() == 1
+    assert torch.get_num_threads() == before

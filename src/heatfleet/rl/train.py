@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import contextlib
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 import torch
@@ -19,6 +20,18 @@ from heatfleet.rl.scenario import Layout, Run, sample_episodes
 
 MONITOR_KEYS = ("is_success", "exposure", "occupied_s")
 """Episode-end info the Monitor wrapper keeps (the learning curves read them)."""
+
+
+@contextlib.contextmanager
+def torch_threads(n: int) -> Iterator[None]:
+    """Run the block with ``n`` torch threads and restore the previous count after (a stage
+    must not change the process's torch settings for the stages after it)."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 def build_model(env: VecEnv, t: RLTrainConfig, seed: int) -> DoubleDQN:
@@ -61,7 +74,6 @@ def train_agent(
     Validation episodes for promotion are drawn from the same training runs (other starts and
     station pairs, fixed by ``seed``); held-out layouts and runs are never touched here.
     """
-    torch.set_num_threads(cfg.train.threads)
 
     def make() -> Monitor:
         return Monitor(
@@ -92,5 +104,6 @@ def train_agent(
         log_metrics,
     )
     model = build_model(venv, cfg.train, seed)
-    model.learn(cfg.train.timesteps, callback=callback, progress_bar=True)
+    with torch_threads(cfg.train.threads):
+        model.learn(cfg.train.timesteps, callback=callback, progress_bar=True)
     return model, callback.log

@@ -38,7 +38,7 @@ from heatfleet.rl.scenario import (
     sample_episodes,
     station_pairs,
 )
-from heatfleet.rl.train import train_agent
+from heatfleet.rl.train import torch_threads, train_agent
 from heatfleet.tracking import model_run
 
 TARGET_SUCCESS = 0.98
@@ -144,6 +144,11 @@ def targets(
 
 def run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Train the agent, evaluate it beside the baselines, write the policy and the reports."""
+    with torch_threads(cfg.rl.train.threads):  # training and evaluation alike, then restored
+        return _run_rl(cfg, root)
+
+
+def _run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     r = cfg.rl
     layouts = load_layouts(cfg, root)
     infos = find_runs(root / cfg.paths.data / "heatmaps" / "sim")
