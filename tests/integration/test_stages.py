@@ -57,7 +57,9 @@ def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, mon
     assert rl["final_stage_workers"] == 30 and rl["train_episodes"] > 0
     assert set(rl["groups"]) == {"held_out_runs/n030", "held_out_layouts/n030"}
     for group in rl["groups"].values():
-        assert set(group) == {"agent", "shortest", "costmap", "replan", "replan_oracle"}
+        assert set(group) == {
+            "agent", "shortest", "costmap", "replan", "replan_oracle", "agent_learned"
+        }  # fmt: skip
         assert group["shortest"]["success"] == 1.0
     assert set(rl["targets"]) >= {"success", "exposure_vs_a", "exposure_below_b", "time_vs_a"}
     for name in ("learning_curves.png", "policies.png", "episode.gif"):
