@@ -154,4 +154,18 @@ rl:
   train_seeds: [0, 1]
   test_seeds: [2]
   test_layouts: [wfc_006, wfc_007]
+fleet:
+  tasks:
+    rate_per_h: 60
+    pairs:
+    - [1, 2]
+    - [2, 3]
+    - [3, 4]
+    - [4, 5]
+    - [5, 6]
+    - [6, 7]
+    - [7, 8]
+    - [8, 1]
+    priority_weights: [1, 2, 4]
+    due_s: [300, 600, 1200]
 tracking: {uri: null, experiment: heatfleet}

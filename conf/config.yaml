@@ -10,6 +10,7 @@ defaults:
   - costmap: default
   - forecast: default
   - rl: default
+  - fleet: default
   - tracking: default
   - profile: small
 

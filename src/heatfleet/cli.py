@@ -38,6 +38,8 @@ rl_app = typer.Typer(
     no_args_is_help=True,
 )
 app.add_typer(rl_app, name="rl")
+fleet_app = typer.Typer(help="The fleet level: logistic task lists.", no_args_is_help=True)
+app.add_typer(fleet_app, name="fleet")
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -692,6 +694,56 @@ def rl_render(
     keys = ("is_success", "occupied_s", "exposure", "path_m")
     typer.echo(json.dumps({k: info.get(k) for k in keys}))
     typer.echo(f"wrote {out}")
+
+
+def _working_stations(layout: Path) -> dict[str, int]:
+    """Working station name → type from a layout folder's ``stations.json``."""
+    import json
+
+    path = layout / "stations.json"
+    if not path.is_file():
+        raise InputError(path, "missing: not a layout folder (data/layouts/<id>)")
+    return {
+        str(s["name"]): int(s["station_type"])
+        for s in json.loads(path.read_text())
+        if s.get("kind") == "station"
+    }
+
+
+@fleet_app.command("tasks")
+@_guard
+def fleet_tasks(
+    layout: Annotated[Path, typer.Argument(help="A layout folder (data/layouts/<id>).")],
+    out: Annotated[Path, typer.Option(help="The task list to write (.csv or .parquet).")],
+    duration: Annotated[float, typer.Option(min=1, help="Seconds of tasks to release.")] = 7200,
+    seed: Annotated[int, typer.Option(help="Seed of the draws.")] = 0,
+    overrides: Annotated[
+        list[str] | None, typer.Argument(help="Hydra overrides, e.g. fleet.tasks.rate_per_h=30.")
+    ] = None,
+) -> None:
+    """Generate a task list for a layout from ``fleet.tasks`` (Poisson arrivals between station
+    types, priorities, due times)."""
+    from heatfleet.config import compose, validate
+    from heatfleet.fleet.tasks import generate_tasks, write_tasks
+
+    stream = validate(compose(overrides or [])).fleet.tasks
+    tasks = generate_tasks(_working_stations(layout), stream, duration, seed)
+    write_tasks(out, tasks)
+    typer.echo(f"{len(tasks)} task(s); wrote {out}")
+
+
+@fleet_app.command("check-tasks")
+@_guard
+def fleet_check_tasks(
+    layout: Annotated[Path, typer.Argument(help="A layout folder (data/layouts/<id>).")],
+    tasks: Annotated[Path, typer.Argument(help="A task list (.csv or .parquet).")],
+) -> None:
+    """Check a user's task list against a layout: columns, values, station names."""
+    from heatfleet.fleet.tasks import check_tasks, read_tasks
+
+    items = read_tasks(tasks)
+    check_tasks(items, _working_stations(layout), tasks)
+    typer.echo(f"{len(items)} task(s) ok for layout {layout.name}")
 
 
 @config_app.command("show")

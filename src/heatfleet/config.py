@@ -294,6 +294,35 @@ class RLConfig(_Strict):
         return self
 
 
+class FleetTasksConfig(_Strict):
+    """Logistic tasks as a Poisson stream between working-station types."""
+
+    rate_per_h: float = Field(gt=0)
+    pairs: list[list[int]] = Field(min_length=1)
+    priority_weights: list[float] = Field(min_length=1)
+    due_s: list[float] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> FleetTasksConfig:
+        if any(len(p) != 2 for p in self.pairs):
+            raise ValueError(
+                f"pairs must be [origin type, destination type] pairs, got {self.pairs}"
+            )
+        if len(self.priority_weights) != len(self.due_s):
+            raise ValueError("priority_weights and due_s need one value per priority level")
+        if min(self.priority_weights) < 0 or sum(self.priority_weights) <= 0:
+            raise ValueError("priority_weights must be >= 0 with a positive sum")
+        if min(self.due_s) <= 0:
+            raise ValueError(f"due_s must be > 0, got {self.due_s}")
+        return self
+
+
+class FleetConfig(_Strict):
+    """The fleet level (seed §5.1)."""
+
+    tasks: FleetTasksConfig
+
+
 class TrackingConfig(_Strict):
     """MLflow tracking."""
 
@@ -315,6 +344,7 @@ class HeatfleetConfig(_Strict):
     costmap: CostmapConfig
     forecast: ForecastConfig
     rl: RLConfig
+    fleet: FleetConfig
     tracking: TrackingConfig
 
 
