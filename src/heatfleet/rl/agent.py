@@ -56,9 +56,8 @@ def load_policy(path: str | Path) -> tuple[MultiInputPolicy, RLEnvConfig]:
     spec = payload["spec"]
     env_cfg = RLEnvConfig.model_validate(spec["env"])
     train = RLTrainConfig.model_validate(spec["train"])
-    n_layers = 3 + (len(env_cfg.horizons) if env_cfg.forecast != "none" else 0)
     policy = MultiInputPolicy(
-        observation_space(n_layers, env_cfg.window_cells),
+        observation_space(env_cfg),
         spaces.Discrete(N_HEADINGS + 1),
         lambda _: 0.0,
         net_arch=list(train.net_arch),

@@ -57,10 +57,21 @@ def _field(env: PathFollowEnv, cost: NDArray[np.float64]) -> NDArray[np.float64]
 
 def baselines(cfg: RLBaselinesConfig) -> dict[str, Policy]:
     """The four baselines by name, in the order (a)–(d)."""
+    # worker costs of recent frames of the run being replayed: (d) reads H + 1 frames a second,
+    # all but one of them already priced the second before
+    cache: dict[int, NDArray[np.float64]] = {}
+    owner: list[NDArray[np.uint8] | None] = [None]
+
+    def worker_cost(frames: NDArray[np.uint8], row: int) -> NDArray[np.float64]:
+        if owner[0] is not frames or len(cache) > 4 * (cfg.horizon_s + 1):
+            cache.clear()
+            owner[0] = frames
+        if row not in cache:
+            cache[row] = _worker_cost(frames[row], cfg.occupied_cost)
+        return cache[row]
 
     def replan(env: PathFollowEnv) -> NDArray[np.float64]:
-        counts = env.run.frames[env.t]
-        return _field(env, env.layout.cost + _worker_cost(counts, cfg.occupied_cost))
+        return _field(env, env.layout.cost + worker_cost(env.run.frames, env.t))
 
     def replan_oracle(env: PathFollowEnv) -> NDArray[np.float64]:
         g = env.layout.grid
@@ -70,7 +81,7 @@ def baselines(cfg: RLBaselinesConfig) -> dict[str, Policy]:
         ).astype(np.int64)
         frames = env.run.frames
         rows = np.minimum(env.t + np.arange(cfg.horizon_s + 1), frames.shape[0] - 1)
-        ahead = np.stack([_worker_cost(frames[r], cfg.occupied_cost) for r in rows])
+        ahead = np.stack([worker_cost(frames, int(r)) for r in rows])
         extra = np.take_along_axis(ahead, tau[None], axis=0)[0]
         return _field(env, env.layout.cost + extra)
 

@@ -61,8 +61,11 @@ from heatfleet.rl.scenario import Episode, Layout, Run, sample_episodes
 N_SCALARS = 4
 
 
-def observation_space(n_layers: int, window: int) -> spaces.Dict:
-    """The observation space: ``map`` ``[n_layers, window, window]`` and ``scalars``."""
+def observation_space(cfg: RLEnvConfig) -> spaces.Dict:
+    """The observation space of ``cfg``: ``map`` ``[C, W, W]`` (3 layers, plus one per forecast
+    horizon unless ``forecast`` is ``none``) and ``scalars``."""
+    n_layers = 3 + (len(cfg.horizons) if cfg.forecast != "none" else 0)
+    window = cfg.window_cells
     return spaces.Dict(
         {
             "map": spaces.Box(-1.0, 1.0, (n_layers, window, window), np.float32),
@@ -146,9 +149,8 @@ class PathFollowEnv(gym.Env):
             self.beliefs = (
                 beliefs if beliefs is not None else OracleBeliefs(self.runs, cfg.horizons)
             )
-        n_layers = 3 + (len(cfg.horizons) if self.beliefs is not None else 0)
         w = cfg.window_cells
-        self.observation_space = observation_space(n_layers, w)
+        self.observation_space = observation_space(cfg)
         self.action_space = spaces.Discrete(N_HEADINGS + 1)
         self._offsets = window_offsets(w)
         self._radius_m = (w - 1) / 2

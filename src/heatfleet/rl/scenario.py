@@ -173,24 +173,22 @@ def station_pairs(layout: Layout, min_m: float, max_m: float | None) -> list[tup
         InputError: naming the station whose access point no other station can reach.
     """
     names = sorted(layout.access)
-    out = []
-    for g in names:
-        for s in names:
-            if s == g:
-                continue
-            d = layout.distance(layout.access[s], layout.access[g])
-            if math.isfinite(d) and d >= min_m and (max_m is None or d <= max_m):
-                out.append((s, g))
+    dist = {
+        (s, g): layout.distance(layout.access[s], layout.access[g])
+        for g in names
+        for s in names
+        if s != g
+    }
     for n in names:
-        if all(
-            not math.isfinite(layout.distance(layout.access[n], layout.access[m]))
-            for m in names
-            if m != n
-        ):
+        if not any(math.isfinite(d) for (s, _), d in dist.items() if s == n):
             raise InputError(
                 f"layout {layout.key}", f"station {n!r}: no other station is reachable from it"
             )
-    return out
+    return [
+        (s, g)
+        for (s, g), d in dist.items()
+        if math.isfinite(d) and d >= min_m and (max_m is None or d <= max_m)
+    ]
 
 
 def sample_episodes(

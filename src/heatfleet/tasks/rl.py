@@ -39,7 +39,7 @@ from heatfleet.rl.scenario import (
     station_pairs,
 )
 from heatfleet.rl.train import torch_threads, train_agent
-from heatfleet.tracking import model_run
+from heatfleet.tracking import log_run_metrics, model_run
 
 TARGET_SUCCESS = 0.98
 TARGET_EXPOSURE_VS_A = 0.5
@@ -273,7 +273,5 @@ def _run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         },
         "targets": targets(summary[headline], ratios[headline]),
     }
-    from heatfleet.tracking import log_run_metrics
-
     log_run_metrics(run_id, {"evaluation": metrics["groups"]})
     return metrics
