@@ -168,4 +168,14 @@ fleet:
     - [8, 1]
     priority_weights: [1, 2, 4]
     due_s: [300, 600, 1200]
+  robots: {count: 3, battery_s: 3600, charge_rate: 4.0, recharge_below: 0.25, resume_above: 0.8, handling_s: 30}
+  charger: auto
+  yield_s: 5
+  follower: agent
+  compare: [agent, shortest, costmap, replan]
+  layouts: [seed, wfc_006]
+  run: {workers: 100, seed: 3, duration_s: 7200}
+  gif_start_s: 900
+  gif_seconds: 120
+  n_jobs: 2
 tracking: {uri: null, experiment: heatfleet}

@@ -47,3 +47,8 @@ rl:
     episodes: 200
     workers: [25, 50, 100]
   test_layouts: [wfc_190, wfc_191, wfc_192, wfc_193, wfc_194, wfc_195, wfc_196, wfc_197, wfc_198, wfc_199]
+fleet:
+  robots:
+    count: 6
+  compare: [agent, shortest, costmap, replan, replan_oracle]
+  layouts: [seed, wfc_190, wfc_191, wfc_192, wfc_193, wfc_194]

@@ -46,3 +46,12 @@ rl:
     workers: [30]
     gif_seconds: 30
   test_layouts: [wfc_000]
+fleet:
+  robots:
+    count: 2
+  layouts: [seed]
+  run:
+    workers: 30
+    duration_s: 420
+  gif_start_s: 60
+  gif_seconds: 20

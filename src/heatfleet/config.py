@@ -317,10 +317,64 @@ class FleetTasksConfig(_Strict):
         return self
 
 
+class FleetRobotsConfig(_Strict):
+    """The AMRs (their speed is the path follower's, ``rl.env.speed_mps``)."""
+
+    count: int = Field(ge=1)
+    battery_s: float = Field(gt=0)
+    charge_rate: float = Field(gt=0)
+    recharge_below: float = Field(ge=0, lt=1)
+    resume_above: float = Field(gt=0, le=1)
+    handling_s: int = Field(ge=0)
+
+    @model_validator(mode="after")
+    def _charging(self) -> FleetRobotsConfig:
+        if self.resume_above <= self.recharge_below:
+            raise ValueError(
+                f"resume_above ({self.resume_above}) must be above recharge_below "
+                f"({self.recharge_below})"
+            )
+        return self
+
+
+class FleetRunConfig(_Strict):
+    """The recorded runs the fleet works through (stage ``fleet_runs``)."""
+
+    workers: int = Field(ge=0)
+    seed: int = Field(ge=0)
+    duration_s: int = Field(gt=0)
+
+
+FOLLOWERS = ("agent", "shortest", "costmap", "replan", "replan_oracle")
+"""What can move the robots: the RL path follower or a planning baseline (a)–(d)."""
+
+
 class FleetConfig(_Strict):
     """The fleet level (seed §5.1)."""
 
     tasks: FleetTasksConfig
+    robots: FleetRobotsConfig
+    charger: Literal["auto"] | list[float]
+    yield_s: int = Field(ge=1)
+    follower: Literal["agent", "shortest", "costmap", "replan", "replan_oracle"]
+    compare: list[Literal["agent", "shortest", "costmap", "replan", "replan_oracle"]] = Field(
+        min_length=1
+    )
+    layouts: list[str] = Field(min_length=1)
+    run: FleetRunConfig
+    gif_start_s: int = Field(ge=0)
+    gif_seconds: int = Field(ge=1)
+    n_jobs: int = Field(ge=1)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> FleetConfig:
+        if isinstance(self.charger, list) and len(self.charger) != 2:
+            raise ValueError(f"charger must be auto or [x, y] in metres, got {self.charger}")
+        if self.follower not in self.compare:
+            raise ValueError(f"follower {self.follower!r} must be one of compare {self.compare}")
+        if len(set(self.compare)) != len(self.compare):
+            raise ValueError(f"compare lists a follower twice: {self.compare}")
+        return self
 
 
 class TrackingConfig(_Strict):

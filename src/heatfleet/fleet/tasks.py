@@ -10,6 +10,7 @@ integer, 0 the most urgent). Rows are sorted by release time on reading and writ
 from __future__ import annotations
 
 import csv
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -37,6 +38,22 @@ class Task:
     destination: str
     priority: int
     due_s: float
+
+
+def working_stations(layout_dir: str | Path) -> dict[str, int]:
+    """Working station name → station type, from a layout folder's ``stations.json``.
+
+    Raises:
+        InputError: naming the file when it is missing.
+    """
+    path = Path(layout_dir) / "stations.json"
+    if not path.is_file():
+        raise InputError(path, "missing: not a layout folder (data/layouts/<id>)")
+    return {
+        str(s["name"]): int(s["station_type"])
+        for s in json.loads(path.read_text())
+        if s.get("kind") == "station"
+    }
 
 
 def generate_tasks(

@@ -56,7 +56,7 @@ from heatfleet.config import RLEnvConfig
 from heatfleet.errors import InputError
 from heatfleet.rl.beliefs import Beliefs, OracleBeliefs
 from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, STOP, best_heading, move
-from heatfleet.rl.scenario import Episode, Layout, Run, sample_episodes
+from heatfleet.rl.scenario import Episode, Layout, Point, Run, sample_episodes
 
 N_SCALARS = 4
 
@@ -112,6 +112,11 @@ class PathFollowEnv(gym.Env):
             ``cfg.forecast`` is ``none``).
         workers: sample only runs with this many workers (None: any; see :meth:`set_workers`).
 
+    Attributes:
+        motion_blocked: ``[ny, nx]`` cells the robot may not drive into during a step: the
+            layout's obstacles, set by :meth:`start_leg`; the fleet adds the other robots'
+            cells before each step.
+
     Raises:
         InputError: when the observation window does not fit the map, a run's layout is unknown
             or a run is too short for an episode.
@@ -155,7 +160,6 @@ class PathFollowEnv(gym.Env):
         self._offsets = window_offsets(w)
         self._radius_m = (w - 1) / 2
         self.workers = workers
-        self._episode: Episode | None = None
         self.trace: list[tuple[int, float, float]] = []
 
     # -- episode pool ---------------------------------------------------------------------------
@@ -195,17 +199,43 @@ class PathFollowEnv(gym.Env):
         lay = self.layouts[run.layout_id]
         if ep.t0 < self.history_s or ep.t0 + self.episode_frames > run.frames.shape[0]:
             raise InputError(run.name, f"episode at t0 = {ep.t0} s does not fit its recording")
-        self._episode, self.run, self.layout = ep, run, lay
-        self.goal = lay.access[ep.goal]
+        info = self.start_leg(ep.run, ep.t0, lay.access[ep.start], lay.access[ep.goal],
+                              (ep.start, ep.goal))  # fmt: skip
+        return self.observation(), info
+
+    def start_leg(
+        self,
+        run: int,
+        t: int,
+        start: Point,
+        goal: Point,
+        names: tuple[str, str] | None = None,
+    ) -> dict[str, Any]:
+        """Place the robot at ``start`` at second ``t`` of run ``run`` (an index into the runs)
+        with the goal ``goal``, and restart the running totals: a leg of a longer drive (the
+        fleet's robots drive leg after leg through one recording). :meth:`observation` then
+        gives what the policy sees.
+
+        Returns:
+            ``shortest_m`` (obstacle-only metres to the goal) and ``limit_s``.
+
+        Raises:
+            InputError: when the goal is unreachable from the start (``names``: the stations,
+                for the message).
+        """
+        r = self.runs[run]
+        lay = self.layouts[r.layout_id]
+        self._run_index, self.run, self.layout = run, r, lay
+        self.goal = goal
         self.field = lay.field(self.goal, self.cfg.guidance)
         self.distance = lay.field(self.goal, "obstacles")
-        self.x, self.y = lay.access[ep.start]
+        self.x, self.y = start
         self.f, gx, gy = bilinear(self.field, lay.grid, self.x, self.y)
         self.d = bilinear(self.distance, lay.grid, self.x, self.y)[0]
         if not (math.isfinite(self.f) and math.isfinite(self.d)):
-            raise InputError(
-                f"layout {lay.key}", f"goal {ep.goal!r} is unreachable from start {ep.start!r}"
-            )
+            what = f"station {names[1]!r}" if names else f"goal {goal}"
+            where = f"station {names[0]!r}" if names else f"{start}"
+            raise InputError(f"layout {lay.key}", f"{what} is unreachable from {where}")
         self.shortest_m = self.d
         self._scale = self.d / self.f if self.f > 0 else 1.0  # guidance units -> metres
         self.limit = min(
@@ -215,7 +245,8 @@ class PathFollowEnv(gym.Env):
         # the relative field on cell centres, obstacles 1 (for the window's second layer)
         self._field_c = _centres(self.field)
         self._blocked_flat = lay.blocked.ravel()
-        self.steps, self.t, self.bumped = 0, ep.t0, False
+        self.motion_blocked = lay.blocked
+        self.steps, self.t, self.bumped = 0, t, False
         self.totals = {
             "occupied_s": 0,
             "exposure": 0,
@@ -224,7 +255,7 @@ class PathFollowEnv(gym.Env):
         }
         self.trace = [(self.t, self.x, self.y)]
         self._guide(gx, gy)
-        return self._observe(), {"shortest_m": self.shortest_m, "limit_s": self.limit}
+        return {"shortest_m": self.shortest_m, "limit_s": self.limit}
 
     def _guide(self, gx: float, gy: float) -> None:
         """The guidance heading ``g`` (:func:`best_heading` on the guidance field, else the last
@@ -256,7 +287,7 @@ class PathFollowEnv(gym.Env):
         if a != STOP:
             m = move(
                 lay.grid,
-                lay.blocked,
+                self.motion_blocked,
                 self.x,
                 self.y,
                 (self.g + a) % N_HEADINGS,
@@ -291,7 +322,7 @@ class PathFollowEnv(gym.Env):
         tot["path_m"] += math.hypot(self.x - x0, self.y - y0)
         tot["min_clearance_m"] = min(tot["min_clearance_m"], clearance)
         info = {"count": count, "near": near, "bumped": bumped, "is_success": reached, **tot}
-        return self._observe(), float(reward), reached, truncated, info
+        return self.observation(), float(reward), reached, truncated, info
 
     # -- observation ----------------------------------------------------------------------------
     def _workers_around(self) -> tuple[int, int, float]:
@@ -312,7 +343,8 @@ class PathFollowEnv(gym.Env):
         cy = g.y0 + (jj + j0 + 0.5) * g.cell
         return count, near, float(min(np.hypot(cx - self.x, cy - self.y).min(), self._radius_m))
 
-    def _observe(self) -> dict[str, NDArray[np.float32]]:
+    def observation(self) -> dict[str, NDArray[np.float32]]:
+        """The observation of the current state (see the module docstring)."""
         g = self.layout.grid
         off = self._offsets[self.g]
         i = np.floor((self.x - g.x0) / g.cell + off[:, 0]).astype(np.int64)
@@ -329,7 +361,7 @@ class PathFollowEnv(gym.Env):
             np.where(inside, self.run.frames[self.t].ravel()[flat] > 0, False).astype(np.float32),
         ]
         if self.beliefs is not None:
-            b = self.beliefs.at(self._episode.run, self.t)  # type: ignore[union-attr]
+            b = self.beliefs.at(self._run_index, self.t)
             layers.extend(np.where(inside, b[:, flat], 0.0).astype(np.float32))
         w = self.cfg.window_cells
         scalars = np.array(

@@ -33,6 +33,8 @@ STAGES = (
     "costmaps",
     "forecaster",
     "rl",
+    "fleet_runs",
+    "fleet",
 )
 """Stages in DAG order."""
 

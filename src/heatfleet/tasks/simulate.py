@@ -17,7 +17,7 @@ import numpy as np
 from joblib import Parallel, delayed
 from tqdm import tqdm
 
-from heatfleet.config import HeatfleetConfig
+from heatfleet.config import HeatfleetConfig, SimConfig
 from heatfleet.errors import ConfigError
 from heatfleet.grid import GridSpec
 from heatfleet.io import atomic_dir
@@ -59,6 +59,17 @@ def run_one(
     world = build_world(layout, radius=read_profiles(profiles_file).radius_m)
     return simulate_run(
         world, grid, read_profiles(profiles_file), n, seed, duration, out, params, trajectories
+    )
+
+
+def run_jobs(jobs: list[tuple[Any, ...]], s: SimConfig, desc: str) -> list[dict[str, Any]]:
+    """:func:`run_one` on every job, in parallel on ``sim.backend`` with ``sim.n_jobs``."""
+    if s.backend == "ray":
+        from ray.util.joblib import register_ray
+
+        register_ray()
+    return Parallel(n_jobs=s.n_jobs, backend=s.backend)(
+        delayed(run_one)(*job) for job in tqdm(jobs, desc=desc, unit="run")
     )
 
 
@@ -104,14 +115,7 @@ def run_simulate(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                             traj,
                         )
                     )
-        backend = s.backend
-        if backend == "ray":
-            from ray.util.joblib import register_ray
-
-            register_ray()
-        results = Parallel(n_jobs=s.n_jobs, backend=backend)(
-            delayed(run_one)(*job) for job in tqdm(jobs, desc="simulate", unit="run")
-        )
+        results = run_jobs(jobs, s, "simulate")
     runs = {f"{r['layout']}/{r['run_id']}": r for r in results}
     first_run = out_root / Path(jobs[0][5]).relative_to(out) if jobs else None
     _pictures(cfg, root, names[0], first_run)

@@ -1,0 +1,277 @@
+"""The fleet simulation: AMRs serving logistic tasks through a recorded heatmap run.
+
+Every second: robots that finished loading or unloading move on; robots parked at their bays
+charge; the dispatcher (:func:`heatfleet.fleet.dispatch.assign`) gives released tasks to idle
+robots (parked, or driving back to their bays) whose battery covers the job above the
+``recharge_below`` reserve; then every driving robot takes one step of its follower, the RL
+path follower or a planning baseline, in a :class:`~heatfleet.rl.env.PathFollowEnv` of its own
+(the same observation, kinematics and worker replay as in training and evaluation).
+
+Robots avoid each other by cell reservation: a robot never drives into a cell another robot
+occupies (the other robots' cells are obstacles to its move, so it slides past or waits), and
+robots move one after the other, the most urgent task first, so no two ever share a cell. A
+robot held up by robots for ``yield_s`` seconds in a row sidesteps (a random heading of the
+seeded generator), which breaks face-to-face standoffs in narrow aisles.
+
+Battery: a driving robot uses one second of ``battery_s`` per second; parked at its bay it gains
+``charge_rate`` seconds per second. An idle robot below ``recharge_below`` of its capacity
+takes no task until it has charged above ``resume_above``. A robot whose battery runs out on a
+leg stops where it is (stranded) and its task is never done.
+
+Workers are replayed and never react to the robots (as in the RL environment, seed step 10a).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from heatfleet.config import FleetConfig
+from heatfleet.fleet.dispatch import Robot, assign, check_fleet
+from heatfleet.fleet.tasks import Task
+from heatfleet.rl.env import PathFollowEnv
+from heatfleet.rl.evaluate import Policy
+from heatfleet.rl.motion import N_HEADINGS
+from heatfleet.rl.scenario import Point
+
+DRIVING = ("to_origin", "to_destination", "to_bay")
+"""Modes in which a robot drives (the others: parked, loading, unloading, stranded)."""
+
+
+@dataclass
+class TaskRecord:
+    """What became of one task: when it was assigned, picked up and delivered (None: not
+    done), by which robot, and its driving legs' seconds in worker-occupied cells, exposure
+    (worker-seconds shared with the robot's cell) and metres."""
+
+    task: Task
+    robot_id: str | None = None
+    assigned_s: int | None = None
+    picked_s: int | None = None
+    done_s: int | None = None
+    occupied_s: int = 0
+    exposure: int = 0
+    path_m: float = 0.0
+
+
+@dataclass
+class RobotState:
+    """One AMR during the simulation."""
+
+    robot_id: str
+    bay: Point
+    env: PathFollowEnv
+    capacity_s: float
+    battery_s: float
+    mode: str = "parked"
+    record: TaskRecord | None = None
+    until_s: int = 0
+    held_s: int = 0
+    needs_charge: bool = False
+    path_m: float = 0.0
+    held_total_s: int = 0
+    sidesteps: int = 0
+    charges: int = 0
+    min_battery_s: float = math.inf
+
+    @property
+    def xy(self) -> Point:
+        return self.env.x, self.env.y
+
+
+@dataclass
+class Snapshot:
+    """The fleet at one second (for the animation): per robot its position, mode and goal."""
+
+    t: int
+    robots: list[tuple[str, float, float, str, Point | None]]
+
+
+@dataclass
+class FleetResult:
+    """A fleet simulation's outcome: every task's record, every robot's final state and the
+    snapshots of the seconds asked for (the animation's)."""
+
+    start_s: int
+    end_s: int
+    records: list[TaskRecord]
+    robots: list[RobotState]
+    snapshots: list[Snapshot] = field(default_factory=list)
+
+
+def _cell(env: PathFollowEnv) -> tuple[int, int]:
+    g = env.layout.grid
+    return int((env.x - g.x0) // g.cell), int((env.y - g.y0) // g.cell)
+
+
+def simulate_fleet(
+    envs: Sequence[PathFollowEnv],
+    policy: Policy,
+    tasks: Sequence[Task],
+    cfg: FleetConfig,
+    charger: Point,
+    bays: Sequence[Point],
+    start_s: int,
+    end_s: int,
+    seed: int,
+    keep: range = range(0),
+    desc: str = "fleet",
+) -> FleetResult:
+    """Simulate the fleet from second ``start_s`` to ``end_s`` of run 0 of ``envs``.
+
+    Args:
+        envs: one environment per robot, all over the same layout and run (index 0).
+        policy: the follower: (environment, observation) → action.
+        tasks: the task list (checked against the layout by the caller).
+        cfg: ``fleet`` (robots, yield_s).
+        charger: the charger's position.
+        bays: one bay per robot (its start).
+        start_s, end_s: the simulated seconds of the recording.
+        seed: seed of the sidesteps.
+        keep: the seconds to keep snapshots of (for the animation).
+
+    Raises:
+        InputError: naming the robot or the charger when the fleet cannot work on the layout
+            (:func:`heatfleet.fleet.dispatch.check_fleet`).
+    """
+    rc = cfg.robots
+    robots: list[RobotState] = []
+    for k, (env, bay) in enumerate(zip(envs, bays, strict=True)):
+        env.start_leg(0, start_s, bay, bay)
+        robots.append(RobotState(f"R{k}", bay, env, rc.battery_s, rc.battery_s))
+    layout = envs[0].layout
+    speed = envs[0].cfg.speed_mps
+    check_fleet([Robot(r.robot_id, *r.bay, speed, r.battery_s) for r in robots], layout, charger)
+    reserve = rc.recharge_below * rc.battery_s
+    rng = np.random.default_rng(seed)
+    records = {t.task_id: TaskRecord(t) for t in tasks}
+    pending = sorted(tasks, key=lambda t: (t.release_s, t.task_id))
+    result = FleetResult(start_s, end_s, list(records.values()), robots)
+    for t in tqdm(range(start_s, end_s), desc=desc, unit="s", leave=False, mininterval=2):
+        for r in robots:
+            _handle(r, t, rc.handling_s, rc.battery_s, rc.charge_rate, rc.resume_above)
+            if r.mode in ("parked", "to_bay") and r.battery_s < reserve and not r.needs_charge:
+                r.needs_charge = True
+                r.charges += 1
+        idle = [
+            Robot(r.robot_id, *r.xy, speed, r.battery_s - reserve)
+            for r in robots
+            if r.mode in ("parked", "to_bay") and not r.needs_charge
+        ]
+        if idle and pending and pending[0].release_s <= t:
+            by_id = {r.robot_id: r for r in robots}
+            for a in assign(idle, pending, t, layout, charger):
+                r, rec = by_id[a.robot_id], records[a.task_id]
+                rec.robot_id, rec.assigned_s = r.robot_id, t
+                r.record = rec
+                _start(r, "to_origin", t, layout.access[rec.task.origin], rc.handling_s)
+                pending = [p for p in pending if p.task_id != a.task_id]
+        _drive(robots, layout.blocked, policy, cfg.yield_s, rc.handling_s, rng)
+        if t + 1 in keep:
+            result.snapshots.append(_snapshot(t + 1, robots))
+    return result
+
+
+def _snapshot(t: int, robots: Sequence[RobotState]) -> Snapshot:
+    rows = [(r.robot_id, *r.xy, r.mode, r.env.goal if r.mode in DRIVING else None) for r in robots]
+    return Snapshot(t, rows)
+
+
+def _handle(
+    r: RobotState, t: int, handling_s: int, capacity: float, rate: float, resume: float
+) -> None:
+    """Loading/unloading that ends at ``t`` and charging at the bay."""
+    if r.mode == "loading" and t >= r.until_s:
+        assert r.record is not None
+        r.record.picked_s = t
+        _start(r, "to_destination", t, r.env.layout.access[r.record.task.destination], handling_s)
+    elif r.mode == "unloading" and t >= r.until_s:
+        assert r.record is not None
+        r.record.done_s = t
+        r.record = None
+        _start(r, "to_bay", t, r.bay, handling_s)
+    elif r.mode == "parked":
+        r.battery_s = min(capacity, r.battery_s + rate)
+        if r.needs_charge and r.battery_s >= resume * capacity:
+            r.needs_charge = False
+
+
+def _drive(
+    robots: list[RobotState],
+    blocked: NDArray[np.bool_],
+    policy: Policy,
+    yield_s: int,
+    handling_s: int,
+    rng: np.random.Generator,
+) -> None:
+    """One second of driving for every driving robot, most urgent task first, each treating
+    the other robots' cells (where they are at that moment) as obstacles."""
+    occupied = {r.robot_id: _cell(r.env) for r in robots}
+    order = sorted(
+        (r for r in robots if r.mode in DRIVING),
+        key=lambda r: (r.record.task.priority if r.record else math.inf, r.robot_id),
+    )
+    for r in order:
+        env = r.env
+        if r.battery_s <= 0:
+            r.mode = "stranded"
+            continue
+        mask = blocked.copy()
+        for rid, (i, j) in occupied.items():
+            if rid != r.robot_id:
+                mask[j, i] = True
+        env.motion_blocked = mask
+        action = policy(env, env.observation())
+        sidestep = r.held_s >= yield_s
+        if sidestep:
+            action = int(rng.integers(N_HEADINGS))
+            r.sidesteps += 1
+            r.held_s = 0
+        x0, y0 = r.xy
+        _, _, reached, _, info = env.step(action)
+        env.motion_blocked = blocked
+        moved = math.hypot(env.x - x0, env.y - y0)
+        r.battery_s -= 1.0
+        r.min_battery_s = min(r.min_battery_s, r.battery_s)
+        r.path_m += moved
+        occupied[r.robot_id] = _cell(env)
+        if not reached and not sidestep and moved < 0.5 * env.cfg.speed_mps:
+            near = any(
+                max(abs(i - occupied[r.robot_id][0]), abs(j - occupied[r.robot_id][1])) <= 2
+                for rid, (i, j) in occupied.items()
+                if rid != r.robot_id
+            )
+            r.held_s = r.held_s + 1 if near else 0
+            r.held_total_s += int(near)
+        else:
+            r.held_s = 0
+        if reached:
+            _arrive(r, info, handling_s)
+
+
+def _start(r: RobotState, mode: str, t: int, goal: Point, handling_s: int) -> None:
+    """Start a leg to ``goal`` at second ``t``; a robot already within the goal radius
+    arrives at once."""
+    r.mode = mode
+    r.env.start_leg(0, t, r.xy, goal)
+    if math.hypot(goal[0] - r.env.x, goal[1] - r.env.y) <= r.env.cfg.goal_radius_m:
+        _arrive(r, r.env.totals, handling_s)
+
+
+def _arrive(r: RobotState, totals: Mapping[str, float], handling_s: int) -> None:
+    """End of a leg: book its totals on the task, start handling or park."""
+    if r.record is not None:
+        r.record.occupied_s += int(totals["occupied_s"])
+        r.record.exposure += int(totals["exposure"])
+        r.record.path_m += float(totals["path_m"])
+    if r.mode == "to_origin":
+        r.mode, r.until_s = "loading", r.env.t + handling_s
+    elif r.mode == "to_destination":
+        r.mode, r.until_s = "unloading", r.env.t + handling_s
+    else:
+        r.mode = "parked"

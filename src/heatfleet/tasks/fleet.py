@@ -1,0 +1,118 @@
+"""Stage ``fleet`` (seed §5.1): the AMR fleet serving logistic tasks through the recorded runs
+of ``fleet_runs``, once per follower of ``fleet.compare`` (the RL path follower and planning
+baselines), with the same run, task list and fleet for each.
+
+Inputs: layouts and cost maps, ``data/heatmaps/fleet``, ``models/rl`` (the agent) and
+``models/forecaster`` (when the agent's layers are learned). Outputs:
+``data/fleet/tasks/<layout>.csv`` (the generated task lists, replayable with
+``heatfleet fleet run``); ``reports/fleet/`` ``metrics.json`` (KPIs per layout and follower),
+``evaluation.json`` (every task's record), ``table.md`` and ``figures/`` (KPI bars and an
+animation of ``fleet.follower`` on the first layout).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from joblib import Parallel, delayed
+from tqdm import tqdm
+
+from heatfleet.config import HeatfleetConfig
+from heatfleet.errors import InputError
+from heatfleet.fleet.figures import plot_kpis, render_fleet
+from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
+from heatfleet.fleet.replay import charger_of, play_fleet
+from heatfleet.fleet.tasks import generate_tasks, read_tasks, working_stations, write_tasks
+from heatfleet.forecast.data import RunInfo, find_runs
+from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
+from heatfleet.rl.evaluate import LABELS
+from heatfleet.rl.scenario import load_layout, load_run
+from heatfleet.rl.train import torch_threads
+
+FOLLOWER_LABELS = {**LABELS, "agent": "RL path follower (Double DQN)"}
+
+
+def fleet_run_infos(cfg: HeatfleetConfig, root: Path) -> dict[str, RunInfo]:
+    """The recorded run of every fleet layout (``fleet.run``'s workers and seed).
+
+    Raises:
+        InputError: naming the folder when a layout has no such run.
+    """
+    folder = root / cfg.paths.data / "heatmaps" / "fleet"
+    r = cfg.fleet.run
+    found = {
+        i.layout_id: i
+        for i in (find_runs(folder) if folder.is_dir() else [])
+        if i.n_workers == r.workers and i.seed == r.seed
+    }
+    for k in cfg.fleet.layouts:
+        if k not in found:
+            raise InputError(
+                folder, f"no run of layout {k!r} with {r.workers} workers, seed {r.seed}: "
+                "run `dvc repro fleet_runs`"
+            )  # fmt: skip
+    return {k: found[k] for k in cfg.fleet.layouts}
+
+
+def _job(
+    cfg: HeatfleetConfig, root: Path, info: RunInfo, tasks_file: Path, name: str, keep: range
+) -> tuple[dict[str, Any], list[dict[str, Any]], Any]:
+    """One fleet simulation in a worker process: KPIs, task records, the result (when its
+    snapshots are kept, for the animation)."""
+    data = root / cfg.paths.data
+    layout = load_layout(data / "layouts", data / "costmaps", info.layout_id)
+    run = load_run(info, layout)
+    with torch_threads(1):
+        res = play_fleet(
+            layout, run, read_tasks(tasks_file), cfg.fleet, name, cfg.rl,
+            root / cfg.paths.models, cfg.seed, keep,
+        )  # fmt: skip
+    return fleet_kpis(res), task_rows(res), res if keep else None
+
+
+def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+    """Every follower on every fleet layout; the KPIs, tables and pictures."""
+    f = cfg.fleet
+    data = root / cfg.paths.data
+    infos = fleet_run_infos(cfg, root)
+    with atomic_dir(data / "fleet") as out:
+        (out / "tasks").mkdir()
+        for k, info in infos.items():
+            duration = HeatmapFile(info.path).meta.duration_s
+            stations = working_stations(data / "layouts" / k)
+            tasks = generate_tasks(stations, f.tasks, duration, cfg.seed)
+            write_tasks(out / "tasks" / f"{k}.csv", tasks)
+    first = f.layouts[0]
+    shown_s = range(f.gif_start_s, f.gif_start_s + f.gif_seconds)
+    jobs = [
+        (k, name, shown_s if (k, name) == (first, f.follower) else range(0))
+        for k in f.layouts
+        for name in f.compare
+    ]
+    outputs = Parallel(n_jobs=f.n_jobs, backend="loky")(
+        delayed(_job)(cfg, root, infos[k], data / "fleet" / "tasks" / f"{k}.csv", name, keep)
+        for k, name, keep in tqdm(jobs, desc="fleet", unit="simulation")
+    )
+    kpis: dict[str, dict[str, Any]] = {k: {} for k in f.layouts}
+    records: dict[str, dict[str, Any]] = {k: {} for k in f.layouts}
+    shown = None
+    for (k, name, _), (kp, rec, res) in zip(jobs, outputs, strict=True):
+        kpis[k][name], records[k][name] = kp, rec
+        shown = res if res is not None else shown
+    reports = root / cfg.paths.reports / "fleet"
+    with atomic_dir(reports / "figures") as fig:
+        plot_kpis(kpis, FOLLOWER_LABELS, fig / "kpis.png")
+        layout = load_layout(data / "layouts", data / "costmaps", first)
+        render_fleet(
+            shown, layout, load_run(infos[first], layout), charger_of(layout, f),
+            fig / "fleet.gif", f"{first}: {f.robots.count} robots, {f.follower}",
+        )  # fmt: skip
+    write_json_atomic(reports / "evaluation.json", {"kpis": json_ready(kpis), "tasks": records})
+    write_text_atomic(reports / "table.md", markdown(kpis, FOLLOWER_LABELS))
+    return {
+        "robots": f.robots.count,
+        "follower": f.follower,
+        "layouts": json_ready(kpis),
+    }

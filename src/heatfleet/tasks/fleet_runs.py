@@ -1,0 +1,43 @@
+"""Stage ``fleet_runs``: the recorded runs the fleet works through (``fleet.run``: one run of
+``fleet.run.duration_s`` seconds with ``fleet.run.workers`` workers on each of
+``fleet.layouts``), simulated exactly as the ``simulate`` stage's runs, into
+``data/heatmaps/fleet/<layout>/<run>/``. Its seed should be one no ``rl`` run uses, so that the
+agent drives through a recording it has never seen."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from heatfleet.config import HeatfleetConfig
+from heatfleet.errors import ConfigError
+from heatfleet.io import atomic_dir
+from heatfleet.tasks.layout_setup import layouts_dir
+from heatfleet.tasks.simulate import run_jobs, sim_params
+from heatfleet.tasks.workers import profiles_path
+
+
+def run_fleet_runs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+    """Simulate one long run per fleet layout.
+
+    Raises:
+        ConfigError: naming ``fleet.layouts`` when a layout is not in ``data/layouts``.
+    """
+    f, folder = cfg.fleet, layouts_dir(cfg, root)
+    available = sorted(p.name for p in folder.iterdir() if p.is_dir())
+    missing = [k for k in f.layouts if k not in available]
+    if missing:
+        raise ConfigError(f"fleet.layouts names {missing}, not among data/layouts ({available})")
+    name = f"n{f.run.workers:03d}_s{f.run.seed:02d}"
+    with atomic_dir(root / cfg.paths.data / "heatmaps" / "fleet") as out:
+        jobs = [
+            (str(folder / k), str(profiles_path(cfg, root)), f.run.workers, f.run.seed,
+             f.run.duration_s, str(out / k / name), sim_params(cfg), False)
+            for k in f.layouts
+        ]  # fmt: skip
+        results = run_jobs(jobs, cfg.sim, "fleet runs")
+    keys = ("wall_penetrations", "overlap_p99_m", "stuck_events", "cycles_mean")
+    return {
+        "runs": len(results),
+        "by_run": {f"{r['layout']}/{r['run_id']}": {k: r[k] for k in keys} for r in results},
+    }
