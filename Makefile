@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: install repro tiny test lint bench clean
+.PHONY: install browser repro tiny test lint bench clean
 
 $(BIN)/heatfleet: pyproject.toml constraints.txt requirements-peers.txt
 	$(PY) -m venv $(VENV)
@@ -29,12 +29,22 @@ tiny: install  ## run the whole DAG on the tiny profile (as CI does) and check n
 	@$(BIN)/dvc status --json | $(BIN)/python -c "import json,sys; s=json.load(sys.stdin); \
 	  sys.exit(f'dvc status is not clean: {s}' if s else 0)"
 	@echo "dvc status: nothing to do"
+	$(BIN)/dvc metrics show > /dev/null
+	$(BIN)/dvc plots show --json > /dev/null
+	@echo "dvc metrics show, dvc plots show: ok"
 
 lint: install
 	$(BIN)/ruff check .
 
-test: lint  ## lint, unit and integration tests, then the tiny DAG
-	$(BIN)/python -m pytest
+# Headless Chromium for the report's browser test (Debian's packages; needs root or an existing
+# install).
+browser:  ## install chromium and chromium-driver unless they are there
+	@if [ -x /usr/bin/chromium ] && [ -x /usr/bin/chromedriver ]; then echo "chromium: present"; \
+	else apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	  chromium chromium-driver >/dev/null && echo "chromium: installed"; fi
+
+test: lint browser  ## lint, unit and integration tests (the report in Chromium), then the tiny DAG
+	HEATFLEET_REQUIRE_BROWSER=1 $(BIN)/python -m pytest
 	$(MAKE) tiny
 
 bench: install  ## benchmarks -> reports/benchmarks/*.json

@@ -145,6 +145,7 @@ rl:
     channels: [16, 32]
     net_arch: [128]
     threads: 1
+    device: cpu
   baselines: {occupied_cost: 20.0, horizon_s: 10}
   evaluate:
     episodes: 50

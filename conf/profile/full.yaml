@@ -43,6 +43,7 @@ rl:
     timesteps: 2000000
     buffer_size: 500000
     n_envs: 8
+    device: auto            # the Q-network on a GPU when there is one
   evaluate:
     episodes: 200
     workers: [25, 50, 100]

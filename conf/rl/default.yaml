@@ -45,6 +45,7 @@ train:
   channels: [16, 32]
   net_arch: [128]
   threads: 1
+  device: cpu            # torch device of the Q-network: cpu | cuda | auto (SB3)
 baselines:
   occupied_cost: 20.0     # (c), (d): added cost per worker in a cell (and half of it next to one)
   horizon_s: 10           # (d): oracle frames up to this far ahead, by arrival time

@@ -254,6 +254,7 @@ class RLTrainConfig(_Strict):
     channels: list[int] = Field(min_length=1)
     net_arch: list[int]
     threads: int = Field(ge=1)
+    device: Literal["cpu", "cuda", "auto"]
 
 
 class RLBaselinesConfig(_Strict):

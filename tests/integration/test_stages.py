@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.tasks import STAGES
 from heatfleet.tasks.runner import execute
 from tests.conftest import REPO, tiny_params
+from tests.integration.browser import browser_images
 
 pytestmark = pytest.mark.integration
 
@@ -20,20 +22,33 @@ def _digests(folder: Path) -> dict[str, str]:
     return {
         str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
         for p in sorted(folder.rglob("*"))
-        if p.is_file() and p.suffix in (".parquet", ".npy", ".xml", ".json", ".pt")
+        if p.is_file() and p.suffix in (".parquet", ".npy", ".xml", ".json", ".pt", ".csv")
     }
 
 
-def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+@pytest.fixture(scope="module")
+def tiny(shared: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, list]:
+    """Every stage on the tiny profile, twice (in ``<tmp>/0`` and ``<tmp>/1``): the folder,
+    the first run's metrics and both runs' data and model digests."""
+    tmp_path = tmp_path_factory.mktemp("tiny")
     runs = []
+    with pytest.MonkeyPatch.context() as mp:
+        mp.delenv("MLFLOW_TRACKING_URI", raising=False)
+        for k in range(2):
+            out = tmp_path / str(k)
+            params = tiny_params(out)
+            metrics = {stage: execute(stage, params, REPO) for stage in STAGES}
+            runs.append({**_digests(out / "data"), **_digests(out / "models")})
+            if k == 0:
+                first = metrics
+    return tmp_path, first, runs
+
+
+def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) -> None:
+    tmp_path, metrics, runs = tiny
     for k in range(2):
-        out = tmp_path / str(k)
-        params = tiny_params(out)
-        metrics = {stage: execute(stage, params, REPO) for stage in STAGES}
-        runs.append({**_digests(out / "data"), **_digests(out / "models")})
-        assert (out / "reports/layouts/gallery.png").stat().st_size > 10_000
-        assert (out / "reports/detections/figures/zara1.gif").stat().st_size > 10_000
+        assert (tmp_path / f"{k}/reports/layouts/gallery.png").stat().st_size > 10_000
+        assert (tmp_path / f"{k}/reports/detections/figures/zara1.gif").stat().st_size > 10_000
     assert runs[0] == runs[1] and len(runs[0]) >= 5
     assert metrics["layouts"]["accepted"] == 2
     assert (
@@ -70,6 +85,65 @@ def test_tiny_stages_run_and_are_deterministic(shared: Path, tmp_path: Path, mon
     hf = HeatmapFile(tmp_path / "0/data/heatmaps/real/zara1/heatmaps.parquet")
     assert hf.meta.duration_s == 120 and np.count_nonzero(hf.to_dense()) == hf.num_rows
     _rl_commands(tmp_path / "0")
+
+
+def test_tiny_fleet(tiny: tuple[Path, dict, list]) -> None:
+    tmp_path, metrics, _ = tiny
+    fl = metrics["fleet"]
+    assert fl["follower"] == "agent" and fl["robots"] == 2
+    rows = fl["layouts"]["seed"]
+    assert set(rows) == {"agent", "shortest", "costmap", "replan"}
+    for k in rows.values():
+        assert k["released"] > 0 and k["completed"] > 0 and k["stranded"] == 0
+        assert set(k["by_priority"]) == {"0", "1", "2"}
+    assert len({k["released"] for k in rows.values()}) == 1  # one task list for all
+    out = tmp_path / "0"
+    assert (out / "data/fleet/tasks/seed.csv").read_text().startswith("task_id,release_s")
+    for name in ("kpis.png", "fleet.gif"):
+        assert (out / f"reports/fleet/figures/{name}").stat().st_size > 10_000
+    assert "RL path follower (Double DQN)" in (out / "reports/fleet/table.md").read_text()
+    _fleet_commands(out)
+
+
+def _fleet_commands(out: Path) -> None:
+    """`heatfleet fleet run` on the tiny fleet run, with a user's task list, good and bad."""
+    from typer.testing import CliRunner
+
+    from heatfleet.cli import app
+
+    run = str(out / "data/heatmaps/fleet/seed/n030_s03/heatmaps.parquet")
+    common = ["--data", str(out / "data"), "--models", str(out / "models")]
+    tasks = out / "data/fleet/tasks/seed.csv"
+    cli = CliRunner()
+    res = cli.invoke(app, ["fleet", "run", run, "--out", str(out / "cli"), "--tasks", str(tasks),
+                           "--follower", "costmap", *common, "fleet.robots.count=1"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "| (b) average-heatmap cost map |" in res.output
+    assert json.loads((out / "cli/kpis.json").read_text())["released"] > 0
+    bad = out / "bad.csv"
+    bad.write_text(tasks.read_text().replace("WS1", "WS99", 1))
+    res = cli.invoke(app, ["fleet", "run", run, "--out", str(out / "cli2"), "--tasks", str(bad),
+                           "--follower", "shortest", *common])  # fmt: skip
+    assert res.exit_code == 2 and "is not a working station" in res.output, res.output
+    assert not (out / "cli2").exists()
+    res = cli.invoke(app, ["fleet", "run", run, "--out", str(out / "cli3"), *common,
+                           "fleet.robots.count=100000"])  # fmt: skip
+    assert res.exit_code == 2 and "fleet.robots.count" in res.output, res.output
+
+
+def test_tiny_report_opens_in_headless_chromium(tiny: tuple[Path, dict, list]) -> None:
+    """Every figure of reports/index.html loads in a real browser."""
+    tmp_path, metrics, _ = tiny
+    page = tmp_path / "0/reports/index.html"
+    assert metrics["report"]["figures"] >= 30 and metrics["report"]["gifs"] >= 4
+    loaded = browser_images(page)
+    assert len(loaded) == metrics["report"]["figures"]
+    broken = [src for src, ok, width in loaded if not (ok and width > 0)]
+    assert not broken, f"figures that did not load: {broken}"
+    text = page.read_text()
+    for heading in ("Heatmap forecasting", "RL path follower", "Fleet", "Benchmarks"):
+        assert f">{heading}</h2>" in text
+    assert "<table>" in text and "Table 4" in text  # the forecast tables beside the seed's
 
 
 def _rl_commands(out: Path) -> None:

@@ -55,7 +55,7 @@ def build_model(env: VecEnv, t: RLTrainConfig, seed: int) -> DoubleDQN:
             "net_arch": list(t.net_arch),
         },
         seed=seed,
-        device="cpu",
+        device=t.device,
         verbose=0,
     )
 

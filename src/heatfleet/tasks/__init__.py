@@ -35,6 +35,7 @@ STAGES = (
     "rl",
     "fleet_runs",
     "fleet",
+    "report",
 )
 """Stages in DAG order."""
 
