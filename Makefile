@@ -55,6 +55,7 @@ bench: install  ## benchmarks -> reports/benchmarks/*.json
 	$(BIN)/python benchmarks/simulate.py
 	$(BIN)/python benchmarks/forecast.py   # these two read the small profile's data/ (make repro)
 	$(BIN)/python benchmarks/rl.py
+	$(BIN)/python benchmarks/fleet.py    # after dvc repro fleet_runs rl
 
 clean:
 	rm -rf $(VENV) multirun outputs

@@ -4,7 +4,8 @@ Run ``python -m heatfleet.sweep -m stage=detections heatmap.human_radius_m=0.25,
 repository root. Each job composes ``conf/sweep.yaml`` (``config.yaml`` plus the stage and the
 launcher), validates it like ``params.yaml``, points ``paths.data``, ``paths.models`` and
 ``paths.reports`` into its own Hydra output folder (inputs still come from ``paths.shared``;
-a stage that only reads ``data/``, such as ``forecaster``, keeps reading the repository's),
+a stage that only reads ``data/`` or ``models/``, as ``forecaster``, ``rl`` and ``fleet`` do
+(:data:`heatfleet.tasks.READS_ONLY`), keeps reading the repository's),
 runs the task under an MLflow run and returns the metrics. The launcher is joblib locally;
 ``hydra/launcher=submitit_slurm`` or ``hydra/launcher=ray`` (the ``cluster`` extra) on clusters.
 """
@@ -19,7 +20,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from heatfleet.config import repo_root
-from heatfleet.tasks import READS_DATA_ONLY, STAGES
+from heatfleet.tasks import READS_ONLY, STAGES
 from heatfleet.tasks.runner import execute
 
 CONF_DIR = str(repo_root() / "conf")
@@ -36,7 +37,7 @@ def job_params(cfg: DictConfig, output_dir: str | Path, root: Path) -> tuple[str
     paths = data["paths"]
     paths["shared"] = str((root / paths["shared"]).resolve())
     for key in ("data", "models", "reports"):
-        if key == "data" and stage in READS_DATA_ONLY:
+        if key in READS_ONLY.get(stage, ()):
             paths[key] = str((root / paths[key]).resolve())
         else:
             paths[key] = str(out / key)

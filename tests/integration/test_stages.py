@@ -22,7 +22,9 @@ def _digests(folder: Path) -> dict[str, str]:
     return {
         str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
         for p in sorted(folder.rglob("*"))
-        if p.is_file() and p.suffix in (".parquet", ".npy", ".xml", ".json", ".pt", ".csv")
+        if p.is_file()
+        and p.suffix in (".parquet", ".npy", ".xml", ".json", ".pt", ".csv")
+        and p.name != "metrics.json"  # holds the stage's wall time
     }
 
 
@@ -38,7 +40,8 @@ def tiny(shared: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, 
             out = tmp_path / str(k)
             params = tiny_params(out)
             metrics = {stage: execute(stage, params, REPO) for stage in STAGES}
-            runs.append({**_digests(out / "data"), **_digests(out / "models")})
+            fleet = {f"fleet/{k}": v for k, v in _digests(out / "reports/fleet").items()}
+            runs.append({**_digests(out / "data"), **_digests(out / "models"), **fleet})
             if k == 0:
                 first = metrics
     return tmp_path, first, runs
@@ -98,7 +101,7 @@ def test_tiny_fleet(tiny: tuple[Path, dict, list]) -> None:
         assert set(k["by_priority"]) == {"0", "1", "2"}
     assert len({k["released"] for k in rows.values()}) == 1  # one task list for all
     out = tmp_path / "0"
-    assert (out / "data/fleet/tasks/seed.csv").read_text().startswith("task_id,release_s")
+    assert (out / "reports/fleet/tasks/seed.csv").read_text().startswith("task_id,release_s")
     for name in ("kpis.png", "fleet.gif"):
         assert (out / f"reports/fleet/figures/{name}").stat().st_size > 10_000
     assert "RL path follower (Double DQN)" in (out / "reports/fleet/table.md").read_text()
@@ -113,7 +116,7 @@ def _fleet_commands(out: Path) -> None:
 
     run = str(out / "data/heatmaps/fleet/seed/n030_s03/heatmaps.parquet")
     common = ["--data", str(out / "data"), "--models", str(out / "models")]
-    tasks = out / "data/fleet/tasks/seed.csv"
+    tasks = out / "reports/fleet/tasks/seed.csv"
     cli = CliRunner()
     res = cli.invoke(app, ["fleet", "run", run, "--out", str(out / "cli"), "--tasks", str(tasks),
                            "--follower", "costmap", *common, "fleet.robots.count=1"])  # fmt: skip

@@ -48,6 +48,10 @@ def report_folder(stage: str) -> str:
     return REPORT_FOLDERS.get(stage, stage)
 
 
-READS_DATA_ONLY = frozenset({"forecaster", "rl"})
-"""Stages that read ``paths.data`` but write only models and reports (a sweep job keeps their
-``paths.data`` on the repository's data)."""
+READS_ONLY: dict[str, frozenset[str]] = {
+    "forecaster": frozenset({"data"}),
+    "rl": frozenset({"data"}),
+    "fleet": frozenset({"data", "models"}),
+}
+"""The paths (``paths.data``, ``paths.models``) a stage only reads: a sweep job keeps them on
+the repository's (its outputs go to the job's folder)."""

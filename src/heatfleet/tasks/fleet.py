@@ -3,11 +3,12 @@ of ``fleet_runs``, once per follower of ``fleet.compare`` (the RL path follower 
 baselines), with the same run, task list and fleet for each.
 
 Inputs: layouts and cost maps, ``data/heatmaps/fleet``, ``models/rl`` (the agent) and
-``models/forecaster`` (when the agent's layers are learned). Outputs:
-``data/fleet/tasks/<layout>.csv`` (the generated task lists, replayable with
-``heatfleet fleet run``); ``reports/fleet/`` ``metrics.json`` (KPIs per layout and follower),
-``evaluation.json`` (every task's record), ``table.md`` and ``figures/`` (KPI bars and an
-animation of ``fleet.follower`` on the first layout).
+``models/forecaster`` (when the agent's layers are learned). Outputs, all under
+``reports/fleet/`` (the stage only reads ``data/`` and ``models/``, so it can be swept):
+``tasks/<layout>.csv`` (the generated task lists, replayable with ``heatfleet fleet run``),
+``metrics.json`` (KPIs per layout and follower), ``evaluation.json`` (every task's record),
+``table.md`` and ``figures/`` (KPI bars and an animation of ``fleet.follower`` on the first
+layout).
 """
 
 from __future__ import annotations
@@ -77,13 +78,13 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     f = cfg.fleet
     data = root / cfg.paths.data
     infos = fleet_run_infos(cfg, root)
-    with atomic_dir(data / "fleet") as out:
-        (out / "tasks").mkdir()
+    reports = root / cfg.paths.reports / "fleet"
+    with atomic_dir(reports / "tasks") as out:
         for k, info in infos.items():
             duration = HeatmapFile(info.path).meta.duration_s
             stations = working_stations(data / "layouts" / k)
             tasks = generate_tasks(stations, f.tasks, duration, cfg.seed)
-            write_tasks(out / "tasks" / f"{k}.csv", tasks)
+            write_tasks(out / f"{k}.csv", tasks)
     first = f.layouts[0]
     shown_s = range(f.gif_start_s, f.gif_start_s + f.gif_seconds)
     jobs = [
@@ -92,7 +93,7 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         for name in f.compare
     ]
     outputs = Parallel(n_jobs=f.n_jobs, backend="loky")(
-        delayed(_job)(cfg, root, infos[k], data / "fleet" / "tasks" / f"{k}.csv", name, keep)
+        delayed(_job)(cfg, root, infos[k], reports / "tasks" / f"{k}.csv", name, keep)
         for k, name, keep in tqdm(jobs, desc="fleet", unit="simulation")
     )
     kpis: dict[str, dict[str, Any]] = {k: {} for k in f.layouts}
@@ -101,7 +102,6 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     for (k, name, _), (kp, rec, res) in zip(jobs, outputs, strict=True):
         kpis[k][name], records[k][name] = kp, rec
         shown = res if res is not None else shown
-    reports = root / cfg.paths.reports / "fleet"
     with atomic_dir(reports / "figures") as fig:
         plot_kpis(kpis, FOLLOWER_LABELS, fig / "kpis.png")
         layout = load_layout(data / "layouts", data / "costmaps", first)

@@ -1,0 +1,77 @@
+"""Benchmark: the fleet simulation's speed per follower, in simulated seconds per wall second.
+
+The seed factory with its ``fleet_runs`` recording (2 h, 100 workers), the small profile's fleet
+(3 robots, 60 tasks/h), ``--seconds`` simulated seconds from the start, one process, one torch
+thread; median of ``--repeats`` runs per follower. The RL follower needs ``models/rl``
+(``dvc repro rl``); every follower needs ``dvc repro fleet_runs costmaps``. Writes
+``reports/benchmarks/fleet.json``. Run: ``python benchmarks/fleet.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from _common import machine, median_time
+
+from heatfleet.config import FOLLOWERS, compose, validate
+from heatfleet.fleet.replay import play_fleet
+from heatfleet.fleet.tasks import generate_tasks, working_stations
+from heatfleet.forecast.data import RunInfo
+from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.io import write_json_atomic
+from heatfleet.rl.scenario import Run, load_layout, load_run
+from heatfleet.rl.train import torch_threads
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=int, default=1800)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", type=Path, default=ROOT / "reports/benchmarks/fleet.json")
+    args = ap.parse_args()
+    cfg = validate(compose([], ROOT))
+    f, data = cfg.fleet, ROOT / "data"
+    path = data / f"heatmaps/fleet/seed/n{f.run.workers:03d}_s{f.run.seed:02d}/heatmaps.parquet"
+    meta = HeatmapFile(path).meta
+    layout = load_layout(data / "layouts", data / "costmaps", "seed")
+    full = load_run(RunInfo(path, "seed", meta.n_workers, meta.seed), layout)
+    # the first --seconds (plus the forecast horizons) of the recording
+    frames = full.frames[: args.seconds + max(cfg.rl.env.horizons) + 1]
+    run = Run(full.name, full.layout_id, full.n_workers, full.seed, frames)
+    tasks = generate_tasks(working_stations(data / "layouts/seed"), f.tasks, args.seconds, cfg.seed)
+    rows = []
+    with torch_threads(1):
+        for name in FOLLOWERS:
+            res: list = []
+
+            def once(name: str = name, res: list = res) -> None:
+                res.append(
+                    play_fleet(layout, run, tasks, f, name, cfg.rl, ROOT / "models", cfg.seed)
+                )
+
+            wall = median_time(args.repeats, once)
+            simulated = res[-1].end_s - res[-1].start_s
+            rows.append(
+                {
+                    "follower": name,
+                    "simulated_s": simulated,
+                    "wall_s": round(wall, 3),
+                    "simulated_s_per_wall_s": round(simulated / wall, 1),
+                    "robots": f.robots.count,
+                    "tasks": len(tasks),
+                }
+            )
+            print(rows[-1])
+    write_json_atomic(
+        args.out,
+        {"benchmark": "fleet simulation", "repeats": args.repeats, "machine": machine(),
+         "cases": rows},
+    )  # fmt: skip
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
