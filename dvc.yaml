@@ -219,3 +219,123 @@ stages:
     metrics:
       - reports/rl/metrics.json:
           cache: false
+
+  fleet_runs:
+    cmd: python pipeline/fleet_runs.py
+    deps:
+      - pipeline/fleet_runs.py
+      - data/layouts
+      - data/workers/profiles.yaml
+      - src/heatfleet/tasks/fleet_runs.py
+      - src/heatfleet/tasks/simulate.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/sim
+      - src/heatfleet/planning
+      - src/heatfleet/layout
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap
+    params:
+      - fleet.layouts
+      - fleet.run
+      - sim
+    outs:
+      - data/heatmaps/fleet
+    metrics:
+      - reports/fleet_runs/metrics.json:
+          cache: false
+
+  fleet:
+    cmd: python pipeline/fleet.py
+    deps:
+      - pipeline/fleet.py
+      - data/layouts
+      - data/costmaps
+      - data/heatmaps/fleet
+      - models/rl
+      - models/forecaster
+      - src/heatfleet/tasks/fleet.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/fleet
+      - src/heatfleet/rl
+      - src/heatfleet/planning
+      - src/heatfleet/forecast
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap
+      - src/heatfleet/viz.py
+    params:
+      - seed
+      - fleet
+      - rl
+    outs:
+      - reports/fleet/tasks
+      - reports/fleet/evaluation.json
+      - reports/fleet/table.md:
+          cache: false
+      - reports/fleet/figures
+    metrics:
+      - reports/fleet/metrics.json:
+          cache: false
+
+  report:
+    cmd: python pipeline/report.py
+    deps:
+      - pipeline/report.py
+      - src/heatfleet/report.py
+      - src/heatfleet/tasks/report.py
+      - src/heatfleet/tasks/runner.py
+      - docs/BENCHMARKS.md
+      - reports/samples/samples.png
+      - reports/layouts/gallery.png
+      - reports/sim_configs/figures
+      - reports/simulate/figures
+      - reports/detections/figures
+      - reports/average/figures
+      - reports/costmaps/figures
+      - reports/forecast/tables.md
+      - reports/forecast/figures
+      - reports/rl/evaluation.json
+      - reports/rl/table.md
+      - reports/rl/figures
+      - reports/fleet/evaluation.json
+      - reports/fleet/table.md
+      - reports/fleet/figures
+    params:
+      - profile_name
+    outs:
+      - reports/index.html:
+          cache: false
+      - reports/report/rl_validation.csv:
+          cache: false
+      - reports/report/fleet_kpis.csv:
+          cache: false
+    metrics:
+      - reports/report/metrics.json:
+          cache: false
+
+# `dvc plots show` (or `dvc plots diff` across experiments): the RL validation curve and the
+# fleet KPIs as data plots, the stages' key figures as images.
+plots:
+  - RL validation success over training:
+      template: linear
+      x: step
+      y:
+        reports/report/rl_validation.csv: success
+  - RL validation exposure over training:
+      template: linear
+      x: step
+      y:
+        reports/report/rl_validation.csv: exposure
+  - Fleet on-time rate per layout and follower:
+      template: bar_horizontal
+      x: on_time_rate
+      y:
+        reports/report/fleet_kpis.csv: case
+  - Fleet exposure per task per layout and follower:
+      template: bar_horizontal
+      x: exposure_per_task
+      y:
+        reports/report/fleet_kpis.csv: case
+  - reports/rl/figures/learning_curves.png
+  - reports/rl/figures/policies.png
+  - reports/fleet/figures/kpis.png
+  - reports/layouts/gallery.png
