@@ -30,7 +30,8 @@ tiny: install  ## run the whole DAG on the tiny profile (as CI does) and check n
 	  sys.exit(f'dvc status is not clean: {s}' if s else 0)"
 	@echo "dvc status: nothing to do"
 	$(BIN)/dvc metrics show > /dev/null
-	$(BIN)/dvc plots show --json > /dev/null
+	@$(BIN)/dvc plots show --json | $(BIN)/python -c "import json,sys; d=json.load(sys.stdin); \
+	  sys.exit(f'dvc plots show: {d[\"errors\"]}' if d.get('errors') else 0)"
 	@echo "dvc metrics show, dvc plots show: ok"
 
 lint: install
