@@ -29,8 +29,9 @@ from typing import Any
 import numpy as np
 from _common import machine
 
-from heatfleet.config import compose, validate
+from heatfleet.config import compose, compose_under, validate
 from heatfleet.io import write_json_atomic
+from heatfleet.tasks import STAGES
 from heatfleet.tasks.runner import execute
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,28 +42,8 @@ REDUCED = [
     "sim.seeds=[0]",
     "sim.render_seconds=10",
 ]
-MEASURED = (
-    "samples",
-    "layouts",
-    "sim_configs",
-    "workers",
-    "simulate",
-    "detections",
-    "average",
-    "costmaps",
-)
-
-
-def _params(out: Path) -> dict[str, Any]:
-    params = compose(REDUCED, ROOT)
-    params["paths"].update(
-        shared=str((ROOT / params["paths"]["shared"]).resolve()),
-        data=str(out / "data"),
-        models=str(out / "models"),
-        reports=str(out / "reports"),
-    )
-    params["tracking"]["uri"] = f"sqlite:///{out / 'mlflow.db'}"
-    return params
+MEASURED = STAGES[: STAGES.index("forecaster")]
+"""The stages that run here at reduced counts (the data stages, in DAG order)."""
 
 
 def _bench(name: str) -> dict[str, Any]:
@@ -78,7 +59,7 @@ def main() -> None:
     n_runs = n_layouts * len(full.sim.worker_counts) * len(full.sim.seeds)
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="heatfleet-full-") as tmp:
-        params = _params(Path(tmp))
+        params = compose_under(REDUCED, ROOT, Path(tmp))
         reduced_layouts = params["layout"]["count"] + 1
         scale = {
             "layouts": full.layout.count / params["layout"]["count"],

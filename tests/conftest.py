@@ -43,14 +43,6 @@ def random_run(
 
 def tiny_params(tmp: Path) -> dict:
     """The tiny profile's composed config with outputs (and the MLflow store) under ``tmp``."""
-    from heatfleet.config import compose
+    from heatfleet.config import compose_under
 
-    params = compose(["profile=tiny"], REPO)
-    params["paths"].update(
-        shared=str((REPO / params["paths"]["shared"]).resolve()),
-        data=str(tmp / "data"),
-        models=str(tmp / "models"),
-        reports=str(tmp / "reports"),
-    )
-    params["tracking"]["uri"] = f"sqlite:///{tmp / 'mlflow.db'}"
-    return params
+    return compose_under(["profile=tiny"], REPO, tmp)

@@ -518,6 +518,21 @@ def compose(overrides: list[str] | None = None, root: str | Path | None = None) 
     return data
 
 
+def compose_under(overrides: list[str], root: Path, out: Path) -> dict[str, Any]:
+    """A composition whose outputs (``paths.data``, ``models``, ``reports``) and MLflow store
+    lie under ``out``, inputs still from ``root``'s ``paths.shared`` (tests and benchmarks
+    running stages away from the repository's own outputs)."""
+    params = compose(overrides, root)
+    params["paths"].update(
+        shared=str((root / params["paths"]["shared"]).resolve()),
+        data=str(out / "data"),
+        models=str(out / "models"),
+        reports=str(out / "reports"),
+    )
+    params["tracking"]["uri"] = f"sqlite:///{out / 'mlflow.db'}"
+    return params
+
+
 def load_params(path: str | Path = "params.yaml") -> tuple[dict[str, Any], HeatfleetConfig]:
     """Read and validate ``params.yaml``: the raw mapping and the typed config."""
     data = read_yaml_mapping(path, "not found; compose it with `heatfleet config write-params`")
