@@ -758,7 +758,7 @@ def fleet_run(
     from heatfleet.config import FOLLOWERS, compose, validate
     from heatfleet.fleet.figures import render_fleet
     from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
-    from heatfleet.fleet.replay import charger_of, play_fleet
+    from heatfleet.fleet.replay import play_fleet
     from heatfleet.fleet.tasks import generate_tasks, read_tasks, working_stations
     from heatfleet.forecast.data import RunInfo
     from heatfleet.heatmap.parquet import HeatmapFile
@@ -791,7 +791,7 @@ def fleet_run(
     write_json_atomic(out / "kpis.json", json_ready(kpis))
     write_json_atomic(out / "tasks.json", task_rows(res))
     if gif:
-        render_fleet(res, layout, recording, charger_of(layout, f), out / "fleet.gif", name)
+        render_fleet(res, layout, recording, res.charger, out / "fleet.gif", name)
     typer.echo(f"wrote {out}")
 
 

@@ -136,7 +136,7 @@ def test_kpis_on_constructed_records() -> None:
     ]
     robot = RobotState("R0", (0.0, 0.0), None, 100.0, 50.0, path_m=1234.0)  # type: ignore[arg-type]
     robot.min_battery_s = 40.0
-    k = fleet_kpis(FleetResult(0, 1000, records, [robot]))
+    k = fleet_kpis(FleetResult(0, 1000, (0.0, 0.0), records, [robot]))
     assert k["released"] == 4 and k["completed"] == 2
     assert k["on_time_rate"] == pytest.approx(1 / 3)
     assert k["by_priority"] == {"0": 0.5, "1": 0.0}
@@ -146,7 +146,7 @@ def test_kpis_on_constructed_records() -> None:
     assert k["min_battery_share"] == pytest.approx(0.4)
     table = markdown({"toy": {"shortest": k}}, {})
     assert "| shortest | 2 | 0.333 | 0.500 | 0.000 | 15.0 |" in table
-    nan = fleet_kpis(FleetResult(0, 10, [rec("x", 0, 50.0, None, 0)], [robot]))
+    nan = fleet_kpis(FleetResult(0, 10, (0.0, 0.0), [rec("x", 0, 50.0, None, 0)], [robot]))
     assert json_ready(nan)["mean_lateness_s"] is None
 
 

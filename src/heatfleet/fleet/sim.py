@@ -94,11 +94,12 @@ class Snapshot:
 
 @dataclass
 class FleetResult:
-    """A fleet simulation's outcome: every task's record, every robot's final state and the
-    snapshots of the seconds asked for (the animation's)."""
+    """A fleet simulation's outcome: every task's record, every robot's final state, the
+    charger and the snapshots of the seconds asked for (the animation's)."""
 
     start_s: int
     end_s: int
+    charger: Point
     records: list[TaskRecord]
     robots: list[RobotState]
     snapshots: list[Snapshot] = field(default_factory=list)
@@ -151,7 +152,7 @@ def simulate_fleet(
     rng = np.random.default_rng(seed)
     records = {t.task_id: TaskRecord(t) for t in tasks}
     pending = sorted(tasks, key=lambda t: (t.release_s, t.task_id))
-    result = FleetResult(start_s, end_s, list(records.values()), robots)
+    result = FleetResult(start_s, end_s, charger, list(records.values()), robots)
     for t in tqdm(range(start_s, end_s), desc=desc, unit="s", leave=False, mininterval=2):
         for r in robots:
             _handle(r, t, rc.handling_s, rc.battery_s, rc.charge_rate, rc.resume_above)
@@ -212,6 +213,9 @@ def _drive(
     """One second of driving for every driving robot, most urgent task first, each treating
     the other robots' cells (where they are at that moment) as obstacles."""
     occupied = {r.robot_id: _cell(r.env) for r in robots}
+    mask = blocked.copy()  # the obstacles and every robot's cell, kept current below
+    for i, j in occupied.values():
+        mask[j, i] = True
     order = sorted(
         (r for r in robots if r.mode in DRIVING),
         key=lambda r: (r.record.task.priority if r.record else math.inf, r.robot_id),
@@ -221,10 +225,8 @@ def _drive(
         if r.battery_s <= 0:
             r.mode = "stranded"
             continue
-        mask = blocked.copy()
-        for rid, (i, j) in occupied.items():
-            if rid != r.robot_id:
-                mask[j, i] = True
+        i, j = occupied[r.robot_id]
+        mask[j, i] = blocked[j, i]  # its own cell (no other robot shares it)
         env.motion_blocked = mask
         action = policy(env, env.observation())
         sidestep = r.held_s >= yield_s
@@ -240,6 +242,8 @@ def _drive(
         r.min_battery_s = min(r.min_battery_s, r.battery_s)
         r.path_m += moved
         occupied[r.robot_id] = _cell(env)
+        i, j = occupied[r.robot_id]
+        mask[j, i] = True
         if not reached and not sidestep and moved < 0.5 * env.cfg.speed_mps:
             near = any(
                 max(abs(i - occupied[r.robot_id][0]), abs(j - occupied[r.robot_id][1])) <= 2

@@ -23,7 +23,7 @@ from heatfleet.config import HeatfleetConfig
 from heatfleet.errors import InputError
 from heatfleet.fleet.figures import plot_kpis, render_fleet
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
-from heatfleet.fleet.replay import charger_of, play_fleet
+from heatfleet.fleet.replay import play_fleet
 from heatfleet.fleet.tasks import generate_tasks, read_tasks, working_stations, write_tasks
 from heatfleet.forecast.data import RunInfo, find_runs
 from heatfleet.heatmap.parquet import HeatmapFile
@@ -106,7 +106,7 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         plot_kpis(kpis, FOLLOWER_LABELS, fig / "kpis.png")
         layout = load_layout(data / "layouts", data / "costmaps", first)
         render_fleet(
-            shown, layout, load_run(infos[first], layout), charger_of(layout, f),
+            shown, layout, load_run(infos[first], layout), shown.charger,
             fig / "fleet.gif", f"{first}: {f.robots.count} robots, {f.follower}",
         )  # fmt: skip
     write_json_atomic(reports / "evaluation.json", {"kpis": json_ready(kpis), "tasks": records})
