@@ -5,11 +5,29 @@ stages:
     cmd: python pipeline/samples.py
     deps:
       - pipeline/samples.py
-      - src/heatfleet/tasks/samples.py
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/constraints.py
+      - src/heatfleet/layout/generate.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/layout/picture.py
+      - src/heatfleet/layout/regions.py
+      - src/heatfleet/layout/samples.py
+      - src/heatfleet/layout/wfc.py
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
       - src/heatfleet/tasks/layout_setup.py
       - src/heatfleet/tasks/runner.py
-      - src/heatfleet/layout/samples.py
-      - src/heatfleet/layout/picture.py
+      - src/heatfleet/tasks/samples.py
+      - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
     params:
       - layout.palette
@@ -26,11 +44,28 @@ stages:
     deps:
       - pipeline/layouts.py
       - data/samples
-      - src/heatfleet/tasks/layouts.py
-      - src/heatfleet/tasks/layout_setup.py
-      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
       - src/heatfleet/grid.py
-      - src/heatfleet/layout
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/constraints.py
+      - src/heatfleet/layout/generate.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/layout/picture.py
+      - src/heatfleet/layout/regions.py
+      - src/heatfleet/layout/wfc.py
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
+      - src/heatfleet/tasks/layout_setup.py
+      - src/heatfleet/tasks/layouts.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
     params:
       - seed
@@ -47,14 +82,34 @@ stages:
     deps:
       - pipeline/sim_configs.py
       - data/pictures
-      - src/heatfleet/tasks/sim_configs.py
+      - ${paths.shared}/${layout.seed.objects_xml}
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/access.py
+      - src/heatfleet/layout/constraints.py
+      - src/heatfleet/layout/from_picture.py
+      - src/heatfleet/layout/generate.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/layout/picture.py
+      - src/heatfleet/layout/raster.py
+      - src/heatfleet/layout/regions.py
+      - src/heatfleet/layout/wfc.py
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
       - src/heatfleet/tasks/layout_setup.py
       - src/heatfleet/tasks/runner.py
-      - src/heatfleet/grid.py
-      - src/heatfleet/layout
-      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/tasks/sim_configs.py
+      - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
-      - ${paths.shared}/${layout.seed.objects_xml}
     params:
       - layout
       - paths
@@ -69,8 +124,17 @@ stages:
     cmd: python pipeline/workers.py
     deps:
       - pipeline/workers.py
-      - src/heatfleet/tasks/workers.py
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
+      - src/heatfleet/io.py
+      - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/tasks/workers.py
+      - src/heatfleet/tracking.py
     params:
       - workers
     outs:
@@ -85,13 +149,37 @@ stages:
       - pipeline/simulate.py
       - data/layouts
       - data/workers/profiles.yaml
-      - src/heatfleet/tasks/simulate.py
-      - src/heatfleet/tasks/runner.py
-      - src/heatfleet/sim
-      - src/heatfleet/planning
-      - src/heatfleet/layout
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
       - src/heatfleet/grid.py
-      - src/heatfleet/heatmap
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/average.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/access.py
+      - src/heatfleet/layout/constraints.py
+      - src/heatfleet/layout/from_picture.py
+      - src/heatfleet/layout/generate.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/layout/picture.py
+      - src/heatfleet/layout/raster.py
+      - src/heatfleet/layout/regions.py
+      - src/heatfleet/layout/wfc.py
+      - src/heatfleet/planning/__init__.py
+      - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/goals.py
+      - src/heatfleet/sim
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
+      - src/heatfleet/tasks/layout_setup.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/tasks/simulate.py
+      - src/heatfleet/tasks/workers.py
+      - src/heatfleet/tracking.py
+      - src/heatfleet/viz.py
     params:
       - sim
     outs:
@@ -105,12 +193,27 @@ stages:
     cmd: python pipeline/detections.py
     deps:
       - pipeline/detections.py
+      - ${paths.shared}/data/trajectories
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/average.py
+      - src/heatfleet/heatmap/detections.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
       - src/heatfleet/tasks/detections.py
       - src/heatfleet/tasks/runner.py
-      - src/heatfleet/grid.py
-      - src/heatfleet/heatmap
+      - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
-      - ${paths.shared}/data/trajectories
     params:
       - detections
       - heatmap
@@ -126,14 +229,30 @@ stages:
     cmd: python pipeline/average.py
     deps:
       - pipeline/average.py
-      - data/heatmaps/real
       - data/heatmaps/sim
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/average.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/runs.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
       - src/heatfleet/tasks/average.py
       - src/heatfleet/tasks/runner.py
-      - src/heatfleet/heatmap
+      - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
     params:
       - paths
+      - split
     outs:
       - data/average
       - reports/average/figures
@@ -147,11 +266,33 @@ stages:
       - pipeline/costmaps.py
       - data/layouts
       - data/average
-      - src/heatfleet/tasks/costmaps.py
-      - src/heatfleet/tasks/runner.py
-      - src/heatfleet/planning
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
       - src/heatfleet/grid.py
+      - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/average.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/runs.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/constraints.py
+      - src/heatfleet/layout/generate.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/layout/picture.py
+      - src/heatfleet/layout/regions.py
+      - src/heatfleet/layout/wfc.py
+      - src/heatfleet/planning
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
+      - src/heatfleet/tasks/average.py
+      - src/heatfleet/tasks/costmaps.py
+      - src/heatfleet/tasks/layout_setup.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
     params:
       - costmap
@@ -170,15 +311,41 @@ stages:
       - data/heatmaps/sim
       - data/heatmaps/real
       - data/layouts
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
+      - src/heatfleet/forecast/__init__.py
+      - src/heatfleet/forecast/baselines.py
+      - src/heatfleet/forecast/data.py
+      - src/heatfleet/forecast/evaluate.py
+      - src/heatfleet/forecast/features.py
+      - src/heatfleet/forecast/figures.py
+      - src/heatfleet/forecast/graph.py
+      - src/heatfleet/forecast/metrics.py
+      - src/heatfleet/forecast/models.py
+      - src/heatfleet/forecast/module.py
+      - src/heatfleet/forecast/tables.py
+      - src/heatfleet/forecast/train.py
+      - src/heatfleet/forecast/windows.py
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/runs.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
       - src/heatfleet/tasks/forecaster.py
       - src/heatfleet/tasks/runner.py
-      - src/heatfleet/forecast
-      - src/heatfleet/grid.py
-      - src/heatfleet/heatmap
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
     params:
       - seed
+      - split
       - forecast
     outs:
       - models/forecaster
@@ -198,17 +365,40 @@ stages:
       - data/costmaps
       - data/heatmaps/sim
       - models/forecaster
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
+      - src/heatfleet/forecast/__init__.py
+      - src/heatfleet/forecast/features.py
+      - src/heatfleet/forecast/graph.py
+      - src/heatfleet/forecast/models.py
+      - src/heatfleet/forecast/module.py
+      - src/heatfleet/forecast/predict.py
+      - src/heatfleet/forecast/windows.py
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/runs.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/planning/__init__.py
+      - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/goals.py
+      - src/heatfleet/planning/paths.py
+      - src/heatfleet/rl
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
       - src/heatfleet/tasks/rl.py
       - src/heatfleet/tasks/runner.py
-      - src/heatfleet/rl
-      - src/heatfleet/planning
-      - src/heatfleet/forecast
-      - src/heatfleet/grid.py
-      - src/heatfleet/heatmap
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
     params:
       - seed
+      - split
       - rl
     outs:
       - models/rl
@@ -226,14 +416,38 @@ stages:
       - pipeline/fleet_runs.py
       - data/layouts
       - data/workers/profiles.yaml
-      - src/heatfleet/tasks/fleet_runs.py
-      - src/heatfleet/tasks/simulate.py
-      - src/heatfleet/tasks/runner.py
-      - src/heatfleet/sim
-      - src/heatfleet/planning
-      - src/heatfleet/layout
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
       - src/heatfleet/grid.py
-      - src/heatfleet/heatmap
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/average.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/access.py
+      - src/heatfleet/layout/constraints.py
+      - src/heatfleet/layout/from_picture.py
+      - src/heatfleet/layout/generate.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/layout/picture.py
+      - src/heatfleet/layout/raster.py
+      - src/heatfleet/layout/regions.py
+      - src/heatfleet/layout/wfc.py
+      - src/heatfleet/planning/__init__.py
+      - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/goals.py
+      - src/heatfleet/sim
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
+      - src/heatfleet/tasks/fleet_runs.py
+      - src/heatfleet/tasks/layout_setup.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/tasks/simulate.py
+      - src/heatfleet/tasks/workers.py
+      - src/heatfleet/tracking.py
+      - src/heatfleet/viz.py
     params:
       - fleet.layouts
       - fleet.run
@@ -253,17 +467,52 @@ stages:
       - data/heatmaps/fleet
       - models/rl
       - models/forecaster
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
+      - src/heatfleet/fleet
+      - src/heatfleet/forecast/__init__.py
+      - src/heatfleet/forecast/features.py
+      - src/heatfleet/forecast/graph.py
+      - src/heatfleet/forecast/models.py
+      - src/heatfleet/forecast/module.py
+      - src/heatfleet/forecast/predict.py
+      - src/heatfleet/forecast/windows.py
+      - src/heatfleet/grid.py
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/runs.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/planning/__init__.py
+      - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/goals.py
+      - src/heatfleet/planning/paths.py
+      - src/heatfleet/rl/__init__.py
+      - src/heatfleet/rl/agent.py
+      - src/heatfleet/rl/baselines.py
+      - src/heatfleet/rl/beliefs.py
+      - src/heatfleet/rl/curriculum.py
+      - src/heatfleet/rl/dqn.py
+      - src/heatfleet/rl/env.py
+      - src/heatfleet/rl/evaluate.py
+      - src/heatfleet/rl/features.py
+      - src/heatfleet/rl/motion.py
+      - src/heatfleet/rl/scenario.py
+      - src/heatfleet/rl/train.py
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
       - src/heatfleet/tasks/fleet.py
       - src/heatfleet/tasks/runner.py
-      - src/heatfleet/fleet
-      - src/heatfleet/rl
-      - src/heatfleet/planning
-      - src/heatfleet/forecast
-      - src/heatfleet/grid.py
-      - src/heatfleet/heatmap
+      - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
     params:
       - seed
+      - split
       - fleet
       - rl
     outs:
@@ -280,9 +529,6 @@ stages:
     cmd: python pipeline/report.py
     deps:
       - pipeline/report.py
-      - src/heatfleet/report.py
-      - src/heatfleet/tasks/report.py
-      - src/heatfleet/tasks/runner.py
       - docs/BENCHMARKS.md
       - reports/samples/samples.png
       - reports/layouts/gallery.png
@@ -299,6 +545,18 @@ stages:
       - reports/fleet/evaluation.json
       - reports/fleet/table.md
       - reports/fleet/figures
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
+      - src/heatfleet/io.py
+      - src/heatfleet/report.py
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
+      - src/heatfleet/tasks/report.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/tracking.py
     params:
       - profile_name
     outs:

@@ -59,6 +59,11 @@ workers:
   speed: {mean: 1.3, sd: 0.15, min: 0.8, max: 1.8}
   radius_m: 0.3
   arrival: {process: uniform, window_s: 200}
+split:
+  train_seeds: [0]
+  val_seeds: [1]
+  test_seeds: [2, 3]
+  test_layouts: [wfc_006, wfc_007]
 sim:
   layouts: all
   worker_counts: [50, 100]
@@ -85,10 +90,6 @@ forecast:
   target: occupancy
   workers: null
   graph_layout: seed
-  split:
-    val_seeds: [1]
-    test_seeds: [2]
-    test_layouts: [wfc_006, wfc_007]
   stride: {train: 5, val: 120, test: 30}
   batch_size: 32
   train: [cnn, stgnn, stgnn_unweighted, stgnn_transfer]
@@ -152,9 +153,6 @@ rl:
     workers: [100]
     gif_seconds: 120
     learned_forecast: true
-  train_seeds: [0, 1]
-  test_seeds: [2]
-  test_layouts: [wfc_006, wfc_007]
 fleet:
   tasks:
     rate_per_h: 60

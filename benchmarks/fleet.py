@@ -17,8 +17,8 @@ from _common import machine, median_time
 from heatfleet.config import FOLLOWERS, compose, validate
 from heatfleet.fleet.replay import play_fleet
 from heatfleet.fleet.tasks import generate_tasks, working_stations
-from heatfleet.forecast.data import RunInfo
 from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.heatmap.runs import RunInfo
 from heatfleet.io import write_json_atomic
 from heatfleet.rl.scenario import Run, load_layout, load_run
 from heatfleet.rl.train import torch_threads

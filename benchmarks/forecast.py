@@ -34,7 +34,9 @@ SEED = ROOT.parent / "shared" / "data" / "layouts" / "seed_factory_objects.xml"
 
 def seed_nodes() -> tuple[Any, np.ndarray]:
     """The seed factory's 1 m grid and the node cells (occupied in training, or walkable)."""
-    from heatfleet.forecast.data import SplitRule, build_layout_sets, find_runs
+    from heatfleet.config import compose, validate
+    from heatfleet.forecast.data import SplitRule, build_layout_sets
+    from heatfleet.heatmap.runs import find_runs
     from heatfleet.layout.objects_xml import read_objects_xml
     from heatfleet.layout.raster import walkable_mask
 
@@ -43,7 +45,7 @@ def seed_nodes() -> tuple[Any, np.ndarray]:
     sim = ROOT / "data" / "heatmaps" / "sim"
     runs = [r for r in find_runs(sim) if r.layout_id == "seed"] if sim.is_dir() else []
     if runs:
-        rule = SplitRule((1,), (2,))
+        rule = SplitRule(validate(compose([], ROOT)).split.rule())
         sets = build_layout_sets(runs, rule, ROOT / "data" / "layouts", [], 5, 40, {"train": 600})
         if sets and sets[0].seen and sets[0].grid == grid:
             return grid, sets[0].graph.node_mask().reshape(grid.shape)
@@ -95,15 +97,16 @@ def inference(repeats: int) -> list[dict[str, Any]]:
 
 def _train_one(name: str, queue: mp.Queue) -> None:
     from heatfleet.config import compose, validate
-    from heatfleet.forecast.data import build_layout_sets, find_runs
+    from heatfleet.forecast.data import build_layout_sets
     from heatfleet.forecast.train import fit
+    from heatfleet.heatmap.runs import find_runs
     from heatfleet.tasks.forecaster import split_rule
 
     cfg = validate(compose([f"forecast.models.{name}.epochs=1"], ROOT))
     f = cfg.forecast
     runs = find_runs(ROOT / cfg.paths.data / "heatmaps" / "sim")
     sets = build_layout_sets(
-        runs, split_rule(f), ROOT / cfg.paths.data / "layouts", f.features, f.q, f.p,
+        runs, split_rule(cfg), ROOT / cfg.paths.data / "layouts", f.features, f.q, f.p,
         f.stride.model_dump(),
     )  # fmt: skip
     sets = [ls for ls in sets if "train" in ls.windows]

@@ -92,11 +92,9 @@ def main() -> None:
     per_window = fc["epoch_s"] / fc["train_windows"]
     h_small, h_full = small.forecast.models["stgnn"].hidden, full.forecast.models["stgnn"].hidden
     q, p = full.forecast.models["stgnn"].q, full.forecast.p
-    train_runs = n_layouts - len(full.forecast.split.test_layouts)
-    train_runs *= len(full.sim.worker_counts) * (
-        len(full.sim.seeds)
-        - len(full.forecast.split.val_seeds)
-        - len(full.forecast.split.test_seeds)
+    train_runs = n_layouts - len(full.split.test_layouts)
+    train_runs *= len(full.sim.worker_counts) * len(
+        [s for s in full.sim.seeds if s in full.split.train_seeds]
     )
     windows = train_runs * (full.sim.duration_s - q - p) // (full.forecast.stride.train)
     per_window_full = per_window * (nodes_full / small_nodes) * (h_full / h_small) ** 2

@@ -6,6 +6,7 @@ defaults:
   - heatmap: default
   - detections: eth_ucy
   - workers: seed
+  - split: default
   - sim: default
   - costmap: default
   - forecast: default

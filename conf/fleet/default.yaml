@@ -21,7 +21,7 @@ compare: [agent, shortest, costmap, replan]   # the followers of the fleet stage
 layouts: [seed, wfc_006]  # layouts with a recorded run for the fleet (stage fleet_runs)
 run:
   workers: 100
-  seed: 3                 # a seed no rl run uses: a recording the agent has never seen
+  seed: 3                 # a test seed of `split` that no other stage simulates
   duration_s: 7200        # 2 hours
 gif_start_s: 900          # the animation: from this second of the run, for gif_seconds
 gif_seconds: 120

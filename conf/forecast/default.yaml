@@ -5,10 +5,6 @@ features: [wall, coffee, workbench]   # contextual per-cell features (seed §4.3
 target: occupancy          # occupancy (count > 0, the seed) | counts
 workers: null              # keep only runs with these worker counts (null: all)
 graph_layout: seed         # the layout whose graph the per-edge STGNN variants learn (seed §4.3)
-split:                     # whole runs and whole layouts, never windows of one run on both sides
-  val_seeds: [1]
-  test_seeds: [2]
-  test_layouts: [wfc_006, wfc_007]   # never seen in training (transfer)
 stride:                    # window stride (s) per split
   train: 5
   val: 120

@@ -19,9 +19,9 @@ layout:
 detections:
   use: [eth, hotel, zara1, univ]
   render_seconds: 120
+split:
+  test_layouts: [wfc_190, wfc_191, wfc_192, wfc_193, wfc_194, wfc_195, wfc_196, wfc_197, wfc_198, wfc_199]
 forecast:
-  split:
-    test_layouts: [wfc_190, wfc_191, wfc_192, wfc_193, wfc_194, wfc_195, wfc_196, wfc_197, wfc_198, wfc_199]
   stride:
     train: 1
     val: 10
@@ -47,7 +47,6 @@ rl:
   evaluate:
     episodes: 200
     workers: [25, 50, 100]
-  test_layouts: [wfc_190, wfc_191, wfc_192, wfc_193, wfc_194, wfc_195, wfc_196, wfc_197, wfc_198, wfc_199]
 fleet:
   robots:
     count: 6

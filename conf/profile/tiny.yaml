@@ -12,9 +12,9 @@ detections:
   use: [zara1]
   max_seconds: 120
   render_seconds: 20
+split:
+  test_layouts: [wfc_000]
 forecast:
-  split:
-    test_layouts: [wfc_000]
   stride:
     train: 10
     val: 40
@@ -45,7 +45,6 @@ rl:
     episodes: 6
     workers: [30]
     gif_seconds: 30
-  test_layouts: [wfc_000]
 fleet:
   robots:
     count: 2

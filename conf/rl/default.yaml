@@ -54,8 +54,3 @@ evaluate:
   workers: [100]
   gif_seconds: 120
   learned_forecast: true  # also play the agent with the learned forecaster's layers (rl.env.forecaster)
-# Training uses runs of these seeds on layouts not in test_layouts; evaluation uses test_seeds
-# on the training layouts and every run of test_layouts (never seen in training).
-train_seeds: [0, 1]
-test_seeds: [2]
-test_layouts: [wfc_006, wfc_007]

@@ -1,7 +1,7 @@
 # Crowd simulation runs (workflow step 6): layouts x worker counts x seeds.
 layouts: all            # "all" (every layout of data/layouts) or a list of ids
 worker_counts: [50, 100]
-seeds: [0, 1, 2]            # forecast splits runs by seed (val 1, test 2)
+seeds: [0, 1, 2]        # each seed has its role in `split` (train 0, val 1, test 2)
 duration_s: 1800
 trajectories: first     # record trajectories for: none | first (run of each layout) | all
 backend: loky           # joblib backend: loky (local processes) | ray (the cluster extra)

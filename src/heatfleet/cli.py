@@ -760,8 +760,8 @@ def fleet_run(
     from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
     from heatfleet.fleet.replay import play_fleet
     from heatfleet.fleet.tasks import generate_tasks, read_tasks, working_stations
-    from heatfleet.forecast.data import RunInfo
     from heatfleet.heatmap.parquet import HeatmapFile
+    from heatfleet.heatmap.runs import RunInfo
     from heatfleet.io import write_json_atomic
     from heatfleet.rl.scenario import load_layout, load_run
     from heatfleet.tasks.fleet import FOLLOWER_LABELS

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from heatfleet.errors import ConfigError
 from heatfleet.io import read_yaml_mapping
 from heatfleet.sim.profiles import WorkerProfiles
+from heatfleet.split import Split
 
 
 class _Strict(BaseModel):
@@ -147,14 +148,6 @@ class ForecastModelConfig(_Strict):
     crop: int | None = Field(default=None, ge=4)
 
 
-class ForecastSplitConfig(_Strict):
-    """Whole runs by simulation seed; whole layouts held out."""
-
-    val_seeds: list[int]
-    test_seeds: list[int] = Field(min_length=1)
-    test_layouts: list[str]
-
-
 class ForecastStridesConfig(_Strict):
     """Window stride (s) per split."""
 
@@ -172,7 +165,6 @@ class ForecastConfig(_Strict):
     target: Literal["occupancy", "counts"]
     workers: list[int] | None = None
     graph_layout: str = Field(min_length=1)
-    split: ForecastSplitConfig
     stride: ForecastStridesConfig
     batch_size: int = Field(ge=1)
     train: list[str]
@@ -281,15 +273,9 @@ class RLConfig(_Strict):
     train: RLTrainConfig
     baselines: RLBaselinesConfig
     evaluate: RLEvaluateConfig
-    train_seeds: list[int] = Field(min_length=1)
-    test_seeds: list[int] = Field(min_length=1)
-    test_layouts: list[str]
 
     @model_validator(mode="after")
-    def _disjoint(self) -> RLConfig:
-        both = set(self.train_seeds) & set(self.test_seeds)
-        if both:
-            raise ValueError(f"seeds {sorted(both)} are in both train_seeds and test_seeds")
+    def _horizons(self) -> RLConfig:
         if any(h < 1 for h in self.env.horizons):
             raise ValueError(f"env.horizons must be >= 1 s, got {self.env.horizons}")
         return self
@@ -385,6 +371,29 @@ class TrackingConfig(_Strict):
     experiment: str = Field(min_length=1)
 
 
+class SplitConfig(_Strict):
+    """The one split of runs (:class:`heatfleet.split.Split`): seeds by role, layouts held out."""
+
+    train_seeds: list[int] = Field(min_length=1)
+    val_seeds: list[int] = Field(min_length=1)
+    test_seeds: list[int] = Field(min_length=1)
+    test_layouts: list[str]
+
+    def rule(self) -> Split:
+        """The split as the stages use it."""
+        return Split(
+            tuple(self.train_seeds),
+            tuple(self.val_seeds),
+            tuple(self.test_seeds),
+            tuple(self.test_layouts),
+        )
+
+    @model_validator(mode="after")
+    def _disjoint(self) -> SplitConfig:
+        self.rule()  # raises ValueError naming the seeds in two lists
+        return self
+
+
 class HeatfleetConfig(_Strict):
     """The whole composed configuration (``params.yaml``)."""
 
@@ -395,12 +404,28 @@ class HeatfleetConfig(_Strict):
     heatmap: HeatmapConfig
     detections: DetectionsConfig
     workers: WorkerProfiles
+    split: SplitConfig
     sim: SimConfig
     costmap: CostmapConfig
     forecast: ForecastConfig
     rl: RLConfig
     fleet: FleetConfig
     tracking: TrackingConfig
+
+    @model_validator(mode="after")
+    def _roles(self) -> HeatfleetConfig:
+        split = self.split.rule()
+        loose = [s for s in self.sim.seeds if s not in split.seeds]
+        if loose:
+            raise ValueError(
+                f"sim.seeds {loose} have no role in split (train_seeds, val_seeds, test_seeds)"
+            )
+        if self.fleet.run.seed not in split.test_seeds:
+            raise ValueError(
+                f"fleet.run.seed {self.fleet.run.seed} must be in split.test_seeds "
+                f"{list(split.test_seeds)}: the fleet's recordings are evaluated runs"
+            )
+        return self
 
 
 _MESSAGES = {

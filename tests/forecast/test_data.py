@@ -11,16 +11,21 @@ from heatfleet.errors import HeatmapFormatError, InputError
 from heatfleet.forecast.data import (
     ForecastDataModule,
     LayoutBatchSampler,
-    RunInfo,
     SplitRule,
     WindowDataset,
     build_layout_sets,
-    find_runs,
 )
 from heatfleet.forecast.evaluate import baseline_predictors, evaluate_predictors, train_occupancy
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObject, CellObjects, RunMeta
 from heatfleet.heatmap.parquet import write_heatmaps, write_objects
+from heatfleet.heatmap.runs import RunInfo, find_runs
+from heatfleet.split import Split
+
+
+def rule_of(test_layouts: tuple[str, ...] = ()) -> SplitRule:
+    """Seed 0 trains, 1 validates, 2 is tested."""
+    return SplitRule(Split((0,), (1,), (2,), test_layouts))
 
 GRID = GridSpec(0.0, 0.0, 1.0, 6, 4)
 
@@ -51,29 +56,30 @@ def make_world(tmp: Path, frames_of=None) -> Path:
 
 
 def test_split_rule() -> None:
-    rule = SplitRule(val_seeds=(1,), test_seeds=(2,), test_layouts=("b",), workers=(10,))
+    rule = SplitRule(Split((0,), (1,), (2,), ("b",)), workers=(10,))
     run = lambda layout, seed, n: RunInfo(Path("x"), layout, n, seed)  # noqa: E731
     assert rule.assign(run("a", 0, 10)) == "train"
     assert rule.assign(run("a", 1, 10)) == "val"
     assert rule.assign(run("a", 2, 10)) == "test"
-    assert rule.assign(run("b", 0, 10)) == "test"
+    assert rule.assign(run("b", 2, 10)) == "test"
+    assert rule.assign(run("b", 0, 10)) is None  # a held-out layout's preparation run
+    assert rule.assign(run("b", 1, 10)) is None
     assert rule.assign(run("a", 0, 5)) is None
-    with pytest.raises(ValueError, match="both"):
-        SplitRule(val_seeds=(1,), test_seeds=(1,))
+    assert rule.assign(run("a", 7, 10)) is None  # a seed with no role
 
 
 def test_layout_sets_split_whole_runs_and_pick_node_sets(tmp_path: Path) -> None:
     world = make_world(tmp_path)
     runs = find_runs(world / "sim")
     assert len(runs) == 12
-    rule = SplitRule((1,), (2,), ("b",))
+    rule = rule_of(("b",))
     sets = build_layout_sets(
         runs, rule, world / "layouts", ["wall"], 3, 4, {"train": 2}, tmp_path / "c"
     )
     a, b = sets
     assert a.seen and not b.seen
     assert sorted(a.windows) == ["test", "train", "val"] and list(b.windows) == ["test"]
-    assert {r.seed for r in a.runs["train"]} == {0} and len(b.runs["test"]) == 6
+    assert {r.seed for r in a.runs["train"]} == {0} and len(b.runs["test"]) == 2
     # a: nodes are the cells occupied in training; b: every cell a body can touch
     assert a.graph.n_nodes == 17 and 23 not in a.graph.cells
     assert b.graph.n_nodes == 24
@@ -86,7 +92,7 @@ def test_layout_sets_split_whole_runs_and_pick_node_sets(tmp_path: Path) -> None
 def test_layouts_refuse_missing_files_and_mixed_grids(tmp_path: Path) -> None:
     world = make_world(tmp_path)
     runs = find_runs(world / "sim")
-    rule = SplitRule((1,), (2,))
+    rule = rule_of()
     (world / "layouts" / "b" / "walkable.npy").unlink()
     with pytest.raises(InputError, match="walkable.npy: missing"):
         build_layout_sets(runs, rule, world / "layouts", [], 3, 4, {})
@@ -99,7 +105,7 @@ def test_layouts_refuse_missing_files_and_mixed_grids(tmp_path: Path) -> None:
 def test_batches_never_mix_layouts_and_cover_each_window_once(tmp_path: Path) -> None:
     world = make_world(tmp_path)
     sets = build_layout_sets(
-        find_runs(world / "sim"), SplitRule((1,), (2,)), world / "layouts", [], 3, 4, {}
+        find_runs(world / "sim"), rule_of(), world / "layouts", [], 3, 4, {}
     )
     ds = WindowDataset(sets, "train")
     sampler = LayoutBatchSampler(ds, 7, shuffle=True, seed=3)
@@ -125,7 +131,7 @@ def test_evaluation_groups_and_a_perfect_persistence(tmp_path: Path) -> None:
     still[:, 2, 2] = 1  # one worker standing still: persistence is exact
     world = make_world(tmp_path, frames_of=lambda layout, seed, n: still)
     sets = build_layout_sets(
-        find_runs(world / "sim"), SplitRule((1,), (2,), ("b",)), world / "layouts", [], 3, 4, {}
+        find_runs(world / "sim"), rule_of(("b",)), world / "layouts", [], 3, 4, {}
     )
     res = evaluate_predictors(
         baseline_predictors(sets, 4),
@@ -147,7 +153,7 @@ def test_a_graph_layout_without_training_runs_is_a_config_error(tmp_path: Path) 
     f = validate(compose(["profile=tiny"])).forecast
     world = make_world(tmp_path)
     sets = build_layout_sets(
-        find_runs(world / "sim"), SplitRule((1,), (2,)), world / "layouts", [], 3, 4, {}
+        find_runs(world / "sim"), rule_of(), world / "layouts", [], 3, 4, {}
     )
     with pytest.raises(
         ConfigError, match=r"forecast.models.stgnn: no training runs on layout 'seed'"

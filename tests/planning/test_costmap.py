@@ -89,8 +89,8 @@ def test_stage_on_synthetic_heatmaps_bends_paths_around_the_crowd(
     grid = GridSpec.from_dict(json.loads((tmp_path / "data/layouts/seed/grid.json").read_text()))
     rng = np.random.default_rng(0)
     # 30 workers milling in the open floor around (-10..10, -5..3), for 200 s
-    meta = RunMeta(grid, "synthetic0", "seed", duration_s=200, n_workers=30)
-    run = tmp_path / "data/heatmaps/real/synthetic0/heatmaps.parquet"
+    meta = RunMeta(grid, "synthetic0", "seed", duration_s=200, n_workers=30, seed=0)
+    run = tmp_path / "data/heatmaps/sim/seed/synthetic0/heatmaps.parquet"  # a training run
     with HeatmapWriter(run, meta) as w:
         for t in range(200):
             x = rng.uniform(-12, 12, 30)

@@ -11,10 +11,10 @@ import pytest
 
 from heatfleet.config import compose, validate
 from heatfleet.errors import ConfigError, HeatmapFormatError, InputError
-from heatfleet.forecast.data import RunInfo
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import RunMeta
 from heatfleet.heatmap.parquet import write_heatmaps
+from heatfleet.heatmap.runs import RunInfo
 from heatfleet.rl.scenario import load_layout, load_run
 from heatfleet.tasks.rl import split_runs
 from tests.rl.conftest import open_layout
@@ -34,6 +34,7 @@ def _write_layout(root: Path, key: str, access: tuple[float, float] = (2.5, 10.5
     ]
     (root / "layouts" / key / "stations.json").write_text(json.dumps(stations))
     np.save(root / "costmaps" / key / "cost.npy", lay.cost)
+    (root / "costmaps" / key / "runs.json").write_text(json.dumps({"runs": []}))
 
 
 def _run(path: Path, layout_id: str, grid: GridSpec = GRID) -> RunInfo:
@@ -72,22 +73,26 @@ def _info(layout: str, n: int, seed: int) -> RunInfo:
 
 
 def test_split_keeps_held_out_runs_and_layouts_out_of_training() -> None:
-    r = validate(compose()).rl
+    cfg = validate(compose())
     layouts = {"seed": None, "wfc_000": None, "wfc_006": None, "wfc_007": None}
     infos = [_info(k, n, s) for k in layouts for n in (50, 100) for s in (0, 1, 2)]
-    train, groups = split_runs(infos, r, layouts)  # type: ignore[arg-type]
-    assert {(i.layout_id, i.seed) for i in train} == {
-        (k, s) for k in ("seed", "wfc_000") for s in (0, 1)
-    }
-    assert {i.seed for i in groups["held_out_runs/n100"]} == {2}
-    assert {i.layout_id for i in groups["held_out_layouts/n100"]} == {"wfc_006", "wfc_007"}
+    sets = split_runs(infos, cfg.split.rule(), cfg.rl, layouts)  # type: ignore[arg-type]
+    assert {(i.layout_id, i.seed) for i in sets.train} == {(k, 0) for k in ("seed", "wfc_000")}
+    assert {(i.layout_id, i.seed) for i in sets.val} == {(k, 1) for k in ("seed", "wfc_000")}
+    assert {i.seed for i in sets.groups["held_out_runs/n100"]} == {2}
+    held = sets.groups["held_out_layouts/n100"]
+    assert {(i.layout_id, i.seed) for i in held} == {("wfc_006", 2), ("wfc_007", 2)}
 
 
 def test_split_refuses_a_stage_without_runs_and_unknown_test_layouts() -> None:
-    r = validate(compose()).rl
+    cfg = validate(compose())
+    split = cfg.split.rule()
     layouts = {"seed": None, "wfc_006": None, "wfc_007": None}
     infos = [_info(k, 100, s) for k in layouts for s in (0, 1, 2)]
     with pytest.raises(ConfigError, match="rl.curriculum.workers: no training run with 50"):
-        split_runs(infos, r, layouts)  # type: ignore[arg-type]
-    with pytest.raises(ConfigError, match="rl.test_layouts names"):
-        split_runs(infos, r, {"seed": None})  # type: ignore[arg-type]
+        split_runs(infos, split, cfg.rl, layouts)  # type: ignore[arg-type]
+    no_val = [i for i in infos if i.seed != 1] + [_info("seed", 50, 0)]
+    with pytest.raises(ConfigError, match="no validation run with 50"):
+        split_runs(no_val, split, cfg.rl, layouts)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="split.test_layouts names"):
+        split_runs(infos, split, cfg.rl, {"seed": None})  # type: ignore[arg-type]

@@ -26,58 +26,34 @@ from heatfleet.forecast.models import LayoutTensors
 from heatfleet.forecast.windows import Windows
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects
-from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.heatmap.runs import RunInfo
+from heatfleet.split import Split
 
 SPLITS = ("train", "val", "test")
 
 
 @dataclass(frozen=True)
-class RunInfo:
-    """One recorded run: where it is and what it recorded."""
-
-    path: Path
-    layout_id: str
-    n_workers: int
-    seed: int
-
-
-def find_runs(folder: str | Path) -> list[RunInfo]:
-    """Every ``heatmaps.parquet`` under ``folder`` (sorted by path), with its run metadata."""
-    out = []
-    for path in sorted(Path(folder).rglob("heatmaps.parquet")):
-        meta = HeatmapFile(path).meta
-        out.append(RunInfo(path, meta.layout_id, meta.n_workers, meta.seed))
-    return out
-
-
-@dataclass(frozen=True)
 class SplitRule:
-    """Which runs go where: whole runs by seed, whole layouts held out.
+    """The forecaster's view of the split: roles as :class:`~heatfleet.split.Split` gives them,
+    restricted to some worker counts.
+
+    ``prep`` runs (held-out layouts' runs of non-test seeds) are no forecasting data: no model
+    trains or validates on a held-out layout, and its test runs are its test seeds' only.
 
     Attributes:
-        val_seeds: simulation seeds of the validation runs.
-        test_seeds: simulation seeds of the test runs on layouts seen in training.
-        test_layouts: layouts held out entirely (all their runs are test runs).
+        split: the pipeline's split.
         workers: keep only runs with these worker counts (None: all).
     """
 
-    val_seeds: tuple[int, ...]
-    test_seeds: tuple[int, ...]
-    test_layouts: tuple[str, ...] = ()
+    split: Split
     workers: tuple[int, ...] | None = None
-
-    def __post_init__(self) -> None:
-        both = set(self.val_seeds) & set(self.test_seeds)
-        if both:
-            raise ValueError(f"seeds {sorted(both)} are in both val_seeds and test_seeds")
 
     def assign(self, run: RunInfo) -> str | None:
         """``train``, ``val``, ``test`` or None (filtered out)."""
         if self.workers is not None and run.n_workers not in self.workers:
             return None
-        if run.layout_id in self.test_layouts or run.seed in self.test_seeds:
-            return "test"
-        return "val" if run.seed in self.val_seeds else "train"
+        role = self.split.role(run)
+        return None if role == "prep" else role
 
 
 @dataclass

@@ -12,8 +12,8 @@ from stable_baselines3.dqn.policies import MultiInputPolicy
 
 from heatfleet.config import RLEnvConfig, RLTrainConfig
 from heatfleet.errors import InputError
-from heatfleet.forecast.data import RunInfo
 from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.heatmap.runs import RunInfo
 from heatfleet.io import write_json_atomic, write_torch_atomic
 from heatfleet.rl.beliefs import make_beliefs
 from heatfleet.rl.dqn import DoubleDQN

@@ -19,11 +19,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.errors import HeatmapFormatError, InputError
-from heatfleet.forecast.data import RunInfo
 from heatfleet.forecast.windows import dense_frames
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects
-from heatfleet.heatmap.parquet import read_objects
+from heatfleet.heatmap.parquet import HeatmapFile, read_objects
+from heatfleet.heatmap.runs import RunInfo
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
 from heatfleet.planning.paths import sample
@@ -44,6 +44,7 @@ class Layout:
         cost: ``[ny, nx]`` the average-heatmap cost map (``inf`` where blocked).
         access: working stations' access points by station name.
         objects: static objects (for pictures).
+        planning_runs: ids of the runs the cost map was built from (``runs.json``).
     """
 
     key: str
@@ -52,6 +53,7 @@ class Layout:
     cost: NDArray[np.float64]
     access: dict[str, Point]
     objects: CellObjects | None = None
+    planning_runs: frozenset[str] = frozenset()
     _fields: dict[tuple[str, Point], NDArray[np.float64]] = field(default_factory=dict, repr=False)
 
     def field(self, goal: Point, kind: str = "obstacles") -> NDArray[np.float64]:
@@ -81,7 +83,8 @@ def load_layout(layouts_dir: Path, costmaps_dir: Path, key: str) -> Layout:
             access point lies on a blocked cell.
     """
     folder, cfolder = layouts_dir / key, costmaps_dir / key
-    for path in (folder / "grid.json", folder / "stations.json", cfolder / "cost.npy"):
+    needed = (folder / "grid.json", folder / "stations.json", cfolder / "cost.npy")
+    for path in (*needed, cfolder / "runs.json"):
         if not path.is_file():
             raise InputError(path, f"missing (layout {key!r}: run `dvc repro costmaps` first)")
     grid = GridSpec.from_dict(json.loads((folder / "grid.json").read_text()))
@@ -116,7 +119,25 @@ def load_layout(layouts_dir: Path, costmaps_dir: Path, key: str) -> Layout:
     objects = (
         read_objects(folder / "objects.parquet") if (folder / "objects.parquet").is_file() else None
     )
-    return Layout(key, grid, blocked, cost, access, objects)
+    planning = frozenset(json.loads((cfolder / "runs.json").read_text())["runs"])
+    return Layout(key, grid, blocked, cost, access, objects, planning)
+
+
+def check_unplanned(infos: Sequence[RunInfo], layouts: dict[str, Layout]) -> None:
+    """Refuse to evaluate on a run that built its layout's cost map (:mod:`heatfleet.split`).
+
+    Raises:
+        InputError: naming the run and the layout whose ``runs.json`` lists it.
+    """
+    for info in infos:
+        run_id = HeatmapFile(info.path).meta.run_id
+        layout = layouts[info.layout_id]
+        if run_id in layout.planning_runs:
+            raise InputError(
+                info.path,
+                f"run {run_id!r} is evaluated but built the cost map of layout {layout.key!r} "
+                "(its runs.json): an evaluated run must never feed planning (see `split`)",
+            )
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -20,6 +21,14 @@ from heatfleet.rl.scenario import Layout, Run, sample_episodes
 
 MONITOR_KEYS = ("is_success", "exposure", "occupied_s")
 """Episode-end info the Monitor wrapper keeps (the learning curves read them)."""
+
+
+@dataclass(frozen=True)
+class RunPool:
+    """Recorded runs to play episodes on, with their forecast layers (None: no layers)."""
+
+    runs: Sequence[Run]
+    beliefs: Beliefs | None
 
 
 @contextlib.contextmanager
@@ -62,35 +71,37 @@ def build_model(env: VecEnv, t: RLTrainConfig, seed: int) -> DoubleDQN:
 
 def train_agent(
     layouts: dict[str, Layout],
-    runs: Sequence[Run],
+    train: RunPool,
+    val: RunPool,
     pairs: dict[str, list[tuple[str, str]]],
     cfg: RLConfig,
     seed: int,
-    beliefs: Beliefs | None,
     log_metrics: Callable[[dict[str, float], int], None] | None = None,
 ) -> tuple[DoubleDQN, CurriculumLog]:
-    """Train on ``runs`` (every curriculum stage's worker count among them) with the curriculum.
+    """Train on ``train`` with the curriculum; promote and keep the best weights on ``val``.
 
-    Validation episodes for promotion are drawn from the same training runs (other starts and
-    station pairs, fixed by ``seed``); held-out layouts and runs are never touched here.
+    Both pools must hold runs of every curriculum stage's worker count. Validation episodes
+    (fixed by ``seed``) are played on the validation runs only (the split's ``val`` seeds);
+    test runs and held-out layouts are never touched here.
     """
 
     def make() -> Monitor:
         return Monitor(
-            PathFollowEnv(layouts, runs, pairs, cfg.env, beliefs), info_keywords=MONITOR_KEYS
+            PathFollowEnv(layouts, train.runs, pairs, cfg.env, train.beliefs),
+            info_keywords=MONITOR_KEYS,
         )
 
     venv = DummyVecEnv([make for _ in range(cfg.train.n_envs)])
-    val_env = PathFollowEnv(layouts, runs, pairs, cfg.env, beliefs)
+    val_env = PathFollowEnv(layouts, val.runs, pairs, cfg.env, val.beliefs)
     rng = np.random.default_rng([seed, 7])
     val_episodes = {
         w: sample_episodes(
             rng,
-            runs,
+            val.runs,
             pairs,
             cfg.curriculum.eval_episodes,
             val_env.episode_frames,
-            [k for k, r in enumerate(runs) if r.n_workers == w],
+            [k for k, r in enumerate(val.runs) if r.n_workers == w],
             val_env.history_s,
         )
         for w in cfg.curriculum.workers

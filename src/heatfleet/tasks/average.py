@@ -1,4 +1,10 @@
-"""Stage ``average`` (workflow step 8): per-layout average heatmaps over all recorded runs."""
+"""Stage ``average`` (workflow step 8): per-layout average heatmaps over the planning runs.
+
+Only simulated runs that :meth:`heatfleet.split.Split.planning_input` admits are averaged:
+training runs of training layouts and the preparation runs of held-out layouts. Runs any
+evaluation or model selection replays (test and validation seeds, the fleet's recordings, the
+real scenes) never reach an average heatmap, so no cost map knows the future of a replayed run.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +16,7 @@ from tqdm import tqdm
 
 from heatfleet.config import HeatfleetConfig
 from heatfleet.heatmap.average import HeatmapAverager, write_average
-from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.heatmap.runs import find_runs
 from heatfleet.io import atomic_dir
 from heatfleet.viz import plot_heatmap
 
@@ -21,16 +27,19 @@ def layout_key(layout_id: str) -> str:
 
 
 def run_average(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
-    """Average every run under ``data/heatmaps/`` by layout (run metadata ``layout_id``) into
-    ``data/average/<layout>/average.parquet``, streaming; draw each to ``reports/average/``.
+    """Average the planning runs under ``data/heatmaps/sim/`` by layout (run metadata
+    ``layout_id``) into ``data/average/<layout>/average.parquet``, streaming; draw each to
+    ``reports/average/``.
 
     Returns:
         Metrics per layout: runs, frames, mean and peak occupancy probability.
     """
-    runs = sorted((root / cfg.paths.data / "heatmaps").rglob("heatmaps.parquet"))
+    split = cfg.split.rule()
+    found = find_runs(root / cfg.paths.data / "heatmaps" / "sim")
+    runs = [r for r in found if split.planning_input(r)]
     by_layout: dict[str, list[Path]] = defaultdict(list)
-    for path in runs:
-        by_layout[HeatmapFile(path).meta.layout_id].append(path)
+    for run in runs:
+        by_layout[run.layout_id].append(run.path)
     metrics: dict[str, Any] = {}
     figures = root / cfg.paths.reports / "average" / "figures"
     with atomic_dir(root / cfg.paths.data / "average") as out, atomic_dir(figures) as fig:
@@ -54,4 +63,9 @@ def run_average(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                 "mean_occupancy": float(avg.occupancy.mean()),
                 "peak_occupancy": float(avg.occupancy.max()),
             }
-    return {"layouts": len(by_layout), "runs": len(runs), "by_layout": metrics}
+    return {
+        "layouts": len(by_layout),
+        "runs": len(runs),
+        "runs_left_out": len(found) - len(runs),
+        "by_layout": metrics,
+    }

@@ -1,11 +1,12 @@
 """Stage ``costmaps`` (workflow step 9): cost maps and Field D* fields to every station group.
 
 For each layout of ``data/layouts/`` the cost map comes from its average heatmap
-(``data/average/<layout>/``) when runs exist, else from its obstacles alone (level 0
-everywhere; reported as ``runs: 0``). Outputs per layout in ``data/costmaps/<layout>/``:
-``cost.npy`` (``[ny, nx]``, ``inf`` on robot-inflated obstacles), ``levels.npy``,
-``fields.npy`` (``[G, ny+1, nx+1]`` float32, one Field D* field per station group) and
-``groups.json`` (group names in field order and their access points).
+(``data/average/<layout>/``, planning runs only: :mod:`heatfleet.split`) when runs exist, else
+from its obstacles alone (level 0 everywhere; reported as ``runs: 0``). Outputs per layout in
+``data/costmaps/<layout>/``: ``cost.npy`` (``[ny, nx]``, ``inf`` on robot-inflated obstacles),
+``levels.npy``, ``fields.npy`` (``[G, ny+1, nx+1]`` float32, one Field D* field per station
+group), ``groups.json`` (group names in field order and their access points) and ``runs.json``
+(the run ids the cost map was built from, which evaluations check their runs against).
 """
 
 from __future__ import annotations
@@ -50,12 +51,13 @@ def run_costmaps(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             avg_path = (
                 root / cfg.paths.data / "average" / layout_key(folder.name) / "average.parquet"
             )
-            runs = 0
+            run_ids: list[str] = []
             occupancy = np.zeros(grid.shape)
             if avg_path.is_file():
                 avg = read_average(avg_path)
                 if avg.grid == grid:
-                    occupancy, runs = avg.occupancy, len(avg.runs)
+                    occupancy, run_ids = avg.occupancy, sorted(avg.runs)
+            runs = len(run_ids)
             cost = cost_map(
                 grid, occupancy, ~walkable, c.thresholds, c.level_costs, c.robot_radius_m
             )
@@ -77,6 +79,7 @@ def run_costmaps(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                 )
                 + "\n"
             )
+            (dst / "runs.json").write_text(json.dumps({"runs": run_ids}, indent=2) + "\n")
             reachable = float(np.mean(np.isfinite(fields[:, :-1, :-1]) | ~np.isfinite(cost)[None]))
             metrics[folder.name] = {
                 "runs": runs,

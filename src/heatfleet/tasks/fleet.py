@@ -25,11 +25,11 @@ from heatfleet.fleet.figures import plot_kpis, render_fleet
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
 from heatfleet.fleet.replay import play_fleet
 from heatfleet.fleet.tasks import generate_tasks, read_tasks, working_stations, write_tasks
-from heatfleet.forecast.data import RunInfo, find_runs
 from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.heatmap.runs import RunInfo, find_runs
 from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
 from heatfleet.rl.evaluate import LABELS
-from heatfleet.rl.scenario import load_layout, load_run
+from heatfleet.rl.scenario import check_unplanned, load_layout, load_run
 from heatfleet.rl.train import torch_threads
 
 FOLLOWER_LABELS = {**LABELS, "agent": "RL path follower (Double DQN)"}
@@ -78,6 +78,8 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     f = cfg.fleet
     data = root / cfg.paths.data
     infos = fleet_run_infos(cfg, root)
+    layouts = {k: load_layout(data / "layouts", data / "costmaps", k) for k in infos}
+    check_unplanned(list(infos.values()), layouts)
     reports = root / cfg.paths.reports / "fleet"
     with atomic_dir(reports / "tasks") as out:
         for k, info in infos.items():
@@ -104,7 +106,7 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         shown = res if res is not None else shown
     with atomic_dir(reports / "figures") as fig:
         plot_kpis(kpis, FOLLOWER_LABELS, fig / "kpis.png")
-        layout = load_layout(data / "layouts", data / "costmaps", first)
+        layout = layouts[first]
         render_fleet(
             shown, layout, load_run(infos[first], layout), shown.charger,
             fig / "fleet.gif", f"{first}: {f.robots.count} robots, {f.follower}",

@@ -15,7 +15,7 @@ import numpy as np
 from heatfleet.config import ForecastConfig, HeatfleetConfig
 from heatfleet.errors import HeatmapFormatError, InputError
 from heatfleet.forecast import figures, tables
-from heatfleet.forecast.data import LayoutSet, RunInfo, SplitRule, build_layout_sets, find_runs
+from heatfleet.forecast.data import LayoutSet, SplitRule, build_layout_sets
 from heatfleet.forecast.evaluate import (
     Predictor,
     baseline_predictors,
@@ -29,6 +29,7 @@ from heatfleet.forecast.module import save_checkpoint
 from heatfleet.forecast.train import Fitted, fit
 from heatfleet.forecast.windows import Windows, dense_frames
 from heatfleet.heatmap.parquet import HeatmapFile, read_objects
+from heatfleet.heatmap.runs import RunInfo, find_runs
 from heatfleet.io import atomic_dir, write_text_atomic
 from heatfleet.tracking import log_run_metrics, model_run
 
@@ -39,14 +40,10 @@ TARGET_F2_015 = 0.75
 """The issue's targets for the STGNN on the seed factory with 100 workers."""
 
 
-def split_rule(f: ForecastConfig) -> SplitRule:
-    """The configured split."""
-    return SplitRule(
-        tuple(f.split.val_seeds),
-        tuple(f.split.test_seeds),
-        tuple(f.split.test_layouts),
-        None if f.workers is None else tuple(f.workers),
-    )
+def split_rule(cfg: HeatfleetConfig) -> SplitRule:
+    """The pipeline's split (``split``) restricted to ``forecast.workers``."""
+    f = cfg.forecast
+    return SplitRule(cfg.split.rule(), None if f.workers is None else tuple(f.workers))
 
 
 def real_layout_sets(
@@ -73,7 +70,7 @@ def real_layout_sets(
                 np.zeros((grid.n_cells, n_features), dtype=np.float32),
                 grid_graph(np.ones(grid.shape, dtype=bool)),
                 {"test": windows},
-                {"test": [RunInfo(path, meta.layout_id, meta.n_workers, meta.seed)]},
+                {"test": [RunInfo.read(path)]},
             )
         )
     return out
@@ -171,7 +168,10 @@ def targets(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) ->
 
 
 def write_tables(
-    results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig, out: Path
+    results: dict[str, dict[str, dict[str, Any]]],
+    f: ForecastConfig,
+    test_seeds: Sequence[int],
+    out: Path,
 ) -> None:
     """``tables.md``: the seed's Tables 1–6 beside ours, then transfer and zero-shot tables."""
     g = f.graph_layout
@@ -183,7 +183,7 @@ def write_tables(
     parts = [
         "# Forecasting results beside the seed's\n",
         "Seed figures come from the seed's simulations, ours from heatfleet's (different data, "
-        f"different simulator). Ours: test runs (seeds {f.split.test_seeds}) of layout `{g}`, "
+        f"different simulator). Ours: test runs (seeds {list(test_seeds)}) of layout `{g}`, "
         "never seen in training; metrics exclude cells never occupied in training (seed "
         f"§4.3.3). Horizon {f.p} s.\n",
         "## Table 1: CNN, all horizons, per threshold\n",
@@ -309,7 +309,7 @@ def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     strides = f.stride.model_dump()
     with tempfile.TemporaryDirectory(prefix="heatfleet-frames-") as cache:
         layouts = build_layout_sets(
-            runs, split_rule(f), data / "layouts", f.features, f.q, f.p, strides, cache
+            runs, split_rule(cfg), data / "layouts", f.features, f.q, f.p, strides, cache
         )
         fitted: dict[str, Fitted] = {}
         run_ids: dict[str, str] = {}
@@ -358,7 +358,7 @@ def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         write_text_atomic(
             reports / "evaluation.json", json.dumps(results, indent=1, sort_keys=True) + "\n"
         )
-        write_tables(results, f, reports / "tables.md")
+        write_tables(results, f, cfg.split.test_seeds, reports / "tables.md")
     training = {
         name: {
             "layouts": fm.layouts,

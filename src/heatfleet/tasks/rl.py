@@ -14,6 +14,7 @@ policies' bars, a GIF of one held-out episode).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +22,7 @@ import numpy as np
 
 from heatfleet.config import HeatfleetConfig, RLConfig
 from heatfleet.errors import ConfigError, InputError
-from heatfleet.forecast.data import RunInfo, find_runs
+from heatfleet.heatmap.runs import RunInfo, find_runs
 from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
 from heatfleet.rl.agent import save_policy
 from heatfleet.rl.baselines import baselines
@@ -32,13 +33,15 @@ from heatfleet.rl.figures import plot_learning_curves, plot_policies, render_epi
 from heatfleet.rl.scenario import (
     Layout,
     Run,
+    check_unplanned,
     empty_run,
     load_layout,
     load_run,
     sample_episodes,
     station_pairs,
 )
-from heatfleet.rl.train import torch_threads, train_agent
+from heatfleet.rl.train import RunPool, torch_threads, train_agent
+from heatfleet.split import Split
 from heatfleet.tracking import log_run_metrics, model_run
 
 TARGET_SUCCESS = 0.98
@@ -57,56 +60,73 @@ def load_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Layout]:
     return {k: load_layout(data / "layouts", costmaps, k) for k in keys}
 
 
+@dataclass(frozen=True)
+class RLRuns:
+    """The RL stage's runs by use (see :func:`split_runs`)."""
+
+    train: list[RunInfo]
+    val: list[RunInfo]
+    groups: dict[str, list[RunInfo]]
+
+
 def split_runs(
-    infos: list[RunInfo], r: RLConfig, layouts: dict[str, Layout]
-) -> tuple[list[RunInfo], dict[str, list[RunInfo]]]:
-    """Training runs (train seeds, training layouts, curriculum worker counts) and the held-out
-    groups ``held_out_runs/n<w>`` (test seeds of training layouts) and ``held_out_layouts/n<w>``
-    (every run of ``rl.test_layouts``) for the evaluated worker counts.
+    infos: list[RunInfo], split: Split, r: RLConfig, layouts: dict[str, Layout]
+) -> RLRuns:
+    """The split's training and validation runs of the curriculum's worker counts, and the
+    evaluation groups of its test runs for the evaluated worker counts:
+    ``held_out_runs/n<w>`` (training layouts) and ``held_out_layouts/n<w>`` (``test_layouts``).
 
     Raises:
         ConfigError: naming the key when a test layout is unknown, a curriculum stage has no
-            training run or an evaluated worker count has no held-out run.
+            training or validation run or an evaluated worker count has no test run.
     """
-    unknown = [k for k in r.test_layouts if k not in layouts]
+    unknown = [k for k in split.test_layouts if k not in layouts]
     if unknown:
         raise ConfigError(
-            f"rl.test_layouts names {unknown}, which have no cost map (known: {sorted(layouts)})"
+            f"split.test_layouts names {unknown}, which have no cost map (known: {sorted(layouts)})"
         )
-    train_keys = [k for k in layouts if k not in r.test_layouts]
-    if not train_keys:
-        raise ConfigError("rl.test_layouts holds out every layout; none is left to train on")
-    train = [
-        i
-        for i in infos
-        if i.layout_id in train_keys
-        and i.seed in r.train_seeds
-        and i.n_workers in r.curriculum.workers
-    ]
-    for w in r.curriculum.workers:
-        if w and not any(i.n_workers == w for i in train):
-            raise ConfigError(
-                f"rl.curriculum.workers: no training run with {w} workers (seeds {r.train_seeds} "
-                f"on {train_keys}); simulate that count (sim.worker_counts) or drop the stage"
-            )
+    if all(k in split.test_layouts for k in layouts):
+        raise ConfigError("split.test_layouts holds out every layout; none is left to train on")
+    stages = [i for i in infos if i.n_workers in r.curriculum.workers]
+    train, val = split.select(stages, "train"), split.select(stages, "val")
+    for role, runs, seeds in (
+        ("training", train, split.train_seeds),
+        ("validation", val, split.val_seeds),
+    ):
+        for w in r.curriculum.workers:
+            if w and not any(i.n_workers == w for i in runs):
+                raise ConfigError(
+                    f"rl.curriculum.workers: no {role} run with {w} workers (split seeds "
+                    f"{list(seeds)}); simulate that count (sim.worker_counts) or drop the stage"
+                )
     groups: dict[str, list[RunInfo]] = {}
+    tests = split.select(infos, "test")
     for w in r.evaluate.workers:
-        seen = [
-            i
-            for i in infos
-            if i.layout_id in train_keys and i.seed in r.test_seeds and i.n_workers == w
-        ]
-        held = [i for i in infos if i.layout_id in r.test_layouts and i.n_workers == w]
+        counted = [i for i in tests if i.n_workers == w]
+        seen = [i for i in counted if i.layout_id not in split.test_layouts]
+        held = [i for i in counted if i.layout_id in split.test_layouts]
         for name, group in (("held_out_runs", seen), ("held_out_layouts", held)):
             if group:
                 groups[f"{name}/n{w:03d}"] = group
-        if not seen and not held:
-            raise ConfigError(f"rl.evaluate.workers: no held-out run with {w} workers")
-    return train, groups
+        if not counted:
+            raise ConfigError(f"rl.evaluate.workers: no test run with {w} workers")
+    return RLRuns(train, val, groups)
 
 
 def _load(infos: list[RunInfo], layouts: dict[str, Layout]) -> list[Run]:
     return [load_run(i, layouts[i.layout_id]) for i in infos]
+
+
+def _pool(
+    cfg: HeatfleetConfig, infos: list[RunInfo], layouts: dict[str, Layout], models_dir: Path
+) -> RunPool:
+    """Loaded runs with their forecast layers, plus an empty run per layout when the curriculum
+    starts without workers."""
+    runs = _load(infos, layouts)
+    if 0 in cfg.rl.curriculum.workers:
+        length = max(run.frames.shape[0] for run in runs)
+        runs += [empty_run(layouts[k], length) for k in sorted({x.layout_id for x in infos})]
+    return RunPool(runs, make_beliefs(cfg.rl.env, runs, layouts, models_dir / "forecaster"))
 
 
 def targets(
@@ -152,7 +172,9 @@ def _run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     r = cfg.rl
     layouts = load_layouts(cfg, root)
     infos = find_runs(root / cfg.paths.data / "heatmaps" / "sim")
-    train_infos, groups = split_runs(infos, r, layouts)
+    sets = split_runs(infos, cfg.split.rule(), r, layouts)
+    groups = sets.groups
+    check_unplanned([i for g in groups.values() for i in g], layouts)
     pairs = {
         k: station_pairs(lay, r.env.min_path_m, r.env.max_path_m) for k, lay in layouts.items()
     }
@@ -161,26 +183,23 @@ def _run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             raise ConfigError(
                 f"rl.env.min_path_m / max_path_m leave no start-goal pair on layout {k!r}"
             )
-    train_runs = _load(train_infos, layouts)
-    if 0 in r.curriculum.workers:
-        length = max(run.frames.shape[0] for run in train_runs)
-        train_runs += [
-            empty_run(layouts[k], length) for k in sorted({x.layout_id for x in train_infos})
-        ]
     models_dir = root / cfg.paths.models
-    beliefs = make_beliefs(r.env, train_runs, layouts, models_dir / "forecaster")
+    train_pool, val_pool = (
+        _pool(cfg, infos_, layouts, models_dir) for infos_ in (sets.train, sets.val)
+    )
     params = {**r.train.model_dump(), "forecast": r.env.forecast, "stages": r.curriculum.workers}
     with model_run("double_dqn", params) as logger:
         model, log = train_agent(
             layouts,
-            train_runs,
+            train_pool,
+            val_pool,
             pairs,
             r,
             cfg.seed,
-            beliefs,
             lambda m, step: logger.log_metrics(m, step=step),
         )
         run_id = logger.run_id
+    train_infos = sets.train
     summary: dict[str, dict[str, dict[str, float]]] = {}
     ratios: dict[str, dict[str, dict[str, float]]] = {}
     episodes_out: dict[str, Any] = {}

@@ -1,0 +1,29 @@
+"""Recorded runs on disk: a run folder's ``heatmaps.parquet`` and what its metadata says."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from heatfleet.heatmap.parquet import HeatmapFile
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """One recorded run: where it is and what it recorded."""
+
+    path: Path
+    layout_id: str
+    n_workers: int
+    seed: int
+
+    @classmethod
+    def read(cls, path: str | Path) -> RunInfo:
+        """The run at ``path`` (a ``heatmaps.parquet``), from its metadata."""
+        meta = HeatmapFile(path).meta
+        return cls(Path(path), meta.layout_id, meta.n_workers, meta.seed)
+
+
+def find_runs(folder: str | Path) -> list[RunInfo]:
+    """Every ``heatmaps.parquet`` under ``folder`` (sorted by path), with its run metadata."""
+    return [RunInfo.read(path) for path in sorted(Path(folder).rglob("heatmaps.parquet"))]
