@@ -20,19 +20,8 @@ RUN := PATH=$(CURDIR)/$(BIN):$$PATH
 repro: install  ## run the whole DAG on the default (small) profile
 	$(RUN) $(BIN)/dvc repro
 
-# `dvc exp run` records the experiment as a git commit: give it an identity where git has none.
-GIT_ID := $(if $(shell git config user.email),,GIT_AUTHOR_NAME=heatfleet GIT_AUTHOR_EMAIL=heatfleet@localhost \
-	GIT_COMMITTER_NAME=heatfleet GIT_COMMITTER_EMAIL=heatfleet@localhost)
-
-tiny: install  ## run the whole DAG on the tiny profile (as CI does) and check nothing is left to do
-	$(GIT_ID) $(RUN) $(BIN)/dvc exp run -S profile=tiny
-	@$(BIN)/dvc status --json | $(BIN)/python -c "import json,sys; s=json.load(sys.stdin); \
-	  sys.exit(f'dvc status is not clean: {s}' if s else 0)"
-	@echo "dvc status: nothing to do"
-	$(BIN)/dvc metrics show > /dev/null
-	@$(BIN)/dvc plots show --json | $(BIN)/python -c "import json,sys; d=json.load(sys.stdin); \
-	  sys.exit(f'dvc plots show: {d[\"errors\"]}' if d.get('errors') else 0)"
-	@echo "dvc metrics show, dvc plots show: ok"
+tiny: install  ## the whole DAG on the tiny profile in a standalone copy (as CI does), then checks
+	bash .ci/tiny
 
 lint: install
 	$(BIN)/ruff check .

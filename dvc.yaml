@@ -82,7 +82,7 @@ stages:
     deps:
       - pipeline/sim_configs.py
       - data/pictures
-      - ${paths.shared}/${layout.seed.objects_xml}
+      - ${paths.external}/${layout.seed.objects_xml}
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
@@ -193,7 +193,7 @@ stages:
     cmd: python pipeline/detections.py
     deps:
       - pipeline/detections.py
-      - ${paths.shared}/data/trajectories
+      - ${paths.external}/trajectories
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py

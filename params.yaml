@@ -1,13 +1,13 @@
 profile_name: small
 seed: 0
-paths: {shared: ../shared, data: data, models: models, reports: reports}
+paths: {external: data/external, data: data, models: models, reports: reports}
 layout:
   palette: {floor: '#ffffff', wall: '#3c3c3c', station1: '#e6194b', station2: '#f58231', station3: '#ffe119',
     station4: '#bfef45', station5: '#3cb44b', station6: '#42d4f4', station7: '#4363d8', station8: '#911eb4',
     coffee: '#8b4513', gate: '#00a86b'}
   seed:
     id: seed
-    objects_xml: data/layouts/seed_factory_objects.xml
+    objects_xml: layouts/seed_factory_objects.xml
     cell_m: 1.0
     bounds: [-50.0, -50.0, 50.0, 50.0]
   samples: [hall, bays, cells]
@@ -26,10 +26,10 @@ detections:
   max_seconds: null
   render_seconds: 60
   scenes:
-    eth: {file: data/trajectories/eth/obsmat.txt, format: eth-obsmat, frame_period_s: 0.0666666667}
-    hotel: {file: data/trajectories/hotel/obsmat.txt, format: eth-obsmat, frame_period_s: 0.04}
-    zara1: {file: data/trajectories/zara1/crowds_zara01.txt, format: eth-ucy, frame_period_s: 0.04}
-    univ: {file: data/trajectories/univ/students003.txt, format: eth-ucy, frame_period_s: 0.04}
+    eth: {file: trajectories/eth/obsmat.txt, format: eth-obsmat, frame_period_s: 0.0666666667}
+    hotel: {file: trajectories/hotel/obsmat.txt, format: eth-obsmat, frame_period_s: 0.04}
+    zara1: {file: trajectories/zara1/crowds_zara01.txt, format: eth-ucy, frame_period_s: 0.04}
+    univ: {file: trajectories/univ/students003.txt, format: eth-ucy, frame_period_s: 0.04}
   use: [eth, hotel, zara1]
 workers:
   profiles:

@@ -29,7 +29,7 @@ from _common import machine, median_time
 from heatfleet.io import write_json_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED = ROOT.parent / "shared" / "data" / "layouts" / "seed_factory_objects.xml"
+SEED = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 
 
 def seed_nodes() -> tuple[Any, np.ndarray]:

@@ -34,7 +34,7 @@ from heatfleet.layout.objects_xml import read_objects_xml
 from heatfleet.layout.raster import rasterize_objects, walkable_mask
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED_XML = ROOT.parent / "shared" / "data" / "layouts" / "seed_factory_objects.xml"
+SEED_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 
 
 def synthetic_run(

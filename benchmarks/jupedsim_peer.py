@@ -24,7 +24,7 @@ from heatfleet.layout.objects_xml import read_objects_xml
 from heatfleet.sim.world import build_world
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED = ROOT.parent / "shared" / "data" / "layouts" / "seed_factory_objects.xml"
+SEED = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 CYCLES = {
     "Engineer1": [1, 2, 3],
     "Engineer2": [5, 6, 7, 8],

@@ -24,7 +24,7 @@ from heatfleet.planning.costmap import cost_map, group_goal, station_groups
 from heatfleet.planning.fields import distance_field
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED = ROOT.parent / "shared" / "data" / "layouts" / "seed_factory_objects.xml"
+SEED = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 
 
 def main() -> None:

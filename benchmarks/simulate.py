@@ -29,7 +29,7 @@ import numpy as np
 from _common import machine
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED = ROOT.parent / "shared" / "data" / "layouts" / "seed_factory_objects.xml"
+SEED = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 
 
 def one_case(cell: float, seed: int, duration: int) -> dict:

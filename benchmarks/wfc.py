@@ -28,7 +28,7 @@ from heatfleet.layout.samples import SAMPLES, sample
 from heatfleet.layout.wfc import OverlappingWFC
 
 ROOT = Path(__file__).resolve().parents[1]
-WFC_SAMPLES = ROOT.parent / "shared" / "data" / "wfc-samples"
+WFC_SAMPLES = ROOT / "data" / "external" / "wfc-samples"
 REFERENCE = {
     "Flowers": {"n": 3, "symmetry": 2, "ground": True, "periodic": True},
     "Skyline": {"n": 3, "symmetry": 2, "ground": True, "periodic": True},

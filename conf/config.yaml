@@ -20,8 +20,8 @@ profile_name: small
 # Seed of everything random in the pipeline.
 seed: 0
 paths:
-  # ../shared beside the repository: the seed's inputs (read-only).
-  shared: ../shared
+  # third-party inputs carried in the repository (read-only; data/external/*/SOURCES.md)
+  external: data/external
   data: data
   models: models
   reports: reports

@@ -1,4 +1,4 @@
-"""Shared fixtures: paths to the repository, ../shared, and small synthetic runs."""
+"""Shared fixtures: paths to the repository, its external inputs, and small synthetic runs."""
 
 from __future__ import annotations
 
@@ -11,16 +11,16 @@ from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import RunMeta
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared"
+EXTERNAL = REPO / "data" / "external"
 DATA = Path(__file__).resolve().parent / "data"
 
 
 @pytest.fixture(scope="session")
-def shared() -> Path:
-    """``../shared`` beside the repository (the seed's inputs)."""
-    if not SHARED.is_dir():
-        pytest.fail(f"{SHARED} is missing: tests read the seed's inputs from ../shared")
-    return SHARED
+def external() -> Path:
+    """``data/external``: the third-party inputs the repository carries (see its SOURCES)."""
+    if not EXTERNAL.is_dir():
+        pytest.fail(f"{EXTERNAL} is missing: it is part of the repository (git checkout it)")
+    return EXTERNAL
 
 
 def random_run(

@@ -13,8 +13,8 @@ from heatfleet.heatmap.parquet import HeatmapFile, write_heatmaps
 from tests.conftest import DATA, random_run
 
 runner = CliRunner()
-SEED_XML = Path(__file__).resolve().parents[2] / "shared/data/layouts/seed_factory_objects.xml"
-ZARA = Path(__file__).resolve().parents[2] / "shared/data/trajectories/zara1/crowds_zara01.txt"
+SEED_XML = Path(__file__).resolve().parents[1] / "data/external/layouts/seed_factory_objects.xml"
+ZARA = Path(__file__).resolve().parents[1] / "data/external/trajectories/zara1/crowds_zara01.txt"
 
 
 @pytest.mark.parametrize(
@@ -99,7 +99,7 @@ def test_bad_input_exits_2_with_one_line(tmp_path: Path) -> None:
     assert r.exit_code == 2 and "no such heatmap file" in r.output
 
 
-def test_from_detections_and_render(shared: Path, tmp_path: Path) -> None:
+def test_from_detections_and_render(external: Path, tmp_path: Path) -> None:
     out = tmp_path / "zara.parquet"
     r = runner.invoke(
         app,
@@ -144,7 +144,7 @@ def test_from_detections_and_render(shared: Path, tmp_path: Path) -> None:
     assert r.exit_code == 2 and "needs a frame period" in r.output
 
 
-def test_layout_show(shared: Path, tmp_path: Path) -> None:
+def test_layout_show(external: Path, tmp_path: Path) -> None:
     r = runner.invoke(
         app,
         [
@@ -179,10 +179,10 @@ def test_config_show_and_write(tmp_path: Path) -> None:
     assert r.exit_code == 0 and "profile_name: tiny" in (tmp_path / "p.yaml").read_text()
 
 
-WFC_SAMPLES = Path(__file__).resolve().parents[2] / "shared/data/wfc-samples"
+WFC_SAMPLES = Path(__file__).resolve().parents[1] / "data/external/wfc-samples"
 
 
-def test_wfc_command(shared: Path, tmp_path: Path) -> None:
+def test_wfc_command(external: Path, tmp_path: Path) -> None:
     out = tmp_path / "flowers.png"
     r = runner.invoke(
         app,
@@ -237,7 +237,7 @@ def test_wfc_command(shared: Path, tmp_path: Path) -> None:
     assert r.exit_code == 1 and "failed 3 attempt(s)" in r.output
 
 
-def test_plan_commands(shared: Path, tmp_path: Path) -> None:
+def test_plan_commands(external: Path, tmp_path: Path) -> None:
     r = runner.invoke(
         app,
         [

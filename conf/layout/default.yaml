@@ -6,7 +6,7 @@ defaults:
 # The seed factory of STAR D5.8 §3.2 (Figure 10): a 100 m square of walls in a 120 m world.
 seed:
   id: seed
-  objects_xml: data/layouts/seed_factory_objects.xml   # relative to paths.shared
+  objects_xml: layouts/seed_factory_objects.xml   # relative to paths.external
   cell_m: 1.0
   # Heatmap area (xmin, ymin, xmax, ymax): the 100 m square of the outer walls. Pinned because
   # one inner wall of the seed file pokes 0.34 m through the top wall.

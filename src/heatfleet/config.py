@@ -29,14 +29,14 @@ class _Strict(BaseModel):
 class PathsConfig(_Strict):
     """Where inputs and outputs live, relative to the repository root."""
 
-    shared: str
+    external: str
     data: str = "data"
     models: str = "models"
     reports: str = "reports"
 
 
 class SeedLayoutConfig(_Strict):
-    """The seed's own factory (an Objects.xml in ``paths.shared``)."""
+    """The seed's own factory (an Objects.xml in ``paths.external``)."""
 
     id: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     objects_xml: str
@@ -545,11 +545,11 @@ def compose(overrides: list[str] | None = None, root: str | Path | None = None) 
 
 def compose_under(overrides: list[str], root: Path, out: Path) -> dict[str, Any]:
     """A composition whose outputs (``paths.data``, ``models``, ``reports``) and MLflow store
-    lie under ``out``, inputs still from ``root``'s ``paths.shared`` (tests and benchmarks
+    lie under ``out``, inputs still from ``root``'s ``paths.external`` (tests and benchmarks
     running stages away from the repository's own outputs)."""
     params = compose(overrides, root)
     params["paths"].update(
-        shared=str((root / params["paths"]["shared"]).resolve()),
+        external=str((root / params["paths"]["external"]).resolve()),
         data=str(out / "data"),
         models=str(out / "models"),
         reports=str(out / "reports"),

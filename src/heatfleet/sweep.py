@@ -3,7 +3,7 @@
 Run ``python -m heatfleet.sweep -m stage=detections heatmap.human_radius_m=0.25,0.3`` from the
 repository root. Each job composes ``conf/sweep.yaml`` (``config.yaml`` plus the stage and the
 launcher), validates it like ``params.yaml``, points ``paths.data``, ``paths.models`` and
-``paths.reports`` into its own Hydra output folder (inputs still come from ``paths.shared``;
+``paths.reports`` into its own Hydra output folder (inputs still come from ``paths.external``;
 a stage that only reads ``data/`` or ``models/``, as ``forecaster``, ``rl`` and ``fleet`` do
 (:data:`heatfleet.tasks.READS_ONLY`), keeps reading the repository's),
 runs the task under an MLflow run and returns the metrics. The launcher is joblib locally;
@@ -35,7 +35,7 @@ def job_params(cfg: DictConfig, output_dir: str | Path, root: Path) -> tuple[str
         raise SystemExit(f"error: stage must be one of {', '.join(STAGES)}, got {stage!r}")
     out = Path(output_dir).resolve()
     paths = data["paths"]
-    paths["shared"] = str((root / paths["shared"]).resolve())
+    paths["external"] = str((root / paths["external"]).resolve())
     for key in ("data", "models", "reports"):
         if key in READS_ONLY.get(stage, ()):
             paths[key] = str((root / paths[key]).resolve())

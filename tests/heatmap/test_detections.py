@@ -1,4 +1,4 @@
-"""Detections -> heatmaps, on synthetic tracks and on the real ETH/UCY files in ../shared."""
+"""Detections -> heatmaps, on synthetic tracks and on the real ETH/UCY files in data/external."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from heatfleet.heatmap.detections import (
 )
 from heatfleet.heatmap.parquet import HeatmapFile
 
-TRAJ = Path(__file__).resolve().parents[3] / "shared" / "data" / "trajectories"
+TRAJ = Path(__file__).resolve().parents[2] / "data" / "external" / "trajectories"
 
 
 def _csv(tmp_path: Path, text: str) -> Path:
@@ -119,7 +119,7 @@ def test_fit_grid_covers_every_disk() -> None:
     assert g.x0 % 0.5 == 0 and g.y0 % 0.5 == 0
 
 
-# --- the real files (frame periods from ../shared/data/trajectories/SOURCES.md) -------------
+# --- the real files (frame periods from data/external/trajectories/SOURCES.md) -------------
 
 
 def _median_speed(det: Detections) -> float:
@@ -141,7 +141,7 @@ def _median_speed(det: Detections) -> float:
     ],
 )
 def test_real_tracks_have_plausible_walking_speeds(
-    shared: Path, rel: str, fmt: str, period: float, speed: float, tracks: int
+    external: Path, rel: str, fmt: str, period: float, speed: float, tracks: int
 ) -> None:
     """With the right frame period the median speed is SOURCES.md's (within 0.05 m/s)."""
     det = read_detections(TRAJ / rel, fmt, period)  # type: ignore[arg-type]
@@ -149,7 +149,7 @@ def test_real_tracks_have_plausible_walking_speeds(
     assert _median_speed(det) == pytest.approx(speed, abs=0.05)
 
 
-def test_real_eth_heatmap_matches_obsmat_and_biwi(shared: Path, tmp_path: Path) -> None:
+def test_real_eth_heatmap_matches_obsmat_and_biwi(external: Path, tmp_path: Path) -> None:
     """obsmat (6 frames = 0.4 s) and biwi_eth.txt (10 frames = 0.667 s) are the same people:
     on one grid their per-second heatmaps mostly agree."""
     a = read_detections(TRAJ / "eth/obsmat.txt", "eth-obsmat", 0.4 / 6)
@@ -167,7 +167,7 @@ def test_real_eth_heatmap_matches_obsmat_and_biwi(shared: Path, tmp_path: Path) 
     assert ma.n_workers == 360 and da.sum() > 0
 
 
-def test_real_ucy_run_has_the_right_length(shared: Path, tmp_path: Path) -> None:
+def test_real_ucy_run_has_the_right_length(external: Path, tmp_path: Path) -> None:
     det = read_detections(TRAJ / "zara1/crowds_zara01.txt", "eth-ucy", 0.04)
     meta = detections_to_heatmaps(det, tmp_path / "z.parquet", cell=0.5)
     assert meta.duration_s == 361  # frames 0..9010 at 25 fps = 360.4 s

@@ -18,7 +18,7 @@ from tests.conftest import REPO, tiny_params
 pytestmark = pytest.mark.integration
 
 
-def test_feature_sweep_and_compare(shared: Path, tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+def test_feature_sweep_and_compare(external: Path, tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     db = f"sqlite:///{tmp_path / 'mlflow.db'}"
     monkeypatch.setenv("MLFLOW_TRACKING_URI", db)
     params = tiny_params(tmp_path)

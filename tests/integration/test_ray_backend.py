@@ -23,7 +23,7 @@ def _digests(root: Path) -> dict[str, str]:
     }
 
 
-def test_ray_and_loky_give_the_same_runs(shared: Path, tmp_path: Path) -> None:
+def test_ray_and_loky_give_the_same_runs(external: Path, tmp_path: Path) -> None:
     import shutil
 
     import yaml
@@ -35,7 +35,7 @@ def test_ray_and_loky_give_the_same_runs(shared: Path, tmp_path: Path) -> None:
     layout_dir = tmp_path / "layouts" / "seed"
     layout_dir.mkdir(parents=True)
     shutil.copyfile(
-        REPO.parent / "shared/data/layouts/seed_factory_objects.xml", layout_dir / "objects.xml"
+        REPO / "data/external/layouts/seed_factory_objects.xml", layout_dir / "objects.xml"
     )
     (layout_dir / "grid.json").write_text(
         '{"x0": -50.0, "y0": -50.0, "cell": 1.0, "nx": 100, "ny": 100}'

@@ -29,7 +29,7 @@ def _digests(folder: Path) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def tiny(shared: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, list]:
+def tiny(external: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, list]:
     """Every stage on the tiny profile, twice (in ``<tmp>/0`` and ``<tmp>/1``): the folder,
     the first run's metrics and both runs' data and model digests."""
     tmp_path = tmp_path_factory.mktemp("tiny")

@@ -15,7 +15,7 @@ from tests.conftest import REPO
 pytestmark = pytest.mark.integration
 
 
-def test_multirun_over_cell_size(shared: Path, tmp_path: Path) -> None:
+def test_multirun_over_cell_size(external: Path, tmp_path: Path) -> None:
     env = {**os.environ, "MLFLOW_TRACKING_URI": f"sqlite:///{tmp_path / 'mlflow.db'}"}
     result = subprocess.run(
         [

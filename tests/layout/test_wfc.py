@@ -17,7 +17,7 @@ from heatfleet.layout.wfc import (
     windows,
 )
 
-SAMPLES = Path(__file__).resolve().parents[3] / "shared" / "data" / "wfc-samples"
+SAMPLES = Path(__file__).resolve().parents[2] / "data" / "external" / "wfc-samples"
 
 
 def _entries() -> list[tuple[str, dict]]:
@@ -50,13 +50,13 @@ def _entries() -> list[tuple[str, dict]]:
 ENTRIES = _entries()
 
 
-def test_every_shipped_sample_has_entries(shared: Path) -> None:
+def test_every_shipped_sample_has_entries(external: Path) -> None:
     assert len(ENTRIES) == 16
     assert {e["name"] for _, e in ENTRIES} == {p.stem for p in SAMPLES.glob("*.png")}
 
 
 @pytest.mark.parametrize(("label", "entry"), ENTRIES, ids=[label for label, _ in ENTRIES])
-def test_reference_sample_conformance(shared: Path, label: str, entry: dict) -> None:
+def test_reference_sample_conformance(external: Path, label: str, entry: dict) -> None:
     params = dict(entry)
     name = params.pop("name")
     sample, _ = read_indexed(SAMPLES / f"{name}.png")

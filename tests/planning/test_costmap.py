@@ -71,14 +71,14 @@ def test_costmap_config_is_checked() -> None:
 
 @pytest.mark.integration
 def test_stage_on_synthetic_heatmaps_bends_paths_around_the_crowd(
-    shared: Path, tmp_path: Path, monkeypatch
+    external: Path, tmp_path: Path, monkeypatch
 ) -> None:  # type: ignore[no-untyped-def]
     """Crowd recorded with the heatmap core across the seed factory's middle aisle: the
     costmap stage must price it and the path from the entrance to WS5B must go around."""
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     params = compose(["profile=tiny", "layout.count=0"], REPO)
     params["paths"].update(
-        shared=str((REPO / "../shared").resolve()),
+        external=str((REPO / "data/external").resolve()),
         data=str(tmp_path / "data"),
         reports=str(tmp_path / "reports"),
         models=str(tmp_path / "models"),

@@ -46,7 +46,7 @@ def run_detections(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             scene = d.scenes[name]
             det = _cut(
                 read_detections(
-                    root / cfg.paths.shared / scene.file, scene.format, scene.frame_period_s
+                    root / cfg.paths.external / scene.file, scene.format, scene.frame_period_s
                 ),
                 d.max_seconds,
             )

@@ -71,7 +71,7 @@ def seed_config(
 ) -> tuple[Layout, GridSpec, np.ndarray, list[dict[str, Any]]]:
     """The seed factory: its layout, grid, rasterised picture and stations with access points."""
     s = cfg.layout.seed
-    layout = read_objects_xml(root / cfg.paths.shared / s.objects_xml, layout_id=s.id)
+    layout = read_objects_xml(root / cfg.paths.external / s.objects_xml, layout_id=s.id)
     grid = layout.heatmap_grid(s.cell_m, tuple(s.bounds) if s.bounds else None)  # type: ignore[arg-type]
     access = access_points(layout, grid, cfg.layout.constraints.worker_radius_m)
     stations = [
