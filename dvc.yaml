@@ -185,6 +185,8 @@ stages:
     outs:
       - data/heatmaps/sim
       - reports/simulate/figures
+      - reports/simulate/detail.json:
+          cache: false
     metrics:
       - reports/simulate/metrics.json:
           cache: false
@@ -256,6 +258,8 @@ stages:
     outs:
       - data/average
       - reports/average/figures
+      - reports/average/detail.json:
+          cache: false
     metrics:
       - reports/average/metrics.json:
           cache: false
@@ -300,6 +304,8 @@ stages:
     outs:
       - data/costmaps
       - reports/costmaps/figures
+      - reports/costmaps/detail.json:
+          cache: false
     metrics:
       - reports/costmaps/metrics.json:
           cache: false
@@ -353,6 +359,8 @@ stages:
       - reports/forecast/tables.md:
           cache: false
       - reports/forecast/figures
+      - reports/forecast/detail.json:
+          cache: false
     metrics:
       - reports/forecast/metrics.json:
           cache: false
@@ -406,6 +414,8 @@ stages:
       - reports/rl/table.md:
           cache: false
       - reports/rl/figures
+      - reports/rl/detail.json:
+          cache: false
     metrics:
       - reports/rl/metrics.json:
           cache: false
@@ -454,6 +464,8 @@ stages:
       - sim
     outs:
       - data/heatmaps/fleet
+      - reports/fleet_runs/detail.json:
+          cache: false
     metrics:
       - reports/fleet_runs/metrics.json:
           cache: false
@@ -521,6 +533,8 @@ stages:
       - reports/fleet/table.md:
           cache: false
       - reports/fleet/figures
+      - reports/fleet/detail.json:
+          cache: false
     metrics:
       - reports/fleet/metrics.json:
           cache: false

@@ -102,3 +102,40 @@ def write_torch_atomic(dst: str | Path, payload: Any) -> None:
     torch.save(payload, buffer)
     with atomic_path(dst, suffix=Path(dst).suffix) as tmp:
         tmp.write_bytes(buffer.getvalue())
+
+
+def read_torch_weights(path: str | Path, what: str) -> Any:
+    """``torch.load(path, weights_only=True)`` on the CPU, its failures as one line.
+
+    Args:
+        path: the file.
+        what: what the file should be, for the message (``a forecaster checkpoint``).
+
+    Raises:
+        InputError: naming the file when it is missing, not a torch archive, or holds objects
+            that ``weights_only`` refuses to unpickle (torch's multi-paragraph explanation is
+            cut to the name of the refused object).
+    """
+    import pickle
+    import re
+
+    import torch
+
+    from heatfleet.errors import InputError
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, f"missing: expected {what}")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        found = re.search(r"GLOBAL (\S+)", str(exc))
+        held = f"a pickled {found.group(1)}" if found else "pickled objects"
+        raise InputError(
+            path, f"not {what}: it holds {held}, which weights_only loading refuses"
+        ) from None
+    except Exception as exc:  # an unreadable archive raises anything from deep in the unpickler
+        first = (str(exc).strip().splitlines() or [""])[0][:160]
+        raise InputError(
+            path, f"not {what}: not a readable torch archive ({type(exc).__name__} {first})"
+        ) from None

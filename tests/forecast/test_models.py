@@ -233,3 +233,18 @@ def test_checkpoints_are_byte_identical(tmp_path: Path) -> None:
     for name in ("a.pt", "b.pt"):  # the file name must not leak into the bytes
         save_checkpoint(tmp_path / name, model, spec, {"features": [], "cell_m": 1.0})
     assert (tmp_path / "a.pt").read_bytes() == (tmp_path / "b.pt").read_bytes()
+
+
+def test_a_checkpoint_weights_only_refuses_is_one_line_naming_the_file(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from heatfleet.errors import InputError
+    from heatfleet.forecast.module import load_checkpoint
+
+    path = tmp_path / "evil.pt"
+    torch.save({"x": torch.nn.Linear(1, 1)}, path)  # a module object: weights_only refuses it
+    with pytest.raises(InputError) as err:
+        load_checkpoint(path)
+    text = str(err.value)
+    assert text.startswith(str(path)) and "\n" not in text and "Linear" in text
+    (tmp_path / "junk.pt").write_text("not a checkpoint")
+    with pytest.raises(InputError, match="junk.pt: not a heatfleet forecaster checkpoint"):
+        load_checkpoint(tmp_path / "junk.pt")

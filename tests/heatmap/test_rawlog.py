@@ -130,3 +130,25 @@ def test_failed_write_leaves_no_folder(tmp_path: Path) -> None:
         write_rawlog(tmp_path / "log", meta, bad)
     assert not (tmp_path / "log").exists()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_of_other_files_is_refused_naming_them(tmp_path: Path) -> None:
+    folder = tmp_path / "log"
+    folder.mkdir()
+    with pytest.raises(HeatmapFormatError, match="no frame files heatmap_<t>.txt"):
+        list_frames(folder)
+    (folder / "frame_1.txt").write_bytes(SEED_FIG5.read_bytes())
+    (folder / "notes.md").write_text("x")
+    with pytest.raises(HeatmapFormatError, match=r"2 file\(s\) that are not frames.*frame_1.txt"):
+        list_frames(folder)
+
+
+def test_a_frame_printed_with_line_numbers_is_refused() -> None:
+    printed = "".join(
+        f"{k + 1} {line}\n" for k, line in enumerate(SEED_FIG5.read_text().splitlines())
+    )
+    assert printed.startswith("1 0\n2 0 coffee1\n")  # the seed's Figure 5 as printed
+    with pytest.raises(HeatmapFormatError, match=r":1: every line starts with its line number"):
+        parse_frame(printed, 25, "fig5.txt")
+    # counts that merely grow are no line numbers when an object name sits where a count would
+    parse_frame("1 coffee1\n2\n", 2)

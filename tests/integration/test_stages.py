@@ -59,8 +59,12 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
     )
     assert metrics["detections"]["zara1"]["seconds"] == 120
     assert metrics["simulate"]["runs"] == 6 and metrics["simulate"]["all"]["wall_penetrations"] == 0
-    assert metrics["costmaps"]["by_layout"]["seed"]["runs"] == 3  # the simulated runs priced it
-    fc = metrics["forecaster"]
+    # the seed factory's cost map from its training run; the held-out layout's from its runs of
+    # the training and validation seeds (preparation runs); no test run
+    assert metrics["costmaps"]["detail"]["by_layout"]["seed"]["runs"] == 1
+    assert metrics["costmaps"]["detail"]["by_layout"]["wfc_000"]["runs"] == 2
+    assert metrics["average"]["runs_left_out"] == 3
+    fc = metrics["forecaster"]["detail"]
     assert set(fc["training"]) == {"cnn", "stgnn", "stgnn_unweighted", "stgnn_transfer"}
     assert fc["layouts"]["wfc_000"] == {"seen": False, "nodes": fc["layouts"]["wfc_000"]["nodes"]}
     assert {"seed", "seed/n030", "held_out", "real", "real:zara1"} <= set(fc["summary"])
@@ -73,8 +77,9 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
     rl = metrics["rl"]
     assert (rl["stages"][0]["workers"], rl["stages"][0]["reason"]) == (0, "start")
     assert rl["final_stage_workers"] == 30 and rl["train_episodes"] > 0
-    assert set(rl["groups"]) == {"held_out_runs/n030", "held_out_layouts/n030"}
-    for group in rl["groups"].values():
+    assert set(rl["detail"]["groups"]) == {"held_out_runs/n030", "held_out_layouts/n030"}
+    assert rl["headline"] == rl["detail"]["groups"][rl["headline_group"]]
+    for group in rl["detail"]["groups"].values():
         assert set(group) == {
             "agent", "shortest", "costmap", "replan", "replan_oracle", "agent_learned"
         }  # fmt: skip
@@ -94,7 +99,8 @@ def test_tiny_fleet(tiny: tuple[Path, dict, list]) -> None:
     tmp_path, metrics, _ = tiny
     fl = metrics["fleet"]
     assert fl["follower"] == "agent" and fl["robots"] == 2
-    rows = fl["layouts"]["seed"]
+    assert set(fl["layouts"]["seed"]["agent"]) >= {"on_time_rate", "exposure_per_task"}
+    rows = fl["detail"]["layouts"]["seed"]
     assert set(rows) == {"agent", "shortest", "costmap", "replan"}
     for k in rows.values():
         assert k["released"] > 0 and k["completed"] > 0 and k["stranded"] == 0

@@ -97,9 +97,10 @@ def test_stage_on_synthetic_heatmaps_bends_paths_around_the_crowd(
             y = rng.uniform(-8, 3, 30)
             w.write(t, count_disks(grid, x, y, 0.3))
     avg = execute("average", params, REPO)
-    assert avg["by_layout"]["seed"]["runs"] == 1
+    assert avg["detail"]["by_layout"]["seed"]["runs"] == 1
     cm = execute("costmaps", params, REPO)
-    assert cm["by_layout"]["seed"]["runs"] == 1 and cm["by_layout"]["seed"]["mean_cost"] > 1.0
+    assert cm["detail"]["by_layout"]["seed"]["runs"] == 1
+    assert cm["detail"]["by_layout"]["seed"]["mean_cost"] > 1.0
     out = tmp_path / "data/costmaps/seed"
     cost = np.load(out / "cost.npy")
     groups = json.loads((out / "groups.json").read_text())

@@ -9,7 +9,6 @@ weights belong to one layout's graph, that layout's id and grid.
 
 from __future__ import annotations
 
-import pickle
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +18,7 @@ from torch import Tensor, nn
 
 from heatfleet.errors import InputError
 from heatfleet.forecast.models import LayoutTensors, build_model
-from heatfleet.io import write_torch_atomic
+from heatfleet.io import read_torch_weights, write_torch_atomic
 
 CHECKPOINT_FORMAT = "heatfleet-forecaster/1"
 
@@ -140,10 +139,7 @@ def load_checkpoint(path: str | Path) -> tuple[nn.Module, dict[str, Any], dict[s
         InputError: naming the file when it is not a heatfleet forecaster checkpoint or its
             weights do not fit its spec.
     """
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
-        raise InputError(path, f"cannot read a checkpoint: {exc}") from None
+    payload = read_torch_weights(path, "a heatfleet forecaster checkpoint")
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         raise InputError(path, f"not a {CHECKPOINT_FORMAT} checkpoint")
     spec, info = payload["spec"], payload["info"]

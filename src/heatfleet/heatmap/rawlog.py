@@ -78,6 +78,7 @@ def parse_frame(
         raise HeatmapFormatError(
             source, f"expected {n_cells} lines (one per cell), got {len(lines)}", len(lines) + 1
         )
+    _refuse_numbered_lines(lines, source)
     counts = np.zeros(n_cells, dtype=np.uint16)
     names: dict[int, list[str]] = {}
     for k, line in enumerate(lines):
@@ -98,6 +99,24 @@ def parse_frame(
     return counts, names
 
 
+def _refuse_numbered_lines(lines: Sequence[str], source: str | Path) -> None:
+    """Refuse a frame written as the seed's Figure 5 is printed: a line number before each
+    count (``1 0``, ``2 0 coffee1``, …), which would otherwise read as counts 1, 2, 3, …"""
+    if len(lines) < 2:
+        return
+    for k, line in enumerate(lines):
+        fields = line.split()
+        if len(fields) < 2 or fields[0] != str(k + 1) or not fields[1].isdigit():
+            return
+    raise HeatmapFormatError(
+        source,
+        f"every line starts with its line number ({lines[0].strip()!r}, "
+        f"{lines[1].strip()!r}, …) as the seed's Figure 5 prints it; a frame line is "
+        "'<count>[ <object>…]' (drop the numbers: line k+1 is cell k)",
+        1,
+    )
+
+
 def read_frame_file(
     path: str | Path, n_cells: int
 ) -> tuple[NDArray[np.uint16], dict[int, list[str]]]:
@@ -115,11 +134,21 @@ def list_frames(folder: str | Path) -> list[tuple[int, Path]]:
     folder = Path(folder)
     if not folder.is_dir():
         raise HeatmapFormatError(folder, "raw-log folder does not exist")
-    found = []
+    found, strays = [], []
     for p in folder.iterdir():
         m = FRAME_NAME.match(p.name)
         if m:
             found.append((int(m.group(1)), p))
+        elif p.name != META_FILE:
+            strays.append(p.name)
+    if strays:
+        shown = ", ".join(sorted(strays)[:5]) + (", …" if len(strays) > 5 else "")
+        raise HeatmapFormatError(
+            folder,
+            f"{len(strays)} file(s) that are not frames heatmap_<t>.txt (or {META_FILE}): {shown}",
+        )
+    if not found:
+        raise HeatmapFormatError(folder, "no frame files heatmap_<t>.txt")
     found.sort()
     for (t_a, a), (t_b, b) in itertools.pairwise(found):
         if t_a == t_b:

@@ -6,7 +6,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import torch
 from gymnasium import spaces
 from stable_baselines3.dqn.policies import MultiInputPolicy
 
@@ -14,7 +13,7 @@ from heatfleet.config import RLEnvConfig, RLTrainConfig
 from heatfleet.errors import InputError
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.heatmap.runs import RunInfo
-from heatfleet.io import write_json_atomic, write_torch_atomic
+from heatfleet.io import read_torch_weights, write_json_atomic, write_torch_atomic
 from heatfleet.rl.beliefs import make_beliefs
 from heatfleet.rl.dqn import DoubleDQN
 from heatfleet.rl.env import PathFollowEnv, observation_space
@@ -47,10 +46,7 @@ def load_policy(path: str | Path) -> tuple[MultiInputPolicy, RLEnvConfig]:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "missing (train one with `dvc repro rl`)")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise InputError(path, f"not a heatfleet RL policy ({exc.__class__.__name__})") from None
+    payload = read_torch_weights(path, "a heatfleet RL policy")
     if not isinstance(payload, dict) or payload.get("format") != POLICY_FORMAT:
         raise InputError(path, f"not a heatfleet RL policy (expected format {POLICY_FORMAT})")
     spec = payload["spec"]

@@ -67,5 +67,5 @@ def run_average(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         "layouts": len(by_layout),
         "runs": len(runs),
         "runs_left_out": len(found) - len(runs),
-        "by_layout": metrics,
+        "detail": {"by_layout": metrics},
     }

@@ -113,4 +113,10 @@ def run_costmaps(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                     + ", ".join(names),
                     goals=goals,
                 )
-    return {"layouts": len(folders), "by_layout": metrics}
+    planned = [m["runs"] for m in metrics.values()]
+    return {
+        "layouts": len(folders),
+        "planning_runs_min": min(planned, default=0),
+        "layouts_without_runs": sum(n == 0 for n in planned),
+        "detail": {"by_layout": metrics},
+    }

@@ -113,8 +113,13 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         )  # fmt: skip
     write_json_atomic(reports / "evaluation.json", {"kpis": json_ready(kpis), "tasks": records})
     write_text_atomic(reports / "table.md", markdown(kpis, FOLLOWER_LABELS))
+    headline = ("completed", "on_time_rate", "mean_lateness_s", "distance_km", "exposure_per_task")
     return {
         "robots": f.robots.count,
         "follower": f.follower,
-        "layouts": json_ready(kpis),
+        "layouts": {
+            k: {name: {m: kp[m] for m in headline} for name, kp in json_ready(by).items()}
+            for k, by in kpis.items()
+        },
+        "detail": {"layouts": json_ready(kpis)},
     }

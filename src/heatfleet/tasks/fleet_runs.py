@@ -39,5 +39,7 @@ def run_fleet_runs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     keys = ("wall_penetrations", "overlap_p99_m", "stuck_events", "cycles_mean")
     return {
         "runs": len(results),
-        "by_run": {f"{r['layout']}/{r['run_id']}": {k: r[k] for k in keys} for r in results},
+        "detail": {
+            "by_run": {f"{r['layout']}/{r['run_id']}": {k: r[k] for k in keys} for r in results}
+        },
     }

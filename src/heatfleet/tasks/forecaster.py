@@ -135,11 +135,8 @@ def beats_persistence(m: dict[str, Any], persistence: dict[str, Any], from_s: in
 def targets(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) -> dict[str, Any]:
     """The issue's acceptance figures, measured."""
     out: dict[str, Any] = {}
-    counts = sorted(
-        int(g.rsplit("/n", 1)[1]) for g in results if g.startswith(f"{f.graph_layout}/n")
-    )
-    if counts:
-        group = f"{f.graph_layout}/n{max(counts):03d}"
+    group = headline_group(results, f.graph_layout)
+    if group.startswith(f"{f.graph_layout}/n"):
         stgnn = results[group].get("stgnn")
         if stgnn is not None:
             ba = stgnn["by_threshold"]["0.10"]["mean_balanced_accuracy"]
@@ -370,11 +367,23 @@ def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     }
     for name, run_id in run_ids.items():
         log_run_metrics(run_id, {g: by[name] for g, by in summary.items() if name in by})
+    headline = headline_group(summary, f.graph_layout)
     return {
-        "layouts": {
-            ls.key: {"seen": ls.seen, "nodes": ls.graph.n_nodes} for ls in [*layouts, *real]
-        },
-        "training": training,
-        "summary": summary,
+        "headline_group": headline,
+        "headline": summary.get(headline, {}),
         "targets": measured,
+        "detail": {
+            "layouts": {
+                ls.key: {"seen": ls.seen, "nodes": ls.graph.n_nodes} for ls in [*layouts, *real]
+            },
+            "training": training,
+            "summary": summary,
+        },
     }
+
+
+def headline_group(summary: dict[str, Any], graph_layout: str) -> str:
+    """The group the headline metrics show: the graph layout with the most workers (else the
+    first group)."""
+    mine = sorted(g for g in summary if g.startswith(f"{graph_layout}/n"))
+    return mine[-1] if mine else next(iter(summary), "")

@@ -129,6 +129,17 @@ def _pool(
     return RunPool(runs, make_beliefs(cfg.rl.env, runs, layouts, models_dir / "forecaster"))
 
 
+def headline_group(summary: dict[str, Any]) -> str:
+    """The group the targets are measured on: held-out layouts with 100 workers, else the
+    held-out layouts with the most workers, else the last group."""
+    held = sorted(g for g in summary if g.startswith("held_out_layouts/n"))
+    return (
+        "held_out_layouts/n100"
+        if "held_out_layouts/n100" in summary
+        else (held[-1] if held else list(summary)[-1])
+    )
+
+
 def targets(
     summary: dict[str, dict[str, float]], ratios: dict[str, dict[str, float]]
 ) -> dict[str, Any]:
@@ -241,10 +252,7 @@ def _run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         if gif_case is None or group.startswith("held_out_layouts"):
             gif_case = (env, eps[0], group)
     reports = root / cfg.paths.reports / "rl"
-    headline = (
-        next((g for g in summary if g.startswith("held_out_layouts/n100")), None)
-        or list(summary)[-1]
-    )
+    headline = headline_group(summary)
     with atomic_dir(reports / "figures") as fig:
         plot_learning_curves(log, fig / "learning_curves.png")
         plot_policies(summary, fig / "policies.png")
@@ -280,17 +288,19 @@ def _run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                 "best_evaluation": log.best,
             },
         )
+    rounded = {
+        g: {n: {k: round(v, 4) for k, v in m.items()} for n, m in rows.items()}
+        for g, rows in summary.items()
+    }
     metrics: dict[str, Any] = {
         "train_steps": r.train.timesteps,
         "train_episodes": len(log.episodes),
         "final_stage_workers": log.stages[-1]["workers"],
         "stages": [{k: s[k] for k in ("step", "workers", "reason")} for s in log.stages],
         "headline_group": headline,
-        "groups": {
-            g: {n: {k: round(v, 4) for k, v in m.items()} for n, m in rows.items()}
-            for g, rows in summary.items()
-        },
+        "headline": rounded[headline],
         "targets": targets(summary[headline], ratios[headline]),
+        "detail": {"groups": rounded},
     }
-    log_run_metrics(run_id, {"evaluation": metrics["groups"]})
+    log_run_metrics(run_id, {"evaluation": rounded})
     return metrics

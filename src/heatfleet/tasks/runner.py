@@ -13,12 +13,17 @@ from heatfleet.io import write_json_atomic
 from heatfleet.tasks import get_task, report_folder
 from heatfleet.tracking import stage_run
 
+DETAIL = "detail"
+"""The key under which a task returns per-run or per-layout figures: they go to
+``detail.json`` beside ``metrics.json``, which keeps the headline figures ``dvc exp show`` lists."""
+
 
 def execute(stage: str, params: dict[str, Any], root: Path) -> dict[str, Any]:
     """Run ``stage`` on a composed config mapping under an MLflow run; write its metrics.
 
-    Metrics go to ``<paths.reports>/<stage>/metrics.json`` (see :func:`report_folder`) and to
-    MLflow under ``<stage>/…``, with ``<stage>/wall_s`` added.
+    Headline metrics go to ``<paths.reports>/<stage>/metrics.json`` (see :func:`report_folder`)
+    and to MLflow under ``<stage>/…``, with ``<stage>/wall_s`` added; what the task returns under
+    :data:`DETAIL` goes to ``detail.json`` beside it (not a DVC metric, not logged).
     """
     cfg: HeatfleetConfig = validate(params)
     task = get_task(stage)
@@ -27,10 +32,14 @@ def execute(stage: str, params: dict[str, Any], root: Path) -> dict[str, Any]:
     ) as run:
         start = time.perf_counter()
         metrics = task(cfg, root)
+        detail = metrics.pop(DETAIL, None)
         metrics["wall_s"] = round(time.perf_counter() - start, 3)
         run.log_metrics({stage: metrics})
-    write_json_atomic(root / cfg.paths.reports / report_folder(stage) / "metrics.json", metrics)
-    return metrics
+    reports = root / cfg.paths.reports / report_folder(stage)
+    if detail is not None:
+        write_json_atomic(reports / "detail.json", detail)
+    write_json_atomic(reports / "metrics.json", metrics)
+    return metrics if detail is None else {**metrics, DETAIL: detail}
 
 
 def main(stage: str, params_path: str = "params.yaml") -> None:

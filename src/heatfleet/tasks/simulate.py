@@ -126,7 +126,7 @@ def run_simulate(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         "stuck_events": int(sum(r["stuck_events"] for r in results)),
         "cycles_mean": float(np.mean([r["cycles_mean"] for r in results])),
     }
-    return {"runs": len(results), "all": worst, "by_run": runs}
+    return {"runs": len(results), "all": worst, "detail": {"by_run": runs}}
 
 
 def _pictures(cfg: HeatfleetConfig, root: Path, layout: str, run_dir: Path | None) -> None:

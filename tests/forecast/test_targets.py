@@ -1,0 +1,50 @@
+"""The forecaster stage's target flags on hand-made results: met, missed, missing group."""
+
+from __future__ import annotations
+
+from heatfleet.config import compose, validate
+from heatfleet.tasks.forecaster import headline_group, targets
+
+F = validate(compose()).forecast  # graph layout: seed
+
+
+def result(ba: float, f2: float, mse: list[float]) -> dict:
+    return {
+        "mse": mse,
+        "by_threshold": {
+            "0.10": {"mean_balanced_accuracy": ba},
+            "0.15": {"mean_f2": f2},
+        },
+    }
+
+
+PERSISTENCE = result(0.7, 0.5, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+
+
+def test_targets_met_and_missed() -> None:
+    good = {"seed/n100": {"stgnn": result(0.90, 0.80, [0.2] * 6), "persistence": PERSISTENCE}}
+    out = targets(good, F)
+    assert out["stgnn_group"] == "seed/n100"
+    assert out["stgnn_ba_0.10"]["met"] and out["stgnn_f2_0.15"]["met"]
+    assert out["beats_persistence_from_5s"] == {"stgnn": {"seed/n100": True}}
+    bad = {"seed/n100": {"stgnn": result(0.85, 0.70, [0.9] * 6), "persistence": PERSISTENCE}}
+    out = targets(bad, F)
+    assert not out["stgnn_ba_0.10"]["met"] and not out["stgnn_f2_0.15"]["met"]
+    assert out["beats_persistence_from_5s"] == {"stgnn": {"seed/n100": False}}
+
+
+def test_the_most_workers_of_the_graph_layout_is_the_target_group() -> None:
+    res = {
+        "seed/n050": {"stgnn": result(0.95, 0.9, [0.1] * 6)},
+        "seed/n100": {"stgnn": result(0.80, 0.6, [0.1] * 6)},
+        "held_out": {"stgnn": result(0.99, 0.99, [0.1] * 6)},
+    }
+    out = targets(res, F)
+    assert out["stgnn_group"] == "seed/n100" and not out["stgnn_ba_0.10"]["met"]
+    assert headline_group(res, "seed") == "seed/n100"
+
+
+def test_a_missing_group_or_model_sets_no_target() -> None:
+    assert "stgnn_group" not in targets({"held_out": {"cnn": result(0.9, 0.9, [0.1] * 6)}}, F)
+    assert "stgnn_group" not in targets({"seed/n100": {"cnn": result(0.9, 0.9, [0.1] * 6)}}, F)
+    assert headline_group({"held_out": {}}, "seed") == "held_out"
