@@ -585,7 +585,10 @@ stages:
           cache: false
 
 # `dvc plots show` (or `dvc plots diff` across experiments): the RL validation curve and the
-# fleet KPIs as data plots, the stages' key figures as images.
+# fleet KPIs as data plots, the layouts gallery as an image. Images inside a folder output
+# (reports/rl/figures, …) are not listed: DVC would look the folder up in a cache a fresh clone
+# lacks, and experiments of part of the DAG (`dvc exp run layouts`) would fail; the report page
+# shows them.
 plots:
   - RL validation success over training:
       template: linear
@@ -607,7 +610,4 @@ plots:
       x: exposure_per_task
       y:
         reports/report/fleet_kpis.csv: case
-  - reports/rl/figures/learning_curves.png
-  - reports/rl/figures/policies.png
-  - reports/fleet/figures/kpis.png
   - reports/layouts/gallery.png

@@ -141,3 +141,26 @@ def test_cli_generates_and_checks_task_lists(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "task 'T1': destination 'coffee1'" in res.output
     res = cli.invoke(app, args)  # the default pairs name types 4-8, which toy lacks
     assert res.exit_code == 2 and "station type 4 is not in the layout" in res.output
+
+
+def test_task_lists_and_kpis_as_dataframes() -> None:
+    import pandas as pd
+
+    from heatfleet.fleet.kpis import kpis_frame
+    from heatfleet.fleet.tasks import Task, tasks_frame, tasks_from_frame
+
+    tasks = [Task("b", 20.0, "WS1A", "WS2A", 1, 300.0), Task("a", 10.0, "WS2A", "WS1A", 0, 200.0)]
+    df = tasks_frame(tasks)
+    assert list(df["task_id"]) == ["a", "b"] and df["priority"].dtype.kind == "i"
+    assert tasks_from_frame(df) == sorted(tasks, key=lambda t: t.release_s)
+    bad = df.copy()
+    bad.loc[1, "due_s"] = -5.0
+    with pytest.raises(InputError, match=r"plan.csv:row 1: due_s must be a finite number >= 0"):
+        tasks_from_frame(bad, "plan.csv")
+    with pytest.raises(InputError, match=r"missing column\(s\) \['due_s'\]"):
+        tasks_from_frame(df.drop(columns="due_s"))
+    k = {"completed": 3, "on_time_rate": 0.5, "by_priority": {"0": 1.0, "1": None}}
+    frame = kpis_frame({"seed": {"agent": k, "shortest": {**k, "completed": 4}}})
+    assert frame.loc[("seed", "shortest"), "completed"] == 4
+    assert frame.loc[("seed", "agent"), "on_time_rate_p0"] == 1.0
+    assert pd.isna(frame.loc[("seed", "agent"), "on_time_rate_p1"])

@@ -205,3 +205,15 @@ def test_objects_round_trip(tmp_path: Path) -> None:
     assert table.schema.field("station_type").type == pa.int8()
     assert read_objects(tmp_path / "objects.parquet") == objects
     assert objects.mask("station").nonzero()[0].tolist() == [5]
+
+
+def test_a_run_as_a_dataframe(tmp_path: Path) -> None:
+    meta, frames = random_run(n_frames=6, nx=7, ny=5)
+    write_heatmaps(tmp_path / "r.parquet", meta, frames)
+    df = HeatmapFile(tmp_path / "r.parquet").to_frame(t0=2, t1=5)
+    assert list(df.columns) == ["t", "cell", "count", "i", "j", "x", "y"]
+    assert df["t"].between(2, 4).all() and len(df) == np.count_nonzero(frames[2:5])
+    row = df.iloc[0]
+    assert frames[int(row.t), int(row.j), int(row.i)] == row["count"]
+    assert row.cell == row.j * 7 + row.i and row.x == meta.grid.x0 + (row.i + 0.5) * meta.grid.cell
+    assert df.attrs["meta"]["n_workers"] == meta.n_workers

@@ -5,11 +5,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import asdict
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from heatfleet.fleet.sim import FleetResult
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 KPI_LABELS = {
     "released": "tasks released",
@@ -87,6 +90,23 @@ def json_ready(kpis: Mapping[str, Any]) -> dict[str, Any]:
         return v
 
     return {k: one(v) for k, v in kpis.items()}
+
+
+def kpis_frame(kpis: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> pd.DataFrame:
+    """KPIs by layout and follower (``{layout: {follower: fleet_kpis(...)}}``, as the fleet
+    stage's ``evaluation.json`` holds them) as one DataFrame indexed by ``(layout, follower)``,
+    one column per KPI; the per-priority on-time rates become ``on_time_rate_p<k>`` (NaN where
+    no task of that priority fell due)."""
+    import pandas as pd
+
+    rows = []
+    for layout, by in kpis.items():
+        for follower, k in by.items():
+            flat = {name: v for name, v in k.items() if not isinstance(v, Mapping)}
+            for prio, rate in (k.get("by_priority") or {}).items():
+                flat[f"on_time_rate_p{prio}"] = math.nan if rate is None else rate
+            rows.append({"layout": layout, "follower": follower, **flat})
+    return pd.DataFrame(rows).set_index(["layout", "follower"])
 
 
 def task_rows(result: FleetResult) -> list[dict[str, Any]]:

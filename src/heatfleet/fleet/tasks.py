@@ -15,6 +15,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyarrow as pa
@@ -22,6 +23,9 @@ import pyarrow.parquet as pq
 
 from heatfleet.config import FleetTasksConfig
 from heatfleet.errors import InputError
+
+if TYPE_CHECKING:
+    import pandas as pd
 from heatfleet.io import atomic_path
 
 COLUMNS = ("task_id", "release_s", "origin", "destination", "priority", "due_s")
@@ -141,6 +145,30 @@ def check_tasks(tasks: Sequence[Task], stations: Mapping[str, object], source: s
             )
 
 
+def tasks_frame(tasks: Sequence[Task]) -> pd.DataFrame:
+    """A task list as a DataFrame (the file columns, sorted by release)."""
+    import pandas as pd
+
+    rows = [asdict(t) for t in sorted(tasks, key=lambda t: (t.release_s, t.task_id))]
+    return pd.DataFrame(rows, columns=list(COLUMNS))
+
+
+def tasks_from_frame(df: pd.DataFrame, source: str = "<DataFrame>") -> list[Task]:
+    """A task list from a DataFrame with the file columns, checked as a file is (the row index
+    names a bad row), sorted by release.
+
+    Raises:
+        InputError: naming ``source`` and the row, as :func:`read_tasks`.
+    """
+    missing = [c for c in COLUMNS if c not in df.columns]
+    if missing:
+        raise InputError(source, f"missing column(s) {missing}; a task list has {list(COLUMNS)}")
+    rows = [
+        (f"row {k}", r) for k, r in zip(df.index, df[list(COLUMNS)].to_dict("records"), strict=True)
+    ]
+    return _checked(Path(source), rows)
+
+
 def write_tasks(path: str | Path, tasks: Sequence[Task]) -> None:
     """Write a task list as CSV or Parquet (by extension), atomically, sorted by release."""
     path = Path(path)
@@ -192,6 +220,11 @@ def read_tasks(path: str | Path) -> list[Task]:
             rows = [(k + 2, r) for k, r in enumerate(reader)]
     else:
         raise InputError(path, "a task list is a .csv or .parquet file")
+    return _checked(path, rows)
+
+
+def _checked(path: Path, rows: Sequence[tuple[int | str, Mapping[str, object]]]) -> list[Task]:
+    """Tasks from ``(where, row)`` pairs: each checked, ids unique, sorted by release."""
     tasks, seen = [], set()
     for where, r in rows:
         task = _task(path, where, r)

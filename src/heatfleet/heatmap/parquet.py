@@ -12,6 +12,7 @@ import json
 from collections.abc import Iterator
 from pathlib import Path
 from types import TracebackType
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyarrow as pa
@@ -21,6 +22,9 @@ from numpy.typing import NDArray
 from heatfleet.errors import HeatmapFormatError
 from heatfleet.heatmap.frame import CellObject, CellObjects, RunMeta
 from heatfleet.io import atomic_path
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 META_KEY = b"heatfleet"
 HEATMAP_SCHEMA = pa.schema([("t", pa.int32()), ("cell", pa.int32()), ("count", pa.uint16())])
@@ -194,6 +198,37 @@ class HeatmapFile:
     def num_rows(self) -> int:
         """Number of stored (non-zero) cell entries."""
         return self._pf.metadata.num_rows
+
+    def to_frame(self, t0: int | None = None, t1: int | None = None) -> pd.DataFrame:
+        """The stored rows with ``t0 <= t < t1`` as a DataFrame, validated like every read.
+
+        Columns: ``t`` (s), ``cell`` (flat index), ``count``, and the cell's column ``i``, row
+        ``j`` and centre ``x``, ``y`` (metres). Zero cells are absent, as in the file; the run
+        metadata is in ``df.attrs["meta"]`` (:class:`RunMeta` as a dict).
+        """
+        import pandas as pd
+
+        parts = list(self.iter_batches(t0, t1))
+        t, c, n = (
+            (np.concatenate([p[k] for p in parts]) for k in range(3))
+            if parts
+            else (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.uint16))
+        )
+        g = self.meta.grid
+        i, j = c % g.nx, c // g.nx
+        df = pd.DataFrame(
+            {
+                "t": t.astype(np.int32),
+                "cell": c.astype(np.int32),
+                "count": n.astype(np.uint16),
+                "i": i.astype(np.int32),
+                "j": j.astype(np.int32),
+                "x": g.x0 + (i + 0.5) * g.cell,
+                "y": g.y0 + (j + 0.5) * g.cell,
+            }
+        )
+        df.attrs["meta"] = self.meta.to_dict()
+        return df
 
     def iter_batches(
         self, t0: int | None = None, t1: int | None = None, batch_rows: int = 1 << 20
