@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: install browser repro tiny test lint bench clean
+.PHONY: install browser repro tiny test lint resolve bench clean
 
 $(BIN)/heatfleet: pyproject.toml constraints.txt requirements-peers.txt
 	$(PY) -m venv $(VENV)
@@ -26,6 +26,15 @@ tiny: install  ## the whole DAG on the tiny profile in a standalone copy (as CI 
 lint: install
 	$(BIN)/ruff check .
 
+# Every documented install path resolves against the pins (a dry run: nothing is installed).
+EXTRAS := dev cluster
+resolve: install
+	@for extra in $(EXTRAS); do \
+	  out=$$($(BIN)/pip install -q --dry-run -c constraints.txt -e ".[$$extra]" 2>&1) || \
+	    { echo "$$out" | grep -v '^WARNING: Location'; exit 1; }; \
+	  echo "pip install -e '.[$$extra]' with constraints.txt: resolves"; \
+	done
+
 # Headless Chromium for the report's browser test (Debian's packages; needs root or an existing
 # install).
 browser:  ## install chromium and chromium-driver unless they are there
@@ -33,7 +42,7 @@ browser:  ## install chromium and chromium-driver unless they are there
 	else apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
 	  chromium chromium-driver >/dev/null && echo "chromium: installed"; fi
 
-test: lint browser  ## lint, unit and integration tests (the report in Chromium), then the tiny DAG
+test: lint resolve browser  ## lint, resolve the extras, unit and integration tests, the tiny DAG
 	HEATFLEET_REQUIRE_BROWSER=1 $(BIN)/python -m pytest
 	$(MAKE) tiny
 

@@ -248,3 +248,29 @@ def test_a_checkpoint_weights_only_refuses_is_one_line_naming_the_file(tmp_path)
     (tmp_path / "junk.pt").write_text("not a checkpoint")
     with pytest.raises(InputError, match="junk.pt: not a heatfleet forecaster checkpoint"):
         load_checkpoint(tmp_path / "junk.pt")
+
+
+def test_transferable_edge_weight_gradients_are_bitwise_reproducible() -> None:
+    """With several threads the gradient of the per-direction base weights must not depend on
+    the order in which threads add up ~20 000 edges (an indexed gather's backward adds them
+    atomically and differed run to run; the one-hot product reduces in a fixed order)."""
+    from heatfleet.forecast.models import EdgeWeights, LayoutTensors
+
+    graph = grid_graph(np.ones((70, 70), dtype=bool))
+    rng = np.random.default_rng(0)
+    layout = LayoutTensors.build("big", graph, rng.random((70 * 70, 3)).astype(np.float32))
+    assert layout.edge_index.shape[1] > 20_000
+    torch.manual_seed(0)
+    edges = EdgeWeights("transferable", n_features=3)
+    upstream = torch.randn(layout.edge_index.shape[1])
+    previous = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        grads = []
+        for _ in range(6):
+            edges.zero_grad()
+            (edges(layout) * upstream).sum().backward()
+            grads.append(edges.base.grad.clone())
+    finally:
+        torch.set_num_threads(previous)
+    assert all(torch.equal(g, grads[0]) for g in grads)

@@ -194,7 +194,8 @@ class EdgeWeights(nn.Module):
         src, dst = layout.edge_index
         pair = torch.cat([ctx[src], ctx[dst]], dim=1)
         delta = self.condition(pair).gather(1, layout.direction[:, None])[:, 0]
-        return torch.relu(self.base[layout.direction] + delta)
+        onehot = torch.nn.functional.one_hot(layout.direction, self.base.numel())
+        return torch.relu(onehot.to(self.base.dtype) @ self.base + delta)
 
 
 def normalized_adjacency(layout: LayoutTensors, weight: Tensor | None) -> Tensor:
