@@ -42,9 +42,10 @@ browser:  ## install chromium and chromium-driver unless they are there
 	else apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
 	  chromium chromium-driver >/dev/null && echo "chromium: installed"; fi
 
-test: lint resolve browser  ## lint, resolve the extras, unit and integration tests, the tiny DAG
-	HEATFLEET_REQUIRE_BROWSER=1 $(BIN)/python -m pytest
-	$(MAKE) tiny
+# The integration tests run the tiny DAG through DVC in a standalone copy (.ci/tiny, as
+# `make tiny` does) and once more in process, and compare the two runs' outputs byte for byte.
+test: lint resolve browser  ## lint, resolve the extras, unit and integration tests (the tiny DAG)
+	HEATFLEET_REQUIRE_BROWSER=1 $(BIN)/python -m pytest --durations=15
 
 bench: install  ## benchmarks -> reports/benchmarks/*.json
 	$(BIN)/python benchmarks/heatmap_io.py

@@ -17,7 +17,6 @@ from _common import machine, median_time
 from heatfleet.config import FOLLOWERS, compose, validate
 from heatfleet.fleet.replay import play_fleet
 from heatfleet.fleet.tasks import generate_tasks, working_stations
-from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.heatmap.runs import RunInfo
 from heatfleet.io import write_json_atomic
 from heatfleet.rl.scenario import Run, load_layout, load_run
@@ -35,9 +34,8 @@ def main() -> None:
     cfg = validate(compose([], ROOT))
     f, data = cfg.fleet, ROOT / "data"
     path = data / f"heatmaps/fleet/seed/n{f.run.workers:03d}_s{f.run.seed:02d}/heatmaps.parquet"
-    meta = HeatmapFile(path).meta
     layout = load_layout(data / "layouts", data / "costmaps", "seed")
-    full = load_run(RunInfo(path, "seed", meta.n_workers, meta.seed), layout)
+    full = load_run(RunInfo.read(path), layout)
     # the first --seconds (plus the forecast horizons) of the recording
     frames = full.frames[: args.seconds + max(cfg.rl.env.horizons) + 1]
     run = Run(full.name, full.layout_id, full.n_workers, full.seed, frames)

@@ -35,7 +35,7 @@ def _setup(forecast: str = "oracle") -> Any:
 
     cfg = validate(compose([f"rl.env.forecast={forecast}"], ROOT))
     run = ROOT / "data" / "heatmaps" / "sim" / "seed" / "n100_s00" / "heatmaps.parquet"
-    env = replay_env(ROOT / "data", ROOT / "models", [run], cfg.rl.env)
+    env = replay_env(ROOT / "data", ROOT / "models", [run], cfg.rl.env, evaluated=False)
     return cfg, env
 
 

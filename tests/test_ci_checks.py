@@ -15,7 +15,11 @@ REPO = Path(__file__).resolve().parents[1]
 
 def declared() -> list[str]:
     stages = yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
-    return [next(iter(m)) for s in stages.values() for m in s.get("metrics", [])]
+    return [
+        next(iter(m)) if isinstance(m, dict) else m
+        for s in stages.values()
+        for m in s.get("metrics", [])
+    ]
 
 
 def check(shown: dict) -> subprocess.CompletedProcess[str]:

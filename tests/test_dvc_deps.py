@@ -109,3 +109,31 @@ def test_closure_follows_local_imports(tmp_path: Path) -> None:
     assert "heatfleet/tasks/average.py" in names
     assert "heatfleet/heatmap/runs.py" in names  # imported by tasks/average
     assert "heatfleet/__init__.py" in names and "heatfleet/tasks/__init__.py" in names
+
+
+def test_every_input_lies_inside_the_repository() -> None:
+    """No stage reads from beside the clone (a user's clone has no ../shared)."""
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+
+    def resolve(text: str) -> str:
+        while "${" in text:
+            start = text.index("${")
+            end = text.index("}", start)
+            value: object = params
+            for part in text[start + 2 : end].split("."):
+                assert isinstance(value, dict)
+                value = value[part]
+            text = text[:start] + str(value) + text[end + 1 :]
+        return text
+
+    outside = [
+        (stage, dep)
+        for stage, spec in stages().items()
+        for dep in spec["deps"]
+        if ROOT.resolve() not in (ROOT / resolve(dep)).resolve().parents
+    ]
+    assert not outside, f"deps outside the repository: {outside}"
+    for stage, spec in stages().items():
+        for dep in spec["deps"]:
+            if dep.startswith("${paths.external}"):
+                assert (ROOT / resolve(dep)).exists(), f"stage {stage}: {dep} is not carried"

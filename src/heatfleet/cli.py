@@ -607,7 +607,7 @@ def rl_evaluate(
     from heatfleet.rl.scenario import sample_episodes
 
     model, env_cfg = load_policy(policy)
-    env = replay_env(data, models, runs, env_cfg)
+    env = replay_env(data, models, runs, env_cfg, evaluated=True)
     eps = sample_episodes(
         np.random.default_rng(seed),
         env.runs,
@@ -668,7 +668,7 @@ def rl_render(
     from heatfleet.rl.scenario import Episode, sample_episodes
 
     model, env_cfg = load_policy(policy)
-    env = replay_env(data, models, [run], env_cfg)
+    env = replay_env(data, models, [run], env_cfg, evaluated=False)
     ep = sample_episodes(
         np.random.default_rng(seed),
         env.runs,
@@ -763,7 +763,7 @@ def fleet_run(
     from heatfleet.heatmap.parquet import HeatmapFile
     from heatfleet.heatmap.runs import RunInfo
     from heatfleet.io import write_json_atomic
-    from heatfleet.rl.scenario import load_layout, load_run
+    from heatfleet.rl.scenario import check_unplanned, load_layout, load_run
     from heatfleet.tasks.fleet import FOLLOWER_LABELS
 
     cfg = validate(compose(overrides or []))
@@ -772,7 +772,9 @@ def fleet_run(
         raise InputError("--follower", f"{name!r} is not one of {', '.join(FOLLOWERS)}")
     meta = HeatmapFile(run).meta
     layout = load_layout(data / "layouts", data / "costmaps", meta.layout_id)
-    recording = load_run(RunInfo(run, meta.layout_id, meta.n_workers, meta.seed), layout)
+    info = RunInfo.read(run)
+    check_unplanned([info], {meta.layout_id: layout})
+    recording = load_run(info, layout)
     items = (
         read_tasks(tasks)
         if tasks is not None

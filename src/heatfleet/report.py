@@ -58,7 +58,8 @@ SECTIONS = (
     ),
     Section(
         "average", "Average heatmaps", "average",
-        "Mean occupancy per cell over every run of a layout (simulated) or scene (real).",
+        "Mean occupancy per cell over a layout's planning runs (training and preparation runs of "
+        "the split; no evaluated run).",
         figures=("average/figures/*.png",),
     ),
     Section(

@@ -24,6 +24,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Literal, Protocol, TypeVar
 
+from heatfleet.errors import ConfigError
+
 Role = Literal["train", "val", "test", "prep"]
 
 #: The roles whose runs may feed a planning input (average heatmaps, cost maps).
@@ -89,6 +91,25 @@ class Split:
     def select(self, runs: Iterable[R], *roles: Role) -> list[R]:
         """The runs whose role is one of ``roles``, in their order."""
         return [r for r in runs if self.role(r) in roles]
+
+    def check_layouts(self, known: Iterable[str], what: str) -> None:
+        """Refuse held-out layouts that are not among ``known`` (a typo would silently make the
+        intended layout a training layout), or a split that holds out every layout.
+
+        Args:
+            known: the layout ids the stage has (``what`` says where they come from).
+
+        Raises:
+            ConfigError: naming ``split.test_layouts``.
+        """
+        ids = sorted(set(known))
+        unknown = [k for k in self.test_layouts if k not in ids]
+        if unknown:
+            raise ConfigError(
+                f"split.test_layouts names {unknown}, which are not among the {what} (known: {ids})"
+            )
+        if ids and all(k in self.test_layouts for k in ids):
+            raise ConfigError(f"split.test_layouts holds out every layout of the {what}")
 
     @property
     def seeds(self) -> tuple[int, ...]:

@@ -27,6 +27,7 @@ def rule_of(test_layouts: tuple[str, ...] = ()) -> SplitRule:
     """Seed 0 trains, 1 validates, 2 is tested."""
     return SplitRule(Split((0,), (1,), (2,), test_layouts))
 
+
 GRID = GridSpec(0.0, 0.0, 1.0, 6, 4)
 
 
@@ -104,9 +105,7 @@ def test_layouts_refuse_missing_files_and_mixed_grids(tmp_path: Path) -> None:
 
 def test_batches_never_mix_layouts_and_cover_each_window_once(tmp_path: Path) -> None:
     world = make_world(tmp_path)
-    sets = build_layout_sets(
-        find_runs(world / "sim"), rule_of(), world / "layouts", [], 3, 4, {}
-    )
+    sets = build_layout_sets(find_runs(world / "sim"), rule_of(), world / "layouts", [], 3, 4, {})
     ds = WindowDataset(sets, "train")
     sampler = LayoutBatchSampler(ds, 7, shuffle=True, seed=3)
     epoch1, epoch2 = list(sampler), list(sampler)
@@ -152,9 +151,7 @@ def test_a_graph_layout_without_training_runs_is_a_config_error(tmp_path: Path) 
 
     f = validate(compose(["profile=tiny"])).forecast
     world = make_world(tmp_path)
-    sets = build_layout_sets(
-        find_runs(world / "sim"), rule_of(), world / "layouts", [], 3, 4, {}
-    )
+    sets = build_layout_sets(find_runs(world / "sim"), rule_of(), world / "layouts", [], 3, 4, {})
     with pytest.raises(
         ConfigError, match=r"forecast.models.stgnn: no training runs on layout 'seed'"
     ):

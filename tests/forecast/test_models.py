@@ -264,10 +264,10 @@ def test_transferable_edge_weight_gradients_are_bitwise_reproducible() -> None:
     edges = EdgeWeights("transferable", n_features=3)
     upstream = torch.randn(layout.edge_index.shape[1])
     previous = torch.get_num_threads()
-    torch.set_num_threads(2)
+    torch.set_num_threads(4)  # more threads than cores: the most interleaving
     try:
         grads = []
-        for _ in range(6):
+        for _ in range(12):
             edges.zero_grad()
             (edges(layout) * upstream).sum().backward()
             grads.append(edges.base.grad.clone())

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -29,30 +32,47 @@ def _digests(folder: Path) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def tiny(external: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, list]:
-    """Every stage on the tiny profile, twice (in ``<tmp>/0`` and ``<tmp>/1``): the folder,
-    the first run's metrics and both runs' data and model digests."""
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, list]:
+    """The tiny DAG twice: through DVC in a standalone copy of the working tree with no
+    ``../shared`` beside it (``.ci/tiny``: a user's ``dvc exp run -S profile=tiny``, then dvc
+    status, metrics and plots checks), and every stage's task in this process (in ``<tmp>/0``).
+    Returns the folder, the in-process run's metrics and both runs' data and model digests."""
     tmp_path = tmp_path_factory.mktemp("tiny")
-    runs = []
+    env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
+    env["BIN"] = str(Path(sys.executable).parent)
+    res = subprocess.run(
+        ["bash", str(REPO / ".ci" / "tiny"), str(tmp_path / "dvc")],
+        env=env, capture_output=True, text=True, timeout=1500, check=False,
+    )  # fmt: skip
+    assert res.returncode == 0, f"{res.stdout[-3000:]}\n{res.stderr[-3000:]}"
+    assert "dvc status: nothing to do" in res.stdout and "all read" in res.stdout
+    runs = [_run_digests(tmp_path / "dvc" / "heatfleet")]
     with pytest.MonkeyPatch.context() as mp:
         mp.delenv("MLFLOW_TRACKING_URI", raising=False)
-        for k in range(2):
-            out = tmp_path / str(k)
-            params = tiny_params(out)
-            metrics = {stage: execute(stage, params, REPO) for stage in STAGES}
-            fleet = {f"fleet/{k}": v for k, v in _digests(out / "reports/fleet").items()}
-            runs.append({**_digests(out / "data"), **_digests(out / "models"), **fleet})
-            if k == 0:
-                first = metrics
-    return tmp_path, first, runs
+        out = tmp_path / "0"
+        params = tiny_params(out)
+        metrics = {stage: execute(stage, params, REPO) for stage in STAGES}
+    runs.append(_run_digests(out))
+    return tmp_path, metrics, runs
+
+
+def _run_digests(out: Path) -> dict[str, str]:
+    """Digests of a run's outputs (``data/`` without the carried inputs, ``models/``, the fleet's
+    reports)."""
+    data = {k: v for k, v in _digests(out / "data").items() if not k.startswith("external/")}
+    fleet = {f"fleet/{k}": v for k, v in _digests(out / "reports/fleet").items()}
+    return {**data, **_digests(out / "models"), **fleet}
 
 
 def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) -> None:
     tmp_path, metrics, runs = tiny
-    for k in range(2):
+    for k in ("0", "dvc/heatfleet"):
         assert (tmp_path / f"{k}/reports/layouts/gallery.png").stat().st_size > 10_000
         assert (tmp_path / f"{k}/reports/detections/figures/zara1.gif").stat().st_size > 10_000
-    assert runs[0] == runs[1] and len(runs[0]) >= 5
+    # byte-identical across processes, and between DVC's run and the task functions'
+    assert runs[0].keys() == runs[1].keys() and len(runs[0]) >= 5
+    differ = sorted(k for k in runs[0] if runs[0][k] != runs[1][k])
+    assert not differ, f"outputs that differ between the two runs: {differ}"
     assert metrics["layouts"]["accepted"] == 2
     assert (
         metrics["sim_configs"]["round_trip_exact"] == 2 and metrics["sim_configs"]["layouts"] == 3
@@ -161,12 +181,15 @@ def _rl_commands(out: Path) -> None:
 
     from heatfleet.cli import app
 
-    run = str(out / "data/heatmaps/sim/wfc_000/n030_s00/heatmaps.parquet")
+    run = str(out / "data/heatmaps/sim/wfc_000/n030_s02/heatmaps.parquet")  # a test run
     common = ["--policy", str(out / "models/rl/policy.pt"), "--data", str(out / "data")]
     common += ["--models", str(out / "models")]
     cli = CliRunner()
     res = cli.invoke(app, ["rl", "evaluate", run, *common, "--episodes", "2", "--no-baselines"])
     assert res.exit_code == 0, res.output
+    planned = str(out / "data/heatmaps/sim/wfc_000/n030_s00/heatmaps.parquet")  # in the cost map
+    res = cli.invoke(app, ["rl", "evaluate", planned, *common, "--episodes", "2"])
+    assert res.exit_code == 2 and "built the cost map of layout 'wfc_000'" in res.output
     assert "| RL agent (Double DQN) |" in res.output
     gif = out / "ep.gif"
     res = cli.invoke(app, ["rl", "render", run, "--out", str(gif), *common, "--seconds", "5"])

@@ -17,9 +17,7 @@ from heatfleet.layout.objects_xml import (
 )
 from heatfleet.layout.raster import obstacle_mask, rasterize_objects, walkable_mask
 
-SEED = (
-    Path(__file__).resolve().parents[2] / "data/external/layouts/seed_factory_objects.xml"
-)
+SEED = Path(__file__).resolve().parents[2] / "data/external/layouts/seed_factory_objects.xml"
 SEED_BOUNDS = (-50.0, -50.0, 50.0, 50.0)
 
 

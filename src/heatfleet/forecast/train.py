@@ -61,7 +61,7 @@ def training_layouts(
         what = f"layout {fcfg.graph_layout!r}" if mcfg.layouts == "graph" else "any layout"
         raise ConfigError(
             f"forecast.models.{name}: no training runs on {what} (check forecast.graph_layout, "
-            "forecast.split and forecast.workers against the simulated runs)"
+            "split.train_seeds, split.test_layouts and forecast.workers against the simulated runs)"
         )
     return chosen
 

@@ -19,7 +19,14 @@ from heatfleet.rl.dqn import DoubleDQN
 from heatfleet.rl.env import PathFollowEnv, observation_space
 from heatfleet.rl.features import MapExtractor
 from heatfleet.rl.motion import N_HEADINGS
-from heatfleet.rl.scenario import Layout, Run, load_layout, load_run, station_pairs
+from heatfleet.rl.scenario import (
+    Layout,
+    Run,
+    check_unplanned,
+    load_layout,
+    load_run,
+    station_pairs,
+)
 
 POLICY_FORMAT = "heatfleet-rl-policy/1"
 SPEC = "spec.json"
@@ -67,17 +74,24 @@ def load_policy(path: str | Path) -> tuple[MultiInputPolicy, RLEnvConfig]:
 
 
 def replay_env(
-    data_dir: Path, models_dir: Path, run_paths: Sequence[Path], env_cfg: RLEnvConfig
+    data_dir: Path,
+    models_dir: Path,
+    run_paths: Sequence[Path],
+    env_cfg: RLEnvConfig,
+    evaluated: bool,
 ) -> PathFollowEnv:
     """An environment replaying ``run_paths`` (``heatmaps.parquet`` files) on the layouts and
     cost maps under ``data_dir``, with the forecast layers ``env_cfg`` asks for (a learned
-    forecaster from ``models_dir/forecaster``).
+    forecaster from ``models_dir/forecaster``). ``evaluated``: the runs are played to measure,
+    so none may be one its layout's cost map was built from.
 
     Raises:
-        InputError: naming the run when its layout has no cost map here.
+        InputError: naming the run when its layout has no cost map here, or when it is
+            evaluated but built that cost map.
     """
     layouts: dict[str, Layout] = {}
     runs: list[Run] = []
+    infos: list[RunInfo] = []
     for path in run_paths:
         meta = HeatmapFile(path).meta
         if meta.layout_id not in layouts:
@@ -86,8 +100,10 @@ def replay_env(
             layouts[meta.layout_id] = load_layout(
                 data_dir / "layouts", data_dir / "costmaps", meta.layout_id
             )
-        info = RunInfo(Path(path), meta.layout_id, meta.n_workers, meta.seed)
-        runs.append(load_run(info, layouts[meta.layout_id]))
+        infos.append(RunInfo.read(path))
+        runs.append(load_run(infos[-1], layouts[meta.layout_id]))
+    if evaluated:
+        check_unplanned(infos, layouts)
     pairs = {
         k: station_pairs(lay, env_cfg.min_path_m, env_cfg.max_path_m) for k, lay in layouts.items()
     }

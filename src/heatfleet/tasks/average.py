@@ -36,6 +36,7 @@ def run_average(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """
     split = cfg.split.rule()
     found = find_runs(root / cfg.paths.data / "heatmaps" / "sim")
+    split.check_layouts({r.layout_id for r in found}, "layouts of the simulated runs")
     runs = [r for r in found if split.planning_input(r)]
     by_layout: dict[str, list[Path]] = defaultdict(list)
     for run in runs:

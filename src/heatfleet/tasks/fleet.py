@@ -6,7 +6,8 @@ Inputs: layouts and cost maps, ``data/heatmaps/fleet``, ``models/rl`` (the agent
 ``models/forecaster`` (when the agent's layers are learned). Outputs, all under
 ``reports/fleet/`` (the stage only reads ``data/`` and ``models/``, so it can be swept):
 ``tasks/<layout>.csv`` (the generated task lists, replayable with ``heatfleet fleet run``),
-``metrics.json`` (KPIs per layout and follower), ``evaluation.json`` (every task's record),
+``metrics.json`` (headline KPIs per layout and follower), ``detail.json`` (every KPI),
+``evaluation.json`` (every task's record),
 ``table.md`` and ``figures/`` (KPI bars and an animation of ``fleet.follower`` on the first
 layout).
 """

@@ -303,6 +303,7 @@ def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     runs = find_runs(data / "heatmaps" / "sim")
     if not runs:
         raise InputError(data / "heatmaps" / "sim", "no simulated runs (stage simulate)")
+    cfg.split.rule().check_layouts({r.layout_id for r in runs}, "layouts of the simulated runs")
     strides = f.stride.model_dump()
     with tempfile.TemporaryDirectory(prefix="heatfleet-frames-") as cache:
         layouts = build_layout_sets(

@@ -80,13 +80,7 @@ def split_runs(
         ConfigError: naming the key when a test layout is unknown, a curriculum stage has no
             training or validation run or an evaluated worker count has no test run.
     """
-    unknown = [k for k in split.test_layouts if k not in layouts]
-    if unknown:
-        raise ConfigError(
-            f"split.test_layouts names {unknown}, which have no cost map (known: {sorted(layouts)})"
-        )
-    if all(k in split.test_layouts for k in layouts):
-        raise ConfigError("split.test_layouts holds out every layout; none is left to train on")
+    split.check_layouts(layouts, "layouts with a cost map")
     stages = [i for i in infos if i.n_workers in r.curriculum.workers]
     train, val = split.select(stages, "train"), split.select(stages, "val")
     for role, runs, seeds in (
@@ -124,6 +118,11 @@ def _pool(
     starts without workers."""
     runs = _load(infos, layouts)
     if 0 in cfg.rl.curriculum.workers:
+        if not runs:
+            raise ConfigError(
+                "rl.curriculum.workers: a curriculum of empty runs only has no recording to "
+                "take the episode length from; add a stage with workers"
+            )
         length = max(run.frames.shape[0] for run in runs)
         runs += [empty_run(layouts[k], length) for k in sorted({x.layout_id for x in infos})]
     return RunPool(runs, make_beliefs(cfg.rl.env, runs, layouts, models_dir / "forecaster"))

@@ -38,6 +38,8 @@ def execute(stage: str, params: dict[str, Any], root: Path) -> dict[str, Any]:
     reports = root / cfg.paths.reports / report_folder(stage)
     if detail is not None:
         write_json_atomic(reports / "detail.json", detail)
+    else:
+        (reports / "detail.json").unlink(missing_ok=True)  # none left from an older version
     write_json_atomic(reports / "metrics.json", metrics)
     return metrics if detail is None else {**metrics, DETAIL: detail}
 
