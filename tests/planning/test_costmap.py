@@ -76,7 +76,7 @@ def test_stage_on_synthetic_heatmaps_bends_paths_around_the_crowd(
     """Crowd recorded with the heatmap core across the seed factory's middle aisle: the
     costmap stage must price it and the path from the entrance to WS5B must go around."""
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
-    params = compose(["profile=tiny", "layout.count=0"], REPO)
+    params = compose(["profile=tiny", "layout.count=0", "split.test_layouts=[]"], REPO)
     params["paths"].update(
         external=str((REPO / "data/external").resolve()),
         data=str(tmp_path / "data"),

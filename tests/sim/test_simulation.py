@@ -18,9 +18,9 @@ from heatfleet.sim.recorders import Recorders, UsageRecorder
 from heatfleet.sim.run import simulate_run
 from heatfleet.sim.simulation import Simulation
 from heatfleet.sim.world import build_world
-from tests.conftest import REPO, SHARED
+from tests.conftest import EXTERNAL, REPO
 
-SEED_XML = SHARED / "data/layouts/seed_factory_objects.xml"
+SEED_XML = EXTERNAL / "layouts/seed_factory_objects.xml"
 PROFILES = yaml.safe_load((REPO / "conf/workers/seed.yaml").read_text())
 
 
