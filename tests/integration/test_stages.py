@@ -187,10 +187,10 @@ def _rl_commands(out: Path) -> None:
     cli = CliRunner()
     res = cli.invoke(app, ["rl", "evaluate", run, *common, "--episodes", "2", "--no-baselines"])
     assert res.exit_code == 0, res.output
+    assert "| RL agent (Double DQN) |" in res.output
     planned = str(out / "data/heatmaps/sim/wfc_000/n030_s00/heatmaps.parquet")  # in the cost map
     res = cli.invoke(app, ["rl", "evaluate", planned, *common, "--episodes", "2"])
     assert res.exit_code == 2 and "built the cost map of layout 'wfc_000'" in res.output
-    assert "| RL agent (Double DQN) |" in res.output
     gif = out / "ep.gif"
     res = cli.invoke(app, ["rl", "render", run, "--out", str(gif), *common, "--seconds", "5"])
     assert res.exit_code == 0 and gif.stat().st_size > 1000, res.output
