@@ -12,10 +12,12 @@ group), ``groups.json`` (group names in field order and their access points) and
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from tqdm import tqdm
 
 from heatfleet.config import HeatfleetConfig
@@ -38,81 +40,105 @@ def _start(fields: np.ndarray, grid: GridSpec) -> tuple[float, float]:
     return grid.x0 + (ii[k] + 0.5) * grid.cell, grid.y0 + (jj[k] + 0.5) * grid.cell
 
 
+@dataclass(frozen=True)
+class LayoutCost:
+    """One layout's cost map and what it was built from."""
+
+    name: str
+    grid: GridSpec
+    cost: NDArray[np.float64]
+    levels: NDArray[np.integer]
+    groups: dict[str, list[tuple[float, float]]]
+    fields: NDArray[np.floating]
+    run_ids: list[str]
+
+
+def price_layout(cfg: HeatfleetConfig, root: Path, folder: Path) -> LayoutCost:
+    """The cost map of ``data/layouts/<folder>`` from its average heatmap (obstacle-only when it
+    has none) and the Field D* field to each station group."""
+    c = cfg.costmap
+    grid = GridSpec.from_dict(json.loads((folder / "grid.json").read_text()))
+    walkable = np.load(folder / "walkable.npy")
+    avg_path = root / cfg.paths.data / "average" / layout_key(folder.name) / "average.parquet"
+    run_ids: list[str] = []
+    occupancy = np.zeros(grid.shape)
+    if avg_path.is_file():
+        avg = read_average(avg_path)
+        if avg.grid == grid:
+            occupancy, run_ids = avg.occupancy, sorted(avg.runs)
+    cost = cost_map(grid, occupancy, ~walkable, c.thresholds, c.level_costs, c.robot_radius_m)
+    groups = station_groups(json.loads((folder / "stations.json").read_text()))
+    return LayoutCost(
+        folder.name,
+        grid,
+        cost,
+        cost_levels(occupancy, c.thresholds),
+        groups,
+        group_fields(grid, cost, groups),
+        run_ids,
+    )
+
+
+def write_layout_cost(lc: LayoutCost, dst: Path) -> dict[str, Any]:
+    """Write one layout's files into ``dst`` (see the module docstring); its metrics."""
+    dst.mkdir()
+    np.save(dst / "cost.npy", lc.cost)
+    np.save(dst / "levels.npy", lc.levels)
+    np.save(dst / "fields.npy", lc.fields.astype(np.float32))
+    access = {g: [list(p) for p in pts] for g, pts in lc.groups.items()}
+    (dst / "groups.json").write_text(
+        json.dumps({"groups": list(lc.groups), "access": access}, indent=2) + "\n"
+    )
+    (dst / "runs.json").write_text(json.dumps({"runs": lc.run_ids}, indent=2) + "\n")
+    finite = np.isfinite(lc.cost)
+    return {
+        "runs": len(lc.run_ids),
+        "groups": len(lc.groups),
+        "reachable_share": float(np.mean(np.isfinite(lc.fields[:, :-1, :-1]) | ~finite[None])),
+        "mean_cost": float(lc.cost[finite].mean()),
+    }
+
+
+def draw_layout_cost(lc: LayoutCost, thresholds: list[float], fig: Path) -> None:
+    """The cost levels (like seed Fig. 26) and a field with paths to three groups (Fig. 27)."""
+    plot_cost_levels(
+        lc.levels,
+        lc.cost,
+        lc.grid,
+        thresholds,
+        fig / f"{lc.name}_levels.png",
+        title=f"{lc.name}: cost levels from {len(lc.run_ids)} run(s)",
+    )
+    order = list(lc.groups)
+    names = order[:: max(1, len(order) // 3)][:3]
+    start = _start(lc.fields[[order.index(n) for n in names]], lc.grid)
+    paths, goals = [], []
+    for name in names:
+        g = lc.fields[order.index(name)].astype(np.float64)
+        paths.append(extract_path(g, lc.cost, lc.grid, start, goals=lc.groups[name]).points)
+        goals.extend(lc.groups[name])
+    plot_field(
+        lc.fields[0],
+        lc.cost,
+        lc.grid,
+        paths,
+        fig / f"{lc.name}_fields.png",
+        title=f"{lc.name}: field to {order[0]}, paths to " + ", ".join(names),
+        goals=goals,
+    )
+
+
 def run_costmaps(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Cost maps and station-group fields for every layout; figures for the first few."""
-    c = cfg.costmap
     folders = sorted(p for p in layouts_dir(cfg, root).iterdir() if p.is_dir())
     figures = root / cfg.paths.reports / "costmaps" / "figures"
     metrics: dict[str, Any] = {}
     with atomic_dir(root / cfg.paths.data / "costmaps") as out, atomic_dir(figures) as fig:
         for k, folder in enumerate(tqdm(folders, desc="costmaps", unit="layout")):
-            grid = GridSpec.from_dict(json.loads((folder / "grid.json").read_text()))
-            walkable = np.load(folder / "walkable.npy")
-            avg_path = (
-                root / cfg.paths.data / "average" / layout_key(folder.name) / "average.parquet"
-            )
-            run_ids: list[str] = []
-            occupancy = np.zeros(grid.shape)
-            if avg_path.is_file():
-                avg = read_average(avg_path)
-                if avg.grid == grid:
-                    occupancy, run_ids = avg.occupancy, sorted(avg.runs)
-            runs = len(run_ids)
-            cost = cost_map(
-                grid, occupancy, ~walkable, c.thresholds, c.level_costs, c.robot_radius_m
-            )
-            levels = cost_levels(occupancy, c.thresholds)
-            groups = station_groups(json.loads((folder / "stations.json").read_text()))
-            fields = group_fields(grid, cost, groups)
-            dst = out / folder.name
-            dst.mkdir()
-            np.save(dst / "cost.npy", cost)
-            np.save(dst / "levels.npy", levels)
-            np.save(dst / "fields.npy", fields.astype(np.float32))
-            (dst / "groups.json").write_text(
-                json.dumps(
-                    {
-                        "groups": list(groups),
-                        "access": {g: [list(p) for p in pts] for g, pts in groups.items()},
-                    },
-                    indent=2,
-                )
-                + "\n"
-            )
-            (dst / "runs.json").write_text(json.dumps({"runs": run_ids}, indent=2) + "\n")
-            reachable = float(np.mean(np.isfinite(fields[:, :-1, :-1]) | ~np.isfinite(cost)[None]))
-            metrics[folder.name] = {
-                "runs": runs,
-                "groups": len(groups),
-                "reachable_share": reachable,
-                "mean_cost": float(cost[np.isfinite(cost)].mean()),
-            }
-            if k < c.figures:
-                plot_cost_levels(
-                    levels,
-                    cost,
-                    grid,
-                    c.thresholds,
-                    fig / f"{folder.name}_levels.png",
-                    title=f"{folder.name}: cost levels from {runs} run(s)",
-                )
-                names = list(groups)[:: max(1, len(groups) // 3)][:3]
-                start = _start(fields[[list(groups).index(n) for n in names]], grid)
-                paths, goals = [], []
-                for name in names:
-                    g = fields[list(groups).index(name)].astype(np.float64)
-                    paths.append(extract_path(g, cost, grid, start, goals=groups[name]).points)
-                    goals.extend(groups[name])
-                plot_field(
-                    fields[0],
-                    cost,
-                    grid,
-                    paths,
-                    fig / f"{folder.name}_fields.png",
-                    title=f"{folder.name}: field to {next(iter(groups))}, paths to "
-                    + ", ".join(names),
-                    goals=goals,
-                )
+            lc = price_layout(cfg, root, folder)
+            metrics[folder.name] = write_layout_cost(lc, out / folder.name)
+            if k < cfg.costmap.figures:
+                draw_layout_cost(lc, cfg.costmap.thresholds, fig)
     planned = [m["runs"] for m in metrics.values()]
     return {
         "layouts": len(folders),
