@@ -5,11 +5,13 @@ BIN := $(VENV)/bin
 
 .PHONY: install browser repro tiny test lint resolve bench clean
 
+# --no-compile: Python compiles a module when it is first imported, so the install does not spend
+# a minute compiling the thousands of files (torch's, ray's, mlflow's) that are never imported.
 $(BIN)/heatfleet: pyproject.toml constraints.txt requirements-peers.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/pip install -q -c constraints.txt -e '.[dev]'
-	$(BIN)/pip install -q --no-deps -r requirements-peers.txt
+	$(BIN)/pip install -q --no-compile -c constraints.txt -e '.[dev]'
+	$(BIN)/pip install -q --no-compile --no-deps -r requirements-peers.txt
 	touch $@
 
 install: $(BIN)/heatfleet  ## create .venv and install heatfleet with the pinned dependencies

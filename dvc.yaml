@@ -223,6 +223,8 @@ stages:
     outs:
       - data/heatmaps/real
       - reports/detections/figures
+      - reports/detections/detail.json:
+          cache: false
     metrics:
       - reports/detections/metrics.json:
           cache: false

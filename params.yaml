@@ -153,6 +153,7 @@ rl:
     workers: [100]
     gif_seconds: 120
     learned_forecast: true
+    n_jobs: 2
 fleet:
   tasks:
     rate_per_h: 60

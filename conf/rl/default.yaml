@@ -54,3 +54,4 @@ evaluate:
   workers: [100]
   gif_seconds: 120
   learned_forecast: true  # also play the agent with the learned forecaster's layers (rl.env.forecaster)
+  n_jobs: 2               # evaluation jobs (per group: learned layers; the other policies) in parallel processes

@@ -263,6 +263,7 @@ class RLEvaluateConfig(_Strict):
     workers: list[int] = Field(min_length=1)
     gif_seconds: int = Field(ge=1)
     learned_forecast: bool
+    n_jobs: int = Field(ge=1)
 
 
 class RLConfig(_Strict):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from heatfleet.config import compose, validate
-from heatfleet.tasks.forecaster import headline_group, targets
+from heatfleet.tasks.forecaster import beats_persistence_by_group, headline_group, targets
 
 F = validate(compose()).forecast  # graph layout: seed
 
@@ -26,11 +26,25 @@ def test_targets_met_and_missed() -> None:
     out = targets(good, F)
     assert out["stgnn_group"] == "seed/n100"
     assert out["stgnn_ba_0.10"]["met"] and out["stgnn_f2_0.15"]["met"]
-    assert out["beats_persistence_from_5s"] == {"stgnn": {"seed/n100": True}}
+    assert out["beats_persistence_from_5s"] == {"stgnn": 1.0}
     bad = {"seed/n100": {"stgnn": result(0.85, 0.70, [0.9] * 6), "persistence": PERSISTENCE}}
     out = targets(bad, F)
     assert not out["stgnn_ba_0.10"]["met"] and not out["stgnn_f2_0.15"]["met"]
-    assert out["beats_persistence_from_5s"] == {"stgnn": {"seed/n100": False}}
+    assert out["beats_persistence_from_5s"] == {"stgnn": 0.0}
+
+
+def test_share_of_groups_beating_persistence() -> None:
+    res = {
+        "seed/n100": {"stgnn": result(0.9, 0.8, [0.2] * 6), "persistence": PERSISTENCE},
+        "held_out": {"stgnn": result(0.9, 0.8, [0.9] * 6), "persistence": PERSISTENCE},
+        "real": {"cnn": result(0.9, 0.8, [0.2] * 6), "persistence": PERSISTENCE},
+        "no_reference": {"stgnn": result(0.9, 0.8, [0.2] * 6)},
+    }
+    assert beats_persistence_by_group(res) == {
+        "stgnn": {"seed/n100": True, "held_out": False},
+        "cnn": {"real": True},
+    }
+    assert targets(res, F)["beats_persistence_from_5s"] == {"stgnn": 0.5, "cnn": 1.0}
 
 
 def test_the_most_workers_of_the_graph_layout_is_the_target_group() -> None:

@@ -4,6 +4,7 @@ experiment) on tiny data, and the tables `heatfleet forecast compare` makes of i
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,18 +13,15 @@ import pytest
 from typer.testing import CliRunner
 
 from heatfleet.cli import app
-from heatfleet.tasks.runner import execute
-from tests.conftest import REPO, tiny_params
+from tests.conftest import REPO
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.xdist_group("tiny")]  # one tiny DAG run
 
 
-def test_feature_sweep_and_compare(external: Path, tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+def test_feature_sweep_and_compare(tiny_dvc: Path, tmp_path: Path) -> None:
+    """On a copy of the tiny DAG's simulated and real heatmaps."""
     db = f"sqlite:///{tmp_path / 'mlflow.db'}"
-    monkeypatch.setenv("MLFLOW_TRACKING_URI", db)
-    params = tiny_params(tmp_path)
-    for stage in ("samples", "layouts", "sim_configs", "workers", "simulate", "detections"):
-        execute(stage, params, REPO)
+    shutil.copytree(tiny_dvc / "data", tmp_path / "data", ignore=shutil.ignore_patterns("external"))
     result = subprocess.run(
         [
             sys.executable, "-m", "heatfleet.sweep", "-m", "stage=forecaster", "profile=tiny",

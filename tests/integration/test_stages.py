@@ -4,21 +4,20 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import subprocess
-import sys
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from heatfleet.heatmap.parquet import HeatmapFile
-from heatfleet.tasks import STAGES
+from heatfleet.tasks import STAGES, report_folder
+from heatfleet.tasks.rl import HEADLINE
 from heatfleet.tasks.runner import execute
 from tests.conftest import REPO, tiny_params
 from tests.integration.browser import browser_images
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.xdist_group("tiny")]  # one tiny DAG run
 
 
 def _digests(folder: Path) -> dict[str, str]:
@@ -31,46 +30,55 @@ def _digests(folder: Path) -> dict[str, str]:
     }
 
 
+RETRAINED = ("forecaster", "rl")
+"""The stages the determinism check trains again in this process (the others' determinism:
+their own unit tests)."""
+
+
+def _metrics(out: Path) -> dict[str, dict]:
+    """Every stage's metrics.json, with its detail.json under ``detail`` (as
+    :func:`heatfleet.tasks.runner.execute` returns them)."""
+    metrics = {}
+    for stage in STAGES:
+        folder = out / "reports" / report_folder(stage)
+        metrics[stage] = json.loads((folder / "metrics.json").read_text())
+        if (folder / "detail.json").is_file():
+            metrics[stage]["detail"] = json.loads((folder / "detail.json").read_text())
+    return metrics
+
+
 @pytest.fixture(scope="module")
-def tiny(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, list]:
-    """The tiny DAG twice: through DVC in a standalone copy of the working tree with no
-    ``../shared`` beside it (``.ci/tiny``: a user's ``dvc exp run -S profile=tiny``, then dvc
-    status, metrics and plots checks), and every stage's task in this process (in ``<tmp>/0``).
-    Returns the folder, the in-process run's metrics and both runs' data and model digests."""
-    tmp_path = tmp_path_factory.mktemp("tiny")
-    env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
-    env["BIN"] = str(Path(sys.executable).parent)
-    res = subprocess.run(
-        ["bash", str(REPO / ".ci" / "tiny"), str(tmp_path / "dvc")],
-        env=env, capture_output=True, text=True, timeout=1500, check=False,
-    )  # fmt: skip
-    assert res.returncode == 0, f"{res.stdout[-3000:]}\n{res.stderr[-3000:]}"
-    assert "dvc status: nothing to do" in res.stdout and "all read" in res.stdout
-    runs = [_run_digests(tmp_path / "dvc" / "heatfleet")]
+def tiny(tiny_dvc: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, list]:
+    """The tiny DAG's DVC run, and the training stages (:data:`RETRAINED`) once more in this
+    process on a copy of its inputs. Returns the DVC run's folder, its metrics and the digests
+    of both runs' checkpoints and evaluations."""
+    again = tmp_path_factory.mktemp("again")
+    shutil.copytree(tiny_dvc / "data", again / "data", ignore=shutil.ignore_patterns("external"))
     with pytest.MonkeyPatch.context() as mp:
         mp.delenv("MLFLOW_TRACKING_URI", raising=False)
-        out = tmp_path / "0"
-        params = tiny_params(out)
-        metrics = {stage: execute(stage, params, REPO) for stage in STAGES}
-    runs.append(_run_digests(out))
-    return tmp_path, metrics, runs
+        params = tiny_params(again)
+        for stage in RETRAINED:
+            execute(stage, params, REPO)
+    runs = [_trained_digests(out) for out in (tiny_dvc, again)]
+    return tiny_dvc, _metrics(tiny_dvc), runs
 
 
-def _run_digests(out: Path) -> dict[str, str]:
-    """Digests of a run's outputs (``data/`` without the carried inputs, ``models/``, the fleet's
-    reports)."""
-    data = {k: v for k, v in _digests(out / "data").items() if not k.startswith("external/")}
-    fleet = {f"fleet/{k}": v for k, v in _digests(out / "reports/fleet").items()}
-    return {**data, **_digests(out / "models"), **fleet}
+def _trained_digests(out: Path) -> dict[str, str]:
+    """Digests of the training stages' outputs: checkpoints, the RL policy, evaluations."""
+    evaluations = {
+        f"{k}/evaluation.json": hashlib.sha256((out / "reports" / k / "evaluation.json")
+                                               .read_bytes()).hexdigest()
+        for k in ("forecast", "rl")
+    }  # fmt: skip
+    return {**_digests(out / "models"), **evaluations}
 
 
 def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) -> None:
-    tmp_path, metrics, runs = tiny
-    for k in ("0", "dvc/heatfleet"):
-        assert (tmp_path / f"{k}/reports/layouts/gallery.png").stat().st_size > 10_000
-        assert (tmp_path / f"{k}/reports/detections/figures/zara1.gif").stat().st_size > 10_000
-    # byte-identical across processes, and between DVC's run and the task functions'
-    assert runs[0].keys() == runs[1].keys() and len(runs[0]) >= 5
+    out, metrics, runs = tiny
+    assert (out / "reports/layouts/gallery.png").stat().st_size > 10_000
+    assert (out / "reports/detections/figures/zara1.gif").stat().st_size > 10_000
+    # training byte-identical across processes, and between DVC's run and the task functions'
+    assert runs[0].keys() == runs[1].keys() and len(runs[0]) >= 7
     differ = sorted(k for k in runs[0] if runs[0][k] != runs[1][k])
     assert not differ, f"outputs that differ between the two runs: {differ}"
     assert metrics["layouts"]["accepted"] == 2
@@ -91,14 +99,16 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
     assert "stgnn" not in fc["summary"]["real"]  # per-edge weights do not exist on real scenes
     assert "stgnn" in fc["summary"]["held_out"]  # … but run with their mean on held-out layouts
     for name in ("fig22_edge_weights_stgnn", "fig23_balanced_accuracy", "fig24_predicted"):
-        assert (tmp_path / f"0/reports/forecast/figures/{name}.png").stat().st_size > 10_000
-    assert "Table 4" in (tmp_path / "0/reports/forecast/tables.md").read_text()
+        assert (out / f"reports/forecast/figures/{name}.png").stat().st_size > 10_000
+    assert "Table 4" in (out / "reports/forecast/tables.md").read_text()
     assert sum(name.endswith(".pt") for name in runs[0]) == 5  # 4 forecasters, the RL policy
     rl = metrics["rl"]
-    assert (rl["stages"][0]["workers"], rl["stages"][0]["reason"]) == (0, "start")
+    stages = rl["detail"]["stages"]
+    assert (stages[0]["workers"], stages[0]["reason"]) == (0, "start")
     assert rl["final_stage_workers"] == 30 and rl["train_episodes"] > 0
     assert set(rl["detail"]["groups"]) == {"held_out_runs/n030", "held_out_layouts/n030"}
-    assert rl["headline"] == rl["detail"]["groups"][rl["headline_group"]]
+    shown = rl["detail"]["groups"][rl["headline_group"]]
+    assert rl["headline"] == {n: {k: m[k] for k in HEADLINE} for n, m in shown.items()}
     for group in rl["detail"]["groups"].values():
         assert set(group) == {
             "agent", "shortest", "costmap", "replan", "replan_oracle", "agent_learned"
@@ -106,17 +116,17 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
         assert group["shortest"]["success"] == 1.0
     assert set(rl["targets"]) >= {"success", "exposure_vs_a", "exposure_below_b", "time_vs_a"}
     for name in ("learning_curves.png", "policies.png", "episode.gif"):
-        assert (tmp_path / f"0/reports/rl/figures/{name}").stat().st_size > 10_000
-    table = (tmp_path / "0/reports/rl/table.md").read_text()
+        assert (out / f"reports/rl/figures/{name}").stat().st_size > 10_000
+    table = (out / "reports/rl/table.md").read_text()
     assert "(d) replan every second, oracle forecast" in table
     assert "RL agent, learned forecast layers" in table
-    hf = HeatmapFile(tmp_path / "0/data/heatmaps/real/zara1/heatmaps.parquet")
+    hf = HeatmapFile(out / "data/heatmaps/real/zara1/heatmaps.parquet")
     assert hf.meta.duration_s == 120 and np.count_nonzero(hf.to_dense()) == hf.num_rows
-    _rl_commands(tmp_path / "0")
+    _rl_commands(out)
 
 
 def test_tiny_fleet(tiny: tuple[Path, dict, list]) -> None:
-    tmp_path, metrics, _ = tiny
+    out, metrics, _ = tiny
     fl = metrics["fleet"]
     assert fl["follower"] == "agent" and fl["robots"] == 2
     assert set(fl["layouts"]["seed"]["agent"]) >= {"on_time_rate", "exposure_per_task"}
@@ -126,7 +136,6 @@ def test_tiny_fleet(tiny: tuple[Path, dict, list]) -> None:
         assert k["released"] > 0 and k["completed"] > 0 and k["stranded"] == 0
         assert set(k["by_priority"]) == {"0", "1", "2"}
     assert len({k["released"] for k in rows.values()}) == 1  # one task list for all
-    out = tmp_path / "0"
     assert (out / "reports/fleet/tasks/seed.csv").read_text().startswith("task_id,release_s")
     for name in ("kpis.png", "fleet.gif"):
         assert (out / f"reports/fleet/figures/{name}").stat().st_size > 10_000
@@ -162,8 +171,8 @@ def _fleet_commands(out: Path) -> None:
 
 def test_tiny_report_opens_in_headless_chromium(tiny: tuple[Path, dict, list]) -> None:
     """Every figure of reports/index.html loads in a real browser."""
-    tmp_path, metrics, _ = tiny
-    page = tmp_path / "0/reports/index.html"
+    out, metrics, _ = tiny
+    page = out / "reports/index.html"
     assert metrics["report"]["figures"] >= 30 and metrics["report"]["gifs"] >= 4
     loaded = browser_images(page)
     assert len(loaded) == metrics["report"]["figures"]

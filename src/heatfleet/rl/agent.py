@@ -8,6 +8,7 @@ from typing import Any
 
 from gymnasium import spaces
 from stable_baselines3.dqn.policies import MultiInputPolicy
+from torch import Tensor
 
 from heatfleet.config import RLEnvConfig, RLTrainConfig
 from heatfleet.errors import InputError
@@ -38,9 +39,32 @@ def save_policy(path: str | Path, model: DoubleDQN, spec: dict[str, Any]) -> Non
     ``train``: ``rl.train``, and whatever else describes it) as a plain ``torch`` dict, plus
     ``spec.json`` beside it; byte-identical for the same training. (SB3's ``save`` zip carries
     wall-clock times and object addresses, so it is not used.)"""
-    state = {k: v.detach().cpu() for k, v in model.policy.q_net.state_dict().items()}
-    write_torch_atomic(path, {"format": POLICY_FORMAT, "spec": spec, "q_net": state})
+    write_torch_atomic(path, {"format": POLICY_FORMAT, "spec": spec, "q_net": q_net_state(model)})
     write_json_atomic(Path(path).with_name(SPEC), spec)
+
+
+def q_net_state(model: DoubleDQN) -> dict[str, Tensor]:
+    """The trained Q-network's weights, on the CPU (what :func:`build_policy` takes)."""
+    return {k: v.detach().cpu() for k, v in model.policy.q_net.state_dict().items()}
+
+
+def build_policy(
+    env_cfg: RLEnvConfig, train: RLTrainConfig, q_net: dict[str, Tensor]
+) -> MultiInputPolicy:
+    """SB3's DQN ``MultiInputPolicy`` for ``env_cfg``'s observations with the network of
+    ``train`` and the weights ``q_net`` (online and target alike), in evaluation mode."""
+    policy = MultiInputPolicy(
+        observation_space(env_cfg),
+        spaces.Discrete(N_HEADINGS + 1),
+        lambda _: 0.0,
+        net_arch=list(train.net_arch),
+        features_extractor_class=MapExtractor,
+        features_extractor_kwargs={"features_dim": train.features_dim, "channels": train.channels},
+    )
+    policy.q_net.load_state_dict(q_net)
+    policy.q_net_target.load_state_dict(q_net)
+    policy.set_training_mode(False)
+    return policy
 
 
 def load_policy(path: str | Path) -> tuple[MultiInputPolicy, RLEnvConfig]:
@@ -59,18 +83,7 @@ def load_policy(path: str | Path) -> tuple[MultiInputPolicy, RLEnvConfig]:
     spec = payload["spec"]
     env_cfg = RLEnvConfig.model_validate(spec["env"])
     train = RLTrainConfig.model_validate(spec["train"])
-    policy = MultiInputPolicy(
-        observation_space(env_cfg),
-        spaces.Discrete(N_HEADINGS + 1),
-        lambda _: 0.0,
-        net_arch=list(train.net_arch),
-        features_extractor_class=MapExtractor,
-        features_extractor_kwargs={"features_dim": train.features_dim, "channels": train.channels},
-    )
-    policy.q_net.load_state_dict(payload["q_net"])
-    policy.q_net_target.load_state_dict(payload["q_net"])
-    policy.set_training_mode(False)
-    return policy, env_cfg
+    return build_policy(env_cfg, train, payload["q_net"]), env_cfg
 
 
 def replay_env(

@@ -35,7 +35,8 @@ def run_detections(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     ``reports/detections/figures/``.
 
     Returns:
-        Metrics per scene: seconds, tracks, grid cells, stored rows, mean and peak occupancy.
+        Per scene: seconds, tracks and mean people in view; under ``detail`` also the grid
+        cells, stored rows, mean and peak occupancy.
     """
     d = cfg.detections
     metrics: dict[str, Any] = {}
@@ -88,4 +89,5 @@ def run_detections(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                 "peak_occupancy": float(avg.occupancy.max()),
                 "mean_people": meta.source["n_placed"] / meta.n_frames,
             }
-    return metrics
+    shown = ("seconds", "tracks", "mean_people")
+    return {**{name: {k: m[k] for k in shown} for name, m in metrics.items()}, "detail": metrics}

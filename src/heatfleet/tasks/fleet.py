@@ -34,6 +34,8 @@ from heatfleet.rl.scenario import check_unplanned, load_layout, load_run
 from heatfleet.rl.train import torch_threads
 
 FOLLOWER_LABELS = {**LABELS, "agent": "RL path follower (Double DQN)"}
+HEADLINE = ("on_time_rate", "exposure_per_task")
+"""The KPIs of every layout and follower that ``metrics.json`` shows (all: ``detail.json``)."""
 
 
 def fleet_run_infos(cfg: HeatfleetConfig, root: Path) -> dict[str, RunInfo]:
@@ -114,12 +116,11 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         )  # fmt: skip
     write_json_atomic(reports / "evaluation.json", {"kpis": json_ready(kpis), "tasks": records})
     write_text_atomic(reports / "table.md", markdown(kpis, FOLLOWER_LABELS))
-    headline = ("completed", "on_time_rate", "mean_lateness_s", "distance_km", "exposure_per_task")
     return {
         "robots": f.robots.count,
         "follower": f.follower,
         "layouts": {
-            k: {name: {m: kp[m] for m in headline} for name, kp in json_ready(by).items()}
+            k: {name: {m: kp[m] for m in HEADLINE} for name, kp in json_ready(by).items()}
             for k, by in kpis.items()
         },
         "detail": {"layouts": json_ready(kpis)},

@@ -35,6 +35,8 @@ from heatfleet.tracking import log_run_metrics, model_run
 
 SUMMARY_SECONDS = (1, 5, 10, 20, 40)
 """Horizons whose MSE the summary lists."""
+HEADLINE = ("ba_0.10", "f2_0.15", "mse")
+"""The summary figures of every predictor in ``metrics.json`` (all of them: ``detail.json``)."""
 TARGET_BA_010 = 0.88
 TARGET_F2_015 = 0.75
 """The issue's targets for the STGNN on the seed factory with 100 workers."""
@@ -133,7 +135,9 @@ def beats_persistence(m: dict[str, Any], persistence: dict[str, Any], from_s: in
 
 
 def targets(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) -> dict[str, Any]:
-    """The issue's acceptance figures, measured."""
+    """The issue's acceptance figures, measured: the STGNN's balanced accuracy and F2 on the
+    graph layout with the most workers, and per learned model the share of evaluated groups in
+    which it beats persistence from 5 s on (per group: :func:`beats_persistence_by_group`)."""
     out: dict[str, Any] = {}
     group = headline_group(results, f.graph_layout)
     if group.startswith(f"{f.graph_layout}/n"):
@@ -152,7 +156,19 @@ def targets(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) ->
                 "target": TARGET_F2_015,
                 "met": f2 >= TARGET_F2_015,
             }
-    beats: dict[str, Any] = {}
+    beats = beats_persistence_by_group(results)
+    out["beats_persistence_from_5s"] = {
+        name: round(float(np.mean(list(by.values()))), 4) for name, by in beats.items()
+    }
+    return out
+
+
+def beats_persistence_by_group(
+    results: dict[str, dict[str, dict[str, Any]]],
+) -> dict[str, dict[str, bool]]:
+    """For every learned model and group with persistence: whether it beats persistence from
+    5 s on (:func:`beats_persistence`)."""
+    beats: dict[str, dict[str, bool]] = {}
     for group, by in results.items():
         if "persistence" not in by:
             continue
@@ -160,8 +176,7 @@ def targets(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) ->
             if name in ("persistence", "history_mean", "layout_average"):
                 continue
             beats.setdefault(name, {})[group] = beats_persistence(m, by["persistence"])
-    out["beats_persistence_from_5s"] = beats
-    return out
+    return beats
 
 
 def write_tables(
@@ -371,9 +386,12 @@ def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     headline = headline_group(summary, f.graph_layout)
     return {
         "headline_group": headline,
-        "headline": summary.get(headline, {}),
+        "headline": {
+            name: {k: m[k] for k in HEADLINE} for name, m in summary.get(headline, {}).items()
+        },
         "targets": measured,
         "detail": {
+            "beats_persistence_from_5s": beats_persistence_by_group(results),
             "layouts": {
                 ls.key: {"seen": ls.seen, "nodes": ls.graph.n_nodes} for ls in [*layouts, *real]
             },

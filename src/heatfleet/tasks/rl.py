@@ -19,18 +19,30 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from joblib import Parallel, delayed
+from tqdm import tqdm
 
 from heatfleet.config import HeatfleetConfig, RLConfig
 from heatfleet.errors import ConfigError, InputError
 from heatfleet.heatmap.runs import RunInfo, find_runs
 from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
-from heatfleet.rl.agent import save_policy
+from heatfleet.rl.agent import build_policy, q_net_state, save_policy
 from heatfleet.rl.baselines import baselines
 from heatfleet.rl.beliefs import make_beliefs
+from heatfleet.rl.curriculum import CurriculumLog
 from heatfleet.rl.env import PathFollowEnv
-from heatfleet.rl.evaluate import EpisodeResult, as_rows, compare, markdown, model_policy, play_all
+from heatfleet.rl.evaluate import (
+    EpisodeResult,
+    Policy,
+    as_rows,
+    compare,
+    markdown,
+    model_policy,
+    play_all,
+)
 from heatfleet.rl.figures import plot_learning_curves, plot_policies, render_episode
 from heatfleet.rl.scenario import (
+    Episode,
     Layout,
     Run,
     check_unplanned,
@@ -48,6 +60,8 @@ TARGET_SUCCESS = 0.98
 TARGET_EXPOSURE_VS_A = 0.5
 TARGET_TIME_VS_A = 1.15
 """The issue's targets on held-out episodes with 100 workers."""
+HEADLINE = ("success", "exposure", "time_s")
+"""The figures of every policy that ``metrics.json`` shows (all of them: ``detail.json``)."""
 
 
 def load_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Layout]:
@@ -172,19 +186,66 @@ def targets(
     return out
 
 
+@dataclass(frozen=True)
+class Setup:
+    """What training and evaluation share: layouts with cost maps, the runs by use, and the
+    start-goal pairs of every layout."""
+
+    layouts: dict[str, Layout]
+    runs: RLRuns
+    pairs: dict[str, list[tuple[str, str]]]
+
+
+@dataclass(frozen=True)
+class PlayJob:
+    """Policies to play on one evaluation group's episodes in a worker process; ``learned``:
+    with the learned forecaster's layers instead of ``rl.env.forecast``'s."""
+
+    group: str
+    infos: list[RunInfo]
+    episodes: list[Episode]
+    policies: tuple[str, ...]
+    learned: bool
+
+
+@dataclass
+class Evaluation:
+    """Every group's summary, paired time ratios and episode records, and the episode the GIF
+    shows (its environment, the episode, its group)."""
+
+    summary: dict[str, dict[str, dict[str, float]]]
+    ratios: dict[str, dict[str, dict[str, float]]]
+    episodes: dict[str, Any]
+    shown: tuple[PathFollowEnv, Episode, str] | None
+
+
 def run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Train the agent, evaluate it beside the baselines, write the policy and the reports."""
     with torch_threads(cfg.rl.train.threads):  # training and evaluation alike, then restored
-        return _run_rl(cfg, root)
+        setup = prepare(cfg, root)
+        model, log, run_id = _train(cfg, root, setup)
+        q_net = q_net_state(model)
+        agent = build_policy(cfg.rl.env, cfg.rl.train, q_net)
+        ev = evaluate(cfg, root, setup, q_net)
+        _write_reports(cfg, root, log, ev, model_policy(agent))
+        _save(cfg, root, model, log, setup)
+    return _metrics(cfg.rl, log, ev, run_id)
 
 
-def _run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
+def prepare(cfg: HeatfleetConfig, root: Path) -> Setup:
+    """Load the layouts, split the runs (:func:`split_runs`), check that no evaluated run built
+    a cost map, and find every layout's start-goal pairs.
+
+    Raises:
+        ConfigError: when ``rl.env``'s path lengths leave a layout without a pair (and see
+            :func:`split_runs`).
+        InputError: when an evaluated run built its layout's cost map.
+    """
     r = cfg.rl
     layouts = load_layouts(cfg, root)
     infos = find_runs(root / cfg.paths.data / "heatmaps" / "sim")
     sets = split_runs(infos, cfg.split.rule(), r, layouts)
-    groups = sets.groups
-    check_unplanned([i for g in groups.values() for i in g], layouts)
+    check_unplanned([i for g in sets.groups.values() for i in g], layouts)
     pairs = {
         k: station_pairs(lay, r.env.min_path_m, r.env.max_path_m) for k, lay in layouts.items()
     }
@@ -193,88 +254,141 @@ def _run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             raise ConfigError(
                 f"rl.env.min_path_m / max_path_m leave no start-goal pair on layout {k!r}"
             )
+    return Setup(layouts, sets, pairs)
+
+
+def _train(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[Any, CurriculumLog, str]:
+    """The curriculum's training under an MLflow model run: the model, its log, the run id."""
+    r = cfg.rl
     models_dir = root / cfg.paths.models
     train_pool, val_pool = (
-        _pool(cfg, infos_, layouts, models_dir) for infos_ in (sets.train, sets.val)
+        _pool(cfg, infos, setup.layouts, models_dir) for infos in (setup.runs.train, setup.runs.val)
     )
     params = {**r.train.model_dump(), "forecast": r.env.forecast, "stages": r.curriculum.workers}
     with model_run("double_dqn", params) as logger:
         model, log = train_agent(
-            layouts,
+            setup.layouts,
             train_pool,
             val_pool,
-            pairs,
+            setup.pairs,
             r,
             cfg.seed,
             lambda m, step: logger.log_metrics(m, step=step),
         )
-        run_id = logger.run_id
-    train_infos = sets.train
-    summary: dict[str, dict[str, dict[str, float]]] = {}
-    ratios: dict[str, dict[str, dict[str, float]]] = {}
-    episodes_out: dict[str, Any] = {}
-    policies = {"agent": model_policy(model), **baselines(r.baselines)}
+        return model, log, logger.run_id
+
+
+def _group_env(
+    cfg: RLConfig, setup: Setup, runs: list[Run], models_dir: Path, learned: bool
+) -> PathFollowEnv:
+    """An environment over ``runs`` with ``rl.env``'s forecast layers, or the learned
+    forecaster's when ``learned``."""
+    env_cfg = cfg.env.model_copy(update={"forecast": "learned"}) if learned else cfg.env
+    beliefs = make_beliefs(env_cfg, runs, setup.layouts, models_dir / "forecaster")
+    return PathFollowEnv(setup.layouts, runs, setup.pairs, env_cfg, beliefs)
+
+
+def play_jobs(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[list[PlayJob], Evaluation]:
+    """The evaluation's jobs (per group: the agent with learned layers when
+    ``rl.evaluate.learned_forecast`` asks for it, then every other policy), each group's
+    episodes sampled once for all, and an empty :class:`Evaluation` holding the GIF's case
+    (the first episode of the last held-out-layout group, else of the first group)."""
+    r = cfg.rl
+    models_dir = root / cfg.paths.models
     learned_row = r.evaluate.learned_forecast and r.env.forecast == "oracle"
-    gif_case = None
-    for gi, (group, group_infos) in enumerate(groups.items()):
-        runs = _load(group_infos, layouts)
-        forecasters = models_dir / "forecaster"
-        env = PathFollowEnv(
-            layouts, runs, pairs, r.env, make_beliefs(r.env, runs, layouts, forecasters)
-        )
-        learned = None
-        if learned_row:  # the same agent, its forecast layers from the learned forecaster
-            lcfg = r.env.model_copy(update={"forecast": "learned"})
-            learned = PathFollowEnv(
-                layouts, runs, pairs, lcfg, make_beliefs(lcfg, runs, layouts, forecasters)
-            )
-        eps = sample_episodes(
-            np.random.default_rng([cfg.seed, 11, gi]),
-            runs,
-            pairs,
-            r.evaluate.episodes,
-            env.episode_frames,
-            None,
-            max(env.history_s, learned.history_s if learned is not None else 0),
-        )
-        res: dict[str, list[EpisodeResult]] = play_all(env, eps, policies, desc=group)
-        if learned is not None:
-            agent = {"agent": policies["agent"]}
-            res["agent_learned"] = play_all(learned, eps, agent, desc=f"{group} learned")["agent"]
-        summary[group], ratios[group] = compare(res)
-        episodes_out[group] = {
+    names = ("agent", *baselines(r.baselines))
+    first: list[PlayJob] = []
+    rest: list[PlayJob] = []
+    ev = Evaluation({}, {}, {}, None)
+    for gi, (group, infos) in enumerate(setup.runs.groups.items()):
+        runs = _load(infos, setup.layouts)
+        env = _group_env(r, setup, runs, models_dir, learned=False)
+        history = env.history_s
+        if learned_row:
+            history = max(history, _group_env(r, setup, runs, models_dir, True).history_s)
+        rng = np.random.default_rng([cfg.seed, 11, gi])
+        eps = sample_episodes(rng, runs, setup.pairs, r.evaluate.episodes, env.episode_frames,
+                              None, history)  # fmt: skip
+        ev.episodes[group] = {
             "episodes": [
                 {"run": runs[e.run].name, "t0": e.t0, "start": e.start, "goal": e.goal} for e in eps
-            ],
-            "results": {name: as_rows(v) for name, v in res.items()},
+            ]
         }
-        if gif_case is None or group.startswith("held_out_layouts"):
-            gif_case = (env, eps[0], group)
+        if learned_row:
+            first.append(PlayJob(group, infos, eps, ("agent",), learned=True))
+        rest.append(PlayJob(group, infos, eps, names, learned=False))
+        if ev.shown is None or group.startswith("held_out_layouts"):
+            ev.shown = (env, eps[0], group)
+    return [*first, *rest], ev
+
+
+def _play_job(
+    cfg: HeatfleetConfig, root: Path, setup: Setup, job: PlayJob, q_net: dict[str, Any]
+) -> dict[str, list[EpisodeResult]]:
+    """One job in a worker process: load the group's runs, play its policies on its episodes."""
+    r = cfg.rl
+    with torch_threads(r.train.threads):
+        runs = _load(job.infos, setup.layouts)
+        env = _group_env(r, setup, runs, root / cfg.paths.models, job.learned)
+        every = {"agent": model_policy(build_policy(r.env, r.train, q_net)),
+                 **baselines(r.baselines)}  # fmt: skip
+        desc = f"{job.group}{' learned' if job.learned else ''}"
+        return play_all(env, job.episodes, {n: every[n] for n in job.policies}, desc=desc)
+
+
+def evaluate(cfg: HeatfleetConfig, root: Path, setup: Setup, q_net: dict[str, Any]) -> Evaluation:
+    """Every policy on every evaluation group's episodes (the same episodes for all), jobs in
+    ``rl.evaluate.n_jobs`` processes; the agent with learned layers is row ``agent_learned``."""
+    jobs, ev = play_jobs(cfg, root, setup)
+    outputs = Parallel(n_jobs=cfg.rl.evaluate.n_jobs, backend="loky", return_as="generator")(
+        delayed(_play_job)(cfg, root, setup, job, q_net) for job in jobs
+    )
+    results: dict[str, dict[str, list[EpisodeResult]]] = {g: {} for g in setup.runs.groups}
+    learned: dict[str, list[EpisodeResult]] = {}
+    for job, res in zip(jobs, tqdm(outputs, total=len(jobs), desc="rl evaluation", unit="job"),
+                        strict=True):  # fmt: skip
+        if job.learned:
+            learned[job.group] = res["agent"]
+        else:
+            results[job.group] = res
+    for group, res in results.items():
+        if group in learned:
+            res["agent_learned"] = learned[group]
+        ev.summary[group], ev.ratios[group] = compare(res)
+        ev.episodes[group]["results"] = {name: as_rows(v) for name, v in res.items()}
+    return ev
+
+
+def _write_reports(
+    cfg: HeatfleetConfig, root: Path, log: CurriculumLog, ev: Evaluation, agent: Policy
+) -> None:
+    """``reports/rl``: the figures (learning curves, policy bars, the GIF of the agent on the
+    shown episode), ``evaluation.json`` and ``table.md``."""
+    r = cfg.rl
     reports = root / cfg.paths.reports / "rl"
-    headline = headline_group(summary)
+    assert ev.shown is not None
+    env, ep, group = ev.shown
     with atomic_dir(reports / "figures") as fig:
         plot_learning_curves(log, fig / "learning_curves.png")
-        plot_policies(summary, fig / "policies.png")
-        env, ep, group = gif_case
-        render_episode(
-            env,
-            ep,
-            policies["agent"],
-            fig / "episode.gif",
-            r.evaluate.gif_seconds,
-            title=f"{group}: {ep.start} -> {ep.goal}",
-        )
+        plot_policies(ev.summary, fig / "policies.png")
+        render_episode(env, ep, agent, fig / "episode.gif", r.evaluate.gif_seconds,
+                       title=f"{group}: {ep.start} -> {ep.goal}")  # fmt: skip
     write_json_atomic(
         reports / "evaluation.json",
         {
-            "summary": summary,
-            "ratios": ratios,
-            "episodes": episodes_out,
+            "summary": ev.summary,
+            "ratios": ev.ratios,
+            "episodes": ev.episodes,
             "curriculum": {"stages": log.stages, "evaluations": log.evaluations},
         },
     )
-    write_text_atomic(reports / "table.md", markdown(summary, ratios))
-    with atomic_dir(models_dir / "rl") as out:
+    write_text_atomic(reports / "table.md", markdown(ev.summary, ev.ratios))
+
+
+def _save(cfg: HeatfleetConfig, root: Path, model: Any, log: CurriculumLog, setup: Setup) -> None:
+    """``models/rl``: the policy and its spec."""
+    r = cfg.rl
+    with atomic_dir(root / cfg.paths.models / "rl") as out:
         save_policy(
             out / "policy.pt",
             model,
@@ -282,24 +396,31 @@ def _run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                 "env": r.env.model_dump(),
                 "train": r.train.model_dump(),
                 "seed": cfg.seed,
-                "layouts": sorted({x.layout_id for x in train_infos}),
+                "layouts": sorted({x.layout_id for x in setup.runs.train}),
                 "curriculum": log.stages,
                 "best_evaluation": log.best,
             },
         )
+
+
+def _metrics(r: RLConfig, log: CurriculumLog, ev: Evaluation, run_id: str) -> dict[str, Any]:
+    """The stage's metrics (headline group, its figures and the targets; every group under
+    ``detail``), also logged to the training's MLflow run."""
     rounded = {
         g: {n: {k: round(v, 4) for k, v in m.items()} for n, m in rows.items()}
-        for g, rows in summary.items()
+        for g, rows in ev.summary.items()
     }
-    metrics: dict[str, Any] = {
+    headline = headline_group(ev.summary)
+    log_run_metrics(run_id, {"evaluation": rounded})
+    return {
         "train_steps": r.train.timesteps,
         "train_episodes": len(log.episodes),
         "final_stage_workers": log.stages[-1]["workers"],
-        "stages": [{k: s[k] for k in ("step", "workers", "reason")} for s in log.stages],
         "headline_group": headline,
-        "headline": rounded[headline],
-        "targets": targets(summary[headline], ratios[headline]),
-        "detail": {"groups": rounded},
+        "headline": {n: {k: m[k] for k in HEADLINE} for n, m in rounded[headline].items()},
+        "targets": targets(ev.summary[headline], ev.ratios[headline]),
+        "detail": {
+            "stages": [{k: s[k] for k in ("step", "workers", "reason")} for s in log.stages],
+            "groups": rounded,
+        },
     }
-    log_run_metrics(run_id, {"evaluation": rounded})
-    return metrics
