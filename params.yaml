@@ -145,7 +145,7 @@ rl:
     features_dim: 128
     channels: [16, 32]
     net_arch: [128]
-    threads: 1
+    threads: 2
     device: cpu
   baselines: {occupied_cost: 20.0, horizon_s: 10}
   evaluate:

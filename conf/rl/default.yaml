@@ -44,7 +44,7 @@ train:
   features_dim: 128
   channels: [16, 32]
   net_arch: [128]
-  threads: 1
+  threads: 2             # torch threads while training (evaluation jobs: one each); 2 trains ~16 % faster here
   device: cpu            # torch device of the Q-network: cpu | cuda | auto (SB3)
 baselines:
   occupied_cost: 20.0     # (c), (d): added cost per worker in a cell (and half of it next to one)

@@ -104,6 +104,20 @@ class CNNForecaster(nn.Module):
         layers += [nn.Dropout(dropout), nn.Conv2d(c_in, p, 1)]
         self.net = nn.Sequential(*layers)
 
+    @property
+    def reach(self) -> int:
+        """Cells a prediction reads on each side (its receptive field's radius): each
+        convolution's farthest tap plus each pooling's, so a crop with this margin predicts
+        its interior as the whole grid does."""
+        out = 0
+        for layer in self.net:
+            if isinstance(layer, nn.Conv2d):
+                k = layer.kernel_size[0]
+                out += k - 1 - (k - 1) // 2  # the padded side of an even kernel reaches farther
+            elif isinstance(layer, nn.MaxPool2d):
+                out += int(layer.padding)  # type: ignore[arg-type]
+        return out
+
     def forward_nodes(self, history: Tensor, layout: LayoutTensors) -> Tensor:
         """Raw scores ``[B, P, N]`` of the layout's node cells."""
         return self(history, layout)[:, :, layout.cells]
@@ -259,6 +273,11 @@ class STGNNForecaster(nn.Module):
         self.gru = nn.GRUCell(hidden, hidden)
         self.attn = nn.Sequential(nn.Linear(hidden, hidden), nn.Tanh(), nn.Linear(hidden, 1))
         self.head = nn.Linear(hidden, p)
+
+    reach = 3
+    """Cells a prediction reads on each side: two graph convolutions of the 8-neighbour grid,
+    plus one for the degrees their normalisation divides by (the GRU and attention are per
+    node)."""
 
     def forward_nodes(self, history: Tensor, layout: LayoutTensors) -> Tensor:
         """Raw scores ``[B, P, N]`` of the graph's nodes from ``history [B, Q', C]``."""

@@ -4,6 +4,7 @@ predict`` call on a heatmap history."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -16,6 +17,11 @@ from heatfleet.forecast.models import LayoutTensors, scores
 from heatfleet.forecast.module import load_checkpoint
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects
+
+Box = tuple[int, int, int, int]
+"""Grid rows ``j0:j1`` and columns ``i0:i1`` as ``(j0, j1, i0, i1)``."""
+CROPS_KEPT = 4096
+"""Crop graphs a :class:`Forecaster` keeps (a robot's window repeats as it drives)."""
 
 
 class Forecaster:
@@ -62,8 +68,11 @@ class Forecaster:
             nodes = keep.reshape(grid.shape)
         elif nodes is None:
             nodes = np.ones(grid.shape, dtype=bool)
-        context = context_features(objects, grid.n_cells, self.info["features"])
-        self.layout = LayoutTensors.build("predict", grid_graph(np.asarray(nodes)), context)
+        self._nodes = np.asarray(nodes, dtype=bool)
+        self._context = context_features(objects, grid.n_cells, self.info["features"])
+        self._per_edge = self.spec.get("edge_mode") == "learnable"
+        self.layout = LayoutTensors.build("predict", grid_graph(self._nodes), self._context)
+        self._crops: dict[Box, LayoutTensors] = {}
 
     @property
     def q(self) -> int:
@@ -78,12 +87,58 @@ class Forecaster:
     def predict(self, history: NDArray[np.integer] | NDArray[np.floating]) -> NDArray[np.float32]:
         """Beliefs ``[P, ny, nx]`` in [0, 1] for the next P seconds from the last ``q`` (or
         more) frames ``[T, ny, nx]`` of counts or occupancy (oldest first)."""
+        h = self._checked(history)
+        return self._forward(h, self.layout).reshape(self.p, *self.grid.shape)
+
+    def predict_box(
+        self, history: NDArray[np.integer] | NDArray[np.floating], box: Box
+    ) -> NDArray[np.float32]:
+        """Beliefs ``[P, j1 - j0, i1 - i0]`` on the cells ``box = (j0, j1, i0, i1)`` (rows
+        ``j0:j1``, columns ``i0:i1``) only: the model runs on the box grown by its receptive
+        field (``model.reach`` cells a side), which gives the box what :meth:`predict` gives it
+        up to float rounding, at a fraction of the cost when the box is small (a robot's
+        window). A per-edge STGNN, whose weights belong to the whole graph, runs on the whole
+        grid."""
+        h = self._checked(history)
+        j0, j1, i0, i1 = box
+        if not (0 <= j0 < j1 <= self.grid.ny and 0 <= i0 < i1 <= self.grid.nx):
+            raise ValueError(f"box {box} is not inside the grid {self.grid.shape}")
+        if self._per_edge:
+            return self.predict(h)[:, j0:j1, i0:i1]
+        m = int(self.model.reach)
+        ny, nx = self.grid.shape
+        crop = (max(j0 - m, 0), min(j1 + m, ny), max(i0 - m, 0), min(i1 + m, nx))
+        cj0, cj1, ci0, ci1 = crop
+        if not self._nodes[cj0:cj1, ci0:ci1].any():  # no node near: nothing is predicted there
+            return np.zeros((self.p, j1 - j0, i1 - i0), dtype=np.float32)
+        out = self._forward(h[:, cj0:cj1, ci0:ci1], self._crop_layout(crop))
+        out = out.reshape(self.p, cj1 - cj0, ci1 - ci0)
+        return out[:, j0 - cj0 : j1 - cj0, i0 - ci0 : i1 - ci0]
+
+    def _checked(self, history: NDArray[np.integer] | NDArray[np.floating]) -> NDArray[Any]:
         h = np.asarray(history)
         if h.ndim != 3 or h.shape[1:] != self.grid.shape or h.shape[0] < self.q:
             raise ValueError(
                 f"history must be [T >= {self.q}, {self.grid.ny}, {self.grid.nx}], got {h.shape}"
             )
+        return h
+
+    def _forward(self, h: NDArray[Any], layout: LayoutTensors) -> NDArray[np.float32]:
+        """Flat beliefs ``[P, cells]`` of ``layout``'s grid from its frames ``h [T, ...]``."""
         x = torch.from_numpy((h[-self.q :] > 0).astype(np.float32).reshape(1, self.q, -1))
         with torch.inference_mode():
-            out = scores(self.model(x, self.layout))
-        return out.numpy()[0].reshape(self.p, *self.grid.shape)
+            return scores(self.model(x, layout)).numpy()[0]
+
+    def _crop_layout(self, crop: Box) -> LayoutTensors:
+        """The tensors of the grid cut to ``crop`` (its nodes' graph and their features),
+        kept for the crops asked for again (at most :data:`CROPS_KEPT`)."""
+        if crop not in self._crops:
+            if len(self._crops) >= CROPS_KEPT:
+                self._crops.pop(next(iter(self._crops)))
+            j0, j1, i0, i1 = crop
+            ny, nx = self.grid.shape
+            f = self._context.shape[1]
+            context = self._context.reshape(ny, nx, f)[j0:j1, i0:i1].reshape(-1, f)
+            graph = grid_graph(self._nodes[j0:j1, i0:i1])
+            self._crops[crop] = LayoutTensors.build("crop", graph, context)
+        return self._crops[crop]

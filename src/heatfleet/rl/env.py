@@ -361,7 +361,9 @@ class PathFollowEnv(gym.Env):
             np.where(inside, self.run.frames[self.t].ravel()[flat] > 0, False).astype(np.float32),
         ]
         if self.beliefs is not None:
-            b = self.beliefs.at(self._run_index, self.t)
+            ji, ii = j[inside], i[inside]  # the robot's cell is always inside
+            box = (int(ji.min()), int(ji.max()) + 1, int(ii.min()), int(ii.max()) + 1)
+            b = self.beliefs.at(self._run_index, self.t, box)
             layers.extend(np.where(inside, b[:, flat], 0.0).astype(np.float32))
         w = self.cfg.window_cells
         scalars = np.array(

@@ -325,9 +325,10 @@ def play_jobs(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[list[Play
 def _play_job(
     cfg: HeatfleetConfig, root: Path, setup: Setup, job: PlayJob, q_net: dict[str, Any]
 ) -> dict[str, list[EpisodeResult]]:
-    """One job in a worker process: load the group's runs, play its policies on its episodes."""
+    """One job in a worker process (one torch thread: the jobs share the cores): load the
+    group's runs, play its policies on its episodes."""
     r = cfg.rl
-    with torch_threads(r.train.threads):
+    with torch_threads(1):
         runs = _load(job.infos, setup.layouts)
         env = _group_env(r, setup, runs, root / cfg.paths.models, job.learned)
         every = {"agent": model_policy(build_policy(r.env, r.train, q_net)),

@@ -1,0 +1,82 @@
+"""A forecast on a box of the grid (a robot's window) equals the whole grid's forecast there,
+and reads nothing beyond the model's receptive field."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from heatfleet.forecast.models import build_model
+from heatfleet.forecast.module import save_checkpoint
+from heatfleet.forecast.predict import Forecaster
+from heatfleet.grid import GridSpec
+from heatfleet.heatmap.frame import CellObjects
+
+NY, NX = 30, 40
+GRID = GridSpec(0.0, 0.0, 1.0, NX, NY)
+SPECS = {
+    "cnn": {"kind": "cnn", "q": 3, "p": 4, "n_features": 2, "dropout": 0.2},
+    "stgnn_transfer": {"kind": "stgnn", "q": 3, "p": 4, "n_features": 2, "hidden": 8,
+                       "edge_mode": "transferable"},
+}  # fmt: skip
+BOXES = [(10, 21, 12, 27), (0, 9, 0, 11), (NY - 7, NY, NX - 15, NX), (0, NY, 0, NX), (5, 6, 7, 8)]
+
+
+def forecaster(tmp_path: Path, name: str) -> tuple[Forecaster, np.ndarray]:
+    """A randomly initialised model on a grid with blocked cells and walls and workbenches."""
+    torch.manual_seed(1)
+    model = build_model(SPECS[name]).eval()
+    info = {"features": ["wall", "workbench"], "cell_m": 1.0}
+    save_checkpoint(tmp_path / f"{name}.pt", model, SPECS[name], info)
+    rng = np.random.default_rng(2)
+    cells = rng.choice(NY * NX, 150, replace=False)
+    kinds = {"W": ("wall", 0), "B": ("station", 1)}
+    objects = CellObjects.from_names(
+        NY * NX, {int(c): ["W" if c % 2 else "B"] for c in cells}, kinds
+    )
+    nodes = rng.random((NY, NX)) > 0.15
+    nodes[:4, 30:] = False  # a corner without nodes
+    return Forecaster(tmp_path / f"{name}.pt", GRID, objects, nodes), nodes
+
+
+@pytest.mark.parametrize("name", list(SPECS))
+def test_a_box_gets_the_whole_grids_forecast(tmp_path: Path, name: str) -> None:
+    fc, _ = forecaster(tmp_path, name)
+    history = np.random.default_rng(3).integers(0, 3, (5, NY, NX))
+    full = fc.predict(history)
+    for j0, j1, i0, i1 in [*BOXES, (0, 3, 31, 40)]:  # the last one: no node anywhere near
+        part = fc.predict_box(history, (j0, j1, i0, i1))
+        assert part.shape == (4, j1 - j0, i1 - i0)
+        np.testing.assert_allclose(part, full[:, j0:j1, i0:i1], atol=1e-6, rtol=0)
+    assert np.count_nonzero(full) > 0
+
+
+@pytest.mark.parametrize("name", list(SPECS))
+def test_a_box_reads_nothing_beyond_the_receptive_field(tmp_path: Path, name: str) -> None:
+    """Changing the history beyond ``reach`` of a box leaves it; just inside the history's
+    reach it changes (the CNN's: ``reach``; the STGNN's: two hops, its third hop only carries
+    the degrees that normalise the graph convolution)."""
+    fc, nodes = forecaster(tmp_path, name)
+    reach = int(fc.model.reach)
+    assert reach == {"cnn": 6, "stgnn_transfer": 3}[name]
+    box = (12, 16, 15, 20)
+    history = np.zeros((5, NY, NX), dtype=np.int64)
+    base = fc.predict(history)[:, 12:16, 15:20]
+    nodes_far = np.argwhere(nodes[:, 20 + reach :])
+    far = history.copy()
+    far[:, :, 20 + reach :] = 1  # every cell more than reach columns right of the box
+    np.testing.assert_array_equal(fc.predict(far)[:, 12:16, 15:20], base)
+    np.testing.assert_array_equal(fc.predict_box(far, box), fc.predict_box(history, box))
+    near = history.copy()
+    history_reach = {"cnn": 6, "stgnn_transfer": 2}[name]
+    near[:, :, 20 + history_reach - 1 :] = 1
+    assert len(nodes_far) and not np.array_equal(fc.predict(near)[:, 12:16, 15:20], base)
+
+
+def test_a_box_outside_the_grid_is_refused(tmp_path: Path) -> None:
+    fc, _ = forecaster(tmp_path, "cnn")
+    with pytest.raises(ValueError, match="not inside the grid"):
+        fc.predict_box(np.zeros((3, NY, NX)), (0, NY + 1, 0, 5))
