@@ -41,6 +41,13 @@ def test_help_everywhere(args: list[str]) -> None:
     assert "Usage" in result.output
 
 
+def test_version_is_the_installed_distributions() -> None:
+    from importlib.metadata import version
+
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0 and result.output == f"heatfleet {version('heatfleet')}\n"
+
+
 def test_convert_both_ways(tmp_path: Path) -> None:
     meta, frames = random_run()
     write_heatmaps(tmp_path / "run.parquet", meta, frames)

@@ -13,7 +13,9 @@ from heatfleet.errors import ConfigError, InputError
 from heatfleet.grid import GridError, GridSpec
 
 app = typer.Typer(
-    help="heatfleet: human-aware fleet management of factory AMRs.", no_args_is_help=True
+    help="heatfleet: human-aware fleet management of factory AMRs.",
+    no_args_is_help=True,
+    pretty_exceptions_show_locals=False,  # a traceback must not print a run's arrays
 )
 heatmap_app = typer.Typer(
     help="Heatmap files: convert, import detections, render.", no_args_is_help=True
@@ -44,6 +46,26 @@ fleet_app = typer.Typer(
 app.add_typer(fleet_app, name="fleet")
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        typer.echo(f"heatfleet {version('heatfleet')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_print_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
+) -> None:
+    """heatfleet: human-aware fleet management of factory AMRs."""
 
 
 def _guard(fn: F) -> F:
