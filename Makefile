@@ -5,13 +5,18 @@ BIN := $(VENV)/bin
 
 .PHONY: install browser repro tiny test lint resolve bench clean
 
-# --no-compile: Python compiles a module when it is first imported, so the install does not spend
-# a minute compiling the thousands of files (torch's, ray's, mlflow's) that are never imported.
+# pip byte-compiles one file after another; compileall does it on every core (half the time
+# here). Compiled they must be: with PYTHONDONTWRITEBYTECODE set (as on this machine) every stage
+# and test process would otherwise compile mlflow, torch and dvc again at import (~4 s each).
 $(BIN)/heatfleet: pyproject.toml constraints.txt requirements-peers.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/pip install -q --no-compile -c constraints.txt -e '.[dev]'
 	$(BIN)/pip install -q --no-compile --no-deps -r requirements-peers.txt
+	@# a few files are for other Pythons (torch's py312_intrinsics.py) and do not compile; pip
+	@# skips them the same way, so compileall's status is not the install's
+	$(BIN)/python -m compileall -q -j 0 \
+	  $$($(BIN)/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])") >/dev/null || true
 	touch $@
 
 install: $(BIN)/heatfleet  ## create .venv and install heatfleet with the pinned dependencies

@@ -73,6 +73,22 @@ def test_promotes_on_the_step_budget_and_keeps_the_best_final_weights() -> None:
     assert all(torch.equal(kept[k], snapshots[3][k]) for k in kept)  # evaluation 3's weights
 
 
+def test_batched_validation_plays_each_episode_as_alone() -> None:
+    """Episodes stepped together (one batched forward a second) end as each played alone."""
+    import numpy as np
+
+    from heatfleet.rl.evaluate import model_policy, play, play_batched
+    from heatfleet.rl.scenario import sample_episodes
+
+    model = _model()
+    model.learn(400)  # past the warm-up: a policy that is neither constant nor untrained
+    env = model.get_env().envs[0].unwrapped
+    eps = sample_episodes(np.random.default_rng(4), env.runs, env.pairs, 7, env.episode_frames)
+    alone = [play(env, ep, model_policy(model)) for ep in eps]
+    envs = [PathFollowEnv(env.layouts, env.runs, env.pairs, env.cfg) for _ in eps]
+    assert play_batched(envs, eps, model) == alone and len(alone) == 7
+
+
 def test_map_extractor_shapes() -> None:
     env = PathFollowEnv(
         {"toy": open_layout()}, [empty_run(open_layout(), 200)], {"toy": [("W", "E")]}, env_config()

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from heatfleet.rl.evaluate import EpisodeResult, model_policy, play_all, summarise
+from heatfleet.rl.evaluate import EpisodeResult, play_batched, summarise
 
 
 @dataclass
@@ -43,8 +43,8 @@ class CurriculumCallback(BaseCallback):
 
     Args:
         stages: worker counts in order.
-        evaluate: ``evaluate(workers, policy) -> results`` plays the validation episodes of that
-            stage (see :func:`heatfleet.rl.evaluate.play_all`).
+        evaluate: ``evaluate(workers, model) -> results`` plays the model's greedy policy on
+            the validation episodes of that stage (see :func:`validation_evaluator`).
         threshold: success rate that promotes.
         eval_every: environment steps between evaluations.
         max_stage_steps: environment steps after which a stage is promoted regardless.
@@ -55,7 +55,7 @@ class CurriculumCallback(BaseCallback):
     def __init__(
         self,
         stages: Sequence[int],
-        evaluate: Callable[[int, Callable], list[EpisodeResult]],
+        evaluate: Callable[[int, Any], list[EpisodeResult]],
         threshold: float,
         eval_every: int,
         max_stage_steps: int,
@@ -118,7 +118,7 @@ class CurriculumCallback(BaseCallback):
         return True
 
     def _evaluate(self) -> None:
-        results = self.evaluate(self.workers, model_policy(self.model))
+        results = self.evaluate(self.workers, self.model)
         s = summarise(results)
         row = {"step": self.num_timesteps, "workers": self.workers, **s}
         self.log.evaluations.append(row)
@@ -157,13 +157,16 @@ class CurriculumCallback(BaseCallback):
 
 
 def validation_evaluator(
-    env: Any, episodes_by_workers: dict[int, list[Any]]
-) -> Callable[[int, Callable], list[EpisodeResult]]:
-    """An ``evaluate`` for :class:`CurriculumCallback` over fixed episodes per worker count."""
+    make_env: Callable[[], Any], episodes_by_workers: dict[int, list[Any]]
+) -> Callable[[int, Any], list[EpisodeResult]]:
+    """An ``evaluate`` for :class:`CurriculumCallback` over fixed episodes per worker count,
+    played together (:func:`heatfleet.rl.evaluate.play_batched`) in environments from
+    ``make_env``, made once."""
+    most = max((len(v) for v in episodes_by_workers.values()), default=0)
+    envs = [make_env() for _ in range(most)]
 
-    def evaluate(workers: int, policy: Callable) -> list[EpisodeResult]:
-        return play_all(env, episodes_by_workers[workers], {"agent": policy}, desc="validate")[
-            "agent"
-        ]
+    def evaluate(workers: int, model: Any) -> list[EpisodeResult]:
+        episodes = episodes_by_workers[workers]
+        return play_batched(envs[: len(episodes)], episodes, model)
 
     return evaluate

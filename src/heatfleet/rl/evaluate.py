@@ -38,15 +38,47 @@ def play(env: PathFollowEnv, episode: Episode, policy: Policy) -> EpisodeResult:
     while True:
         obs, _, terminated, truncated, info = env.step(policy(env, obs))
         if terminated or truncated:
-            return EpisodeResult(
-                bool(terminated),
-                env.steps,
-                float(info["path_m"]),
-                int(info["occupied_s"]),
-                int(info["exposure"]),
-                float(info["min_clearance_m"]),
-                float(info0["shortest_m"]),
-            )
+            return _result(env, info0, info, terminated)
+
+
+def play_batched(
+    envs: Sequence[PathFollowEnv], episodes: Sequence[Episode], model: Any
+) -> list[EpisodeResult]:
+    """A model's greedy policy on ``episodes``, each in its own environment of ``envs`` (one
+    per episode), all stepped together so that each second costs one batched forward of the
+    network (``model.predict`` on stacked observations) instead of one per episode. Gives
+    what :func:`play` with :func:`model_policy` gives, episode by episode."""
+    if len(envs) != len(episodes):
+        raise ValueError(f"{len(envs)} environments for {len(episodes)} episodes")
+    started = [env.reset(options={"episode": ep}) for env, ep in zip(envs, episodes, strict=True)]
+    obs = [o for o, _ in started]
+    out: list[EpisodeResult | None] = [None] * len(envs)
+    active = list(range(len(envs)))
+    while active:
+        batch = {k: np.stack([obs[i][k] for i in active]) for k in obs[active[0]]}
+        actions, _ = model.predict(batch, deterministic=True)
+        still = []
+        for i, action in zip(active, actions, strict=True):
+            obs[i], _, terminated, truncated, info = envs[i].step(int(action))
+            if terminated or truncated:
+                out[i] = _result(envs[i], started[i][1], info, terminated)
+            else:
+                still.append(i)
+        active = still
+    return [r for r in out if r is not None]
+
+
+def _result(env: PathFollowEnv, info0: dict, info: dict, terminated: bool) -> EpisodeResult:
+    """The result of an episode that has just ended (``info0``: its reset info)."""
+    return EpisodeResult(
+        bool(terminated),
+        env.steps,
+        float(info["path_m"]),
+        int(info["occupied_s"]),
+        int(info["exposure"]),
+        float(info["min_clearance_m"]),
+        float(info0["shortest_m"]),
+    )
 
 
 def model_policy(model: Any) -> Policy:

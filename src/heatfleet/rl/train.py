@@ -92,7 +92,11 @@ def train_agent(
         )
 
     venv = DummyVecEnv([make for _ in range(cfg.train.n_envs)])
-    val_env = PathFollowEnv(layouts, val.runs, pairs, cfg.env, val.beliefs)
+
+    def make_val() -> PathFollowEnv:
+        return PathFollowEnv(layouts, val.runs, pairs, cfg.env, val.beliefs)
+
+    val_env = make_val()
     rng = np.random.default_rng([seed, 7])
     val_episodes = {
         w: sample_episodes(
@@ -108,7 +112,7 @@ def train_agent(
     }
     callback = CurriculumCallback(
         cfg.curriculum.workers,
-        validation_evaluator(val_env, val_episodes),
+        validation_evaluator(make_val, val_episodes),
         cfg.curriculum.threshold,
         cfg.curriculum.eval_every,
         cfg.curriculum.max_stage_steps,

@@ -34,6 +34,9 @@ from heatfleet.rl.scenario import check_unplanned, load_layout, load_run
 from heatfleet.rl.train import torch_threads
 
 FOLLOWER_LABELS = {**LABELS, "agent": "RL path follower (Double DQN)"}
+REPLANNERS = ("replan", "replan_oracle")
+"""Followers that run a Field D* replan per robot-second: ~10 times the others' simulation time
+(docs/BENCHMARKS.md), so their jobs start first."""
 HEADLINE = ("on_time_rate", "exposure_per_task")
 """The KPIs of every layout and follower that ``metrics.json`` shows (all: ``detail.json``)."""
 
@@ -92,17 +95,20 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             write_tasks(out / f"{k}.csv", tasks)
     first = f.layouts[0]
     shown_s = range(f.gif_start_s, f.gif_start_s + f.gif_seconds)
-    jobs = [
-        (k, name, shown_s if (k, name) == (first, f.follower) else range(0))
-        for k in f.layouts
-        for name in f.compare
-    ]
+    jobs = sorted(
+        [
+            (k, name, shown_s if (k, name) == (first, f.follower) else range(0))
+            for k in f.layouts
+            for name in f.compare
+        ],
+        key=lambda job: job[1] not in REPLANNERS,  # the long jobs first, the short fill in
+    )
     outputs = Parallel(n_jobs=f.n_jobs, backend="loky")(
         delayed(_job)(cfg, root, infos[k], reports / "tasks" / f"{k}.csv", name, keep)
         for k, name, keep in tqdm(jobs, desc="fleet", unit="simulation")
     )
-    kpis: dict[str, dict[str, Any]] = {k: {} for k in f.layouts}
-    records: dict[str, dict[str, Any]] = {k: {} for k in f.layouts}
+    kpis: dict[str, dict[str, Any]] = {k: dict.fromkeys(f.compare) for k in f.layouts}
+    records: dict[str, dict[str, Any]] = {k: dict.fromkeys(f.compare) for k in f.layouts}
     shown = None
     for (k, name, _), (kp, rec, res) in zip(jobs, outputs, strict=True):
         kpis[k][name], records[k][name] = kp, rec
