@@ -59,6 +59,7 @@ bench: install  ## benchmarks -> reports/benchmarks/*.json
 	$(BIN)/python benchmarks/rasterize.py
 	$(BIN)/python benchmarks/wfc.py
 	$(BIN)/python benchmarks/planning.py
+	$(BIN)/python benchmarks/gcn.py
 	$(BIN)/python benchmarks/simulate.py
 	$(BIN)/python benchmarks/forecast.py   # these two read the small profile's data/ (make repro)
 	$(BIN)/python benchmarks/rl.py

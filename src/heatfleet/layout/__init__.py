@@ -1,1 +1,3 @@
-"""Factory layouts: Objects.xml I/O and rasterisation (WFC generation comes in issue 3)."""
+"""Factory layouts: WFC pictures of the samples (``wfc``, ``samples``), pictures to layouts under
+the constraints (``picture``, ``regions``, ``constraints``, ``generate``, ``from_picture``),
+Objects.xml I/O (``objects_xml``), rasterisation and station access (``raster``, ``access``)."""
