@@ -34,6 +34,33 @@ def test_passes_gymnasium_and_sb3_checkers() -> None:
         sb3_check_env(env)
 
 
+def test_made_by_gymnasium_with_an_rgb_array_render() -> None:
+    import gymnasium as gym
+
+    from heatfleet.rl import ENV_ID
+    from heatfleet.rl.render import GOAL, ROBOT, WORKER
+
+    layout = open_layout()
+    runs = [still_run(layout, 200, [(10, 10), (20, 9)])]
+    pairs = {layout.key: [("W", "E")]}
+    env = gym.make(
+        ENV_ID, layouts={layout.key: layout}, runs=runs, pairs=pairs, cfg=env_config(),
+        render_mode="rgb_array",
+    )  # fmt: skip
+    check_env(env.unwrapped)  # the render check included
+    env.reset(seed=0)
+    env.step(0)
+    img = env.render()
+    ny, nx = layout.grid.shape
+    assert img.shape == (ny * 4, nx * 4, 3) and img.dtype == np.uint8
+    colours = {tuple(c) for c in img.reshape(-1, 3)}
+    assert {ROBOT, GOAL, WORKER} <= colours
+    assert _env().render() is None  # no render mode: nothing drawn
+    with pytest.raises(InputError, match="render_mode"):
+        PathFollowEnv({layout.key: layout}, runs, {layout.key: [("W", "E")]}, env_config(),
+                      render_mode="human")  # fmt: skip
+
+
 def test_following_the_guidance_reaches_the_goal_in_the_shortest_time() -> None:
     env = _env()
     _, info = env.reset(seed=0, options={"episode": Episode(0, 0, "W", "E")})

@@ -122,7 +122,7 @@ class PathFollowEnv(gym.Env):
             or a run is too short for an episode.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 1}
 
     def __init__(
         self,
@@ -132,8 +132,12 @@ class PathFollowEnv(gym.Env):
         cfg: RLEnvConfig,
         beliefs: Beliefs | None = None,
         workers: int | None = None,
+        render_mode: str | None = None,
     ) -> None:
         super().__init__()
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise InputError("render_mode", f"{render_mode!r}: expected None or 'rgb_array'")
+        self.render_mode = render_mode
         self.layouts, self.runs, self.pairs, self.cfg = layouts, list(runs), pairs, cfg
         for r in self.runs:
             if r.layout_id not in layouts:
@@ -343,6 +347,11 @@ class PathFollowEnv(gym.Env):
         cy = g.y0 + (jj + j0 + 0.5) * g.cell
         return count, near, float(min(np.hypot(cx - self.x, cy - self.y).min(), self._radius_m))
 
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+        """With ``render_mode="rgb_array"``: the current second as an RGB array ``[ny * 4,
+        nx * 4, 3]`` (:func:`heatfleet.rl.render.rgb_frame`); else None."""
+        return _render(self) if self.render_mode == "rgb_array" else None
+
     def observation(self) -> dict[str, NDArray[np.float32]]:
         """The observation of the current state (see the module docstring)."""
         g = self.layout.grid
@@ -376,6 +385,18 @@ class PathFollowEnv(gym.Env):
             dtype=np.float32,
         )
         return {"map": np.stack(layers).reshape(-1, w, w), "scalars": np.clip(scalars, -1, 1)}
+
+
+def _render(env: PathFollowEnv) -> NDArray[np.uint8]:
+    """The current second as :func:`heatfleet.rl.render.rgb_frame` draws it."""
+    from heatfleet.rl.render import rgb_frame
+
+    g = env.layout.grid
+    belief = None
+    if env.beliefs is not None:
+        belief = env.beliefs.at(env._run_index, env.t)[-1].reshape(g.shape)
+    trail = [(x, y) for _, x, y in env.trace]
+    return rgb_frame(g, env.layout.blocked, env.run.frames[env.t], belief, trail, env.goal)
 
 
 def _centres(field: NDArray[np.float64]) -> NDArray[np.float64]:
