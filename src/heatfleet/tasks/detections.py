@@ -38,56 +38,46 @@ def run_detections(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         Per scene: seconds, tracks and mean people in view; under ``detail`` also the grid
         cells, stored rows, mean and peak occupancy.
     """
-    d = cfg.detections
     metrics: dict[str, Any] = {}
     out_root = root / cfg.paths.data / "heatmaps" / "real"
     fig_root = root / cfg.paths.reports / "detections" / "figures"
     with atomic_dir(out_root) as data_tmp, atomic_dir(fig_root) as fig_tmp:
-        for name in tqdm(d.use, desc="detections", unit="scene"):
-            scene = d.scenes[name]
-            det = _cut(
-                read_detections(
-                    root / cfg.paths.external / scene.file, scene.format, scene.frame_period_s
-                ),
-                d.max_seconds,
-            )
-            run = data_tmp / name / "heatmaps.parquet"
-            meta = detections_to_heatmaps(
-                det,
-                run,
-                cell=d.cell_m,
-                radius=cfg.heatmap.human_radius_m,
-                max_gap_s=d.max_gap_s,
-                run_id=name,
-                layout_id=f"real:{name}",
-            )
-            avg = average_heatmaps([run])
-            plot_heatmap(
-                avg.occupancy,
-                meta.grid,
-                fig_tmp / f"{name}_occupancy.png",
-                title=f"{name}: occupancy over {meta.n_frames} s",
-                label="occupancy probability",
-            )
-            f = HeatmapFile(run)
-            n_gif = min(d.render_seconds, meta.n_frames)
-            animate_heatmaps(
-                f.iter_frames(0, n_gif),
-                meta.grid,
-                fig_tmp / f"{name}.gif",
-                fps=4,
-                vmax=3,
-                total=n_gif,
-                title=name,
-            )
-            metrics[name] = {
-                "seconds": meta.n_frames,
-                "tracks": meta.n_workers,
-                "cells": meta.grid.n_cells,
-                "rows": f.num_rows,
-                "mean_occupancy": float(avg.occupancy.mean()),
-                "peak_occupancy": float(avg.occupancy.max()),
-                "mean_people": meta.source["n_placed"] / meta.n_frames,
-            }
+        for name in tqdm(cfg.detections.use, desc="detections", unit="scene"):
+            metrics[name] = _scene(cfg, root, name, data_tmp, fig_tmp)
     shown = ("seconds", "tracks", "mean_people")
     return {**{name: {k: m[k] for k in shown} for name, m in metrics.items()}, "detail": metrics}
+
+
+def _scene(
+    cfg: HeatfleetConfig, root: Path, name: str, data_dir: Path, fig_dir: Path
+) -> dict[str, Any]:
+    """One scene: its heatmap run under ``data_dir/<name>``, its pictures in ``fig_dir``, its
+    figures."""
+    d = cfg.detections
+    scene = d.scenes[name]
+    det = _cut(
+        read_detections(root / cfg.paths.external / scene.file, scene.format, scene.frame_period_s),
+        d.max_seconds,
+    )
+    run = data_dir / name / "heatmaps.parquet"
+    meta = detections_to_heatmaps(
+        det, run, cell=d.cell_m, radius=cfg.heatmap.human_radius_m, max_gap_s=d.max_gap_s,
+        run_id=name, layout_id=f"real:{name}",
+    )  # fmt: skip
+    avg = average_heatmaps([run])
+    plot_heatmap(avg.occupancy, meta.grid, fig_dir / f"{name}_occupancy.png",
+                 title=f"{name}: occupancy over {meta.n_frames} s",
+                 label="occupancy probability")  # fmt: skip
+    f = HeatmapFile(run)
+    n_gif = min(d.render_seconds, meta.n_frames)
+    animate_heatmaps(f.iter_frames(0, n_gif), meta.grid, fig_dir / f"{name}.gif", fps=4, vmax=3,
+                     total=n_gif, title=name)  # fmt: skip
+    return {
+        "seconds": meta.n_frames,
+        "tracks": meta.n_workers,
+        "cells": meta.grid.n_cells,
+        "rows": f.num_rows,
+        "mean_occupancy": float(avg.occupancy.mean()),
+        "peak_occupancy": float(avg.occupancy.max()),
+        "mean_people": meta.source["n_placed"] / meta.n_frames,
+    }
