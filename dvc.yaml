@@ -8,6 +8,7 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/grid.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
@@ -21,6 +22,7 @@ stages:
       - src/heatfleet/layout/samples.py
       - src/heatfleet/layout/wfc.py
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -47,6 +49,7 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/grid.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
@@ -59,6 +62,7 @@ stages:
       - src/heatfleet/layout/regions.py
       - src/heatfleet/layout/wfc.py
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -86,6 +90,7 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/grid.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
@@ -102,6 +107,7 @@ stages:
       - src/heatfleet/layout/regions.py
       - src/heatfleet/layout/wfc.py
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -127,8 +133,10 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/io.py
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -152,7 +160,9 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/grid.py
+      - src/heatfleet/lattice.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/average.py
       - src/heatfleet/heatmap/frame.py
@@ -199,6 +209,7 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/grid.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/average.py
@@ -209,6 +220,7 @@ stages:
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/objects_xml.py
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -237,6 +249,7 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/grid.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/average.py
@@ -247,6 +260,7 @@ stages:
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/objects_xml.py
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -275,7 +289,9 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/grid.py
+      - src/heatfleet/lattice.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/average.py
       - src/heatfleet/heatmap/frame.py
@@ -291,6 +307,7 @@ stages:
       - src/heatfleet/layout/wfc.py
       - src/heatfleet/planning
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -322,6 +339,7 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/forecast/__init__.py
       - src/heatfleet/forecast/baselines.py
       - src/heatfleet/forecast/data.py
@@ -336,6 +354,7 @@ stages:
       - src/heatfleet/forecast/train.py
       - src/heatfleet/forecast/windows.py
       - src/heatfleet/grid.py
+      - src/heatfleet/forecast/predict.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
@@ -344,6 +363,7 @@ stages:
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/objects_xml.py
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -378,6 +398,7 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/forecast/__init__.py
       - src/heatfleet/forecast/features.py
       - src/heatfleet/forecast/graph.py
@@ -386,6 +407,7 @@ stages:
       - src/heatfleet/forecast/predict.py
       - src/heatfleet/forecast/windows.py
       - src/heatfleet/grid.py
+      - src/heatfleet/lattice.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
@@ -399,6 +421,7 @@ stages:
       - src/heatfleet/planning/paths.py
       - src/heatfleet/rl
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -431,7 +454,9 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/grid.py
+      - src/heatfleet/lattice.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/average.py
       - src/heatfleet/heatmap/frame.py
@@ -485,6 +510,7 @@ stages:
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
       - src/heatfleet/fleet
+      - src/heatfleet/followers.py
       - src/heatfleet/forecast/__init__.py
       - src/heatfleet/forecast/features.py
       - src/heatfleet/forecast/graph.py
@@ -493,6 +519,7 @@ stages:
       - src/heatfleet/forecast/predict.py
       - src/heatfleet/forecast/windows.py
       - src/heatfleet/grid.py
+      - src/heatfleet/lattice.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
@@ -518,6 +545,7 @@ stages:
       - src/heatfleet/rl/scenario.py
       - src/heatfleet/rl/train.py
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -565,9 +593,11 @@ stages:
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
       - src/heatfleet/io.py
       - src/heatfleet/report.py
       - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py

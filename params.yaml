@@ -77,6 +77,11 @@ sim:
   max_neighbors: 8
   time_horizon: 2.0
   time_horizon_obst: 1.0
+  arrive_tol: 0.35
+  direct_dist: 1.0
+  queue_join_dist: 3.0
+  step_up_dist: 1.0
+  stuck_after_s: 60.0
   render_seconds: 120
 costmap:
   thresholds: [0.01, 0.03, 0.06, 0.12]

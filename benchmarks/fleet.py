@@ -14,12 +14,13 @@ from pathlib import Path
 
 from _common import machine, median_time
 
-from heatfleet.config import FOLLOWERS, compose, validate
+from heatfleet.config import compose, validate
 from heatfleet.fleet.replay import play_fleet
 from heatfleet.fleet.tasks import generate_tasks, working_stations
-from heatfleet.heatmap.runs import RunInfo
+from heatfleet.followers import FOLLOWERS
+from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.io import write_json_atomic
-from heatfleet.rl.scenario import Run, load_layout, load_run
+from heatfleet.rl.scenario import RunFrames, load_layout, load_run
 from heatfleet.rl.train import torch_threads
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,10 +36,10 @@ def main() -> None:
     f, data = cfg.fleet, ROOT / "data"
     path = data / f"heatmaps/fleet/seed/n{f.run.workers:03d}_s{f.run.seed:02d}/heatmaps.parquet"
     layout = load_layout(data / "layouts", data / "costmaps", "seed")
-    full = load_run(RunInfo.read(path), layout)
+    full = load_run(RecordedRun.read(path), layout)
     # the first --seconds (plus the forecast horizons) of the recording
     frames = full.frames[: args.seconds + max(cfg.rl.env.horizons) + 1]
-    run = Run(full.name, full.layout_id, full.n_workers, full.seed, frames)
+    run = RunFrames(full.name, full.layout_id, full.n_workers, full.seed, frames)
     tasks = generate_tasks(working_stations(data / "layouts/seed"), f.tasks, args.seconds, cfg.seed)
     rows = []
     with torch_threads(1):

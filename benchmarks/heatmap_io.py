@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from heatfleet.grid import count_disks
 from heatfleet.heatmap.average import average_heatmaps
-from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import HeatmapFile, HeatmapWriter
 from heatfleet.heatmap.rawlog import format_frame, frame_file_name
 from heatfleet.io import write_json_atomic
@@ -39,7 +39,7 @@ SEED_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 
 def synthetic_run(
     n_frames: int, n_workers: int, seed: int = 0
-) -> tuple[RunMeta, np.ndarray, object]:
+) -> tuple[HeatmapMeta, np.ndarray, object]:
     """Dense frames ``[n_frames, 100, 100]`` of workers walking in the seed factory."""
     layout = read_objects_xml(SEED_XML)
     grid = layout.heatmap_grid(1.0, (-50.0, -50.0, 50.0, 50.0))
@@ -62,7 +62,7 @@ def synthetic_run(
         pos = np.where(arrived[:, None], goal, pos + step / np.maximum(dist, 1e-9)[:, None] * 1.2)
         if arrived.any():
             goal[arrived] = waypoint(int(arrived.sum()))
-    meta = RunMeta(grid, "bench", "seed", duration_s=n_frames, n_workers=n_workers, seed=seed)
+    meta = HeatmapMeta(grid, "bench", "seed", duration_s=n_frames, n_workers=n_workers, seed=seed)
     return meta, frames, objects
 
 

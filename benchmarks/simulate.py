@@ -95,54 +95,20 @@ def circle(n: int = 250, steps: int = 300) -> dict:
     t_pyrvo = time.perf_counter() - t0
     pos = start.copy()
     vel = np.zeros((n, 2))
-    args = dict(
-        active=np.ones(n, dtype=np.bool_),
-        mode=np.zeros(n, dtype=np.int64),
-        target=np.zeros(n, dtype=np.int64),
-        goal=goal,
-        speed=np.full(n, ms),
-        radius=np.full(n, r),
-        arrived=np.zeros(n, dtype=np.bool_),
-        dirs=np.zeros((1, 2, 2, 2)),
-    )
-    hx0 = hy0 = -260.0
-    hcell, hnx, hny = 20.0, 26, 26
-    seg = np.zeros((0, 4))
-    seg_start = np.zeros(hnx * hny + 1, dtype=np.int64)
-    seg_idx = np.zeros(0, dtype=np.int64)
+    # no walls: an empty wall hash over the circle; speed / 1.5 makes ORCA's disk RVO2's max
+    walls = kernel.WallHash(
+        np.zeros((0, 4)), np.zeros(26 * 26 + 1, dtype=np.int64), np.zeros(0, dtype=np.int64),
+        -260.0, -260.0, 20.0, 26, 26,
+    )  # fmt: skip
+    lattice = kernel.Lattice(np.zeros((1, 2, 2, 2)), 0.0, 0.0, 1.0)
 
-    def run(p, v, k):  # type: ignore[no-untyped-def]
-        kernel.step(
-            p,
-            v,
-            args["active"],
-            args["mode"],
-            args["target"],
-            args["goal"],
-            args["speed"] / 1.5,
-            args["radius"],
-            args["arrived"],
-            args["dirs"],
-            0.0,
-            0.0,
-            1.0,
-            seg,
-            seg_start,
-            seg_idx,
-            hx0,
-            hy0,
-            hcell,
-            hnx,
-            hny,
-            dt,
-            k,
-            nd,
-            mn,
-            th,
-            tho,
-            0.1,
-            1e9,
-        )
+    def run(p: np.ndarray, v: np.ndarray, k: int) -> None:
+        crowd = kernel.Crowd(
+            p, v, np.ones(n, dtype=np.bool_), np.zeros(n, dtype=np.int64),
+            np.zeros(n, dtype=np.int64), goal, np.full(n, ms) / 1.5, np.full(n, r),
+            np.zeros(n, dtype=np.bool_),
+        )  # fmt: skip
+        kernel.step(crowd, lattice, walls, kernel.StepParams(dt, k, nd, mn, th, tho, 0.1, 1e9))
 
     run(pos.copy(), vel.copy(), 2)  # compile / load
     t0 = time.perf_counter()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from heatfleet.grid import GridSpec
-from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.frame import HeatmapMeta
 
 REPO = Path(__file__).resolve().parents[1]
 EXTERNAL = REPO / "data" / "external"
@@ -25,12 +25,12 @@ def external() -> Path:
 
 def random_run(
     n_frames: int = 30, nx: int = 7, ny: int = 5, density: float = 0.2, seed: int = 0
-) -> tuple[RunMeta, np.ndarray]:
+) -> tuple[HeatmapMeta, np.ndarray]:
     """A synthetic run: metadata and dense uint16 frames ``[n_frames, ny, nx]``."""
     rng = np.random.default_rng(seed)
     frames = (rng.random((n_frames, ny, nx)) < density) * rng.integers(1, 4, (n_frames, ny, nx))
     frames[n_frames // 2] = 0  # an all-zero frame stores no rows but must come back
-    meta = RunMeta(
+    meta = HeatmapMeta(
         grid=GridSpec(-1.0, 2.0, 0.8, nx, ny),
         run_id=f"r{seed}",
         layout_id="toy",

@@ -13,6 +13,7 @@ from heatfleet.heatmap.parquet import HeatmapFile, write_heatmaps
 from tests.conftest import DATA, random_run
 
 runner = CliRunner()
+ROOT = Path(__file__).resolve().parents[1]
 SEED_XML = Path(__file__).resolve().parents[1] / "data/external/layouts/seed_factory_objects.xml"
 ZARA = Path(__file__).resolve().parents[1] / "data/external/trajectories/zara1/crowds_zara01.txt"
 
@@ -33,6 +34,15 @@ ZARA = Path(__file__).resolve().parents[1] / "data/external/trajectories/zara1/c
         ["forecast"],
         ["forecast", "predict"],
         ["forecast", "compare"],
+        ["wfc"],
+        ["simulate"],
+        ["sim", "render"],
+        ["plan", "field"],
+        ["plan", "path"],
+        ["rl", "evaluate"],
+        ["rl", "render"],
+        ["fleet", "tasks"],
+        ["fleet", "run"],
     ],
 )
 def test_help_everywhere(args: list[str]) -> None:
@@ -184,6 +194,20 @@ def test_config_show_and_write(tmp_path: Path) -> None:
         app, ["config", "write-params", "profile=tiny", "--out", str(tmp_path / "p.yaml")]
     )
     assert r.exit_code == 0 and "profile_name: tiny" in (tmp_path / "p.yaml").read_text()
+
+
+def test_config_composes_outside_a_checkout(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Away from any conf/ (and without HEATFLEET_ROOT) the installed conf/ is composed."""
+    from heatfleet.config import PACKAGED_CONF, compose, conf_dir
+
+    monkeypatch.delenv("HEATFLEET_ROOT", raising=False)
+    monkeypatch.chdir(tmp_path)
+    assert conf_dir() == PACKAGED_CONF
+    r = runner.invoke(app, ["config", "show", "profile=tiny"])
+    assert r.exit_code == 0 and "profile_name: tiny" in r.output
+    assert compose(["profile=tiny"]) == compose(["profile=tiny"], root=ROOT)
 
 
 WFC_SAMPLES = Path(__file__).resolve().parents[1] / "data/external/wfc-samples"

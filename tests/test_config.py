@@ -58,6 +58,13 @@ def test_out_of_range_value_names_the_dotted_key() -> None:
         (("heatmap", "frame_rate_hz"), 5.0, "heatmap.frame_rate_hz must be <= 1, got 5.0"),
         (("profile_name",), "huge", "profile_name must be one of"),
         (("tracking", "experiment"), 3, "tracking.experiment must be a string, got 3"),
+        (("sim", "dt"), 0.3, r"sim\.dt: must divide one second \(0.05, .*\), got 0.3"),
+        (("sim", "dt"), 2.0, r"sim\.dt must be <= 1, got 2.0"),
+        (("sim", "arrive_tol"), 0, r"sim\.arrive_tol must be > 0, got 0"),
+        (("sim", "stuck_after_s"), -5.0, r"sim\.stuck_after_s must be > 0, got -5.0"),
+        (("sim", "direct_dist"), -1.0, r"sim\.direct_dist must be >= 0, got -1.0"),
+        (("sim", "max_neighbors"), 40, r"sim\.max_neighbors must be <= 32, got 40"),
+        (("sim", "queue_join_dist"), "far", r"sim\.queue_join_dist must be a number"),
     ],
 )
 def test_bad_values_are_reported_with_their_key(path: tuple, value: object, message: str) -> None:

@@ -16,7 +16,7 @@ robots:
   handling_s: 30          # loading, and unloading, each
 charger: auto             # [x, y] in metres, or auto: the wall cell nearest all working stations
 yield_s: 5                # seconds held up by other robots before a sidestep
-follower: agent           # what moves the robots: agent | shortest | costmap | replan | replan_oracle
+follower: agent           # what moves the robots: agent or a baseline (heatfleet.followers)
 compare: [agent, shortest, costmap, replan]   # the followers of the fleet stage's table
 layouts: [seed, wfc_006]  # layouts with a recorded run for the fleet (stage fleet_runs)
 run:

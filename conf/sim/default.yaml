@@ -6,9 +6,15 @@ duration_s: 1800
 trajectories: first     # record trajectories for: none | first (run of each layout) | all
 backend: loky           # joblib backend: loky (local processes) | ray (the cluster extra)
 n_jobs: 2
-dt: 0.2
-neighbor_dist: 3.0
-max_neighbors: 8
-time_horizon: 2.0
-time_horizon_obst: 1.0
+# The simulation's numerical parameters (heatfleet.sim.params.SimParams; m and s):
+dt: 0.2                 # time step, dividing one second
+neighbor_dist: 3.0      # ORCA: how far away other workers count
+max_neighbors: 8        # ORCA: how many of the nearest workers count
+time_horizon: 2.0       # ORCA: how far ahead collisions with workers are avoided
+time_horizon_obst: 1.0  # ORCA: how far ahead collisions with walls are avoided
+arrive_tol: 0.35        # this close to its target's access point a worker has arrived
+direct_dist: 1.0        # closer than this a worker walks straight to its target
+queue_join_dist: 3.0    # this close to a taken target a worker joins its queue
+step_up_dist: 1.0       # this close to its freed target a queue's head starts working
+stuck_after_s: 60.0     # a walker without progress this long is a stuck event
 render_seconds: 120     # length of the GIF of the first run

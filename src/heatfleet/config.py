@@ -17,7 +17,9 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from heatfleet.errors import ConfigError
+from heatfleet.followers import Follower
 from heatfleet.io import read_yaml_mapping
+from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
 from heatfleet.split import Split
 
@@ -114,8 +116,9 @@ class CostmapConfig(_Strict):
     figures: int = Field(ge=0)
 
 
-class SimConfig(_Strict):
-    """Crowd simulation runs (see :class:`heatfleet.sim.simulation.SimParams`)."""
+class SimConfig(SimParams):
+    """Crowd simulation runs: which runs (layouts × worker counts × seeds), how they are run and
+    shown, and the simulation's numerical parameters (the keys of :class:`SimParams`)."""
 
     layouts: Literal["all"] | list[str]
     worker_counts: list[int] = Field(min_length=1)
@@ -124,12 +127,12 @@ class SimConfig(_Strict):
     trajectories: Literal["none", "first", "all"]
     backend: Literal["loky", "ray"]
     n_jobs: int = Field(ge=1)
-    dt: float = Field(gt=0, le=1)
-    neighbor_dist: float = Field(gt=0)
-    max_neighbors: int = Field(ge=0, le=32)
-    time_horizon: float = Field(gt=0)
-    time_horizon_obst: float = Field(gt=0)
     render_seconds: int = Field(ge=1)
+
+    def params(self) -> SimParams:
+        """The numerical parameters alone, as :class:`heatfleet.sim.simulation.Simulation`
+        takes them."""
+        return SimParams.model_validate(self.model_dump(include=set(SimParams.model_fields)))
 
 
 class ForecastModelConfig(_Strict):
@@ -333,10 +336,6 @@ class FleetRunConfig(_Strict):
     duration_s: int = Field(gt=0)
 
 
-FOLLOWERS = ("agent", "shortest", "costmap", "replan", "replan_oracle")
-"""What can move the robots: the RL path follower or a planning baseline (a)–(d)."""
-
-
 class FleetConfig(_Strict):
     """The fleet level (seed §5.1)."""
 
@@ -344,10 +343,8 @@ class FleetConfig(_Strict):
     robots: FleetRobotsConfig
     charger: Literal["auto"] | list[float]
     yield_s: int = Field(ge=1)
-    follower: Literal["agent", "shortest", "costmap", "replan", "replan_oracle"]
-    compare: list[Literal["agent", "shortest", "costmap", "replan", "replan_oracle"]] = Field(
-        min_length=1
-    )
+    follower: Follower
+    compare: list[Follower] = Field(min_length=1)
     layouts: list[str] = Field(min_length=1)
     run: FleetRunConfig
     gif_start_s: int = Field(ge=0)
@@ -519,6 +516,21 @@ def repo_root(start: str | Path | None = None) -> Path:
     raise ConfigError(f"no conf/config.yaml in {here} or above; run from the heatfleet repository")
 
 
+PACKAGED_CONF = Path(__file__).resolve().parent / "conf"
+"""The ``conf/`` installed with the package (in a checkout: the repository's own)."""
+
+
+def conf_dir(root: str | Path | None = None) -> Path:
+    """The ``conf/`` to compose: the project's (:func:`repo_root`) when there is one, else the
+    copy installed with the package, so the CLI works outside a checkout."""
+    try:
+        return repo_root(root) / "conf"
+    except ConfigError:
+        if (PACKAGED_CONF / "config.yaml").is_file():
+            return PACKAGED_CONF
+        raise
+
+
 def compose(overrides: list[str] | None = None, root: str | Path | None = None) -> dict[str, Any]:
     """Compose ``conf/config.yaml`` with Hydra overrides and validate it.
 
@@ -531,9 +543,8 @@ def compose(overrides: list[str] | None = None, root: str | Path | None = None) 
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    conf_dir = repo_root(root) / "conf"
     try:
-        with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3"):
+        with initialize_config_dir(config_dir=str(conf_dir(root)), version_base="1.3"):
             cfg = hydra_compose(config_name="config", overrides=list(overrides or []))
     except (HydraException, OmegaConfBaseException) as exc:
         first = str(exc).strip().splitlines()[0]

@@ -123,6 +123,10 @@ class GridSpec:
         j = np.floor((np.asarray(y, dtype=np.float64) - self.y0) / self.cell).astype(np.int64)
         return i, j
 
+    def cell_at(self, x: float, y: float) -> tuple[int, int]:
+        """Column and row of the cell containing one world point (scalar :meth:`cell_of`)."""
+        return math.floor((x - self.x0) / self.cell), math.floor((y - self.y0) / self.cell)
+
     def contains(self, i: ArrayLike, j: ArrayLike) -> NDArray[np.bool_]:
         """Whether cells ``(i, j)`` lie inside the grid."""
         i = np.asarray(i)

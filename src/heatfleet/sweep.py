@@ -19,11 +19,11 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from heatfleet.config import repo_root
+from heatfleet.config import conf_dir, repo_root
 from heatfleet.tasks import READS_ONLY, STAGES
 from heatfleet.tasks.runner import execute
 
-CONF_DIR = str(repo_root() / "conf")
+CONF_DIR = str(conf_dir())
 
 
 def job_params(cfg: DictConfig, output_dir: str | Path, root: Path) -> tuple[str, dict[str, Any]]:

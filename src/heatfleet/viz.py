@@ -20,7 +20,7 @@ from tqdm import tqdm
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects
 from heatfleet.io import atomic_path
-from heatfleet.layout.objects_xml import Layout
+from heatfleet.layout.objects_xml import FactoryLayout
 
 KIND_COLOURS = {"wall": "#4d4d4d", "coffee": "#8c510a", "gate": "#1b9e77"}
 STATION_CMAP = plt.get_cmap("viridis")
@@ -52,7 +52,11 @@ def save_figure(fig: plt.Figure, out: str | Path) -> None:
 
 
 def plot_layout(
-    layout: Layout, grid: GridSpec, objects: CellObjects, out: str | Path, title: str | None = None
+    layout: FactoryLayout,
+    grid: GridSpec,
+    objects: CellObjects,
+    out: str | Path,
+    title: str | None = None,
 ) -> None:
     """Picture of a layout: rasterised cells coloured by object kind under the exact footprints."""
     fig, ax = plt.subplots(figsize=(8, 8))

@@ -15,7 +15,7 @@ from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
 from heatfleet.fleet.replay import play_fleet
 from heatfleet.fleet.sim import FleetResult, RobotState, TaskRecord, _handle
 from heatfleet.fleet.tasks import Task
-from heatfleet.rl.scenario import Layout
+from heatfleet.rl.scenario import PlanningLayout
 from tests.rl.conftest import open_layout, still_run
 
 CFG = validate(compose())
@@ -26,13 +26,15 @@ def _fleet(**robots: object) -> FleetConfig:
     return f.model_copy(update={"robots": f.robots.model_copy(update=robots)})
 
 
-def _hall() -> Layout:
+def _hall() -> PlanningLayout:
     lay = open_layout(30, 20)  # W (2.5, 10.5), E (27.5, 10.5)
     lay.access.update({"N": (15.5, 17.5), "S": (15.5, 2.5)})
     return lay
 
 
-def _play(lay: Layout, tasks: list[Task], fleet: FleetConfig, frames: int = 400, **kw: object):  # type: ignore[no-untyped-def]
+def _play(
+    lay: PlanningLayout, tasks: list[Task], fleet: FleetConfig, frames: int = 400, **kw: object
+):  # type: ignore[no-untyped-def]
     run = still_run(lay, frames, [])
     return play_fleet(lay, run, tasks, fleet, "shortest", CFG.rl, Path("no-models"), 0, **kw)
 

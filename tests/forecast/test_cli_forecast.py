@@ -39,3 +39,20 @@ def test_forecast_predict(tmp_path: Path) -> None:
     other = ["forecast", "predict", str(tmp_path / "m1.pt"), str(tmp_path / "run.parquet")]
     res = runner.invoke(app, [*other, "--t", "10", "--out", str(out)])
     assert res.exit_code == 2 and "trained on 1.0 m cells" in res.output
+
+
+def test_forecast_run_beside_what_happened(tmp_path: Path) -> None:
+    from heatfleet.forecast.figures import save_forecast
+    from heatfleet.forecast.predict import forecast_run
+
+    meta, frames = random_run(n_frames=30, nx=7, ny=5)
+    write_heatmaps(tmp_path / "run.parquet", meta, frames)
+    spec = {"kind": "cnn", "q": 3, "p": 6, "n_features": 0}
+    info = {"features": [], "cell_m": 0.8}
+    save_checkpoint(tmp_path / "cnn.pt", build_model(spec).eval(), spec, info)
+    fc = forecast_run(tmp_path / "cnn.pt", tmp_path / "run.parquet", 27)
+    assert fc.beliefs.shape == fc.truth.shape == (6, 5, 7) and fc.q == 3
+    assert np.array_equal(fc.truth[:3], frames[27:] > 0) and not fc.truth[3:].any()
+    assert fc.meta == meta and fc.objects is None and fc.latency_s >= 0
+    png = save_forecast(tmp_path / "b.npy", fc.beliefs, fc.truth, meta.grid, None, "t")
+    assert np.array_equal(np.load(tmp_path / "b.npy"), fc.beliefs) and png.is_file()

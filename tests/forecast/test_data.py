@@ -17,9 +17,9 @@ from heatfleet.forecast.data import (
 )
 from heatfleet.forecast.evaluate import baseline_predictors, evaluate_predictors, train_occupancy
 from heatfleet.grid import GridSpec
-from heatfleet.heatmap.frame import CellObject, CellObjects, RunMeta
+from heatfleet.heatmap.frame import CellObject, CellObjects, HeatmapMeta
 from heatfleet.heatmap.parquet import write_heatmaps, write_objects
-from heatfleet.heatmap.runs import RunInfo, find_runs
+from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.split import Split
 
 
@@ -49,7 +49,7 @@ def make_world(tmp: Path, frames_of=None) -> Path:
                 frames[:, 3, 5] = 0  # never occupied
                 if frames_of is not None:
                     frames = frames_of(layout, seed, n)
-                meta = RunMeta(GRID, f"n{n}_s{seed}", layout, 30, n_workers=n, seed=seed)
+                meta = HeatmapMeta(GRID, f"n{n}_s{seed}", layout, 30, n_workers=n, seed=seed)
                 write_heatmaps(
                     tmp / "sim" / layout / f"n{n}_s{seed}" / "heatmaps.parquet", meta, frames
                 )
@@ -58,7 +58,7 @@ def make_world(tmp: Path, frames_of=None) -> Path:
 
 def test_split_rule() -> None:
     rule = SplitRule(Split((0,), (1,), (2,), ("b",)), workers=(10,))
-    run = lambda layout, seed, n: RunInfo(Path("x"), layout, n, seed)  # noqa: E731
+    run = lambda layout, seed, n: RecordedRun(Path("x"), layout, n, seed)  # noqa: E731
     assert rule.assign(run("a", 0, 10)) == "train"
     assert rule.assign(run("a", 1, 10)) == "val"
     assert rule.assign(run("a", 2, 10)) == "test"
@@ -97,7 +97,7 @@ def test_layouts_refuse_missing_files_and_mixed_grids(tmp_path: Path) -> None:
     (world / "layouts" / "b" / "walkable.npy").unlink()
     with pytest.raises(InputError, match="walkable.npy: missing"):
         build_layout_sets(runs, rule, world / "layouts", [], 3, 4, {})
-    other = RunMeta(GridSpec(0, 0, 1.0, 3, 3), "odd", "a", 30, n_workers=5, seed=0)
+    other = HeatmapMeta(GridSpec(0, 0, 1.0, 3, 3), "odd", "a", 30, n_workers=5, seed=0)
     write_heatmaps(world / "sim" / "a" / "odd" / "heatmaps.parquet", other, np.zeros((30, 3, 3)))
     with pytest.raises(HeatmapFormatError, match="one grid"):
         build_layout_sets(find_runs(world / "sim"), rule, world / "layouts", [], 3, 4, {})

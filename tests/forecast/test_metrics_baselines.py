@@ -13,7 +13,7 @@ from heatfleet.forecast.baselines import history_mean, layout_average, persisten
 from heatfleet.forecast.metrics import MetricAccumulator, classification, confusion, evaluate
 from heatfleet.forecast.windows import Windows, dense_frames
 from heatfleet.grid import GridSpec
-from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import write_heatmaps
 from tests.conftest import random_run
 
@@ -93,7 +93,7 @@ def test_windows_over_runs(tmp_path: Path) -> None:
 def test_windows_refuse_mixed_grids_and_short_runs(tmp_path: Path) -> None:
     meta, frames = random_run(n_frames=30)
     write_heatmaps(tmp_path / "a.parquet", meta, frames)
-    other = RunMeta(GridSpec(0, 0, 1, 3, 3), "b", "toy", duration_s=30)
+    other = HeatmapMeta(GridSpec(0, 0, 1, 3, 3), "b", "toy", duration_s=30)
     write_heatmaps(tmp_path / "b.parquet", other, np.zeros((30, 3, 3), np.uint8))
     with pytest.raises(HeatmapFormatError, match="one dataset needs one grid"):
         Windows.from_runs([tmp_path / "a.parquet", tmp_path / "b.parquet"], q=5, p=10)

@@ -15,7 +15,7 @@ from heatfleet.heatmap.average import (
     read_average,
     write_average,
 )
-from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import HeatmapWriter, write_heatmaps
 from tests.conftest import random_run
 
@@ -35,7 +35,7 @@ def test_average_equals_dense_mean_over_runs_and_range(tmp_path: Path) -> None:
 
 
 def test_zero_frames_count_in_the_average(tmp_path: Path) -> None:
-    meta = RunMeta(GridSpec(0, 0, 1, 2, 1), "z", "toy", duration_s=4)
+    meta = HeatmapMeta(GridSpec(0, 0, 1, 2, 1), "z", "toy", duration_s=4)
     with HeatmapWriter(tmp_path / "z.parquet", meta) as w:
         w.write(1, np.array([[2, 0]]))  # three of four frames are empty
     avg = average_heatmaps([tmp_path / "z.parquet"])
@@ -67,7 +67,7 @@ def test_average_streams_in_batches(tmp_path: Path, monkeypatch: pytest.MonkeyPa
 def test_grids_must_match(tmp_path: Path) -> None:
     meta, frames = random_run()
     write_heatmaps(tmp_path / "a.parquet", meta, frames)
-    other = RunMeta(GridSpec(0, 0, 1, 3, 3), "b", "toy", duration_s=2)
+    other = HeatmapMeta(GridSpec(0, 0, 1, 3, 3), "b", "toy", duration_s=2)
     write_heatmaps(tmp_path / "b.parquet", other, np.zeros((2, 3, 3), np.uint16))
     with pytest.raises(HeatmapFormatError, match="differs from the first run's grid"):
         average_heatmaps([tmp_path / "a.parquet", tmp_path / "b.parquet"])

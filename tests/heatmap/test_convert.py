@@ -36,3 +36,18 @@ def test_raw_parquet_raw_is_byte_identical(tmp_path: Path) -> None:
     parquet_to_rawlog(tmp_path / "b" / "heatmaps.parquet", tmp_path / "raw2")
     assert _tree_digest(tmp_path / "raw1") == _tree_digest(tmp_path / "raw2")
     assert (tmp_path / "b" / "heatmaps.parquet").read_bytes() == run.read_bytes()
+
+
+def test_a_seed_log_gets_metadata_on_a_given_grid(tmp_path: Path) -> None:
+    from heatfleet.grid import GridSpec
+    from heatfleet.heatmap.convert import rawlog_meta, run_objects
+
+    meta, frames = random_run(n_frames=12, seed=3)
+    run = tmp_path / "r" / "heatmaps.parquet"
+    write_heatmaps(run, meta, frames)
+    assert run_objects(run) is None
+    parquet_to_rawlog(run, tmp_path / "raw")
+    grid = GridSpec(0.0, 0.0, 0.8, meta.grid.nx, meta.grid.ny)
+    got = rawlog_meta(tmp_path / "raw", grid)
+    assert (got.grid, got.run_id, got.layout_id, got.duration_s) == (grid, "raw", "unknown", 12)
+    assert rawlog_meta(tmp_path / "raw", grid, duration_s=20).duration_s == 20

@@ -12,7 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from heatfleet.errors import HeatmapFormatError
-from heatfleet.heatmap.frame import CellObjects, RunMeta
+from heatfleet.heatmap.frame import CellObjects, HeatmapMeta
 from heatfleet.heatmap.parquet import (
     HEATMAP_SCHEMA,
     HeatmapFile,
@@ -98,12 +98,12 @@ def test_same_input_gives_identical_bytes(tmp_path: Path) -> None:
 
 def test_frame_period_of_two_seconds(tmp_path: Path) -> None:
     meta, frames = random_run(n_frames=5)
-    meta = RunMeta(meta.grid, "p2", "toy", duration_s=10, frame_rate_hz=0.5)
+    meta = HeatmapMeta(meta.grid, "p2", "toy", duration_s=10, frame_rate_hz=0.5)
     write_heatmaps(tmp_path / "h.parquet", meta, frames)
     hf = HeatmapFile(tmp_path / "h.parquet")
     assert [t for t, _ in hf.iter_frames()] == [0, 2, 4, 6, 8]
     with pytest.raises(ValueError, match="whole-second"):
-        RunMeta(meta.grid, "p", "toy", duration_s=10, frame_rate_hz=3.0)
+        HeatmapMeta(meta.grid, "p", "toy", duration_s=10, frame_rate_hz=3.0)
 
 
 def test_writer_refuses_out_of_order_or_foreign_frames(tmp_path: Path) -> None:

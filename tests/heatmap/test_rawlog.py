@@ -9,7 +9,7 @@ import pytest
 
 from heatfleet.errors import HeatmapFormatError
 from heatfleet.grid import GridSpec, box_cells, count_disks
-from heatfleet.heatmap.frame import CellObjects, RunMeta
+from heatfleet.heatmap.frame import CellObjects, HeatmapMeta
 from heatfleet.heatmap.rawlog import (
     format_frame,
     frame_file_name,
@@ -108,7 +108,7 @@ def test_rawlog_without_meta_needs_the_grid(tmp_path: Path) -> None:
     (folder / "heatmap_000000.txt").write_bytes(SEED_FIG5.read_bytes())
     with pytest.raises(HeatmapFormatError, match="meta.json"):
         read_rawlog(folder)
-    meta = RunMeta(GridSpec(0, 0, 0.8, 5, 5), "fig5", "toy", duration_s=1)
+    meta = HeatmapMeta(GridSpec(0, 0, 0.8, 5, 5), "fig5", "toy", duration_s=1)
     _, it = read_rawlog(folder, meta)
     (frame,) = list(it)
     assert int(frame.counts.reshape(-1)[16]) == 2
@@ -118,7 +118,7 @@ def test_frame_time_outside_the_run_is_refused(tmp_path: Path) -> None:
     folder = tmp_path / "log"
     folder.mkdir()
     (folder / "heatmap_000005.txt").write_bytes(SEED_FIG5.read_bytes())
-    meta = RunMeta(GridSpec(0, 0, 0.8, 5, 5), "x", "toy", duration_s=3)
+    meta = HeatmapMeta(GridSpec(0, 0, 0.8, 5, 5), "x", "toy", duration_s=3)
     with pytest.raises(HeatmapFormatError, match="t=5 is not a frame time"):
         read_rawlog(folder, meta)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from joblib import Parallel, delayed
 
-from heatfleet.sim.simulation import SimParams
+from heatfleet.sim.params import SimParams
 from heatfleet.tasks.simulate import run_one
 from tests.conftest import REPO
 

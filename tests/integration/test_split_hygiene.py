@@ -14,9 +14,9 @@ import pytest
 from heatfleet.config import HeatfleetConfig, compose_under, validate
 from heatfleet.errors import InputError
 from heatfleet.grid import GridSpec
-from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import write_heatmaps
-from heatfleet.heatmap.runs import RunInfo, find_runs
+from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.rl.scenario import check_unplanned, load_layout
 from heatfleet.split import Split
 from heatfleet.tasks.average import run_average
@@ -53,10 +53,10 @@ def write_runs(data: Path, split: Split, crowded: set[str]) -> None:
                 frames = np.zeros((20, *GRID.shape), dtype=np.uint16)
                 if n:
                     frames[:, 1:3, 1:3] = 1
-                if n and split.role(RunInfo(Path(), layout, n, seed)) in crowded:
+                if n and split.role(RecordedRun(Path(), layout, n, seed)) in crowded:
                     frames[:, 1:-1, 1:-1] = 3
                 name = f"n{n:03d}_s{seed:02d}"
-                meta = RunMeta(GRID, name, layout, 20, n_workers=n, seed=seed)
+                meta = HeatmapMeta(GRID, name, layout, 20, n_workers=n, seed=seed)
                 write_heatmaps(data / "heatmaps" / "sim" / layout / name / "heatmaps.parquet",
                                meta, frames)  # fmt: skip
 

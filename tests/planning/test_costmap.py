@@ -11,7 +11,7 @@ import pytest
 from heatfleet.config import compose
 from heatfleet.errors import ConfigError
 from heatfleet.grid import GridSpec, count_disks
-from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import HeatmapWriter
 from heatfleet.planning.costmap import cost_levels, cost_map, group_fields, station_groups
 from heatfleet.planning.fields import PlanningError
@@ -89,7 +89,7 @@ def test_stage_on_synthetic_heatmaps_bends_paths_around_the_crowd(
     grid = GridSpec.from_dict(json.loads((tmp_path / "data/layouts/seed/grid.json").read_text()))
     rng = np.random.default_rng(0)
     # 30 workers milling in the open floor around (-10..10, -5..3), for 200 s
-    meta = RunMeta(grid, "synthetic0", "seed", duration_s=200, n_workers=30, seed=0)
+    meta = HeatmapMeta(grid, "synthetic0", "seed", duration_s=200, n_workers=30, seed=0)
     run = tmp_path / "data/heatmaps/sim/seed/synthetic0/heatmaps.parquet"  # a training run
     with HeatmapWriter(run, meta) as w:
         for t in range(200):
@@ -117,3 +117,23 @@ def test_stage_on_synthetic_heatmaps_bends_paths_around_the_crowd(
     crossing = (np.abs(path.points[:, 0]) < 8) & (path.points[:, 1] > -6) & (path.points[:, 1] < 1)
     assert not crossing.any()
     assert (tmp_path / "reports/costmaps/figures/seed_levels.png").stat().st_size > 10_000
+
+
+def test_obstacle_cost_without_workers(tmp_path: Path) -> None:
+    from heatfleet.errors import InputError
+    from heatfleet.planning.costmap import obstacle_cost, read_multipliers
+
+    grid = GridSpec(0.0, 0.0, 1.0, 5, 4)
+    walls = np.zeros(grid.shape, dtype=bool)
+    walls[:, 0] = True
+    cost = obstacle_cost(grid, walls)
+    assert np.isinf(cost[:, 0]).all() and (cost[:, 1:] == 1).all()
+    assert np.isinf(obstacle_cost(grid, walls, 0.6)[:, 1]).all()  # grown by the robot
+    np.save(tmp_path / "m.npy", np.full(grid.shape, 2.0))
+    doubled = obstacle_cost(grid, walls, multipliers=read_multipliers(tmp_path / "m.npy", (4, 5)))
+    assert (doubled[:, 1:] == 2).all() and np.isinf(doubled[:, 0]).all()
+    with pytest.raises(InputError, match=r"m.npy: cost grid has shape \(4, 5\), the layout's"):
+        read_multipliers(tmp_path / "m.npy", (5, 4))
+    (tmp_path / "bad.npy").write_text("no array")
+    with pytest.raises(InputError, match="bad.npy: not a readable .npy cost grid"):
+        read_multipliers(tmp_path / "bad.npy", (4, 5))

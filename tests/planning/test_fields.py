@@ -11,9 +11,10 @@ import shapely
 import skfmm
 
 from heatfleet.grid import GridSpec
+from heatfleet.lattice import sample
 from heatfleet.planning.fields import PlanningError, distance_field
 from heatfleet.planning.goals import cells_goal, point_goal
-from heatfleet.planning.paths import direction_field, extract_path, sample
+from heatfleet.planning.paths import direction_field, extract_path
 
 
 def _empty_errors(method: str, n: int = 100) -> tuple[float, float]:

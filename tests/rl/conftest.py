@@ -6,12 +6,12 @@ import numpy as np
 
 from heatfleet.config import RLEnvConfig, compose, validate
 from heatfleet.grid import GridSpec
-from heatfleet.rl.scenario import Layout, Run
+from heatfleet.rl.scenario import PlanningLayout, RunFrames
 
 
 def open_layout(
     nx: int = 30, ny: int = 20, walls: list[tuple[int, int]] | None = None, key: str = "toy"
-) -> Layout:
+) -> PlanningLayout:
     """A hall of ``nx × ny`` 1-m cells with a border wall, ``walls`` (cells) blocked, and two
     stations: ``W`` at the west end and ``E`` at the east end of the middle row."""
     grid = GridSpec(0.0, 0.0, 1.0, nx, ny)
@@ -22,15 +22,17 @@ def open_layout(
         blocked[j, i] = True
     cost = np.where(blocked, np.inf, 1.0)
     mid = ny // 2 + 0.5
-    return Layout(key, grid, blocked, cost, {"W": (2.5, mid), "E": (nx - 2.5, mid)})
+    return PlanningLayout(key, grid, blocked, cost, {"W": (2.5, mid), "E": (nx - 2.5, mid)})
 
 
-def still_run(layout: Layout, n_frames: int, workers: list[tuple[int, int]], n: int = 1) -> Run:
+def still_run(
+    layout: PlanningLayout, n_frames: int, workers: list[tuple[int, int]], n: int = 1
+) -> RunFrames:
     """A run where ``n`` workers stand still in each of the ``workers`` cells."""
     frames = np.zeros((n_frames, *layout.grid.shape), dtype=np.uint8)
     for i, j in workers:
         frames[:, j, i] = n
-    return Run(f"{layout.key}/still", layout.key, len(workers) * n, 0, frames)
+    return RunFrames(f"{layout.key}/still", layout.key, len(workers) * n, 0, frames)
 
 
 def env_config(**overrides: object) -> RLEnvConfig:

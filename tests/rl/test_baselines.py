@@ -11,7 +11,7 @@ from heatfleet.config import compose, validate
 from heatfleet.rl.baselines import baselines
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import EpisodeResult, compare, markdown, paired_ratio, play, summarise
-from heatfleet.rl.scenario import Episode, Run, empty_run
+from heatfleet.rl.scenario import Episode, RunFrames, empty_run
 from tests.rl.conftest import env_config, open_layout, still_run
 
 POLICIES = baselines(validate(compose()).rl.baselines)
@@ -50,7 +50,7 @@ def test_the_oracle_replanner_sees_a_worker_who_will_arrive() -> None:
     layout = open_layout(30, 20)
     frames = np.zeros((200, *layout.grid.shape), dtype=np.uint8)
     frames[10:, 8:13, 12] = 3  # from second 10 on a group blocks x = 12 as the robot arrives
-    run = Run("toy/arrive", "toy", 15, 0, frames)
+    run = RunFrames("toy/arrive", "toy", 15, 0, frames)
     env = _env(layout, run)
     c = play(env, Episode(0, 0, "W", "E"), POLICIES["replan"])
     d = play(env, Episode(0, 0, "W", "E"), POLICIES["replan_oracle"])

@@ -130,7 +130,7 @@ def test_best_heading_points_at_the_goal_in_open_space() -> None:
 def test_best_heading_is_the_lowest_unrefused_move(seed: int) -> None:
     """Against :func:`move` heading by heading: no move that :func:`move` makes without a
     bump ends lower than the chosen heading's."""
-    from heatfleet.planning.paths import sample
+    from heatfleet.lattice import sample
 
     blocked = _free_map(seed, 0.2)
     free = np.argwhere(~blocked)

@@ -12,9 +12,9 @@ import pytest
 from heatfleet.config import compose, validate
 from heatfleet.errors import ConfigError, HeatmapFormatError, InputError
 from heatfleet.grid import GridSpec
-from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import write_heatmaps
-from heatfleet.heatmap.runs import RunInfo
+from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.rl.scenario import load_layout, load_run
 from heatfleet.tasks.rl import split_runs
 from tests.rl.conftest import open_layout
@@ -37,10 +37,10 @@ def _write_layout(root: Path, key: str, access: tuple[float, float] = (2.5, 10.5
     (root / "costmaps" / key / "runs.json").write_text(json.dumps({"runs": []}))
 
 
-def _run(path: Path, layout_id: str, grid: GridSpec = GRID) -> RunInfo:
-    meta = RunMeta(grid=grid, run_id="r", layout_id=layout_id, duration_s=50, n_workers=3)
+def _run(path: Path, layout_id: str, grid: GridSpec = GRID) -> RecordedRun:
+    meta = HeatmapMeta(grid=grid, run_id="r", layout_id=layout_id, duration_s=50, n_workers=3)
     write_heatmaps(path, meta, np.zeros((50, grid.ny, grid.nx), dtype=np.uint16))
-    return RunInfo(path, layout_id, 3, 0)
+    return RecordedRun(path, layout_id, 3, 0)
 
 
 def test_a_layout_loads_with_its_working_stations_only(tmp_path: Path) -> None:
@@ -68,8 +68,8 @@ def test_a_run_of_another_layout_or_grid_is_refused(tmp_path: Path) -> None:
         load_run(_run(tmp_path / "c.parquet", "toy", GridSpec(0.0, 0.0, 0.5, 60, 40)), lay)
 
 
-def _info(layout: str, n: int, seed: int) -> RunInfo:
-    return RunInfo(Path(f"{layout}/n{n}_s{seed}"), layout, n, seed)
+def _info(layout: str, n: int, seed: int) -> RecordedRun:
+    return RecordedRun(Path(f"{layout}/n{n}_s{seed}"), layout, n, seed)
 
 
 def test_split_keeps_held_out_runs_and_layouts_out_of_training() -> None:

@@ -12,7 +12,7 @@ import yaml
 
 from heatfleet.errors import ConfigError, LayoutFormatError
 from heatfleet.heatmap.parquet import HeatmapFile
-from heatfleet.layout.objects_xml import Layout, read_objects_xml
+from heatfleet.layout.objects_xml import FactoryLayout, read_objects_xml
 from heatfleet.sim.profiles import parse_profiles
 from heatfleet.sim.recorders import Recorders, UsageRecorder
 from heatfleet.sim.run import simulate_run
@@ -127,10 +127,14 @@ def test_runs_are_byte_identical(seed_world, tmp_path: Path) -> None:  # type: i
 
 
 def test_bad_input_is_refused_before_the_run(seed_world, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    no_gate = Layout(tuple(o for o in seed_world.layout.objects if o.kind != "gate"), "nogate")
+    no_gate = FactoryLayout(
+        tuple(o for o in seed_world.layout.objects if o.kind != "gate"), "nogate"
+    )
     with pytest.raises(LayoutFormatError, match="nogate: layout has no gate"):
         build_world(no_gate)
-    no_type8 = Layout(tuple(o for o in seed_world.layout.objects if o.station_type != 8), "no8")
+    no_type8 = FactoryLayout(
+        tuple(o for o in seed_world.layout.objects if o.station_type != 8), "no8"
+    )
     with pytest.raises(ConfigError, match=r"no8 has no working station of type\(s\) \[8\]"):
         Simulation(build_world(no_type8), parse_profiles(PROFILES), 10, 0)
     bad = dict(

@@ -1,16 +1,25 @@
-"""What the command groups share: the bad-input guard and option parsers."""
+"""What the command groups share: the bad-input guard, option parsers and the options that more
+than one command takes (their help and types in one place).
+
+A typer command takes one parameter per option, so a command may take more than eight.
+"""
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 
 from heatfleet.errors import ConfigError, InputError
+from heatfleet.followers import Follower
 from heatfleet.grid import GridError, GridSpec
+
+if TYPE_CHECKING:
+    from heatfleet.config import HeatfleetConfig
+    from heatfleet.layout.objects_xml import FactoryLayout
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -50,8 +59,39 @@ def grid_option(text: str | None) -> GridSpec | None:
     return GridSpec(x0, y0, cell, int(nx), int(ny))
 
 
+def layout_on_grid(
+    objects_xml: Path, cell: float, bounds: str | None
+) -> tuple[FactoryLayout, GridSpec]:
+    """An Objects.xml layout and its grid of ``--cell`` cells over ``--bounds`` (fitted to
+    the layout when not given)."""
+    from heatfleet.layout.objects_xml import read_objects_xml
+
+    layout = read_objects_xml(objects_xml)
+    b = floats(bounds, 4, "--bounds") if bounds else None
+    return layout, layout.heatmap_grid(cell, None if b is None else (b[0], b[1], b[2], b[3]))
+
+
+def configured(overrides: list[str] | None) -> HeatfleetConfig:
+    """The validated configuration composed from ``conf/`` with Hydra ``overrides``."""
+    from heatfleet.config import compose, validate
+
+    return validate(compose(overrides or []))
+
+
 GridOpt = Annotated[
     str | None, typer.Option(help="Grid as x0,y0,cell,nx,ny (metres; cells of the seed order).")
+]
+ObjectsXmlArg = Annotated[Path, typer.Argument(help="Objects.xml layout.")]
+CellOpt = Annotated[float, typer.Option(help="Cell size (m) of the layout's grid.")]
+BoundsOpt = Annotated[
+    str | None, typer.Option(help="Grid area xmin,ymin,xmax,ymax (default: fitted to the layout).")
+]
+OverridesArg = Annotated[
+    list[str] | None, typer.Argument(help="Hydra overrides of conf/, e.g. sim.dt=0.1.")
+]
+SeedOpt = Annotated[int, typer.Option(help="Seed of what is drawn at random.")]
+FollowerOpt = Annotated[
+    Follower | None, typer.Option(help="What moves the robot: the RL agent or a baseline (a)-(d).")
 ]
 
 PolicyOpt = Annotated[Path, typer.Option(help="A trained policy (its spec.json beside it).")]

@@ -7,8 +7,15 @@ from typing import Annotated
 
 import typer
 
-from heatfleet.cli._common import DataOpt, ModelsOpt, guard
-from heatfleet.errors import InputError
+from heatfleet.cli._common import (
+    DataOpt,
+    FollowerOpt,
+    ModelsOpt,
+    OverridesArg,
+    SeedOpt,
+    configured,
+    guard,
+)
 
 app = typer.Typer(
     help="The fleet level: logistic task lists, fleet simulation.", no_args_is_help=True
@@ -21,17 +28,14 @@ def fleet_tasks(
     layout: Annotated[Path, typer.Argument(help="A layout folder (data/layouts/<id>).")],
     out: Annotated[Path, typer.Option(help="The task list to write (.csv or .parquet).")],
     duration: Annotated[float, typer.Option(min=1, help="Seconds of tasks to release.")] = 7200,
-    seed: Annotated[int, typer.Option(help="Seed of the draws.")] = 0,
-    overrides: Annotated[
-        list[str] | None, typer.Argument(help="Hydra overrides, e.g. fleet.tasks.rate_per_h=30.")
-    ] = None,
+    seed: SeedOpt = 0,
+    overrides: OverridesArg = None,
 ) -> None:
     """Generate a task list for a layout from ``fleet.tasks`` (Poisson arrivals between station
     types, priorities, due times)."""
-    from heatfleet.config import compose, validate
     from heatfleet.fleet.tasks import generate_tasks, working_stations, write_tasks
 
-    stream = validate(compose(overrides or [])).fleet.tasks
+    stream = configured(overrides).fleet.tasks
     tasks = generate_tasks(working_stations(layout), stream, duration, seed)
     write_tasks(out, tasks)
     typer.echo(f"{len(tasks)} task(s); wrote {out}")
@@ -59,56 +63,20 @@ def fleet_run(
     tasks: Annotated[
         Path | None, typer.Option(help="A task list (.csv/.parquet); default: from fleet.tasks.")
     ] = None,
-    follower: Annotated[
-        str | None,
-        typer.Option(help="agent | shortest | costmap | replan | replan_oracle (fleet.follower)"),
-    ] = None,
+    follower: FollowerOpt = None,
     gif: Annotated[bool, typer.Option(help="Also animate fleet.gif_seconds seconds.")] = False,
     data: DataOpt = Path("data"),
     models: ModelsOpt = Path("models"),
-    overrides: Annotated[
-        list[str] | None, typer.Argument(help="Hydra overrides, e.g. fleet.robots.count=5.")
-    ] = None,
+    overrides: OverridesArg = None,
 ) -> None:
     """Simulate the fleet (``fleet``: robots, charger, dispatch) serving a task list through a
-    recorded run, moved by the chosen follower; print the KPIs."""
-    from heatfleet.config import FOLLOWERS, compose, validate
-    from heatfleet.fleet.figures import render_fleet
-    from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
-    from heatfleet.fleet.replay import play_fleet
-    from heatfleet.fleet.tasks import generate_tasks, read_tasks, working_stations
-    from heatfleet.heatmap.parquet import HeatmapFile
-    from heatfleet.heatmap.runs import RunInfo
-    from heatfleet.io import write_json_atomic
-    from heatfleet.rl.scenario import check_unplanned, load_layout, load_run
-    from heatfleet.tasks.fleet import FOLLOWER_LABELS
+    recorded run, moved by the chosen follower (default: ``fleet.follower``); print the KPIs."""
+    from heatfleet.fleet.kpis import markdown
+    from heatfleet.fleet.replay import replay_recording
+    from heatfleet.followers import FOLLOWER_LABELS
 
-    cfg = validate(compose(overrides or []))
+    cfg = configured(overrides)
     name = follower or cfg.fleet.follower
-    if name not in FOLLOWERS:
-        raise InputError("--follower", f"{name!r} is not one of {', '.join(FOLLOWERS)}")
-    meta = HeatmapFile(run).meta
-    layout = load_layout(data / "layouts", data / "costmaps", meta.layout_id)
-    info = RunInfo.read(run)
-    check_unplanned([info], {meta.layout_id: layout})
-    recording = load_run(info, layout)
-    items = (
-        read_tasks(tasks)
-        if tasks is not None
-        else generate_tasks(
-            working_stations(data / "layouts" / meta.layout_id),
-            cfg.fleet.tasks,
-            meta.duration_s,
-            cfg.seed,
-        )
-    )
-    f = cfg.fleet
-    keep = range(f.gif_start_s, f.gif_start_s + f.gif_seconds) if gif else range(0)
-    res = play_fleet(layout, recording, items, f, name, cfg.rl, models, cfg.seed, keep)
-    kpis = fleet_kpis(res)
-    typer.echo(markdown({meta.layout_id: {name: kpis}}, FOLLOWER_LABELS))
-    write_json_atomic(out / "kpis.json", json_ready(kpis))
-    write_json_atomic(out / "tasks.json", task_rows(res))
-    if gif:
-        render_fleet(res, layout, recording, res.charger, out / "fleet.gif", name)
+    kpis = replay_recording(run, out, cfg, name, data, models, tasks, gif)
+    typer.echo(markdown(kpis, FOLLOWER_LABELS))
     typer.echo(f"wrote {out}")

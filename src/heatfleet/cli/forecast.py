@@ -8,7 +8,6 @@ from typing import Annotated
 import typer
 
 from heatfleet.cli._common import guard
-from heatfleet.errors import InputError
 
 app = typer.Typer(
     help="Heatmap forecasters: predict from a history, compare experiments.", no_args_is_help=True
@@ -29,44 +28,15 @@ def forecast_predict(
 ) -> None:
     """Forecast occupancy beliefs for the next P seconds of a recorded run at second t."""
     import json
-    import time
 
-    import numpy as np
+    from heatfleet.forecast.figures import save_forecast
+    from heatfleet.forecast.predict import forecast_run
 
-    from heatfleet.forecast.features import reachable_cells
-    from heatfleet.forecast.figures import plot_predicted_heatmaps
-    from heatfleet.forecast.predict import Forecaster
-    from heatfleet.heatmap.parquet import HeatmapFile, read_objects
-    from heatfleet.io import atomic_path
-
-    f = HeatmapFile(run)
-    objects = nodes = None
-    if layout is not None:
-        objects = read_objects(layout / "objects.parquet")
-        nodes = reachable_cells(np.load(layout / "walkable.npy"))
-    model = Forecaster(checkpoint, f.meta.grid, objects, nodes)
-    if not model.q <= t <= f.meta.n_frames:
-        raise InputError(run, f"--t must lie in {model.q}..{f.meta.n_frames}, got {t}")
-    history = f.to_dense(t - model.q, t)
-    start = time.perf_counter()
-    beliefs = model.predict(history)
-    latency = time.perf_counter() - start
-    with atomic_path(out, suffix=".npy") as tmp, open(tmp, "wb") as fh:
-        np.save(fh, beliefs)
-    truth = f.to_dense(t, min(t + model.p, f.meta.n_frames))
-    shown = np.zeros_like(beliefs)
-    shown[: truth.shape[0]] = truth > 0
-    png = out.with_suffix(".png")
-    plot_predicted_heatmaps(
-        beliefs.reshape(model.p, -1),
-        shown.reshape(model.p, -1),
-        f.meta.grid,
-        objects,
-        png,
-        f"{checkpoint.stem} on {f.meta.layout_id}/{f.meta.run_id} at t={t} s",
-    )
-    summary = {"p": model.p, "q": model.q, "latency_ms": round(1000 * latency, 2)}
-    summary["mean_belief"] = float(beliefs.mean())
+    fc = forecast_run(checkpoint, run, t, layout)
+    title = f"{checkpoint.stem} on {fc.meta.layout_id}/{fc.meta.run_id} at t={t} s"
+    png = save_forecast(out, fc.beliefs, fc.truth, fc.meta.grid, fc.objects, title)
+    summary = {"p": fc.beliefs.shape[0], "q": fc.q, "latency_ms": round(1000 * fc.latency_s, 2)}
+    summary["mean_belief"] = float(fc.beliefs.mean())
     typer.echo(json.dumps(summary))
     typer.echo(f"wrote {out} and {png}")
 

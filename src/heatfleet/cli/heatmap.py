@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
@@ -24,23 +24,15 @@ def heatmap_convert(
     ] = None,
 ) -> None:
     """Convert a raw-log folder (seed Figure 5 files) to Parquet or back, by extension."""
-    from heatfleet.heatmap.convert import parquet_to_rawlog, rawlog_to_parquet
-    from heatfleet.heatmap.frame import RunMeta
-    from heatfleet.heatmap.rawlog import list_frames
+    from heatfleet.heatmap.convert import parquet_to_rawlog, rawlog_meta, rawlog_to_parquet
 
     if src.suffix == ".parquet" and dst.suffix != ".parquet":
-        n = parquet_to_rawlog(src, dst)
-        typer.echo(f"wrote {n} frame files to {dst}")
+        typer.echo(f"wrote {parquet_to_rawlog(src, dst)} frame files to {dst}")
     elif src.suffix != ".parquet" and dst.suffix == ".parquet":
-        meta = None
         spec = grid_option(grid)
-        if spec is not None:
-            frames = list_frames(src)
-            last = frames[-1][0] if frames else 0
-            meta = RunMeta(
-                spec, run_id=src.name, layout_id="unknown", duration_s=duration or last + 1
-            )
-        meta = rawlog_to_parquet(src, dst, meta)
+        meta = rawlog_to_parquet(
+            src, dst, None if spec is None else rawlog_meta(src, spec, duration)
+        )
         typer.echo(f"wrote {dst} ({meta.n_frames} frames, grid {meta.grid.nx}×{meta.grid.ny})")
     else:
         raise InputError(dst, "one side must be a .parquet file and the other a raw-log folder")
@@ -82,56 +74,17 @@ def heatmap_render(
     t0: Annotated[int | None, typer.Option(help="Start of the time range (s).")] = None,
     t1: Annotated[int | None, typer.Option(help="End of the time range (s, exclusive).")] = None,
     statistic: Annotated[
-        str, typer.Option(help="Average shown: occupancy | mean-count.")
+        Literal["occupancy", "mean-count"], typer.Option(help="Average shown.")
     ] = "occupancy",
     fps: Annotated[float, typer.Option(help="GIF frames per second.")] = 5.0,
 ) -> None:
     """Render a frame, the average over a time range, or an animated GIF of a run."""
-    from heatfleet.heatmap.average import average_heatmaps
-    from heatfleet.heatmap.convert import objects_path_for
-    from heatfleet.heatmap.parquet import HeatmapFile, read_objects
-    from heatfleet.viz import animate_heatmaps, plot_heatmap
+    from heatfleet.run_pictures import animate_run, plot_run
 
-    f = HeatmapFile(run)
-    objects_file = objects_path_for(run)
-    objects = read_objects(objects_file) if objects_file.is_file() else None
     if out.suffix == ".gif":
-        lo = 0 if t0 is None else t0
-        hi = f.meta.duration_s if t1 is None else t1
-        n = animate_heatmaps(
-            f.iter_frames(lo, hi),
-            f.meta.grid,
-            out,
-            objects,
-            fps=fps,
-            total=len(range(lo, hi, f.meta.period_s)),
-            title=f.meta.run_id,
-        )
-        typer.echo(f"wrote {out} ({n} frames)")
+        typer.echo(f"wrote {out} ({animate_run(run, out, t0, t1, fps)} frames)")
     elif out.suffix == ".png":
-        if t is not None:
-            if t % f.meta.period_s or not 0 <= t < f.meta.duration_s:
-                raise InputError(
-                    "--t", f"{t} is not a frame time of {run} (0..{f.meta.duration_s - 1})"
-                )
-            counts = f.to_dense(t, t + 1)[0]
-            plot_heatmap(counts, f.meta.grid, out, objects, title=f"{f.meta.run_id}  t = {t} s")
-        else:
-            if statistic not in ("occupancy", "mean-count"):
-                raise InputError(
-                    "--statistic", f"expected occupancy or mean-count, got {statistic!r}"
-                )
-            avg = average_heatmaps([run], t0, t1)
-            values = avg.occupancy if statistic == "occupancy" else avg.mean_count
-            label = "occupancy probability" if statistic == "occupancy" else "mean humans per cell"
-            plot_heatmap(
-                values,
-                f.meta.grid,
-                out,
-                objects,
-                title=f"{f.meta.run_id}: average of {avg.n_frames} frames",
-                label=label,
-            )
+        plot_run(run, out, t, (t0, t1), statistic)
         typer.echo(f"wrote {out}")
     else:
         raise InputError(out, "output must end in .png or .gif")

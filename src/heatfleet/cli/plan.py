@@ -7,71 +7,30 @@ from typing import Annotated
 
 import typer
 
-from heatfleet.cli._common import floats, guard
+from heatfleet.cli._common import BoundsOpt, CellOpt, ObjectsXmlArg, floats, guard, layout_on_grid
 from heatfleet.errors import InputError
 
 app = typer.Typer(help="Distance fields and paths on a layout (Field D*).", no_args_is_help=True)
+
+CostOpt = Annotated[
+    Path | None, typer.Option(help="Per-cell cost multipliers [ny, nx] (.npy), default 1.")
+]
+RadiusOpt = Annotated[float, typer.Option(help="Robot radius (m): obstacles grow by it.")]
+MethodOpt = Annotated[str, typer.Option(help="field_dstar | dijkstra8")]
 
 
 def _planning_inputs(
     objects_xml: Path, cell: float, bounds: str | None, cost: Path | None, radius: float
 ):  # type: ignore[no-untyped-def]
     """Layout, grid, cost grid and access points for the plan commands."""
-    import numpy as np
-
     from heatfleet.layout.access import access_points
-    from heatfleet.layout.objects_xml import read_objects_xml
     from heatfleet.layout.raster import walkable_mask
-    from heatfleet.planning.costmap import cost_map
+    from heatfleet.planning.costmap import obstacle_cost, read_multipliers
 
-    layout = read_objects_xml(objects_xml)
-    b = tuple(floats(bounds, 4, "--bounds")) if bounds else None
-    grid = layout.heatmap_grid(cell, b)  # type: ignore[arg-type]
-    obstacles = ~walkable_mask(layout, grid)
-    if cost is None:
-        base = np.ones(grid.shape)
-    else:
-        try:
-            base = np.load(cost, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            raise InputError(cost, f"not a readable .npy cost grid: {exc}") from None
-        if base.shape != grid.shape:
-            raise InputError(
-                cost, f"cost grid has shape {base.shape}, the layout's grid {grid.shape}"
-            )
-    grid_cost = cost_map(grid, np.zeros(grid.shape), obstacles, [1.0], [1.0, 1.0], radius) * base
+    layout, grid = layout_on_grid(objects_xml, cell, bounds)
+    base = None if cost is None else read_multipliers(cost, grid.shape)
+    grid_cost = obstacle_cost(grid, ~walkable_mask(layout, grid), radius, base)
     return layout, grid, grid_cost, access_points(layout, grid, 0.3)
-
-
-def _goal_points(spec: str, layout, access) -> list[tuple[float, float]]:  # type: ignore[no-untyped-def]
-    """Goal points of --goal/--to: a station or coffee label, a group, or 'x,y'."""
-    if spec in access:
-        return [access[spec]]
-    group = [
-        access[o.label]
-        for o in layout.objects
-        if o.label in access
-        and (f"station{o.station_type}" == spec or (spec == "coffee" and o.kind == "coffee"))
-    ]
-    if group:
-        return group
-    if "," in spec:
-        x, y = floats(spec, 2, "--goal")
-        return [(x, y)]
-    raise InputError(
-        "--goal",
-        f"{spec!r} is no station, group (station1..8, coffee) or x,y; "
-        f"stations: {', '.join(sorted(access))}",
-    )
-
-
-PlanOpts = {
-    "cell": typer.Option(help="Cell size (m)."),
-    "bounds": typer.Option(help="Grid area xmin,ymin,xmax,ymax (default: fitted)."),
-    "cost": typer.Option(help="Per-cell cost multipliers [ny, nx] (.npy), default 1."),
-    "radius": typer.Option(help="Robot radius (m): obstacles grow by it."),
-    "method": typer.Option(help="field_dstar | dijkstra8"),
-}
 
 
 def _goal_field(grid, grid_cost, goals, method: str, option: str):  # type: ignore[no-untyped-def]
@@ -88,22 +47,23 @@ def _goal_field(grid, grid_cost, goals, method: str, option: str):  # type: igno
 @app.command("field")
 @guard
 def plan_field(
-    objects_xml: Annotated[Path, typer.Argument(help="Objects.xml layout.")],
+    objects_xml: ObjectsXmlArg,
     goal: Annotated[str, typer.Option(help="Station name, group (station3, coffee) or x,y.")],
     out: Annotated[Path, typer.Option(help="Output .npy: node values [ny+1, nx+1].")],
-    cell: Annotated[float, PlanOpts["cell"]] = 1.0,
-    bounds: Annotated[str | None, PlanOpts["bounds"]] = None,
-    cost: Annotated[Path | None, PlanOpts["cost"]] = None,
-    radius: Annotated[float, PlanOpts["radius"]] = 0.35,
-    method: Annotated[str, PlanOpts["method"]] = "field_dstar",
+    cell: CellOpt = 1.0,
+    bounds: BoundsOpt = None,
+    cost: CostOpt = None,
+    radius: RadiusOpt = 0.35,
+    method: MethodOpt = "field_dstar",
 ) -> None:
     """Distance field to a goal on a layout's grid (Field D*, or Dijkstra-8)."""
     import numpy as np
 
     from heatfleet.io import atomic_path
+    from heatfleet.layout.access import goal_points
 
     layout, grid, grid_cost, access = _planning_inputs(objects_xml, cell, bounds, cost, radius)
-    field = _goal_field(grid, grid_cost, _goal_points(goal, layout, access), method, "--goal")
+    field = _goal_field(grid, grid_cost, goal_points(goal, layout, access), method, "--goal")
     with atomic_path(out, suffix=".npy") as tmp, open(tmp, "wb") as fh:
         np.save(fh, field)
     reach = float(np.isfinite(field).mean())
@@ -114,23 +74,24 @@ def plan_field(
 @app.command("path")
 @guard
 def plan_path(
-    objects_xml: Annotated[Path, typer.Argument(help="Objects.xml layout.")],
+    objects_xml: ObjectsXmlArg,
     start: Annotated[str, typer.Option("--from", help="Start x,y (m).")],
     to: Annotated[str, typer.Option("--to", help="Station name, group or x,y.")],
     out: Annotated[Path, typer.Option(help="Output picture .png.")],
-    cell: Annotated[float, PlanOpts["cell"]] = 1.0,
-    bounds: Annotated[str | None, PlanOpts["bounds"]] = None,
-    cost: Annotated[Path | None, PlanOpts["cost"]] = None,
-    radius: Annotated[float, PlanOpts["radius"]] = 0.35,
-    method: Annotated[str, PlanOpts["method"]] = "field_dstar",
+    cell: CellOpt = 1.0,
+    bounds: BoundsOpt = None,
+    cost: CostOpt = None,
+    radius: RadiusOpt = 0.35,
+    method: MethodOpt = "field_dstar",
 ) -> None:
     """Any-angle path from a point to a goal, drawn over its distance field."""
+    from heatfleet.layout.access import goal_points
     from heatfleet.planning.fields import PlanningError
     from heatfleet.planning.paths import extract_path
     from heatfleet.viz import plot_field
 
     layout, grid, grid_cost, access = _planning_inputs(objects_xml, cell, bounds, cost, radius)
-    goals = _goal_points(to, layout, access)
+    goals = goal_points(to, layout, access)
     sx, sy = floats(start, 2, "--from")
     field = _goal_field(grid, grid_cost, goals, method, "--from/--to")
     try:

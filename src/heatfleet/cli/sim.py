@@ -7,7 +7,16 @@ from typing import Annotated
 
 import typer
 
-from heatfleet.cli._common import floats, guard
+from heatfleet.cli._common import (
+    BoundsOpt,
+    CellOpt,
+    ObjectsXmlArg,
+    OverridesArg,
+    SeedOpt,
+    configured,
+    guard,
+    layout_on_grid,
+)
 from heatfleet.errors import InputError
 
 app = typer.Typer(help="Simulation runs: pictures.", no_args_is_help=True)
@@ -15,49 +24,38 @@ app = typer.Typer(help="Simulation runs: pictures.", no_args_is_help=True)
 
 @guard
 def simulate(
-    objects_xml: Annotated[Path, typer.Argument(help="Objects.xml layout.")],
-    workers: Annotated[
-        Path, typer.Option(help="Worker-profile YAML (see conf/workers/seed.yaml).")
-    ],
+    objects_xml: ObjectsXmlArg,
     out: Annotated[Path, typer.Option(help="Run folder to write (replaced whole).")],
-    n_workers: Annotated[int, typer.Option(help="Number of workers.")] = 100,
-    duration: Annotated[int, typer.Option(help="Simulated seconds.")] = 7200,
-    seed: Annotated[int, typer.Option(help="Seed of every random draw.")] = 0,
-    cell: Annotated[float, typer.Option(help="Heatmap cell size (m).")] = 1.0,
-    bounds: Annotated[
-        str | None, typer.Option(help="Heatmap area xmin,ymin,xmax,ymax (default: fitted).")
+    workers: Annotated[
+        Path | None, typer.Option(help="Worker-profile YAML (default: the config's workers).")
     ] = None,
+    n_workers: Annotated[int, typer.Option(help="Number of workers.")] = 100,
+    duration: Annotated[int, typer.Option(min=1, help="Simulated seconds.")] = 7200,
+    seed: SeedOpt = 0,
+    cell: CellOpt = 1.0,
+    bounds: BoundsOpt = None,
     trajectories: Annotated[bool, typer.Option("--trajectories/--no-trajectories")] = False,
-    dt: Annotated[float, typer.Option(help="Simulation step (s), dividing 1 s.")] = 0.2,
+    dt: Annotated[
+        float | None, typer.Option(help="Simulation step (s), dividing 1 s (sets sim.dt).")
+    ] = None,
+    overrides: OverridesArg = None,
 ) -> None:
-    """Simulate workers on a layout and record 1 Hz heatmaps (+ usage log, trajectories)."""
+    """Simulate workers on a layout and record 1 Hz heatmaps (+ usage log, trajectories), with
+    the simulation parameters of conf/sim and the overrides."""
     import json
 
-    from heatfleet.layout.objects_xml import read_objects_xml
     from heatfleet.sim.profiles import read_profiles
     from heatfleet.sim.run import simulate_run
-    from heatfleet.sim.simulation import SimParams
     from heatfleet.sim.world import build_world
 
-    if duration <= 0:
-        raise InputError("--duration", f"must be > 0, got {duration}")
-    profiles = read_profiles(workers)
-    layout = read_objects_xml(objects_xml)
-    b = tuple(floats(bounds, 4, "--bounds")) if bounds else None
-    grid = layout.heatmap_grid(cell, b)  # type: ignore[arg-type]
+    cfg = configured([*(overrides or []), *([] if dt is None else [f"sim.dt={dt}"])])
+    profiles = cfg.workers if workers is None else read_profiles(workers)
+    layout, grid = layout_on_grid(objects_xml, cell, bounds)
     world = build_world(layout, radius=profiles.radius_m)
     metrics = simulate_run(
-        world,
-        grid,
-        profiles,
-        n_workers,
-        seed,
-        duration,
-        out,
-        SimParams(dt=dt),
-        trajectories,
+        world, grid, profiles, n_workers, seed, duration, out, cfg.sim.params(), trajectories,
         progress=True,
-    )
+    )  # fmt: skip
     typer.echo(json.dumps({k: v for k, v in metrics.items() if k != "stations"}, indent=1))
     typer.echo(f"wrote {out}")
 

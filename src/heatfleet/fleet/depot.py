@@ -13,11 +13,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.errors import InputError
-from heatfleet.planning.paths import sample
-from heatfleet.rl.scenario import Layout, Point
+from heatfleet.lattice import sample
+from heatfleet.rl.scenario import PlanningLayout, Point
 
 
-def _access_cells(layout: Layout) -> NDArray[np.bool_]:
+def _access_cells(layout: PlanningLayout) -> NDArray[np.bool_]:
     g = layout.grid
     mask = np.zeros(g.shape, dtype=bool)
     for x, y in layout.access.values():
@@ -26,7 +26,7 @@ def _access_cells(layout: Layout) -> NDArray[np.bool_]:
     return mask
 
 
-def _centre_distances(layout: Layout, goal: Point) -> NDArray[np.float64]:
+def _centre_distances(layout: PlanningLayout, goal: Point) -> NDArray[np.float64]:
     """Obstacle-only metres from every cell centre to ``goal``, ``[ny, nx]`` (``inf`` where
     blocked or unreachable)."""
     xs, ys = layout.grid.cell_centers()
@@ -34,7 +34,7 @@ def _centre_distances(layout: Layout, goal: Point) -> NDArray[np.float64]:
     return np.where(layout.blocked, np.inf, d)
 
 
-def auto_charger(layout: Layout) -> Point:
+def auto_charger(layout: PlanningLayout) -> Point:
     """The charger's position for ``fleet.charger: auto`` (see the module docstring): a cell
     centre.
 
@@ -54,7 +54,7 @@ def auto_charger(layout: Layout) -> Point:
     return float(xs[j, i]), float(ys[j, i])
 
 
-def bays(layout: Layout, charger: Point, count: int) -> list[Point]:
+def bays(layout: PlanningLayout, charger: Point, count: int) -> list[Point]:
     """``count`` bay positions (cell centres): the free cells nearest the charger along the
     obstacle-only field, the charger's own cell first; access-point cells are left to the
     stations.

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from heatfleet.errors import InputError
 from heatfleet.fleet.tasks import Task
-from heatfleet.rl.scenario import Layout, Point
+from heatfleet.rl.scenario import PlanningLayout, Point
 
 Distance = Callable[[Point, str], float]
 """Metres from a point to a station's access point (``inf`` when unreachable)."""
@@ -52,7 +52,7 @@ class Assignment:
 
 
 def job_metres(
-    robot: Robot, task: Task, distance: Distance, layout: Layout, charger: Point
+    robot: Robot, task: Task, distance: Distance, layout: PlanningLayout, charger: Point
 ) -> tuple[float, float, float]:
     """Metres to the task's origin, origin → destination, destination → charger."""
     to_origin = distance((robot.x, robot.y), task.origin)
@@ -65,7 +65,7 @@ def assign(
     idle: Sequence[Robot],
     pending: Sequence[Task],
     now_s: float,
-    layout: Layout,
+    layout: PlanningLayout,
     charger: Point,
     distance: Distance | None = None,
 ) -> list[Assignment]:
@@ -104,7 +104,7 @@ def assign(
     return out
 
 
-def check_fleet(robots: Sequence[Robot], layout: Layout, charger: Point) -> None:
+def check_fleet(robots: Sequence[Robot], layout: PlanningLayout, charger: Point) -> None:
     """Refuse a fleet that cannot work on the layout.
 
     Raises:

@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from heatfleet.fleet.sim import FleetResult
-from heatfleet.rl.scenario import Layout, Point, Run
+from heatfleet.rl.scenario import PlanningLayout, Point, RunFrames
 from heatfleet.viz import draw_heatmap, grab, save_figure, save_gif
 
 MODE_COLOURS = {
@@ -26,8 +26,8 @@ MODE_COLOURS = {
 
 def render_fleet(
     result: FleetResult,
-    layout: Layout,
-    run: Run,
+    layout: PlanningLayout,
+    run: RunFrames,
     charger: Point,
     out: str | Path,
     title: str = "",

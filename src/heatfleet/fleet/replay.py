@@ -4,22 +4,36 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
-from heatfleet.config import FleetConfig, RLConfig, RLEnvConfig
+from heatfleet.config import FleetConfig, HeatfleetConfig, RLConfig, RLEnvConfig
 from heatfleet.errors import InputError
 from heatfleet.fleet.depot import auto_charger, bays
 from heatfleet.fleet.dispatch import check_fleet
+from heatfleet.fleet.figures import render_fleet
+from heatfleet.fleet.kpis import fleet_kpis, json_ready, task_rows
 from heatfleet.fleet.sim import FleetResult, simulate_fleet
-from heatfleet.fleet.tasks import Task, check_tasks
+from heatfleet.fleet.tasks import Task, check_tasks, generate_tasks, read_tasks, working_stations
+from heatfleet.followers import Follower
+from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.heatmap.runs import RecordedRun
+from heatfleet.io import write_json_atomic
 from heatfleet.rl.agent import load_policy
 from heatfleet.rl.baselines import baselines
 from heatfleet.rl.beliefs import make_beliefs
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import Policy, model_policy
-from heatfleet.rl.scenario import Layout, Point, Run
+from heatfleet.rl.scenario import (
+    PlanningLayout,
+    Point,
+    RunFrames,
+    check_unplanned,
+    load_layout,
+    load_run,
+)
 
 
-def follower(name: str, rl: RLConfig, policy_file: Path) -> tuple[Policy, RLEnvConfig]:
+def follower(name: Follower, rl: RLConfig, policy_file: Path) -> tuple[Policy, RLEnvConfig]:
     """The policy that moves the robots and the environment config it drives in: the trained
     agent (``policy_file``, with the ``rl.env`` it was trained in) or a baseline (``rl.env``).
 
@@ -32,7 +46,7 @@ def follower(name: str, rl: RLConfig, policy_file: Path) -> tuple[Policy, RLEnvC
     return baselines(rl.baselines)[name], rl.env
 
 
-def charger_of(layout: Layout, cfg: FleetConfig) -> Point:
+def charger_of(layout: PlanningLayout, cfg: FleetConfig) -> Point:
     """The charger's position (``fleet.charger``), checked against the layout.
 
     Raises:
@@ -45,11 +59,11 @@ def charger_of(layout: Layout, cfg: FleetConfig) -> Point:
 
 
 def play_fleet(
-    layout: Layout,
-    run: Run,
+    layout: PlanningLayout,
+    run: RunFrames,
     tasks: Sequence[Task],
     cfg: FleetConfig,
-    name: str,
+    name: Follower,
     rl: RLConfig,
     models_dir: Path,
     seed: int,
@@ -81,3 +95,48 @@ def play_fleet(
     return simulate_fleet(
         envs, policy, tasks, cfg, charger, homes, start, end, seed, keep, f"{layout.key} {name}"
     )
+
+
+def replay_recording(
+    run: Path,
+    out: Path,
+    cfg: HeatfleetConfig,
+    name: Follower,
+    data_dir: Path,
+    models_dir: Path,
+    tasks: Path | None = None,
+    gif: bool = False,
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """Simulate the fleet of ``cfg.fleet`` moved by follower ``name`` serving a task list
+    (``tasks``, else drawn from ``fleet.tasks``) through the recorded run ``run`` (a
+    ``heatmaps.parquet`` of a layout and cost map under ``data_dir``); write ``kpis.json``,
+    ``tasks.json`` (every task's record) and, with ``gif``, ``fleet.gif`` (``fleet.gif_seconds``
+    from ``fleet.gif_start_s``) into ``out``.
+
+    Returns:
+        The KPIs by layout and follower (one of each), as :func:`heatfleet.fleet.kpis.markdown`
+        takes them.
+
+    Raises:
+        InputError: naming the file or setting that makes the run unplayable, or the run when
+            it built its layout's cost map.
+    """
+    meta = HeatmapFile(run).meta
+    layout = load_layout(data_dir / "layouts", data_dir / "costmaps", meta.layout_id)
+    info = RecordedRun.read(run)
+    check_unplanned([info], {meta.layout_id: layout})
+    recording = load_run(info, layout)
+    if tasks is not None:
+        items = read_tasks(tasks)
+    else:
+        stations = working_stations(data_dir / "layouts" / meta.layout_id)
+        items = generate_tasks(stations, cfg.fleet.tasks, meta.duration_s, cfg.seed)
+    f = cfg.fleet
+    keep = range(f.gif_start_s, f.gif_start_s + f.gif_seconds) if gif else range(0)
+    res = play_fleet(layout, recording, items, f, name, cfg.rl, models_dir, cfg.seed, keep)
+    kpis = fleet_kpis(res)
+    write_json_atomic(out / "kpis.json", json_ready(kpis))
+    write_json_atomic(out / "tasks.json", task_rows(res))
+    if gif:
+        render_fleet(res, layout, recording, res.charger, out / "fleet.gif", name)
+    return {meta.layout_id: {name: kpis}}

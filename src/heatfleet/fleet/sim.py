@@ -105,11 +105,6 @@ class FleetResult:
     snapshots: list[Snapshot] = field(default_factory=list)
 
 
-def _cell(env: PathFollowEnv) -> tuple[int, int]:
-    g = env.layout.grid
-    return int((env.x - g.x0) // g.cell), int((env.y - g.y0) // g.cell)
-
-
 def simulate_fleet(
     envs: Sequence[PathFollowEnv],
     policy: Policy,
@@ -212,7 +207,7 @@ def _drive(
 ) -> None:
     """One second of driving for every driving robot, most urgent task first, each treating
     the other robots' cells (where they are at that moment) as obstacles."""
-    occupied = {r.robot_id: _cell(r.env) for r in robots}
+    occupied = {r.robot_id: r.env.layout.grid.cell_at(r.env.x, r.env.y) for r in robots}
     mask = blocked.copy()  # the obstacles and every robot's cell, kept current below
     for i, j in occupied.values():
         mask[j, i] = True
@@ -241,7 +236,7 @@ def _drive(
         r.battery_s -= 1.0
         r.min_battery_s = min(r.min_battery_s, r.battery_s)
         r.path_m += moved
-        occupied[r.robot_id] = _cell(env)
+        occupied[r.robot_id] = env.layout.grid.cell_at(env.x, env.y)
         i, j = occupied[r.robot_id]
         mask[j, i] = True
         if not reached and not sidestep and moved < 0.5 * env.cfg.speed_mps:

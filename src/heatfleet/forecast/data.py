@@ -26,7 +26,7 @@ from heatfleet.forecast.models import LayoutTensors
 from heatfleet.forecast.windows import Windows
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects
-from heatfleet.heatmap.runs import RunInfo
+from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.split import Split
 
 SPLITS = ("train", "val", "test")
@@ -48,7 +48,7 @@ class SplitRule:
     split: Split
     workers: tuple[int, ...] | None = None
 
-    def assign(self, run: RunInfo) -> str | None:
+    def assign(self, run: RecordedRun) -> str | None:
         """``train``, ``val``, ``test`` or None (filtered out)."""
         if self.workers is not None and run.n_workers not in self.workers:
             return None
@@ -76,7 +76,7 @@ class LayoutSet:
     context: NDArray[np.float32]
     graph: GridGraph
     windows: dict[str, Windows] = field(default_factory=dict)
-    runs: dict[str, list[RunInfo]] = field(default_factory=dict)
+    runs: dict[str, list[RecordedRun]] = field(default_factory=dict)
 
     def tensors(self) -> LayoutTensors:
         """The layout as model input."""
@@ -84,7 +84,7 @@ class LayoutSet:
 
 
 def build_layout_sets(
-    runs: Sequence[RunInfo],
+    runs: Sequence[RecordedRun],
     rule: SplitRule,
     layouts_dir: str | Path,
     features: Sequence[str],
@@ -104,7 +104,7 @@ def build_layout_sets(
     """
     from heatfleet.heatmap.parquet import read_objects
 
-    by_layout: dict[str, dict[str, list[RunInfo]]] = {}
+    by_layout: dict[str, dict[str, list[RecordedRun]]] = {}
     for run in runs:
         split = rule.assign(run)
         if split is not None:

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects
+from heatfleet.io import atomic_path
 from heatfleet.viz import draw_heatmap, save_figure
 
 SNAPSHOT_SECONDS = (1, 10, 20, 40)
@@ -113,3 +114,23 @@ def horizon_series(
     if threshold is None:
         return {name: list(m[metric]) for name, m in results.items()}
     return {name: list(m["by_threshold"][threshold][metric]) for name, m in results.items()}
+
+
+def save_forecast(
+    out: str | Path,
+    beliefs: NDArray[np.float32],
+    truth: NDArray[np.floating],
+    grid: GridSpec,
+    objects: CellObjects | None,
+    title: str,
+) -> Path:
+    """Write a forecast's beliefs ``[P, ny, nx]`` to ``out`` (``.npy``) and, beside it as a
+    ``.png``, them over the occupancy ``truth`` ``[P, ny, nx]`` that happened
+    (:func:`plot_predicted_heatmaps`); returns the PNG's path."""
+    out = Path(out)
+    with atomic_path(out, suffix=".npy") as tmp, open(tmp, "wb") as fh:
+        np.save(fh, beliefs)
+    p = beliefs.shape[0]
+    png = out.with_suffix(".png")
+    plot_predicted_heatmaps(beliefs.reshape(p, -1), truth.reshape(p, -1), grid, objects, png, title)
+    return png

@@ -3,6 +3,8 @@ predict`` call on a heatmap history."""
 
 from __future__ import annotations
 
+import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -11,12 +13,13 @@ import torch
 from numpy.typing import NDArray
 
 from heatfleet.errors import InputError
-from heatfleet.forecast.features import context_features
+from heatfleet.forecast.features import context_features, reachable_cells
 from heatfleet.forecast.graph import grid_graph
 from heatfleet.forecast.models import LayoutTensors, scores
 from heatfleet.forecast.module import load_checkpoint
 from heatfleet.grid import GridSpec
-from heatfleet.heatmap.frame import CellObjects
+from heatfleet.heatmap.frame import CellObjects, HeatmapMeta
+from heatfleet.heatmap.parquet import HeatmapFile, read_objects
 
 Box = tuple[int, int, int, int]
 """Grid rows ``j0:j1`` and columns ``i0:i1`` as ``(j0, j1, i0, i1)``."""
@@ -142,3 +145,53 @@ class Forecaster:
             graph = grid_graph(self._nodes[j0:j1, i0:i1])
             self._crops[crop] = LayoutTensors.build("crop", graph, context)
         return self._crops[crop]
+
+
+@dataclass(frozen=True)
+class RunForecast:
+    """A forecast at one second of a recorded run, beside what happened.
+
+    Attributes:
+        beliefs: ``[P, ny, nx]`` occupancy beliefs for the next P seconds.
+        truth: ``[P, ny, nx]`` the occupancy recorded then (0 past the run's end).
+        q: seconds of history the forecaster read.
+        latency_s: how long the forecast took.
+        meta: the run's metadata.
+        objects: the layout's static objects (None without a layout folder).
+    """
+
+    beliefs: NDArray[np.float32]
+    truth: NDArray[np.float32]
+    q: int
+    latency_s: float
+    meta: HeatmapMeta
+    objects: CellObjects | None
+
+
+def forecast_run(
+    checkpoint: str | Path, run: str | Path, t: int, layout_dir: Path | None = None
+) -> RunForecast:
+    """Forecast the seconds from ``t`` on of a recorded run (``heatmaps.parquet``) from those
+    before, with the layout folder's objects and reachable cells (``data/layouts/<id>``) when
+    given.
+
+    Raises:
+        InputError: naming the run when ``t`` leaves too little history, or the checkpoint
+            when the run's grid does not fit it.
+    """
+    f = HeatmapFile(run)
+    objects = nodes = None
+    if layout_dir is not None:
+        objects = read_objects(layout_dir / "objects.parquet")
+        nodes = reachable_cells(np.load(layout_dir / "walkable.npy"))
+    model = Forecaster(checkpoint, f.meta.grid, objects, nodes)
+    if not model.q <= t <= f.meta.n_frames:
+        raise InputError(run, f"--t must lie in {model.q}..{f.meta.n_frames}, got {t}")
+    history = f.to_dense(t - model.q, t)
+    start = time.perf_counter()
+    beliefs = model.predict(history)
+    latency = time.perf_counter() - start
+    recorded = f.to_dense(t, min(t + model.p, f.meta.n_frames))
+    truth = np.zeros_like(beliefs)
+    truth[: recorded.shape[0]] = recorded > 0
+    return RunForecast(beliefs, truth, model.q, latency, f.meta, objects)

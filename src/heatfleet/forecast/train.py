@@ -1,13 +1,19 @@
-"""Fit one configured forecaster with Lightning on the layouts it may learn from."""
+"""Fit one configured forecaster with Lightning on the layouts it may learn from; log a saved
+one as an MLflow model."""
 
 from __future__ import annotations
 
+import json
+import shutil
+import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import lightning as L
+import numpy as np
 from lightning.pytorch.loggers import Logger
 from torch import nn
 
@@ -15,6 +21,12 @@ from heatfleet.config import ForecastConfig, ForecastModelConfig
 from heatfleet.errors import ConfigError
 from heatfleet.forecast.data import ForecastDataModule, LayoutSet
 from heatfleet.forecast.module import ForecastModule
+from heatfleet.grid import GridSpec
+from heatfleet.tracking import log_pyfunc_model, requirements
+
+MODEL_FILES = ("checkpoint.pt", "grid.json", "objects.parquet", "nodes.npy")
+"""A logged forecaster's data: the checkpoint and the layout it predicts on (its grid, static
+objects for the contextual features, the cells it predicts)."""
 
 
 class EpochTimer(L.Callback):
@@ -118,3 +130,47 @@ def fit(
     trainer.fit(module, train_dataloaders=train, val_dataloaders=val)
     model = module.model.cpu().eval()
     return Fitted(name, model, spec, [ls.key for ls in chosen], timer.epoch_s, len(train.dataset))
+
+
+def log_forecaster_model(
+    run_id: str, checkpoint: Path, spec: dict[str, Any], served: LayoutSet, objects: Path
+) -> str:
+    """Log a saved checkpoint to its model run as an MLflow pyfunc model on layout ``served``
+    (``objects``: its ``objects.parquet``): ``predict`` takes a history ``[T >= q, ny, nx]``
+    (counts or occupancy, float32, oldest first) and gives the beliefs ``[p, ny, nx]`` of
+    :meth:`heatfleet.forecast.predict.Forecaster.predict` on the layout's graph nodes. Returns
+    the model's URI."""
+    from mlflow.models import ModelSignature
+    from mlflow.types import Schema, TensorSpec
+
+    ny, nx = served.grid.shape
+    signature = ModelSignature(
+        inputs=Schema([TensorSpec(np.dtype(np.float32), (-1, ny, nx))]),
+        outputs=Schema([TensorSpec(np.dtype(np.float32), (int(spec["p"]), ny, nx))]),
+    )
+    with tempfile.TemporaryDirectory(prefix="heatfleet-model-") as tmp:
+        data = Path(tmp) / "forecaster"
+        data.mkdir()
+        checkpoint_to, grid_to, objects_to, nodes_to = (data / name for name in MODEL_FILES)
+        shutil.copyfile(checkpoint, checkpoint_to)
+        grid_to.write_text(json.dumps(served.grid.to_dict()))
+        shutil.copyfile(objects, objects_to)
+        np.save(nodes_to, served.graph.node_mask().reshape(ny, nx))
+        reqs = requirements("heatfleet", "mlflow", "torch", "torch-geometric")
+        return log_pyfunc_model(run_id, __name__, data, signature, reqs)
+
+
+def _load_pyfunc(data_path: str) -> Any:
+    """MLflow's loader of :func:`log_forecaster_model`'s models: the
+    :class:`~heatfleet.forecast.predict.Forecaster` (its ``predict`` is the model's)."""
+    from heatfleet.forecast.predict import Forecaster
+    from heatfleet.heatmap.parquet import read_objects
+
+    folder = Path(data_path)
+    checkpoint, grid, objects, nodes = (folder / name for name in MODEL_FILES)
+    return Forecaster(
+        checkpoint,
+        GridSpec.from_dict(json.loads(grid.read_text())),
+        read_objects(objects),
+        np.load(nodes),
+    )

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from heatfleet.heatmap.frame import CellObjects, RunMeta
+from heatfleet.grid import GridSpec
+from heatfleet.heatmap.frame import CellObjects, HeatmapMeta
 from heatfleet.heatmap.parquet import HeatmapFile, HeatmapWriter, read_objects, write_objects
-from heatfleet.heatmap.rawlog import read_rawlog, write_rawlog
+from heatfleet.heatmap.rawlog import list_frames, read_rawlog, write_rawlog
 
 OBJECTS_FILE = "objects.parquet"
 
@@ -16,7 +17,24 @@ def objects_path_for(run_path: str | Path) -> Path:
     return Path(run_path).with_name(OBJECTS_FILE)
 
 
-def rawlog_to_parquet(src: str | Path, dst: str | Path, meta: RunMeta | None = None) -> RunMeta:
+def run_objects(run_path: str | Path) -> CellObjects | None:
+    """The static objects of a run's layout (its ``objects.parquet``; None when there is none)."""
+    path = objects_path_for(run_path)
+    return read_objects(path) if path.is_file() else None
+
+
+def rawlog_meta(src: str | Path, grid: GridSpec, duration_s: int | None = None) -> HeatmapMeta:
+    """Metadata for a raw-log folder without ``meta.json`` (the seed's own logs) on ``grid``:
+    the folder's name as run id, layout ``unknown``, ``duration_s`` long (default: up to its
+    last frame)."""
+    frames = list_frames(src)
+    last = frames[-1][0] if frames else 0
+    return HeatmapMeta(grid, Path(src).name, "unknown", duration_s=duration_s or last + 1)
+
+
+def rawlog_to_parquet(
+    src: str | Path, dst: str | Path, meta: HeatmapMeta | None = None
+) -> HeatmapMeta:
     """Convert a raw-log folder to ``dst`` (Parquet) plus ``objects.parquet`` beside it.
 
     Args:
@@ -45,6 +63,6 @@ def parquet_to_rawlog(src: str | Path, dst: str | Path, objects: CellObjects | N
     Returns the number of frame files written.
     """
     f = HeatmapFile(src)
-    if objects is None and objects_path_for(src).is_file():
-        objects = read_objects(objects_path_for(src))
-    return write_rawlog(dst, f.meta, f.iter_frames(), objects)
+    return write_rawlog(
+        dst, f.meta, f.iter_frames(), run_objects(src) if objects is None else objects
+    )

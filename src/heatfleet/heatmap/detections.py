@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from heatfleet.errors import HeatmapFormatError
 from heatfleet.grid import GridSpec, disk_cells
-from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import HeatmapWriter
 
 DetectionFormat = Literal["csv", "eth-obsmat", "eth-ucy"]
@@ -248,7 +248,7 @@ def detections_to_heatmaps(
     max_gap_s: float = 2.0,
     run_id: str | None = None,
     layout_id: str | None = None,
-) -> RunMeta:
+) -> HeatmapMeta:
     """Turn detections into a 1 Hz heatmap run written to ``out`` (``heatmaps.parquet``).
 
     Args:
@@ -271,7 +271,7 @@ def detections_to_heatmaps(
     keys = s[person] * n + cells
     uniq, counts = np.unique(keys, return_counts=True)
     src = Path(det.source)
-    meta = RunMeta(
+    meta = HeatmapMeta(
         grid=grid,
         run_id=run_id or src.stem,
         layout_id=layout_id or f"real:{src.parent.name}",

@@ -20,7 +20,7 @@ OBJECT_KINDS = ("wall", "station", "coffee", "gate", "unknown")
 
 
 @dataclass(frozen=True)
-class RunMeta:
+class HeatmapMeta:
     """What a heatmap run is: the metadata stored with every ``heatmaps.parquet``.
 
     Frames lie at ``t = k * period_s`` for ``k = 0 … n_frames-1``, with
@@ -82,7 +82,7 @@ class RunMeta:
         }
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> RunMeta:
+    def from_dict(cls, data: Mapping[str, Any]) -> HeatmapMeta:
         """Inverse of :meth:`to_dict`; raises ``KeyError``/``ValueError`` on a bad mapping."""
         required = ("grid", "run_id", "layout_id", "duration_s")
         missing = [k for k in required if k not in data]

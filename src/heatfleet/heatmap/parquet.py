@@ -3,7 +3,7 @@
 ``heatmaps.parquet`` has columns ``t:int32`` (seconds since run start), ``cell:int32`` (flat
 index ``j*nx + i``) and ``count:uint16``; cells with count 0 are omitted; rows are sorted by
 ``(t, cell)``; zstd compression. The schema metadata key ``heatfleet`` holds the JSON of
-:class:`~heatfleet.heatmap.frame.RunMeta`. See ``docs/heatmap-format.md``.
+:class:`~heatfleet.heatmap.frame.HeatmapMeta`. See ``docs/heatmap-format.md``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
 from heatfleet.errors import HeatmapFormatError
-from heatfleet.heatmap.frame import CellObject, CellObjects, RunMeta
+from heatfleet.heatmap.frame import CellObject, CellObjects, HeatmapMeta
 from heatfleet.io import atomic_path
 
 if TYPE_CHECKING:
@@ -57,7 +57,7 @@ class HeatmapWriter:
                 w.write(t, counts)  # counts: uint16 [ny, nx]
     """
 
-    def __init__(self, path: str | Path, meta: RunMeta, row_group_rows: int = ROW_GROUP_ROWS):
+    def __init__(self, path: str | Path, meta: HeatmapMeta, row_group_rows: int = ROW_GROUP_ROWS):
         self.path = Path(path)
         self.meta = meta
         self.row_group_rows = row_group_rows
@@ -149,7 +149,7 @@ class HeatmapWriter:
             self._atomic.__exit__(exc_type, exc, tb)
 
 
-def write_heatmaps(path: str | Path, meta: RunMeta, frames: NDArray[np.integer]) -> None:
+def write_heatmaps(path: str | Path, meta: HeatmapMeta, frames: NDArray[np.integer]) -> None:
     """Write a whole run from dense frames ``[n_frames, ny, nx]`` (one per frame time)."""
     frames = np.asarray(frames)
     expected = (meta.n_frames, *meta.grid.shape)
@@ -184,7 +184,7 @@ class HeatmapFile:
                 self.path, "Parquet schema metadata lacks the 'heatfleet' key (run metadata)"
             )
         try:
-            self.meta = RunMeta.from_dict(json.loads(raw))
+            self.meta = HeatmapMeta.from_dict(json.loads(raw))
         except (json.JSONDecodeError, KeyError, ValueError, TypeError) as exc:
             raise HeatmapFormatError(self.path, f"bad 'heatfleet' metadata: {exc}") from exc
         for name, typ in zip(HEATMAP_SCHEMA.names, HEATMAP_SCHEMA.types, strict=True):
@@ -204,7 +204,7 @@ class HeatmapFile:
 
         Columns: ``t`` (s), ``cell`` (flat index), ``count``, and the cell's column ``i``, row
         ``j`` and centre ``x``, ``y`` (metres). Zero cells are absent, as in the file; the run
-        metadata is in ``df.attrs["meta"]`` (:class:`RunMeta` as a dict).
+        metadata is in ``df.attrs["meta"]`` (:class:`HeatmapMeta` as a dict).
         """
         import pandas as pd
 
@@ -351,7 +351,7 @@ class HeatmapFile:
             yield t, frame.reshape(self.meta.grid.shape)
 
 
-def read_heatmaps(path: str | Path) -> tuple[RunMeta, NDArray[np.uint16]]:
+def read_heatmaps(path: str | Path) -> tuple[HeatmapMeta, NDArray[np.uint16]]:
     """Read a whole run: its metadata and dense frames ``[n_frames, ny, nx]``."""
     f = HeatmapFile(path)
     return f.meta, f.to_dense()

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.errors import HeatmapFormatError
-from heatfleet.heatmap.frame import CellObjects, Frame, RunMeta
+from heatfleet.heatmap.frame import CellObjects, Frame, HeatmapMeta
 from heatfleet.io import atomic_dir
 
 FRAME_NAME = re.compile(r"^heatmap_(\d+)\.txt$")
@@ -156,7 +156,7 @@ def list_frames(folder: str | Path) -> list[tuple[int, Path]]:
     return found
 
 
-def read_meta(folder: str | Path) -> tuple[RunMeta, dict[str, tuple[str, int]]]:
+def read_meta(folder: str | Path) -> tuple[HeatmapMeta, dict[str, tuple[str, int]]]:
     """Read ``meta.json`` of a raw-log folder: run metadata and ``{name: (kind, type)}``."""
     path = Path(folder) / META_FILE
     if not path.is_file():
@@ -165,7 +165,7 @@ def read_meta(folder: str | Path) -> tuple[RunMeta, dict[str, tuple[str, int]]]:
         )
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-        meta = RunMeta.from_dict(data)
+        meta = HeatmapMeta.from_dict(data)
         kinds = {
             str(o["name"]): (str(o.get("kind", "unknown")), int(o.get("station_type", 0)))
             for o in data.get("objects", [])
@@ -175,7 +175,9 @@ def read_meta(folder: str | Path) -> tuple[RunMeta, dict[str, tuple[str, int]]]:
     return meta, kinds
 
 
-def read_rawlog(folder: str | Path, meta: RunMeta | None = None) -> tuple[RunMeta, Iterator[Frame]]:
+def read_rawlog(
+    folder: str | Path, meta: HeatmapMeta | None = None
+) -> tuple[HeatmapMeta, Iterator[Frame]]:
     """Open a raw-log folder: its metadata and a lazy iterator over its frames in time order.
 
     Args:
@@ -223,7 +225,7 @@ def read_rawlog(folder: str | Path, meta: RunMeta | None = None) -> tuple[RunMet
 
 def write_rawlog(
     folder: str | Path,
-    meta: RunMeta,
+    meta: HeatmapMeta,
     frames: Sequence[tuple[int, NDArray[np.integer]]] | Iterator[tuple[int, NDArray[np.integer]]],
     objects: CellObjects | None = None,
     include_zero_frames: bool = True,

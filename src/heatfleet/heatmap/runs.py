@@ -9,8 +9,9 @@ from heatfleet.heatmap.parquet import HeatmapFile
 
 
 @dataclass(frozen=True)
-class RunInfo:
-    """One recorded run: where it is and what it recorded."""
+class RecordedRun:
+    """One recorded run on disk: where its ``heatmaps.parquet`` is and what it recorded (its
+    frames, in memory: :class:`heatfleet.rl.scenario.RunFrames`)."""
 
     path: Path
     layout_id: str
@@ -18,12 +19,12 @@ class RunInfo:
     seed: int
 
     @classmethod
-    def read(cls, path: str | Path) -> RunInfo:
+    def read(cls, path: str | Path) -> RecordedRun:
         """The run at ``path`` (a ``heatmaps.parquet``), from its metadata."""
         meta = HeatmapFile(path).meta
         return cls(Path(path), meta.layout_id, meta.n_workers, meta.seed)
 
 
-def find_runs(folder: str | Path) -> list[RunInfo]:
+def find_runs(folder: str | Path) -> list[RecordedRun]:
     """Every ``heatmaps.parquet`` under ``folder`` (sorted by path), with its run metadata."""
-    return [RunInfo.read(path) for path in sorted(Path(folder).rglob("heatmaps.parquet"))]
+    return [RecordedRun.read(path) for path in sorted(Path(folder).rglob("heatmaps.parquet"))]

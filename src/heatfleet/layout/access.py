@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from heatfleet.errors import LayoutFormatError
+from heatfleet.errors import InputError, LayoutFormatError
 from heatfleet.grid import GridSpec
 from heatfleet.layout.constraints import find_access
 from heatfleet.layout.from_picture import cell_centre, rasterize_classes
-from heatfleet.layout.objects_xml import Layout
+from heatfleet.layout.objects_xml import FactoryLayout
 from heatfleet.layout.raster import object_cells
 from heatfleet.layout.regions import Rect
 
 
 def access_points(
-    layout: Layout, grid: GridSpec, radius_m: float
+    layout: FactoryLayout, grid: GridSpec, radius_m: float
 ) -> dict[str, tuple[float, float]]:
     """``{label: (x, y)}`` for every station and coffee machine of a layout on ``grid``.
 
@@ -40,3 +40,35 @@ def access_points(
             layout.layout_id, f"{name} cannot be reached by a worker from the entrance"
         )
     return {o.label: cell_centre(grid, access[r]) for o, r in zip(targets, rects, strict=True)}
+
+
+def goal_points(
+    spec: str, layout: FactoryLayout, access: dict[str, tuple[float, float]]
+) -> list[tuple[float, float]]:
+    """The points of a goal: a station or coffee machine by label, a group (``station1`` …
+    ``station8``, ``coffee``: the access points of all of them) or ``x,y`` in metres.
+
+    Raises:
+        InputError: when ``spec`` is none of these (the message lists the stations).
+    """
+    if spec in access:
+        return [access[spec]]
+    group = [
+        access[o.label]
+        for o in layout.objects
+        if o.label in access
+        and (f"station{o.station_type}" == spec or (spec == "coffee" and o.kind == "coffee"))
+    ]
+    if group:
+        return group
+    parts = spec.split(",")
+    try:
+        if len(parts) == 2:
+            return [(float(parts[0]), float(parts[1]))]
+    except ValueError:
+        pass
+    raise InputError(
+        "goal",
+        f"{spec!r} is no station, group (station1..8, coffee) or x,y; "
+        f"stations: {', '.join(sorted(access))}",
+    )

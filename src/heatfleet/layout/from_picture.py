@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec
 from heatfleet.layout.constraints import Access
-from heatfleet.layout.objects_xml import Layout, SceneObject, with_labels
+from heatfleet.layout.objects_xml import FactoryLayout, SceneObject, with_labels
 from heatfleet.layout.picture import COFFEE, FLOOR, GATE, WALL, station_class
 from heatfleet.layout.raster import object_cells
 from heatfleet.layout.regions import Rect, Regions
@@ -63,7 +63,7 @@ def cell_centre(grid: GridSpec, access: Access) -> tuple[float, float]:
 
 def layout_from_regions(
     regions: Regions, grid: GridSpec, layout_id: str
-) -> tuple[Layout, dict[str, Rect]]:
+) -> tuple[FactoryLayout, dict[str, Rect]]:
     """Objects of a picture's regions, and the rectangle behind every named object."""
     objects: list[SceneObject] = []
     named: dict[str, Rect] = {}
@@ -101,14 +101,14 @@ def layout_from_regions(
     for rect in regions.gates:
         p = place(rect, grid)
         objects.append(SceneObject("Gate", None, (p.cx, p.cy, 0.0), (p.sx, p.sy, 1.0)))
-    return Layout(with_labels(objects), layout_id), named
+    return FactoryLayout(with_labels(objects), layout_id), named
 
 
 PRIORITY = ("gate", "coffee", "station", "wall")
 """Where objects overlap (the seed's walls run through stations), the later kind is drawn."""
 
 
-def rasterize_classes(layout: Layout, grid: GridSpec) -> NDArray[np.int64]:
+def rasterize_classes(layout: FactoryLayout, grid: GridSpec) -> NDArray[np.int64]:
     """Class picture ``[ny, nx]`` (row 0 at the top) of a layout rasterised on ``grid``."""
     flat = np.full(grid.n_cells, FLOOR, dtype=np.int64)
     for kind in PRIORITY:

@@ -6,20 +6,39 @@ into one class for WFC, which decides where station blocks go; the constraint st
 into stations, gives them types 1–8 in turn (seeded), so each type gets its share, and checks the
 layout (:mod:`heatfleet.layout.constraints`). A layout breaking any constraint, or a WFC
 contradiction, is rejected and the next seed is tried, at most ``max_attempts`` times.
+
+:func:`wfc_picture` runs the same overlapping model on any sample picture (``heatfleet wfc``).
 """
 
 from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
+from heatfleet.errors import InputError
 from heatfleet.layout.constraints import Check, Constraints, check_layout
-from heatfleet.layout.picture import FLOOR, GATE, STATION_1, WALL, is_station, station_class
+from heatfleet.layout.picture import (
+    FLOOR,
+    GATE,
+    STATION_1,
+    WALL,
+    is_station,
+    read_indexed,
+    station_class,
+    write_indexed,
+)
 from heatfleet.layout.regions import Regions, extract_regions
-from heatfleet.layout.wfc import OverlappingWFC, WFCContradiction
+from heatfleet.layout.wfc import (
+    Heuristic,
+    OverlappingWFC,
+    WFCContradiction,
+    WFCError,
+    WFCResult,
+)
 
 
 class LayoutGenerationError(RuntimeError):
@@ -200,3 +219,55 @@ class LayoutGenerator:
             f"no layout met the constraints in {self.params.max_attempts} attempts from seed "
             f"{first_seed} ({reasons}; last: {last})"
         )
+
+
+@dataclass(frozen=True)
+class PictureWFC:
+    """WFC on a sample picture: the overlapping model's parameters (see
+    :class:`heatfleet.layout.wfc.OverlappingWFC`), the first seed, how many seeds to try and
+    the most observations an attempt makes (-1: no limit)."""
+
+    n: int = 3
+    width: int = 48
+    height: int = 48
+    periodic: bool = False
+    periodic_input: bool = True
+    symmetry: int = 8
+    ground: bool = False
+    heuristic: Heuristic = "entropy"
+    seed: int = 0
+    max_attempts: int = 10
+    limit: int = -1
+
+
+def wfc_picture(
+    sample: str | Path, out: str | Path, wfc: PictureWFC, scale: int = 1
+) -> tuple[int, WFCResult]:
+    """Run WFC on the picture ``sample`` (any colours) and write what it makes to ``out`` as
+    a PNG of ``scale`` pixels a cell (cells the step limit left undecided grey).
+
+    Returns:
+        The number of patterns of the sample and the run's result.
+
+    Raises:
+        InputError: naming the sample when WFC refuses the parameters for it.
+        WFCContradiction: when every attempt contradicted.
+    """
+    indices, colours = read_indexed(sample)
+    try:
+        model = OverlappingWFC(
+            indices,
+            n=wfc.n,
+            width=wfc.width,
+            height=wfc.height,
+            periodic_input=wfc.periodic_input,
+            periodic=wfc.periodic,
+            symmetry=wfc.symmetry,
+            ground=wfc.ground,
+            heuristic=wfc.heuristic,
+        )
+        result = model.run(seed=wfc.seed, max_attempts=wfc.max_attempts, limit=wfc.limit)
+    except WFCError as exc:
+        raise InputError(sample, str(exc)) from None
+    write_indexed(out, result.image, colours, scale)
+    return model.patterns.count, result

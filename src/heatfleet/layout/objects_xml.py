@@ -87,8 +87,9 @@ class SceneObject:
 
 
 @dataclass(frozen=True)
-class Layout:
-    """A factory layout: its objects in file order and an id."""
+class FactoryLayout:
+    """A factory layout as Objects.xml describes it: its objects in file order and an id (the
+    robot's rasterised view of it: :class:`heatfleet.rl.scenario.PlanningLayout`)."""
 
     objects: tuple[SceneObject, ...]
     layout_id: str = "layout"
@@ -250,7 +251,7 @@ def with_labels(objects: list[SceneObject]) -> tuple[SceneObject, ...]:
 
 def parse_objects_xml(
     text: str | bytes, source: str = "<string>", layout_id: str = "layout"
-) -> Layout:
+) -> FactoryLayout:
     """Parse Objects.xml content; see :func:`read_objects_xml`."""
     handler = _Handler(source)
     data = text.encode("utf-8") if isinstance(text, str) else text
@@ -268,10 +269,10 @@ def parse_objects_xml(
         ) from exc
     if not handler.saw_root:
         raise LayoutFormatError(source, "empty document; expected <SmartObjects>")
-    return Layout(_build_objects(source, handler.raw), layout_id)
+    return FactoryLayout(_build_objects(source, handler.raw), layout_id)
 
 
-def read_objects_xml(path: str | Path, layout_id: str | None = None) -> Layout:
+def read_objects_xml(path: str | Path, layout_id: str | None = None) -> FactoryLayout:
     """Read an Objects.xml file.
 
     Args:
@@ -297,7 +298,7 @@ def _tuple(values: tuple[float, float, float]) -> str:
     return "(" + ",".join(_fmt(v) for v in values) + ")"
 
 
-def format_objects_xml(layout: Layout) -> str:
+def format_objects_xml(layout: FactoryLayout) -> str:
     """Objects.xml text of a layout in the seed's style (one ``<Object/>`` per line)."""
     lines = ["<SmartObjects>"]
     for o in layout.objects:
@@ -312,6 +313,6 @@ def format_objects_xml(layout: Layout) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_objects_xml(path: str | Path, layout: Layout) -> None:
+def write_objects_xml(path: str | Path, layout: FactoryLayout) -> None:
     """Write a layout as Objects.xml, atomically."""
     write_text_atomic(path, format_objects_xml(layout))

@@ -125,6 +125,18 @@ def read_indexed(path: str | Path) -> tuple[NDArray[np.int64], NDArray[np.uint8]
     return rank[inverse.reshape(-1)].reshape(rgb.shape[:2]), colours[np.argsort(first)]
 
 
+def write_indexed(
+    path: str | Path, image: NDArray[np.integer], colours: NDArray[np.uint8], scale: int = 1
+) -> None:
+    """Write colour indices ``[H, W]`` (-1: undecided, drawn grey) in ``colours`` as an RGB
+    PNG of ``scale`` pixels a cell, atomically."""
+    rgb = np.where(image[..., None] >= 0, colours[image.clip(0)], 128).astype(np.uint8)
+    if scale > 1:
+        rgb = np.kron(rgb, np.ones((scale, scale, 1), dtype=np.uint8))
+    with atomic_path(path, suffix=".png") as tmp:
+        Image.fromarray(rgb).save(tmp, format="PNG")
+
+
 def to_grid_rows(picture: NDArray[np.integer]) -> NDArray[np.integer]:
     """Picture rows (top first) → grid rows (bottom first), ``[ny, nx]``."""
     return np.asarray(picture)[::-1]

@@ -7,7 +7,7 @@ from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec, box_cells
 from heatfleet.heatmap.frame import CellObject, CellObjects
-from heatfleet.layout.objects_xml import Layout, SceneObject
+from heatfleet.layout.objects_xml import FactoryLayout, SceneObject
 
 
 def object_cells(grid: GridSpec, obj: SceneObject) -> NDArray[np.int64]:
@@ -15,7 +15,7 @@ def object_cells(grid: GridSpec, obj: SceneObject) -> NDArray[np.int64]:
     return box_cells(grid, obj.pos[0], obj.pos[1], obj.scale[0], obj.scale[1], obj.yaw)
 
 
-def rasterize_objects(layout: Layout, grid: GridSpec) -> CellObjects:
+def rasterize_objects(layout: FactoryLayout, grid: GridSpec) -> CellObjects:
     """Every (cell, object) pair where an object's footprint overlaps a cell.
 
     Within a cell, objects are listed in file order (the order a raw log lists them).
@@ -28,7 +28,7 @@ def rasterize_objects(layout: Layout, grid: GridSpec) -> CellObjects:
     return CellObjects(grid.n_cells, tuple(rows))
 
 
-def obstacle_mask(layout: Layout, grid: GridSpec) -> NDArray[np.bool_]:
+def obstacle_mask(layout: FactoryLayout, grid: GridSpec) -> NDArray[np.bool_]:
     """``[ny, nx]`` True where an obstacle (wall, station, coffee machine) overlaps the cell."""
     mask = np.zeros(grid.n_cells, dtype=bool)
     for o in layout.objects:
@@ -37,6 +37,6 @@ def obstacle_mask(layout: Layout, grid: GridSpec) -> NDArray[np.bool_]:
     return mask.reshape(grid.shape)
 
 
-def walkable_mask(layout: Layout, grid: GridSpec) -> NDArray[np.bool_]:
+def walkable_mask(layout: FactoryLayout, grid: GridSpec) -> NDArray[np.bool_]:
     """``[ny, nx]`` True where no obstacle overlaps the cell (the gate does not block)."""
     return ~obstacle_mask(layout, grid)

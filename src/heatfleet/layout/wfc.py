@@ -20,14 +20,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
 Heuristic = Literal["entropy", "mrv", "scanline"]
-HEURISTICS: dict[str, int] = {"entropy": 0, "mrv": 1, "scanline": 2}
+ENTROPY, MRV, SCANLINE = 0, 1, 2
+"""Observation heuristics: least entropy, fewest remaining patterns, first undecided cell."""
+HEURISTICS: dict[str, int] = {"entropy": ENTROPY, "mrv": MRV, "scanline": SCANLINE}
+COMPLETE, STEP_LIMIT, CONTRADICTION = 1, 0, -1
+"""Outcomes of one attempt: every cell decided, the observation limit reached, a cell left
+without patterns."""
 DX = np.array([-1, 0, 1, 0], dtype=np.int64)
 DY = np.array([0, 1, 0, -1], dtype=np.int64)
 OPPOSITE = np.array([2, 3, 0, 1], dtype=np.int64)
@@ -102,6 +107,17 @@ def extract_patterns(
         raise WFCError(f"n must be 2..5, got {n}")
     if n > sx or n > sy:
         raise WFCError(f"n={n} is larger than the {sx}×{sy} sample")
+    patterns, weights = _count_patterns(sample, n, periodic_input, symmetry)
+    starts, data = _propagator(patterns.reshape(-1, n, n))
+    return Patterns(n, patterns, weights, starts, data)
+
+
+def _count_patterns(
+    sample: NDArray[np.int64], n: int, periodic_input: bool, symmetry: int
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The distinct N×N patterns ``[T, N*N]`` in order of first occurrence (with their
+    symmetry variants) and how often each occurs ``[T]``."""
+    sy, sx = sample.shape
     ymax = sy if periodic_input else sy - n + 1
     xmax = sx if periodic_input else sx - n + 1
     index: dict[bytes, int] = {}
@@ -120,9 +136,13 @@ def extract_patterns(
                     weights.append(1.0)
                 else:
                     weights[k] += 1.0
-    patterns = np.stack(pats)
-    t = len(pats)
-    grids = patterns.reshape(t, n, n)
+    return np.stack(pats), np.asarray(weights)
+
+
+def _propagator(grids: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """CSR ``(starts [4, T+1], data)`` of the patterns ``[T, N, N]`` that agree with each
+    pattern where they overlap when shifted one cell in each direction."""
+    t, n = grids.shape[0], grids.shape[1]
     starts = np.zeros((4, t + 1), dtype=np.int64)
     data: list[NDArray[np.int64]] = []
     offset = 0
@@ -141,274 +161,244 @@ def extract_patterns(
             starts[d, t1] = offset
             offset += ok.size
         starts[d, t] = offset
-    return Patterns(n, patterns, np.asarray(weights), starts, np.concatenate(data).astype(np.int64))
+    return starts, np.concatenate(data).astype(np.int64)
+
+
+class _Rules(NamedTuple):
+    """What the solver reads: pattern weights, the propagator and the wave's shape."""
+
+    weights: NDArray[np.float64]
+    """``[T]`` pattern weights."""
+    wlogw: NDArray[np.float64]
+    """``[T]`` ``w log w`` of the weights (for the entropies)."""
+    prop_start: NDArray[np.int64]
+    """``[4, T+1]`` CSR offsets of the propagator (see :class:`Patterns`)."""
+    prop_data: NDArray[np.int64]
+    mx: int
+    my: int
+    periodic: bool
+
+
+class _State(NamedTuple):
+    """The solver's state: the wave and what the propagation and heuristics keep per cell."""
+
+    wave: NDArray[np.bool_]
+    """``[cells, T]`` whether pattern ``t`` is still possible at a cell."""
+    compatible: NDArray[np.int32]
+    """``[cells, T, 4]`` patterns of the neighbour in direction ``d`` that still support it."""
+    sums_ones: NDArray[np.int64]
+    """``[cells]`` patterns still possible."""
+    sums_w: NDArray[np.float64]
+    """``[cells]`` their summed weights."""
+    sums_wlogw: NDArray[np.float64]
+    """``[cells]`` their summed ``w log w``."""
+    entropies: NDArray[np.float64]
+    """``[cells]`` Shannon entropy of the weights still possible."""
+    stack: NDArray[np.int64]
+    """``[cells*T, 2]`` bans ``(cell, pattern)`` waiting to be propagated."""
+    top: NDArray[np.int64]
+    """``[1]`` the stack's size."""
 
 
 @numba.njit(cache=True)
-def _ban(
-    i,
-    t,
-    wave,
-    compatible,
-    sums_ones,
-    sums_w,
-    sums_wlogw,
-    entropies,
-    weights,
-    wlogw,
-    stack,
-    stack_size,
-):  # type: ignore[no-untyped-def]
-    wave[i, t] = False
-    for d in range(4):
-        compatible[i, t, d] = 0
-    stack[stack_size, 0] = i
-    stack[stack_size, 1] = t
-    sums_ones[i] -= 1
-    sums_w[i] -= weights[t]
-    sums_wlogw[i] -= wlogw[t]
-    s = sums_w[i]
-    entropies[i] = math.log(s) - sums_wlogw[i] / s if s > 0 else 0.0
-    return stack_size + 1
+def _wlogw(weights: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``w log w`` per pattern, with numba's ``log`` (NumPy's may differ in the last bit)."""
+    return weights * np.log(weights)
 
 
 @numba.njit(cache=True)
-def _propagate(
-    wave,
-    compatible,
-    sums_ones,
-    sums_w,
-    sums_wlogw,
-    entropies,
-    weights,
-    wlogw,
-    stack,
-    stack_size,
-    prop_start,
-    prop_data,
-    mx,
-    my,
-    periodic,
-):  # type: ignore[no-untyped-def]
-    """Propagate bans on the stack; returns (stack_size, contradiction cell or -1)."""
-    dxs = (-1, 0, 1, 0)
-    dys = (0, 1, 0, -1)
-    while stack_size > 0:
-        stack_size -= 1
-        i1 = stack[stack_size, 0]
-        t1 = stack[stack_size, 1]
-        x1 = i1 % mx
-        y1 = i1 // mx
-        for d in range(4):
-            x2 = x1 + dxs[d]
-            y2 = y1 + dys[d]
-            if periodic:
-                x2 = (x2 + mx) % mx
-                y2 = (y2 + my) % my
-            elif x2 < 0 or y2 < 0 or x2 >= mx or y2 >= my:
-                continue
-            i2 = x2 + y2 * mx
-            for k in range(prop_start[d, t1], prop_start[d, t1 + 1]):
-                t2 = prop_data[k]
-                compatible[i2, t2, d] -= 1
-                if compatible[i2, t2, d] == 0:
-                    stack_size = _ban(
-                        i2,
-                        t2,
-                        wave,
-                        compatible,
-                        sums_ones,
-                        sums_w,
-                        sums_wlogw,
-                        entropies,
-                        weights,
-                        wlogw,
-                        stack,
-                        stack_size,
-                    )
-                    if sums_ones[i2] == 0:
-                        return stack_size, i2
-    return stack_size, -1
-
-
-@numba.njit(cache=True)
-def _solve(wave, weights, prop_start, prop_data, mx, my, periodic, heuristic, seed, limit, ground):  # type: ignore[no-untyped-def]
-    """Run WFC on a prepared wave (fixed-cell bans already applied).
-
-    Returns (status, cell, steps): status 1 = complete, 0 = step limit reached,
-    -1 = contradiction at ``cell``.
-    """
-    np.random.seed(seed)  # noqa: NPY002 (numba compiles the legacy API only; per-call state)
+def _new_state(wave: NDArray[np.bool_], rules: _Rules) -> _State:
+    """The state of an untouched wave of ``wave``'s shape (its bans not yet applied)."""
     n_cells, t_count = wave.shape
-    wlogw = weights * np.log(weights)
     compatible = np.zeros((n_cells, t_count, 4), dtype=np.int32)
     for t in range(t_count):
         for d in range(4):
             opp = (d + 2) % 4
-            c = prop_start[opp, t + 1] - prop_start[opp, t]
+            c = rules.prop_start[opp, t + 1] - rules.prop_start[opp, t]
             for i in range(n_cells):
                 compatible[i, t, d] = c
-    sums_ones = np.full(n_cells, t_count, dtype=np.int64)
-    sums_w = np.full(n_cells, weights.sum())
-    sums_wlogw = np.full(n_cells, wlogw.sum())
-    entropies = np.full(n_cells, math.log(weights.sum()) - wlogw.sum() / weights.sum())
-    stack = np.zeros((n_cells * t_count, 2), dtype=np.int64)
-    stack_size = 0
-    # Cells banned before the run (fixed cells) enter through the stack like any ban.
-    for i in range(n_cells):
-        for t in range(t_count):
-            if not wave[i, t]:
-                wave[i, t] = True
-                stack_size = _ban(
-                    i,
-                    t,
-                    wave,
-                    compatible,
-                    sums_ones,
-                    sums_w,
-                    sums_wlogw,
-                    entropies,
-                    weights,
-                    wlogw,
-                    stack,
-                    stack_size,
-                )
-                if sums_ones[i] == 0:
-                    return -1, i, 0
-    if ground:
-        for x in range(mx):
-            for t in range(t_count - 1):
-                i = x + (my - 1) * mx
-                if wave[i, t]:
-                    stack_size = _ban(
-                        i,
-                        t,
-                        wave,
-                        compatible,
-                        sums_ones,
-                        sums_w,
-                        sums_wlogw,
-                        entropies,
-                        weights,
-                        wlogw,
-                        stack,
-                        stack_size,
-                    )
-            for y in range(my - 1):
-                i = x + y * mx
-                if wave[i, t_count - 1]:
-                    stack_size = _ban(
-                        i,
-                        t_count - 1,
-                        wave,
-                        compatible,
-                        sums_ones,
-                        sums_w,
-                        sums_wlogw,
-                        entropies,
-                        weights,
-                        wlogw,
-                        stack,
-                        stack_size,
-                    )
-        for i in range(n_cells):
-            if sums_ones[i] == 0:
-                return -1, i, 0
-    stack_size, bad = _propagate(
+    w, wlogw = rules.weights, rules.wlogw
+    return _State(
         wave,
         compatible,
-        sums_ones,
-        sums_w,
-        sums_wlogw,
-        entropies,
-        weights,
-        wlogw,
-        stack,
-        stack_size,
-        prop_start,
-        prop_data,
-        mx,
-        my,
-        periodic,
+        np.full(n_cells, t_count, dtype=np.int64),
+        np.full(n_cells, w.sum()),
+        np.full(n_cells, wlogw.sum()),
+        np.full(n_cells, math.log(w.sum()) - wlogw.sum() / w.sum()),
+        np.zeros((n_cells * t_count, 2), dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
     )
+
+
+@numba.njit(cache=True)
+def _ban(s: _State, rules: _Rules, i: int, t: int) -> None:
+    """Remove pattern ``t`` from cell ``i``, update the cell's sums and push the ban."""
+    s.wave[i, t] = False
+    for d in range(4):
+        s.compatible[i, t, d] = 0
+    k = s.top[0]
+    s.stack[k, 0] = i
+    s.stack[k, 1] = t
+    s.top[0] = k + 1
+    s.sums_ones[i] -= 1
+    s.sums_w[i] -= rules.weights[t]
+    s.sums_wlogw[i] -= rules.wlogw[t]
+    w = s.sums_w[i]
+    s.entropies[i] = math.log(w) - s.sums_wlogw[i] / w if w > 0 else 0.0
+
+
+@numba.njit(cache=True)
+def _ban_given(s: _State, rules: _Rules) -> int:
+    """Push the bans the wave came with (fixed cells) like any ban; returns a cell left
+    without patterns, or -1."""
+    n_cells, t_count = s.wave.shape
+    for i in range(n_cells):
+        for t in range(t_count):
+            if not s.wave[i, t]:
+                s.wave[i, t] = True
+                _ban(s, rules, i, t)
+                if s.sums_ones[i] == 0:
+                    return i
+    return -1
+
+
+@numba.njit(cache=True)
+def _ban_ground(s: _State, rules: _Rules) -> int:
+    """Force the last pattern onto the bottom row of cells and ban it everywhere else;
+    returns a cell left without patterns, or -1."""
+    mx, my = rules.mx, rules.my
+    last = s.wave.shape[1] - 1
+    for x in range(mx):
+        i = x + (my - 1) * mx
+        for t in range(last):
+            if s.wave[i, t]:
+                _ban(s, rules, i, t)
+        for y in range(my - 1):
+            i = x + y * mx
+            if s.wave[i, last]:
+                _ban(s, rules, i, last)
+    for i in range(s.wave.shape[0]):
+        if s.sums_ones[i] == 0:
+            return i
+    return -1
+
+
+@numba.njit(cache=True, inline="always")
+def _neighbour(rules: _Rules, i: int, d: int) -> int:
+    """The cell next to ``i`` in direction ``d`` (wrapping when periodic), or -1 off the wave."""
+    x = i % rules.mx + DX[d]
+    y = i // rules.mx + DY[d]
+    if rules.periodic:
+        x = (x + rules.mx) % rules.mx
+        y = (y + rules.my) % rules.my
+    elif x < 0 or y < 0 or x >= rules.mx or y >= rules.my:
+        return -1
+    return x + y * rules.mx
+
+
+@numba.njit(cache=True)
+def _propagate(s: _State, rules: _Rules) -> int:
+    """Propagate the bans on the stack; returns the cell of a contradiction, or -1."""
+    while s.top[0] > 0:
+        s.top[0] -= 1
+        i1 = s.stack[s.top[0], 0]
+        t1 = s.stack[s.top[0], 1]
+        for d in range(4):
+            i2 = _neighbour(rules, i1, d)
+            if i2 < 0:
+                continue
+            for k in range(rules.prop_start[d, t1], rules.prop_start[d, t1 + 1]):
+                t2 = rules.prop_data[k]
+                s.compatible[i2, t2, d] -= 1
+                if s.compatible[i2, t2, d] == 0:
+                    _ban(s, rules, i2, t2)
+                    if s.sums_ones[i2] == 0:
+                        return i2
+    return -1
+
+
+@numba.njit(cache=True)
+def _observe_next(s: _State, heuristic: int, scan: NDArray[np.int64]) -> int:
+    """The cell to observe: the first undecided one (scanline, from ``scan[0]`` on), else the
+    undecided one of least entropy or fewest patterns (ties broken by tiny noise); -1 when
+    every cell is decided."""
+    n_cells = s.sums_ones.shape[0]
+    if heuristic == SCANLINE:
+        while scan[0] < n_cells:
+            if s.sums_ones[scan[0]] > 1:
+                return scan[0]
+            scan[0] += 1
+        return -1
+    node = -1
+    best = 1e300
+    for i in range(n_cells):
+        r = s.sums_ones[i]
+        if r > 1:
+            e = s.entropies[i] if heuristic == ENTROPY else float(r)
+            if e <= best:
+                noise = 1e-6 * np.random.random()  # noqa: NPY002
+                if e + noise < best:
+                    best = e + noise
+                    node = i
+    return node
+
+
+@numba.njit(cache=True)
+def _collapse(s: _State, rules: _Rules, node: int) -> None:
+    """Draw one of the cell's patterns by weight and ban the others."""
+    t_count = s.wave.shape[1]
+    total = 0.0
+    for t in range(t_count):
+        if s.wave[node, t]:
+            total += rules.weights[t]
+    threshold = np.random.random() * total  # noqa: NPY002
+    chosen = -1
+    acc = 0.0
+    for t in range(t_count):
+        if s.wave[node, t]:
+            acc += rules.weights[t]
+            chosen = t
+            if acc >= threshold:
+                break
+    for t in range(t_count):
+        if s.wave[node, t] and t != chosen:
+            _ban(s, rules, node, t)
+
+
+@numba.njit(cache=True)
+def _solve(
+    wave: NDArray[np.bool_], rules: _Rules, heuristic: int, seed: int, limit: int, ground: bool
+) -> tuple[int, int, int]:
+    """Run WFC on a prepared wave (fixed-cell bans already applied), as mxgmn's ``Model.Run``:
+    observe → propagate until every cell is decided.
+
+    Returns:
+        ``(status, cell, steps)``: :data:`COMPLETE`, :data:`STEP_LIMIT` (``limit`` observations
+        made), or :data:`CONTRADICTION` at ``cell``.
+    """
+    np.random.seed(seed)  # noqa: NPY002 (numba compiles the legacy API only; per-call state)
+    s = _new_state(wave, rules)
+    bad = _ban_given(s, rules)
+    if bad < 0 and ground:
+        bad = _ban_ground(s, rules)
     if bad >= 0:
-        return -1, bad, 0
+        return CONTRADICTION, bad, 0
+    bad = _propagate(s, rules)
+    if bad >= 0:
+        return CONTRADICTION, bad, 0
     steps = 0
-    scan = 0
+    scan = np.zeros(1, dtype=np.int64)
     while limit < 0 or steps < limit:
-        node = -1
-        if heuristic == 2:
-            while scan < n_cells:
-                if sums_ones[scan] > 1:
-                    node = scan
-                    break
-                scan += 1
-        else:
-            best = 1e300
-            for i in range(n_cells):
-                r = sums_ones[i]
-                if r > 1:
-                    e = entropies[i] if heuristic == 0 else float(r)
-                    if e <= best:
-                        noise = 1e-6 * np.random.random()  # noqa: NPY002
-                        if e + noise < best:
-                            best = e + noise
-                            node = i
+        node = _observe_next(s, heuristic, scan)
         if node < 0:
-            return 1, -1, steps
-        total = 0.0
-        for t in range(t_count):
-            if wave[node, t]:
-                total += weights[t]
-        threshold = np.random.random() * total  # noqa: NPY002
-        chosen = -1
-        acc = 0.0
-        for t in range(t_count):
-            if wave[node, t]:
-                acc += weights[t]
-                chosen = t
-                if acc >= threshold:
-                    break
-        for t in range(t_count):
-            if wave[node, t] and t != chosen:
-                stack_size = _ban(
-                    node,
-                    t,
-                    wave,
-                    compatible,
-                    sums_ones,
-                    sums_w,
-                    sums_wlogw,
-                    entropies,
-                    weights,
-                    wlogw,
-                    stack,
-                    stack_size,
-                )
-        stack_size, bad = _propagate(
-            wave,
-            compatible,
-            sums_ones,
-            sums_w,
-            sums_wlogw,
-            entropies,
-            weights,
-            wlogw,
-            stack,
-            stack_size,
-            prop_start,
-            prop_data,
-            mx,
-            my,
-            periodic,
-        )
+            return COMPLETE, -1, steps
+        _collapse(s, rules, node)
+        bad = _propagate(s, rules)
         steps += 1
         if bad >= 0:
-            return -1, bad, steps
-    for i in range(n_cells):
-        if sums_ones[i] > 1:
-            return 0, -1, steps
-    return 1, -1, steps
+            return CONTRADICTION, bad, steps
+    undecided = (s.sums_ones > 1).any()
+    return (STEP_LIMIT if undecided else COMPLETE), -1, steps
 
 
 @dataclass(frozen=True)
@@ -445,7 +435,7 @@ class OverlappingWFC:
         symmetry: int = 8,
         ground: bool = False,
         heuristic: Heuristic = "entropy",
-    ) -> None:
+    ) -> None:  # the reference's parameters (samples.xml attributes), one keyword each
         for name, v in (("width", width), ("height", height)):
             if not isinstance(v, int) or v <= 0:
                 raise WFCError(f"{name} must be a positive integer, got {v!r}")
@@ -535,24 +525,23 @@ class OverlappingWFC:
             raise WFCError(
                 f"fixed cells admit no pattern at wave cell ({i % self.mx}, {i // self.mx})"
             )
+        rules = _Rules(
+            p.weights,
+            _wlogw(p.weights),
+            p.prop_start,
+            p.prop_data,
+            self.mx,
+            self.my,
+            self.periodic,
+        )
+        heuristic = HEURISTICS[self.heuristic]
         failures: list[tuple[int, int, int]] = []
         for k in range(max_attempts):
             wave = start.copy()
-            status, cell, steps = _solve(
-                wave,
-                p.weights,
-                p.prop_start,
-                p.prop_data,
-                self.mx,
-                self.my,
-                self.periodic,
-                HEURISTICS[self.heuristic],
-                seed + k,
-                limit,
-                self.ground,
-            )
-            if status >= 0:
-                return WFCResult(self._render(wave), status == 1, seed + k, k + 1, int(steps))
+            status, cell, steps = _solve(wave, rules, heuristic, seed + k, limit, self.ground)
+            if status != CONTRADICTION:
+                complete = status == COMPLETE
+                return WFCResult(self._render(wave), complete, seed + k, k + 1, int(steps))
             failures.append((seed + k, int(cell) % self.mx, int(cell) // self.mx))
         raise WFCContradiction(max_attempts, failures)
 

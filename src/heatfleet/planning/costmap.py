@@ -8,10 +8,12 @@ close to them for the robot's body, cost ``inf``.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
+from heatfleet.errors import InputError
 from heatfleet.grid import GridSpec, dilate_by_disk
 from heatfleet.planning.fields import PlanningError, distance_field
 from heatfleet.planning.goals import point_goal
@@ -49,6 +51,33 @@ def cost_map(
         blocked = dilate_by_disk(grid, blocked, robot_radius_m)
     cost[blocked] = np.inf
     return cost
+
+
+def obstacle_cost(
+    grid: GridSpec,
+    obstacles: NDArray[np.bool_],
+    robot_radius_m: float = 0.0,
+    multipliers: NDArray[np.floating] | None = None,
+) -> NDArray[np.float64]:
+    """Traversal cost per cell ``[ny, nx]`` without workers: 1 (times ``multipliers``, per
+    cell) on free cells, ``inf`` on obstacles grown by the robot's radius."""
+    free = cost_map(grid, np.zeros(grid.shape), obstacles, [1.0], [1.0, 1.0], robot_radius_m)
+    return free * (np.ones(grid.shape) if multipliers is None else multipliers)
+
+
+def read_multipliers(path: str | Path, shape: tuple[int, int]) -> NDArray[np.float64]:
+    """Per-cell cost multipliers ``[ny, nx]`` from a ``.npy`` file.
+
+    Raises:
+        InputError: naming the file when it is no readable ``.npy`` array of ``shape``.
+    """
+    try:
+        values = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise InputError(path, f"not a readable .npy cost grid: {exc}") from None
+    if values.shape != shape:
+        raise InputError(path, f"cost grid has shape {values.shape}, the layout's grid {shape}")
+    return values
 
 
 def group_goal(

@@ -16,46 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec
+from heatfleet.lattice import blend, gradient
 from heatfleet.planning.fields import PlanningError
-
-
-def _cell_and_frac(grid: GridSpec, x: NDArray[np.float64], y: NDArray[np.float64]):  # type: ignore[no-untyped-def]
-    fx = (x - grid.x0) / grid.cell
-    fy = (y - grid.y0) / grid.cell
-    i = np.clip(np.floor(fx).astype(np.int64), 0, grid.nx - 1)
-    j = np.clip(np.floor(fy).astype(np.int64), 0, grid.ny - 1)
-    return i, j, fx - i, fy - j
-
-
-def _corners(
-    field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
-):  # type: ignore[no-untyped-def]
-    """Fractions inside the containing cells and the four corner values of each."""
-    i, j, u, v = _cell_and_frac(
-        grid, np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
-    )
-    return u, v, field[j, i], field[j, i + 1], field[j + 1, i], field[j + 1, i + 1]
-
-
-def sample(
-    field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
-) -> NDArray[np.float64]:
-    """Field values at world points (bilinear in their cells), shape of ``x``."""
-    u, v, g00, g10, g01, g11 = _corners(field, grid, x, y)
-    with np.errstate(invalid="ignore"):
-        out = (1 - u) * (1 - v) * g00 + u * (1 - v) * g10 + (1 - u) * v * g01 + u * v * g11
-    return np.where(np.isnan(out), np.inf, out)
-
-
-def gradient(
-    field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Gradient of the bilinear field at world points (cost per metre)."""
-    u, v, g00, g10, g01, g11 = _corners(field, grid, x, y)
-    with np.errstate(invalid="ignore"):
-        gx = ((1 - v) * (g10 - g00) + v * (g11 - g01)) / grid.cell
-        gy = ((1 - u) * (g01 - g00) + u * (g11 - g10)) / grid.cell
-    return gx, gy
 
 
 def direction_field(field: NDArray[np.float64], grid: GridSpec) -> NDArray[np.float64]:
@@ -117,8 +79,7 @@ def free_value(
             continue
         u = min(max((x - grid.x0) / grid.cell - i, 0.0), 1.0)
         v = min(max((y - grid.y0) / grid.cell - j, 0.0), 1.0)
-        g = (1 - u) * (1 - v) * field[j, i] + u * (1 - v) * field[j, i + 1]
-        g += (1 - u) * v * field[j + 1, i] + u * v * field[j + 1, i + 1]
+        g = blend.py_func(field[j, i], field[j, i + 1], field[j + 1, i], field[j + 1, i + 1], u, v)
         if g < best:
             best = float(g)
     return best
@@ -143,6 +104,12 @@ HEADINGS = np.stack(
     ],
     axis=1,
 )
+
+
+GOAL_SNAP_CELLS = 1.5
+"""A path that stalls this close (in cells) to a point goal ends with a straight segment to it."""
+STEP_SCALES = (1.0, 0.5, 0.25, 0.1)
+"""Fractions of the step tried, longest first, until one lowers the value."""
 
 
 def extract_path(
@@ -175,6 +142,31 @@ def extract_path(
             descent stalls (a bounded number of steps).
     """
     x, y = float(start[0]), float(start[1])
+    value = _start_value(field, cost, grid, x, y)
+    h = step * grid.cell
+    points = [(x, y)]
+    max_steps = int(4 * (value / grid.cell / step + grid.nx + grid.ny)) + 100
+    for _ in range(max_steps):
+        if value <= goal_tolerance:
+            break
+        moved = _descend(field, cost, grid, (value, x, y), h)
+        if moved is None:
+            if any(math.hypot(x - p[0], y - p[1]) <= GOAL_SNAP_CELLS * grid.cell for p in goals):
+                break
+            raise PlanningError(f"path descent stalled at ({x:g}, {y:g}) with value {value:g}")
+        value, x, y = moved
+        points.append((x, y))
+    else:
+        raise PlanningError(f"path from {start} did not reach the goal in {max_steps} steps")
+    pts = np.asarray(_snap_to_goal(points, goals, grid))
+    length, path_cost = path_metrics(pts, cost, grid)
+    return Path(pts, length, path_cost)
+
+
+def _start_value(
+    field: NDArray[np.float64], cost: NDArray[np.float64], grid: GridSpec, x: float, y: float
+) -> float:
+    """The field value at a valid start; raises :class:`PlanningError` otherwise."""
     if not (grid.x0 <= x < grid.x1 and grid.y0 <= y < grid.y1):
         raise PlanningError(f"start ({x:g}, {y:g}) is off the grid {grid.extent}")
     if not math.isfinite(point_cost(cost, grid, x, y)):
@@ -182,43 +174,49 @@ def extract_path(
     value = free_value(field, cost, grid, x, y)
     if not math.isfinite(value):
         raise PlanningError(f"goal is unreachable from ({x:g}, {y:g})")
-    h = step * grid.cell
-    points = [(x, y)]
-    max_steps = int(4 * (value / grid.cell / step + grid.nx + grid.ny)) + 100
-    for _ in range(max_steps):
-        if value <= goal_tolerance:
-            break
-        gx, gy = gradient(field, grid, x, y)
-        norm = math.hypot(float(gx), float(gy))
-        dirs = list(HEADINGS)
-        if math.isfinite(norm) and norm > 1e-12:
-            dirs.insert(0, np.array([-float(gx) / norm, -float(gy) / norm]))
-        moved = False
-        for scale in (1.0, 0.5, 0.25, 0.1):
-            best = (value, x, y)
-            for d in dirs:
-                nx_, ny_ = x + h * scale * d[0], y + h * scale * d[1]
-                nv = free_value(field, cost, grid, nx_, ny_)
-                if nv < best[0] - 1e-12 and _segment_free(cost, grid, (x, y), (nx_, ny_)):
-                    best = (nv, nx_, ny_)
-                    if d is dirs[0] and len(dirs) > len(HEADINGS):
-                        break  # the gradient step works: take it
-            if best[0] < value:
-                value, x, y = best
-                moved = True
-                break
-        if not moved:
-            near = [p for p in goals if math.hypot(x - p[0], y - p[1]) <= 1.5 * grid.cell]
-            if near:
-                break
-            raise PlanningError(f"path descent stalled at ({x:g}, {y:g}) with value {value:g}")
-        points.append((x, y))
-    else:
-        raise PlanningError(f"path from {start} did not reach the goal in {max_steps} steps")
-    if goals:
-        end = min(goals, key=lambda p: math.hypot(x - p[0], y - p[1]))
-        if math.hypot(x - end[0], y - end[1]) <= 1.5 * grid.cell and points[-1] != tuple(end):
-            points.append((float(end[0]), float(end[1])))
-    pts = np.asarray(points)
-    length, path_cost = path_metrics(pts, cost, grid)
-    return Path(pts, length, path_cost)
+    return value
+
+
+def _descend(
+    field: NDArray[np.float64],
+    cost: NDArray[np.float64],
+    grid: GridSpec,
+    here: tuple[float, float, float],
+    h: float,
+) -> tuple[float, float, float] | None:
+    """One step of length ``h`` (or a fraction) from ``here = (value, x, y)`` that lowers the
+    value without crossing an obstacle: along the gradient if that works, else the best of the
+    32 headings; None when no step does."""
+    value, x, y = here
+    gx, gy = gradient(field, grid, x, y)
+    norm = math.hypot(float(gx), float(gy))
+    dirs = list(HEADINGS)
+    if math.isfinite(norm) and norm > 1e-12:
+        dirs.insert(0, np.array([-float(gx) / norm, -float(gy) / norm]))
+    for scale in STEP_SCALES:
+        best = (value, x, y)
+        for d in dirs:
+            nx_, ny_ = x + h * scale * d[0], y + h * scale * d[1]
+            nv = free_value(field, cost, grid, nx_, ny_)
+            if nv < best[0] - 1e-12 and _segment_free(cost, grid, (x, y), (nx_, ny_)):
+                best = (nv, nx_, ny_)
+                if d is dirs[0] and len(dirs) > len(HEADINGS):
+                    break  # the gradient step works: take it
+        if best[0] < value:
+            return best
+    return None
+
+
+def _snap_to_goal(
+    points: list[tuple[float, float]], goals: Sequence[tuple[float, float]], grid: GridSpec
+) -> list[tuple[float, float]]:
+    """The points, ending at the nearest point goal when the last one is close to it."""
+    if not goals:
+        return points
+    x, y = points[-1]
+    end = min(goals, key=lambda p: math.hypot(x - p[0], y - p[1]))
+    if math.hypot(x - end[0], y - end[1]) <= GOAL_SNAP_CELLS * grid.cell and points[-1] != tuple(
+        end
+    ):
+        return [*points, (float(end[0]), float(end[1]))]
+    return points

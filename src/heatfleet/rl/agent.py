@@ -6,26 +6,31 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from gymnasium import spaces
 from stable_baselines3.dqn.policies import MultiInputPolicy
 from torch import Tensor
 
-from heatfleet.config import RLEnvConfig, RLTrainConfig
+from heatfleet.config import RLBaselinesConfig, RLEnvConfig, RLTrainConfig
 from heatfleet.errors import InputError
 from heatfleet.heatmap.parquet import HeatmapFile
-from heatfleet.heatmap.runs import RunInfo
+from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.io import read_torch_weights, write_json_atomic, write_torch_atomic
+from heatfleet.rl.baselines import baselines
 from heatfleet.rl.beliefs import make_beliefs
 from heatfleet.rl.dqn import DoubleDQN
 from heatfleet.rl.env import PathFollowEnv, observation_space
+from heatfleet.rl.evaluate import Policy, model_policy
 from heatfleet.rl.features import MapExtractor
 from heatfleet.rl.motion import N_HEADINGS
 from heatfleet.rl.scenario import (
-    Layout,
-    Run,
+    Episode,
+    PlanningLayout,
+    RunFrames,
     check_unplanned,
     load_layout,
     load_run,
+    sample_episodes,
     station_pairs,
 )
 
@@ -102,9 +107,9 @@ def replay_env(
         InputError: naming the run when its layout has no cost map here, or when it is
             evaluated but built that cost map.
     """
-    layouts: dict[str, Layout] = {}
-    runs: list[Run] = []
-    infos: list[RunInfo] = []
+    layouts: dict[str, PlanningLayout] = {}
+    runs: list[RunFrames] = []
+    infos: list[RecordedRun] = []
     for path in run_paths:
         meta = HeatmapFile(path).meta
         if meta.layout_id not in layouts:
@@ -113,7 +118,7 @@ def replay_env(
             layouts[meta.layout_id] = load_layout(
                 data_dir / "layouts", data_dir / "costmaps", meta.layout_id
             )
-        infos.append(RunInfo.read(path))
+        infos.append(RecordedRun.read(path))
         runs.append(load_run(infos[-1], layouts[meta.layout_id]))
     if evaluated:
         check_unplanned(infos, layouts)
@@ -122,3 +127,41 @@ def replay_env(
     }
     beliefs = make_beliefs(env_cfg, runs, layouts, models_dir / "forecaster")
     return PathFollowEnv(layouts, runs, pairs, env_cfg, beliefs)
+
+
+def replay_policies(
+    model: MultiInputPolicy, baselines_cfg: RLBaselinesConfig | None = None
+) -> dict[str, Policy]:
+    """The agent (``agent``) and, given ``baselines_cfg``, the planning baselines (a)–(d)."""
+    return {"agent": model_policy(model), **(baselines(baselines_cfg) if baselines_cfg else {})}
+
+
+def replay_episodes(env: PathFollowEnv, n: int, seed: int) -> list[Episode]:
+    """``n`` episodes of the runs ``env`` replays (round robin), drawn with ``seed``."""
+    rng = np.random.default_rng(seed)
+    return sample_episodes(rng, env.runs, env.pairs, n, env.episode_frames, None, env.history_s)
+
+
+def chosen_episode(
+    env: PathFollowEnv,
+    seed: int,
+    start: str | None = None,
+    goal: str | None = None,
+    t0: int | None = None,
+) -> Episode:
+    """An episode of the first run ``env`` replays: from station ``start`` to ``goal`` from
+    second ``t0``, each drawn with ``seed`` where not given.
+
+    Raises:
+        InputError: naming ``--start`` or ``--goal`` when the layout has no such station.
+    """
+    ep = replay_episodes(env, 1, seed)[0]
+    lay = env.layouts[env.runs[0].layout_id]
+    for name, value in (("--start", start), ("--goal", goal)):
+        if value is not None and value not in lay.access:
+            raise InputError(
+                name,
+                f"no station {value!r} in layout {lay.key!r} "
+                f"(stations: {', '.join(sorted(lay.access))})",
+            )
+    return Episode(0, ep.t0 if t0 is None else t0, start or ep.start, goal or ep.goal)

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.config import RLEnvConfig
-from heatfleet.rl.scenario import Layout, Run
+from heatfleet.rl.scenario import PlanningLayout, RunFrames
 
 if TYPE_CHECKING:  # the forecaster (torch_geometric) loads only when learned beliefs are asked
     from heatfleet.forecast.predict import Box
@@ -40,7 +40,7 @@ class Beliefs(Protocol):
 class OracleBeliefs:
     """The recording's frames ``t + h``: perfect forecasts."""
 
-    def __init__(self, runs: Sequence[Run], horizons: Sequence[int]) -> None:
+    def __init__(self, runs: Sequence[RunFrames], horizons: Sequence[int]) -> None:
         self.runs = runs
         self.horizons = tuple(int(h) for h in horizons)
         self.history_s = 0
@@ -72,8 +72,8 @@ class LearnedBeliefs:
 
     def __init__(
         self,
-        runs: Sequence[Run],
-        layouts: dict[str, Layout],
+        runs: Sequence[RunFrames],
+        layouts: dict[str, PlanningLayout],
         checkpoint: str | Path,
         horizons: Sequence[int],
     ) -> None:
@@ -120,7 +120,10 @@ class LearnedBeliefs:
 
 
 def make_beliefs(
-    cfg: RLEnvConfig, runs: Sequence[Run], layouts: dict[str, Layout], forecaster_dir: Path
+    cfg: RLEnvConfig,
+    runs: Sequence[RunFrames],
+    layouts: dict[str, PlanningLayout],
+    forecaster_dir: Path,
 ) -> Beliefs | None:
     """The forecast layers ``cfg.forecast`` asks for over ``runs`` (None for ``none``); a
     learned forecaster is ``forecaster_dir/<cfg.forecaster>.pt``.

@@ -125,13 +125,8 @@ class CurriculumCallback(BaseCallback):
         recent = [e for e in self.log.episodes if e["step"] > self.num_timesteps - self.eval_every]
         keys = ("return", "success", "exposure", "length") if recent else ()
         train = {f"train/{k}": float(np.mean([e[k] for e in recent])) for k in keys}
-        sb3 = {
-            k: float(v)
-            for k, v in self.model.logger.name_to_value.items()
-            if k.startswith(("train/", "rollout/")) and isinstance(v, (int, float))
-        }
         evals = {f"eval/{k}": v for k, v in s.items() if np.isfinite(v)}
-        self.log_metrics({**evals, **train, **sb3}, self.num_timesteps)
+        self.log_metrics({**evals, **train}, self.num_timesteps)  # SB3's own: its logger
         if self.stage + 1 >= len(self.stages):
             self._keep_if_best(row)
             return

@@ -54,9 +54,10 @@ from numpy.typing import NDArray
 
 from heatfleet.config import RLEnvConfig
 from heatfleet.errors import InputError
+from heatfleet.lattice import value_and_gradient
 from heatfleet.rl.beliefs import Beliefs, OracleBeliefs
 from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, STOP, best_heading, move
-from heatfleet.rl.scenario import Episode, Layout, Point, Run, sample_episodes
+from heatfleet.rl.scenario import Episode, PlanningLayout, Point, RunFrames, sample_episodes
 
 N_SCALARS = 4
 
@@ -85,21 +86,6 @@ def window_offsets(w: int) -> NDArray[np.float64]:
     return np.stack([u * c - v * s, u * s + v * c], axis=-1)
 
 
-def bilinear(
-    field: NDArray[np.float64], grid: Any, x: float, y: float
-) -> tuple[float, float, float]:
-    """Field value and gradient (per metre) at a point, in scalar arithmetic (the hot path)."""
-    fx, fy = (x - grid.x0) / grid.cell, (y - grid.y0) / grid.cell
-    i = min(max(math.floor(fx), 0), grid.nx - 1)
-    j = min(max(math.floor(fy), 0), grid.ny - 1)
-    u, v = fx - i, fy - j
-    g00, g10, g01, g11 = field[j, i], field[j, i + 1], field[j + 1, i], field[j + 1, i + 1]
-    val = (1 - u) * (1 - v) * g00 + u * (1 - v) * g10 + (1 - u) * v * g01 + u * v * g11
-    gx = ((1 - v) * (g10 - g00) + v * (g11 - g01)) / grid.cell
-    gy = ((1 - u) * (g01 - g00) + u * (g11 - g10)) / grid.cell
-    return float(val), float(gx), float(gy)
-
-
 class PathFollowEnv(gym.Env):
     """Drive from a start station to a goal station through replayed workers.
 
@@ -126,8 +112,8 @@ class PathFollowEnv(gym.Env):
 
     def __init__(
         self,
-        layouts: dict[str, Layout],
-        runs: Sequence[Run],
+        layouts: dict[str, PlanningLayout],
+        runs: Sequence[RunFrames],
         pairs: dict[str, list[tuple[str, str]]],
         cfg: RLEnvConfig,
         beliefs: Beliefs | None = None,
@@ -234,8 +220,8 @@ class PathFollowEnv(gym.Env):
         self.field = lay.field(self.goal, self.cfg.guidance)
         self.distance = lay.field(self.goal, "obstacles")
         self.x, self.y = start
-        self.f, gx, gy = bilinear(self.field, lay.grid, self.x, self.y)
-        self.d = bilinear(self.distance, lay.grid, self.x, self.y)[0]
+        self.f, gx, gy = value_and_gradient(self.field, lay.grid, self.x, self.y)
+        self.d = value_and_gradient(self.distance, lay.grid, self.x, self.y)[0]
         if not (math.isfinite(self.f) and math.isfinite(self.d)):
             what = f"station {names[1]!r}" if names else f"goal {goal}"
             where = f"station {names[0]!r}" if names else f"{start}"
@@ -303,9 +289,9 @@ class PathFollowEnv(gym.Env):
             self.x, self.y, reached, bumped = m.x, m.y, m.reached, m.bumped
         self.t += 1
         self.steps += 1
-        f, gx, gy = bilinear(self.field, lay.grid, self.x, self.y)
+        f, gx, gy = value_and_gradient(self.field, lay.grid, self.x, self.y)
         progress, self.f = self._scale * (self.f - f), f
-        self.d = bilinear(self.distance, lay.grid, self.x, self.y)[0]
+        self.d = value_and_gradient(self.distance, lay.grid, self.x, self.y)[0]
         count, near, clearance = self._workers_around()
         reward = (
             w.progress * progress
@@ -334,8 +320,7 @@ class PathFollowEnv(gym.Env):
         nearest occupied cell centre within the window (the window's half width if none)."""
         g = self.layout.grid
         frame = self.run.frames[self.t]
-        i = int((self.x - g.x0) // g.cell)
-        j = int((self.y - g.y0) // g.cell)
+        i, j = g.cell_at(self.x, self.y)
         count = int(frame[j, i])
         near = int(frame[max(j - 1, 0) : j + 2, max(i - 1, 0) : i + 2].sum()) - count
         r = int(self._radius_m / g.cell)

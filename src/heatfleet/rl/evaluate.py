@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from heatfleet.followers import POLICY_LABELS
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.scenario import Episode
 
@@ -145,16 +146,6 @@ def compare(
     return summary, ratios
 
 
-LABELS = {
-    "agent": "RL agent (Double DQN)",
-    "agent_learned": "RL agent, learned forecast layers",
-    "shortest": "(a) shortest path, obstacles only",
-    "costmap": "(b) average-heatmap cost map",
-    "replan": "(c) replan every second, current heatmap",
-    "replan_oracle": "(d) replan every second, oracle forecast",
-}
-
-
 def markdown(
     summary: dict[str, dict[str, dict[str, float]]],
     ratios: dict[str, dict[str, dict[str, float]]],
@@ -186,7 +177,7 @@ def markdown(
         for name, m in rows.items():
             rel = f"{m['exposure'] / a:.3f}" if a else "n/a"
             lines.append(
-                f"| {LABELS.get(name, name)} | {m['success']:.3f} | {m['time_s']:.1f} | "
+                f"| {POLICY_LABELS.get(name, name)} | {m['success']:.3f} | {m['time_s']:.1f} | "
                 f"{ratios[group][name]['time_vs_shortest']:.3f} | {m['path_m']:.1f} | "
                 f"{m['occupied_s']:.2f} | {m['exposure']:.2f} | {rel} | "
                 f"{m['min_clearance_m']:.2f} |"

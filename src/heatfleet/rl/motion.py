@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec
-from heatfleet.planning.paths import gradient, sample
+from heatfleet.lattice import gradient, sample
 
 N_HEADINGS = 36
 """Headings every 10 degrees; action ``N_HEADINGS`` is "stop"."""
@@ -57,8 +57,8 @@ def _step_ok(
     grid: GridSpec, blocked: NDArray[np.bool_], x: float, y: float, nx_: float, ny_: float
 ) -> bool:
     """Whether the sub-step from ``(x, y)`` to ``(nx_, ny_)`` is allowed (see the module)."""
-    i0, j0 = math.floor((x - grid.x0) / grid.cell), math.floor((y - grid.y0) / grid.cell)
-    i1, j1 = math.floor((nx_ - grid.x0) / grid.cell), math.floor((ny_ - grid.y0) / grid.cell)
+    i0, j0 = grid.cell_at(x, y)
+    i1, j1 = grid.cell_at(nx_, ny_)
     if not free(grid, blocked, i1, j1):
         return False
     if i1 != i0 and j1 != j0:
@@ -157,7 +157,7 @@ def best_heading(
     py = y + UNIT[:, 1:2] * frac
     fi = np.floor((px - grid.x0) / grid.cell).astype(np.int64)
     fj = np.floor((py - grid.y0) / grid.cell).astype(np.int64)
-    i0, j0 = math.floor((x - grid.x0) / grid.cell), math.floor((y - grid.y0) / grid.cell)
+    i0, j0 = grid.cell_at(x, y)
     pi = np.concatenate([np.full((N_HEADINGS, 1), i0), fi[:, :-1]], axis=1)
     pj = np.concatenate([np.full((N_HEADINGS, 1), j0), fj[:, :-1]], axis=1)
     bad = _blocked_cells(blocked, fi, fj)

@@ -43,6 +43,6 @@ def rgb_frame(
 
 
 def _paint(img: NDArray[np.uint8], grid: GridSpec, x: float, y: float, rgb: tuple) -> None:
-    i, j = int((x - grid.x0) // grid.cell), int((y - grid.y0) // grid.cell)
+    i, j = grid.cell_at(x, y)
     if 0 <= i < grid.nx and 0 <= j < grid.ny:
         img[j, i] = rgb

@@ -1,10 +1,14 @@
 """What an RL episode is played on: a layout, a recorded heatmap run of it, a start and a goal.
 
-A :class:`Layout` is the robot's view of ``data/layouts/<id>/`` and ``data/costmaps/<id>/``:
-the robot-inflated obstacles (cells where ``cost.npy`` is ``inf``), the average-heatmap cost map
-(baseline (b)), the working stations' access points (starts and goals) and, cached per goal, the
-obstacle-only Field D* distance field that guides the robot. A :class:`Run` is one recorded run
-(workers replayed, they never react to the robot); a run with no workers is all zeros.
+A :class:`PlanningLayout` is the robot's rasterised view of ``data/layouts/<id>/`` and
+``data/costmaps/<id>/`` (the layout as Objects.xml describes it is a
+:class:`heatfleet.layout.objects_xml.FactoryLayout`): the robot-inflated obstacles (cells where
+``cost.npy`` is ``inf``), the average-heatmap cost map (baseline (b)), the working stations'
+access points (starts and goals) and, cached per goal, its Field D* distance fields: over the
+cost map (the field the robot follows by default, ``rl.env.guidance``) and obstacle-only
+(distances, episode lengths, baseline (a)). A :class:`RunFrames` is one recorded run loaded
+into memory (workers replayed, they never react to the robot); a run with no workers is all
+zeros.
 """
 
 from __future__ import annotations
@@ -23,18 +27,18 @@ from heatfleet.forecast.windows import dense_frames
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects
 from heatfleet.heatmap.parquet import HeatmapFile, read_objects
-from heatfleet.heatmap.runs import RunInfo
+from heatfleet.heatmap.runs import RecordedRun
+from heatfleet.lattice import sample
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
-from heatfleet.planning.paths import sample
 from heatfleet.rl.motion import close_pinches
 
 Point = tuple[float, float]
 
 
 @dataclass
-class Layout:
-    """One layout as the robot sees it.
+class PlanningLayout:
+    """One layout as the robot plans and drives on it, cell by cell.
 
     Attributes:
         key: layout id.
@@ -75,7 +79,7 @@ class Layout:
         return float(sample(self.field(goal), self.grid, np.array(start[0]), np.array(start[1])))
 
 
-def load_layout(layouts_dir: Path, costmaps_dir: Path, key: str) -> Layout:
+def load_layout(layouts_dir: Path, costmaps_dir: Path, key: str) -> PlanningLayout:
     """Read a layout and its cost map.
 
     Raises:
@@ -120,10 +124,10 @@ def load_layout(layouts_dir: Path, costmaps_dir: Path, key: str) -> Layout:
         read_objects(folder / "objects.parquet") if (folder / "objects.parquet").is_file() else None
     )
     planning = frozenset(json.loads((cfolder / "runs.json").read_text())["runs"])
-    return Layout(key, grid, blocked, cost, access, objects, planning)
+    return PlanningLayout(key, grid, blocked, cost, access, objects, planning)
 
 
-def check_unplanned(infos: Sequence[RunInfo], layouts: dict[str, Layout]) -> None:
+def check_unplanned(infos: Sequence[RecordedRun], layouts: dict[str, PlanningLayout]) -> None:
     """Refuse to evaluate on a run that built its layout's cost map (:mod:`heatfleet.split`).
 
     Raises:
@@ -141,8 +145,10 @@ def check_unplanned(infos: Sequence[RunInfo], layouts: dict[str, Layout]) -> Non
 
 
 @dataclass(frozen=True)
-class Run:
-    """A recorded heatmap run, frames ``[T, ny, nx]`` of worker counts (uint8), one per second."""
+class RunFrames:
+    """A recorded heatmap run in memory (:func:`load_run` of a
+    :class:`~heatfleet.heatmap.runs.RecordedRun`): frames ``[T, ny, nx]`` of worker counts
+    (uint8), one per second."""
 
     name: str
     layout_id: str
@@ -151,7 +157,7 @@ class Run:
     frames: NDArray[np.uint8]
 
 
-def load_run(info: RunInfo, layout: Layout, cache: Path | None = None) -> Run:
+def load_run(info: RecordedRun, layout: PlanningLayout, cache: Path | None = None) -> RunFrames:
     """Read a run of ``layout`` (memory-mapped from ``cache`` when given).
 
     Raises:
@@ -167,13 +173,15 @@ def load_run(info: RunInfo, layout: Layout, cache: Path | None = None) -> Run:
             info.path, f"its grid {grid} is not the grid of layout {layout.key!r}, {layout.grid}"
         )
     name = f"{info.layout_id}/n{info.n_workers:03d}_s{info.seed:02d}"
-    return Run(name, info.layout_id, info.n_workers, info.seed, frames.reshape(-1, *grid.shape))
+    return RunFrames(
+        name, info.layout_id, info.n_workers, info.seed, frames.reshape(-1, *grid.shape)
+    )
 
 
-def empty_run(layout: Layout, n_frames: int) -> Run:
+def empty_run(layout: PlanningLayout, n_frames: int) -> RunFrames:
     """A run with no workers (the curriculum's first stage)."""
     frames = np.zeros((n_frames, *layout.grid.shape), dtype=np.uint8)
-    return Run(f"{layout.key}/n000", layout.key, 0, 0, frames)
+    return RunFrames(f"{layout.key}/n000", layout.key, 0, 0, frames)
 
 
 @dataclass(frozen=True)
@@ -186,7 +194,9 @@ class Episode:
     goal: str
 
 
-def station_pairs(layout: Layout, min_m: float, max_m: float | None) -> list[tuple[str, str]]:
+def station_pairs(
+    layout: PlanningLayout, min_m: float, max_m: float | None
+) -> list[tuple[str, str]]:
     """Ordered (start, goal) station pairs whose obstacle-only path is ``min_m``..``max_m``
     metres.
 
@@ -214,7 +224,7 @@ def station_pairs(layout: Layout, min_m: float, max_m: float | None) -> list[tup
 
 def sample_episodes(
     rng: np.random.Generator,
-    runs: Sequence[Run],
+    runs: Sequence[RunFrames],
     pairs: dict[str, list[tuple[str, str]]],
     n: int,
     length_s: int,

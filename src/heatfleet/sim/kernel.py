@@ -1,27 +1,132 @@
 """The compiled simulation step: preferred velocities from direction fields, ORCA among
 workers and against wall segments, a guard that never lets a body overlap a wall, integration.
 
-Agents are rows of flat arrays. Neighbour search uses a uniform hash grid rebuilt every step
-(counting sort); wall segments are hashed once. Obstacle half-planes are hard: a worker may
-approach a wall at most ``(d - r) / time_horizon_obst`` per second, and a move that would still
-overlap a wall (float rounding, crowd pressure) is cut to its sliding part or cancelled.
+Agents are rows of flat arrays (:class:`Crowd`). Each step reads like RVO2's
+``Agent::computeNeighbors`` → ``computeNewVelocity`` → ``update``: rebuild the agents' hash grid
+(counting sort), compute the preferred velocities, the obstacle and agent half-planes and ORCA's
+new velocity, then guard and integrate. Wall segments are hashed once (:class:`WallHash`).
+Obstacle half-planes are hard: a worker may approach a wall at most
+``(d - r) / time_horizon_obst`` per second, and a move that would still overlap a wall (float
+rounding, crowd pressure) is cut to its sliding part or cancelled.
+
+The records are named tuples, which numba passes to compiled code as typed tuples.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
+from numpy.typing import NDArray
 
+from heatfleet.lattice import blend, locate
 from heatfleet.sim.orca import agent_line, insert_neighbor, solve
 
 MODE_HOLD = 0  # stay at the target point (working, waiting in a queue slot)
 MODE_FIELD = 1  # follow the target's direction field, then the last metre straight
 
+MAX_OBSTACLE_LINES = 63
+"""Obstacle half-planes kept per agent (the nearest segments of its wall-hash cell)."""
+MAX_SPEED_FACTOR = 1.5
+"""ORCA's speed disk: a worker may walk up to 1.5 × its preferred speed to get out of the way."""
+GUARD_SLACK_M = 1e-9
+"""A move is allowed when the body keeps this much less than its radius from every wall."""
+
+
+class Crowd(NamedTuple):
+    """The agents: ``N`` rows of flat arrays; :func:`step` updates ``pos``, ``vel`` and
+    ``arrived`` in place."""
+
+    pos: NDArray[np.float64]
+    """``[N, 2]`` positions (m)."""
+    vel: NDArray[np.float64]
+    """``[N, 2]`` velocities (m/s)."""
+    active: NDArray[np.bool_]
+    """``[N]`` whether the agent is in the world."""
+    mode: NDArray[np.int64]
+    """``[N]`` :data:`MODE_HOLD` or :data:`MODE_FIELD`."""
+    target: NDArray[np.int64]
+    """``[N]`` index of the direction field to follow."""
+    goal: NDArray[np.float64]
+    """``[N, 2]`` the target point (access point or queue slot)."""
+    speed: NDArray[np.float64]
+    """``[N]`` preferred walking speed (m/s)."""
+    radius: NDArray[np.float64]
+    """``[N]`` body radius (m)."""
+    arrived: NDArray[np.bool_]
+    """``[N]`` set True when a field-following agent comes within ``arrive_tol``."""
+
+
+class Lattice(NamedTuple):
+    """Direction fields on the navigation lattice (cell corners)."""
+
+    dirs: NDArray[np.float64]
+    """``[T, ny+1, nx+1, 2]`` unit descent directions, one field per target."""
+    x0: float
+    y0: float
+    cell: float
+
+
+class WallHash(NamedTuple):
+    """Wall segments and their hash: CSR lists of the segments near each hash cell."""
+
+    seg: NDArray[np.float64]
+    """``[S, 4]`` segments ``(ax, ay, bx, by)``."""
+    start: NDArray[np.int64]
+    """``[nx*ny + 1]`` offsets into ``idx`` per cell (row-major)."""
+    idx: NDArray[np.int64]
+    """Segment indices, cell after cell."""
+    x0: float
+    y0: float
+    cell: float
+    nx: int
+    ny: int
+
+
+class StepParams(NamedTuple):
+    """Numerical parameters of one call of :func:`step`."""
+
+    dt: float
+    n_steps: int
+    neighbor_dist: float
+    max_neighbors: int
+    time_horizon: float
+    time_horizon_obst: float
+    arrive_tol: float
+    direct_dist: float
+
+
+class _AgentHash(NamedTuple):
+    """The agents' hash over the wall hash's extent, cell = the neighbour distance."""
+
+    start: NDArray[np.int64]
+    idx: NDArray[np.int64]
+    cell_of: NDArray[np.int64]
+    nx: int
+    ny: int
+    cell: float
+    x0: float
+    y0: float
+
+
+class _Scratch(NamedTuple):
+    """Buffers of one call, reused by every agent and step."""
+
+    lines: NDArray[np.float64]
+    proj: NDArray[np.float64]
+    nb_idx: NDArray[np.int64]
+    nb_dist: NDArray[np.float64]
+    result: NDArray[np.float64]
+    new_vel: NDArray[np.float64]
+    pref: NDArray[np.float64]
+
 
 @numba.njit(cache=True)
-def _seg_dist(px, py, ax, ay, bx, by):  # type: ignore[no-untyped-def]
+def _seg_dist(
+    px: float, py: float, ax: float, ay: float, bx: float, by: float
+) -> tuple[float, float, float]:
     """Distance from p to segment ab and the closest point."""
     abx = bx - ax
     aby = by - ay
@@ -33,45 +138,40 @@ def _seg_dist(px, py, ax, ay, bx, by):  # type: ignore[no-untyped-def]
     return math.hypot(px - qx, py - qy), qx, qy
 
 
-@numba.njit(cache=True)
-def _clearance(px, py, cell, seg, seg_start, seg_idx, hx0, hy0, hcell, hnx, hny):  # type: ignore[no-untyped-def]
+@numba.njit(cache=True, inline="always")
+def _wall_cell(walls: WallHash, px: float, py: float) -> int:
+    """Row-major index of the wall-hash cell holding p, or -1 outside the hash."""
+    ci = int((px - walls.x0) / walls.cell)
+    cj = int((py - walls.y0) / walls.cell)
+    if ci < 0 or cj < 0 or ci >= walls.nx or cj >= walls.ny:
+        return -1
+    return cj * walls.nx + ci
+
+
+@numba.njit(cache=True, inline="always")
+def _clearance(px: float, py: float, walls: WallHash) -> float:
     """Smallest distance from p to the wall segments hashed in its cell."""
-    ci = int((px - hx0) / hcell)
-    cj = int((py - hy0) / hcell)
     best = 1e18
-    if ci < 0 or cj < 0 or ci >= hnx or cj >= hny:
+    c = _wall_cell(walls, px, py)
+    if c < 0:
         return best
-    c = cj * hnx + ci
-    for k in range(seg_start[c], seg_start[c + 1]):
-        s = seg_idx[k]
+    seg = walls.seg
+    for k in range(walls.start[c], walls.start[c + 1]):
+        s = walls.idx[k]
         d, _, _ = _seg_dist(px, py, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3])
         best = min(best, d)
     return best
 
 
-@numba.njit(cache=True)
-def _direction(x, y, target, dirs, gx0, gy0, gcell):  # type: ignore[no-untyped-def]
+@numba.njit(cache=True, inline="always")
+def _direction(x: float, y: float, target: int, lattice: Lattice) -> tuple[float, float]:
     """Bilinear direction of the target's field at (x, y), normalised (0, 0 if undefined)."""
-    nny = dirs.shape[1]
-    nnx = dirs.shape[2]
-    fx = (x - gx0) / gcell
-    fy = (y - gy0) / gcell
-    i = min(max(math.floor(fx), 0), nnx - 2)
-    j = min(max(math.floor(fy), 0), nny - 2)
-    u = min(max(fx - i, 0.0), 1.0)
-    v = min(max(fy - j, 0.0), 1.0)
-    dx = (
-        (1 - u) * (1 - v) * dirs[target, j, i, 0]
-        + u * (1 - v) * dirs[target, j, i + 1, 0]
-        + (1 - u) * v * dirs[target, j + 1, i, 0]
-        + u * v * dirs[target, j + 1, i + 1, 0]
-    )
-    dy = (
-        (1 - u) * (1 - v) * dirs[target, j, i, 1]
-        + u * (1 - v) * dirs[target, j, i + 1, 1]
-        + (1 - u) * v * dirs[target, j + 1, i, 1]
-        + u * v * dirs[target, j + 1, i + 1, 1]
-    )
+    d = lattice.dirs
+    nx, ny = d.shape[2] - 1, d.shape[1] - 1
+    i, j, u, v = locate(x, y, lattice.x0, lattice.y0, lattice.cell, nx, ny)
+    t = target
+    dx = blend(d[t, j, i, 0], d[t, j, i + 1, 0], d[t, j + 1, i, 0], d[t, j + 1, i + 1, 0], u, v)
+    dy = blend(d[t, j, i, 1], d[t, j, i + 1, 1], d[t, j + 1, i, 1], d[t, j + 1, i + 1, 1], u, v)
     n = math.hypot(dx, dy)
     if n < 1e-9:
         return 0.0, 0.0
@@ -79,252 +179,273 @@ def _direction(x, y, target, dirs, gx0, gy0, gcell):  # type: ignore[no-untyped-
 
 
 @numba.njit(cache=True)
-def step(
-    pos,
-    vel,
-    active,
-    mode,
-    target,
-    goal,
-    speed,
-    radius,
-    arrived,
-    dirs,
-    gx0,
-    gy0,
-    gcell,
-    seg,
-    seg_start,
-    seg_idx,
-    hx0,
-    hy0,
-    hcell,
-    hnx,
-    hny,
-    dt,
-    n_steps,
-    neighbor_dist,
-    max_neighbors,
-    horizon,
-    horizon_obst,
-    arrive_tol,
-    direct_dist,
-):  # type: ignore[no-untyped-def]
-    """Advance the crowd ``n_steps`` steps of ``dt`` seconds (in place).
+def _scratch(n: int, max_neighbors: int) -> _Scratch:
+    """Buffers for ``n`` agents (room for every obstacle line and the neighbours)."""
+    rows = max_neighbors + MAX_OBSTACLE_LINES + 1
+    return _Scratch(
+        np.empty((rows, 4)),
+        np.empty((rows, 4)),
+        np.empty(max_neighbors + 1, dtype=np.int64),
+        np.empty(max_neighbors + 1),
+        np.empty(2),
+        np.zeros((n, 2)),
+        np.zeros((n, 2)),
+    )
 
-    Args:
-        pos, vel: ``[N, 2]`` positions and velocities.
-        active: ``[N]`` whether the agent is in the world.
-        mode: ``[N]`` :data:`MODE_HOLD` or :data:`MODE_FIELD`.
-        target: ``[N]`` index of the direction field to follow.
-        goal: ``[N, 2]`` the target point (access point or queue slot).
-        speed, radius: ``[N]`` preferred walking speed and body radius.
-        arrived: ``[N]`` set True when a field-following agent comes within ``arrive_tol``.
-        dirs: ``[T, ny+1, nx+1, 2]`` direction fields on the navigation lattice.
-        seg: ``[S, 4]`` wall segments; ``seg_start``/``seg_idx`` their hash (CSR by cell).
 
-    Returns:
-        The number of moves the wall guard cut (0 in a healthy run).
-    """
-    n = pos.shape[0]
-    lines = np.empty((max_neighbors + 64, 4))
-    proj = np.empty((max_neighbors + 64, 4))
-    nb_idx = np.empty(max_neighbors + 1, dtype=np.int64)
-    nb_dist = np.empty(max_neighbors + 1)
-    result = np.empty(2)
-    new_vel = np.zeros((n, 2))
-    pref = np.zeros((n, 2))
-    # agent hash over the wall hash's extent, cell = neighbour distance
-    acell = neighbor_dist
-    anx = int((hnx * hcell) / acell) + 1
-    any_ = int((hny * hcell) / acell) + 1
-    a_start = np.zeros(anx * any_ + 1, dtype=np.int64)
-    a_idx = np.empty(n, dtype=np.int64)
-    a_cell = np.empty(n, dtype=np.int64)
+@numba.njit(cache=True)
+def _agent_hash(walls: WallHash, neighbor_dist: float, n: int) -> _AgentHash:
+    """An empty agents' hash covering the wall hash's extent."""
+    nx = int((walls.nx * walls.cell) / neighbor_dist) + 1
+    ny = int((walls.ny * walls.cell) / neighbor_dist) + 1
+    return _AgentHash(
+        np.zeros(nx * ny + 1, dtype=np.int64),
+        np.empty(n, dtype=np.int64),
+        np.empty(n, dtype=np.int64),
+        nx,
+        ny,
+        neighbor_dist,
+        walls.x0,
+        walls.y0,
+    )
+
+
+@numba.njit(cache=True)
+def _hash_agents(crowd: Crowd, h: _AgentHash) -> None:
+    """Counting sort of the active agents into the hash cells (CSR in ``h.start``/``h.idx``)."""
+    h.start[:] = 0
+    for i in range(crowd.pos.shape[0]):
+        if not crowd.active[i]:
+            h.cell_of[i] = -1
+            continue
+        ci = min(max(int((crowd.pos[i, 0] - h.x0) / h.cell), 0), h.nx - 1)
+        cj = min(max(int((crowd.pos[i, 1] - h.y0) / h.cell), 0), h.ny - 1)
+        h.cell_of[i] = cj * h.nx + ci
+        h.start[h.cell_of[i] + 1] += 1
+    for c in range(h.nx * h.ny):
+        h.start[c + 1] += h.start[c]
+    fill = h.start.copy()
+    for i in range(crowd.pos.shape[0]):
+        if h.cell_of[i] >= 0:
+            h.idx[fill[h.cell_of[i]]] = i
+            fill[h.cell_of[i]] += 1
+
+
+@numba.njit(cache=True)
+def _preferred_velocities(
+    crowd: Crowd, lattice: Lattice, params: StepParams, pref: NDArray[np.float64]
+) -> None:
+    """Along the target's field, or straight at the goal when holding or within
+    ``direct_dist`` (slowing down so as not to overshoot); marks arrivals."""
+    pos, goal, speed = crowd.pos, crowd.goal, crowd.speed
+    for i in range(pos.shape[0]):
+        pref[i, 0] = 0.0
+        pref[i, 1] = 0.0
+        if not crowd.active[i]:
+            continue
+        ddx = goal[i, 0] - pos[i, 0]
+        ddy = goal[i, 1] - pos[i, 1]
+        dist = math.hypot(ddx, ddy)
+        if crowd.mode[i] == MODE_FIELD and dist < params.arrive_tol:
+            crowd.arrived[i] = True
+        if crowd.mode[i] == MODE_HOLD or dist < params.direct_dist:
+            s = min(speed[i], dist)  # arrive gently instead of overshooting
+            if dist > 1e-9:
+                pref[i, 0] = ddx / dist * s
+                pref[i, 1] = ddy / dist * s
+        else:
+            ux, uy = _direction(pos[i, 0], pos[i, 1], crowd.target[i], lattice)
+            pref[i, 0] = ux * speed[i]
+            pref[i, 1] = uy * speed[i]
+
+
+@numba.njit(cache=True)
+def _obstacle_reach(crowd: Crowd, time_horizon_obst: float) -> float:
+    """Farthest wall distance that can constrain any agent within the obstacle horizon."""
+    reach = 0.0
+    for i in range(crowd.pos.shape[0]):
+        reach = max(reach, time_horizon_obst * crowd.speed[i] * MAX_SPEED_FACTOR + crowd.radius[i])
+    return reach
+
+
+@numba.njit(cache=True, inline="always")
+def _obstacle_lines(
+    i: int, crowd: Crowd, walls: WallHash, reach: float, params: StepParams, lines: NDArray
+) -> int:
+    """Write agent ``i``'s hard half-planes against the nearby walls; returns their count."""
+    px, py, r = crowd.pos[i, 0], crowd.pos[i, 1], crowd.radius[i]
+    c = _wall_cell(walls, px, py)
+    if c < 0:
+        return 0
+    n_lines = 0
+    seg = walls.seg
+    for k in range(walls.start[c], walls.start[c + 1]):
+        if n_lines >= MAX_OBSTACLE_LINES:
+            break
+        s = walls.idx[k]
+        d, qx, qy = _seg_dist(px, py, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3])
+        if d > reach or d < 1e-12:
+            continue
+        nx_ = (px - qx) / d
+        ny_ = (py - qy) / d
+        off = -(d - r) / params.time_horizon_obst if d > r else (r - d) / params.dt
+        lines[n_lines, 0] = nx_ * off
+        lines[n_lines, 1] = ny_ * off
+        lines[n_lines, 2] = ny_
+        lines[n_lines, 3] = -nx_
+        n_lines += 1
+    return n_lines
+
+
+@numba.njit(cache=True, inline="always")
+def _nearest_agents(
+    i: int, crowd: Crowd, h: _AgentHash, params: StepParams, scratch: _Scratch
+) -> int:
+    """The ``max_neighbors`` nearest agents within range from the 3×3 hash cells around
+    agent ``i``, sorted, into ``scratch.nb_idx``; returns their count."""
+    cnt = 0
+    if params.max_neighbors <= 0:
+        return cnt
+    pos = crowd.pos
+    px, py = pos[i, 0], pos[i, 1]
+    range_sq = params.neighbor_dist * params.neighbor_dist
+    ai = h.cell_of[i] % h.nx
+    aj = h.cell_of[i] // h.nx
+    for jj in range(aj - 1, aj + 2):
+        for ii in range(ai - 1, ai + 2):
+            if ii < 0 or jj < 0 or ii >= h.nx or jj >= h.ny:
+                continue
+            c = jj * h.nx + ii
+            for k in range(h.start[c], h.start[c + 1]):
+                j = h.idx[k]
+                if j == i:
+                    continue
+                dx = px - pos[j, 0]
+                dy = py - pos[j, 1]
+                dsq = dx * dx + dy * dy
+                if dsq < range_sq:
+                    cnt, shrunk = insert_neighbor(
+                        j, dsq, cnt, params.max_neighbors, scratch.nb_idx, scratch.nb_dist
+                    )
+                    range_sq = min(range_sq, shrunk)
+    return cnt
+
+
+@numba.njit(cache=True, inline="always")
+def _body(crowd: Crowd, i: int) -> tuple[float, float, float, float, float]:
+    """Agent ``i`` as ORCA sees it: ``(x, y, vx, vy, r)``."""
+    return crowd.pos[i, 0], crowd.pos[i, 1], crowd.vel[i, 0], crowd.vel[i, 1], crowd.radius[i]
+
+
+@numba.njit(cache=True)
+def _new_velocities(
+    crowd: Crowd,
+    walls: WallHash,
+    h: _AgentHash,
+    params: StepParams,
+    scratch: _Scratch,
+    reach: float,
+) -> None:
+    """ORCA's velocity of every active agent into ``scratch.new_vel``: obstacle lines first
+    (hard, from the walls within ``reach``), then one line per neighbour, solved nearest the
+    preferred velocity."""
+    lines = scratch.lines
+    for i in range(crowd.pos.shape[0]):
+        if not crowd.active[i]:
+            continue
+        n_obst = _obstacle_lines(i, crowd, walls, reach, params, lines)
+        cnt = _nearest_agents(i, crowd, h, params, scratch)
+        me = _body(crowd, i)
+        for m in range(cnt):
+            other = _body(crowd, scratch.nb_idx[m])
+            agent_line(me, other, 1.0 / params.time_horizon, 1.0 / params.dt, lines, n_obst + m)
+        max_speed = crowd.speed[i] * MAX_SPEED_FACTOR
+        pref, result = scratch.pref, scratch.result
+        solve(lines, n_obst + cnt, n_obst, max_speed, pref[i, 0], pref[i, 1], result, scratch.proj)
+        scratch.new_vel[i, 0] = result[0]
+        scratch.new_vel[i, 1] = result[1]
+
+
+@numba.njit(cache=True)
+def _guard_and_move(crowd: Crowd, walls: WallHash, new_vel: NDArray[np.float64], dt: float) -> int:
+    """Integrate the new velocities, cutting a move that would overlap a wall to its sliding
+    part along x, then along y, else cancelling it; returns the number of cut moves."""
+    pos, vel = crowd.pos, crowd.vel
     cut = 0
-    r_obst_max = 0.0
-    for i in range(n):
-        r_obst_max = max(r_obst_max, horizon_obst * speed[i] * 1.5 + radius[i])
-    for _ in range(n_steps):
-        a_start[:] = 0
-        for i in range(n):
-            if not active[i]:
-                a_cell[i] = -1
-                continue
-            ci = min(max(int((pos[i, 0] - hx0) / acell), 0), anx - 1)
-            cj = min(max(int((pos[i, 1] - hy0) / acell), 0), any_ - 1)
-            a_cell[i] = cj * anx + ci
-            a_start[a_cell[i] + 1] += 1
-        for c in range(anx * any_):
-            a_start[c + 1] += a_start[c]
-        fill = a_start.copy()
-        for i in range(n):
-            if a_cell[i] >= 0:
-                a_idx[fill[a_cell[i]]] = i
-                fill[a_cell[i]] += 1
-        # preferred velocities
-        for i in range(n):
-            pref[i, 0] = 0.0
-            pref[i, 1] = 0.0
-            if not active[i]:
-                continue
-            ddx = goal[i, 0] - pos[i, 0]
-            ddy = goal[i, 1] - pos[i, 1]
-            dist = math.hypot(ddx, ddy)
-            if mode[i] == MODE_FIELD and dist < arrive_tol:
-                arrived[i] = True
-            if mode[i] == MODE_HOLD or dist < direct_dist:
-                s = min(speed[i], dist)  # arrive gently instead of overshooting
-                if dist > 1e-9:
-                    pref[i, 0] = ddx / dist * s
-                    pref[i, 1] = ddy / dist * s
-            else:
-                ux, uy = _direction(pos[i, 0], pos[i, 1], target[i], dirs, gx0, gy0, gcell)
-                pref[i, 0] = ux * speed[i]
-                pref[i, 1] = uy * speed[i]
-        # ORCA
-        for i in range(n):
-            if not active[i]:
-                continue
-            px, py = pos[i, 0], pos[i, 1]
-            r = radius[i]
-            # obstacle lines first (hard)
-            n_lines = 0
-            ci = int((px - hx0) / hcell)
-            cj = int((py - hy0) / hcell)
-            if 0 <= ci < hnx and 0 <= cj < hny:
-                c = cj * hnx + ci
-                for k in range(seg_start[c], seg_start[c + 1]):
-                    if n_lines >= 63:
-                        break
-                    s = seg_idx[k]
-                    d, qx, qy = _seg_dist(px, py, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3])
-                    if d > r_obst_max or d < 1e-12:
-                        continue
-                    nx_ = (px - qx) / d
-                    ny_ = (py - qy) / d
-                    if d > r:
-                        off = -(d - r) / horizon_obst
-                    else:
-                        off = (r - d) / dt
-                    lines[n_lines, 0] = nx_ * off
-                    lines[n_lines, 1] = ny_ * off
-                    lines[n_lines, 2] = ny_
-                    lines[n_lines, 3] = -nx_
-                    n_lines += 1
-            n_obst = n_lines
-            # k nearest agents from the 3x3 hash cells
-            cnt = 0
-            range_sq = neighbor_dist * neighbor_dist
-            if max_neighbors > 0:
-                ai = a_cell[i] % anx
-                aj = a_cell[i] // anx
-                for dj in range(-1, 2):
-                    for di in range(-1, 2):
-                        ii = ai + di
-                        jj = aj + dj
-                        if ii < 0 or jj < 0 or ii >= anx or jj >= any_:
-                            continue
-                        c = jj * anx + ii
-                        for k in range(a_start[c], a_start[c + 1]):
-                            j = a_idx[k]
-                            if j == i:
-                                continue
-                            dx = px - pos[j, 0]
-                            dy = py - pos[j, 1]
-                            dsq = dx * dx + dy * dy
-                            if dsq < range_sq:
-                                cnt, shrunk = insert_neighbor(
-                                    j, dsq, cnt, max_neighbors, nb_idx, nb_dist
-                                )
-                                range_sq = min(range_sq, shrunk)
-            for m in range(cnt):
-                j = nb_idx[m]
-                agent_line(
-                    px,
-                    py,
-                    vel[i, 0],
-                    vel[i, 1],
-                    r,
-                    pos[j, 0],
-                    pos[j, 1],
-                    vel[j, 0],
-                    vel[j, 1],
-                    radius[j],
-                    1.0 / horizon,
-                    1.0 / dt,
-                    lines,
-                    n_lines,
-                )
-                n_lines += 1
-            solve(lines, n_lines, n_obst, speed[i] * 1.5, pref[i, 0], pref[i, 1], result, proj)
-            new_vel[i, 0] = result[0]
-            new_vel[i, 1] = result[1]
-        # guard and integrate
-        for i in range(n):
-            if not active[i]:
-                continue
-            vx, vy = new_vel[i, 0], new_vel[i, 1]
-            r = radius[i] - 1e-9
-            ok = False
-            for attempt in range(3):
-                if attempt == 1:
-                    vy = 0.0  # slide along x
-                    vx = new_vel[i, 0]
-                elif attempt == 2:
-                    vx = 0.0  # slide along y
-                    vy = new_vel[i, 1]
-                nxp = pos[i, 0] + vx * dt
-                nyp = pos[i, 1] + vy * dt
-                if (
-                    _clearance(nxp, nyp, 0.0, seg, seg_start, seg_idx, hx0, hy0, hcell, hnx, hny)
-                    >= r
-                ):
-                    ok = True
-                    break
-            if not ok:
-                vx = 0.0
-                vy = 0.0
-            if attempt > 0 or not ok:
-                cut += 1
-            vel[i, 0] = vx
-            vel[i, 1] = vy
-            pos[i, 0] += vx * dt
-            pos[i, 1] += vy * dt
+    for i in range(pos.shape[0]):
+        if not crowd.active[i]:
+            continue
+        vx, vy = new_vel[i, 0], new_vel[i, 1]
+        r = crowd.radius[i] - GUARD_SLACK_M
+        ok = False
+        for attempt in range(3):
+            if attempt == 1:
+                vy = 0.0  # slide along x
+                vx = new_vel[i, 0]
+            elif attempt == 2:
+                vx = 0.0  # slide along y
+                vy = new_vel[i, 1]
+            if _clearance(pos[i, 0] + vx * dt, pos[i, 1] + vy * dt, walls) >= r:
+                ok = True
+                break
+        if not ok:
+            vx = 0.0
+            vy = 0.0
+        if attempt > 0 or not ok:
+            cut += 1
+        vel[i, 0] = vx
+        vel[i, 1] = vy
+        pos[i, 0] += vx * dt
+        pos[i, 1] += vy * dt
     return cut
 
 
 @numba.njit(cache=True)
-def clearances(pts, seg, seg_start, seg_idx, hx0, hy0, hcell, hnx, hny):  # type: ignore[no-untyped-def]
+def step(crowd: Crowd, lattice: Lattice, walls: WallHash, params: StepParams) -> int:
+    """Advance the crowd ``params.n_steps`` steps of ``params.dt`` seconds (in place).
+
+    Returns:
+        The number of moves the wall guard cut (0 in a healthy run).
+    """
+    n = crowd.pos.shape[0]
+    scratch = _scratch(n, params.max_neighbors)
+    h = _agent_hash(walls, params.neighbor_dist, n)
+    reach = _obstacle_reach(crowd, params.time_horizon_obst)
+    cut = 0
+    for _ in range(params.n_steps):
+        _hash_agents(crowd, h)
+        _preferred_velocities(crowd, lattice, params, scratch.pref)
+        _new_velocities(crowd, walls, h, params, scratch, reach)
+        cut += _guard_and_move(crowd, walls, scratch.new_vel, params.dt)
+    return cut
+
+
+@numba.njit(cache=True)
+def clearances(pts: NDArray[np.float64], walls: WallHash) -> NDArray[np.float64]:
     """Distance from every point ``[M, 2]`` to the nearest hashed wall segment ``[M]``."""
     out = np.empty(pts.shape[0])
     for k in range(pts.shape[0]):
-        out[k] = _clearance(
-            pts[k, 0], pts[k, 1], 0.0, seg, seg_start, seg_idx, hx0, hy0, hcell, hnx, hny
-        )
+        out[k] = _clearance(pts[k, 0], pts[k, 1], walls)
     return out
 
 
 @numba.njit(cache=True)
-def field_values(fields, target, pos, which, gx0, gy0, gcell):  # type: ignore[no-untyped-def]
-    """Bilinear value of each agent's target field at its position (inf near walls where a
-    corner is unreachable), for the agents listed in ``which``."""
-    nny = fields.shape[1]
-    nnx = fields.shape[2]
+def field_values(
+    fields: NDArray[np.float64],
+    target: NDArray[np.int64],
+    pos: NDArray[np.float64],
+    which: NDArray[np.int64],
+    x0: float,
+    y0: float,
+    cell: float,
+) -> NDArray[np.float64]:
+    """Bilinear value of each listed agent's target field ``[T, ny+1, nx+1]`` at its position
+    (inf near walls where a corner is unreachable), for the agents in ``which`` ``[M]``."""
+    nx, ny = fields.shape[2] - 1, fields.shape[1] - 1
     out = np.empty(which.shape[0])
     for m in range(which.shape[0]):
-        i_ag = which[m]
-        fx = (pos[i_ag, 0] - gx0) / gcell
-        fy = (pos[i_ag, 1] - gy0) / gcell
-        i = min(max(math.floor(fx), 0), nnx - 2)
-        j = min(max(math.floor(fy), 0), nny - 2)
-        u = min(max(fx - i, 0.0), 1.0)
-        v = min(max(fy - j, 0.0), 1.0)
-        f = fields[target[i_ag]]
-        out[m] = (
-            (1 - u) * (1 - v) * f[j, i]
-            + u * (1 - v) * f[j, i + 1]
-            + (1 - u) * v * f[j + 1, i]
-            + u * v * f[j + 1, i + 1]
-        )
+        a = which[m]
+        i, j, u, v = locate(pos[a, 0], pos[a, 1], x0, y0, cell, nx, ny)
+        f = fields[target[a]]
+        out[m] = blend(f[j, i], f[j, i + 1], f[j + 1, i], f[j + 1, i + 1], u, v)
     return out

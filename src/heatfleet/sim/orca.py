@@ -134,9 +134,17 @@ def lp3(lines, n_lines, n_obst, begin, radius, result, proj):  # type: ignore[no
             )
 
 
+Body = tuple[float, float, float, float, float]
+"""An agent as ORCA sees it: ``(x, y, vx, vy, radius)``."""
+
+
 @numba.njit(cache=True)
-def agent_line(px, py, vx, vy, r, qx, qy, ux, uy, rq, inv_horizon, inv_dt, out, k):  # type: ignore[no-untyped-def]
-    """Write the ORCA line of agent (p, v, r) against neighbour (q, u, rq) into ``out[k]``."""
+def agent_line(
+    me: Body, other: Body, inv_horizon: float, inv_dt: float, out: NDArray[np.float64], k: int
+) -> None:
+    """Write the ORCA line of agent ``me`` against neighbour ``other`` into ``out[k]``."""
+    px, py, vx, vy, r = me
+    qx, qy, ux, uy, rq = other
     rel_px = qx - px
     rel_py = qy - py
     rel_vx = vx - ux
@@ -224,7 +232,7 @@ def _nearest_neighbors(i, pos, neighbor_dist, max_neighbors, idx, dist):  # type
 
 
 @numba.njit(cache=True)
-def _velocities(pos, vel, pref, radius, max_speed, neighbor_dist, max_neighbors, horizon, dt):  # type: ignore[no-untyped-def]
+def _velocities(pos, vel, pref, radius, max_speed, neighbor_dist, max_neighbors, horizon, dt):  # type: ignore[no-untyped-def]  # compiled body of orca_velocities, same arguments
     n = pos.shape[0]
     out = np.empty((n, 2))
     lines = np.empty((max_neighbors + 1, 4))
@@ -236,22 +244,9 @@ def _velocities(pos, vel, pref, radius, max_speed, neighbor_dist, max_neighbors,
         k = _nearest_neighbors(i, pos, neighbor_dist, max_neighbors, idx, dist)
         for m in range(k):
             j = idx[m]
-            agent_line(
-                pos[i, 0],
-                pos[i, 1],
-                vel[i, 0],
-                vel[i, 1],
-                radius[i],
-                pos[j, 0],
-                pos[j, 1],
-                vel[j, 0],
-                vel[j, 1],
-                radius[j],
-                1.0 / horizon,
-                1.0 / dt,
-                lines,
-                m,
-            )
+            me = (pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], radius[i])
+            other = (pos[j, 0], pos[j, 1], vel[j, 0], vel[j, 1], radius[j])
+            agent_line(me, other, 1.0 / horizon, 1.0 / dt, lines, m)
         solve(lines, k, 0, max_speed[i], pref[i, 0], pref[i, 1], result, proj)
         out[i, 0] = result[0]
         out[i, 1] = result[1]
@@ -268,7 +263,7 @@ def orca_velocities(
     max_neighbors: int,
     time_horizon: float,
     dt: float,
-) -> NDArray[np.float64]:
+) -> NDArray[np.float64]:  # RVO2's parameters one by one, as its simulator takes them
     """ORCA's new velocities for agents without obstacles (the agent–agent part).
 
     Args:

@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec, disk_cells
-from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import HeatmapWriter
 from heatfleet.io import atomic_path
 
@@ -40,7 +40,7 @@ class Recorder(Protocol):
 class HeatmapRecorder:
     """1 Hz heatmaps by exact disk overlap, streamed to ``heatmaps.parquet``."""
 
-    def __init__(self, path: str | Path, meta: RunMeta, radius: float):
+    def __init__(self, path: str | Path, meta: HeatmapMeta, radius: float):
         self.meta = meta
         self.radius = radius
         self._writer = HeatmapWriter(path, meta)

@@ -12,7 +12,7 @@ from matplotlib.patches import Polygon
 
 from heatfleet.heatmap.average import average_heatmaps
 from heatfleet.heatmap.parquet import HeatmapFile
-from heatfleet.layout.objects_xml import Layout, read_objects_xml
+from heatfleet.layout.objects_xml import FactoryLayout, read_objects_xml
 from heatfleet.sim.simulation import STATES
 from heatfleet.viz import (
     KIND_COLOURS,
@@ -31,7 +31,7 @@ STATE_COLOURS = {
 }
 
 
-def _draw_layout(ax: plt.Axes, layout: Layout) -> None:
+def _draw_layout(ax: plt.Axes, layout: FactoryLayout) -> None:
     for o in layout.objects:
         colour = _station_colour(o.station_type) if o.kind == "station" else KIND_COLOURS[o.kind]
         ax.add_patch(
@@ -40,7 +40,7 @@ def _draw_layout(ax: plt.Axes, layout: Layout) -> None:
 
 
 def animate_workers(
-    traj_file: Path, layout: Layout, out: Path, seconds: int, fps: float = 8.0
+    traj_file: Path, layout: FactoryLayout, out: Path, seconds: int, fps: float = 8.0
 ) -> int:
     """GIF of the first ``seconds`` of a trajectories file; workers coloured by state."""
     table = pq.read_table(traj_file, filters=[("t", "<", seconds)])

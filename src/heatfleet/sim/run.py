@@ -11,11 +11,12 @@ from pathlib import Path
 from typing import Any
 
 from heatfleet.grid import GridSpec
-from heatfleet.heatmap.frame import RunMeta
+from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.io import atomic_dir
+from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
 from heatfleet.sim.recorders import HeatmapRecorder, Recorders, TrajectoryRecorder, UsageRecorder
-from heatfleet.sim.simulation import SimParams, Simulation
+from heatfleet.sim.simulation import Simulation
 from heatfleet.sim.world import World
 
 
@@ -40,7 +41,7 @@ def simulate_run(
     run_dir = Path(run_dir)
     rid = run_id or run_dir.name
     sim = Simulation(world, profiles, n_workers, seed, params)  # validates before any work
-    meta = RunMeta(
+    meta = HeatmapMeta(
         grid,
         rid,
         world.layout.layout_id,

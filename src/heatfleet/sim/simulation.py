@@ -21,37 +21,13 @@ from tqdm import tqdm
 
 from heatfleet.errors import ConfigError
 from heatfleet.sim import kernel
+from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
 from heatfleet.sim.recorders import Recorder
 from heatfleet.sim.world import World
 
 STATES = ("outside", "walking", "queuing", "working")
 OUTSIDE, WALKING, QUEUING, WORKING = range(4)
-
-
-@dataclass(frozen=True)
-class SimParams:
-    """Numerical parameters of the simulation."""
-
-    dt: float = 0.2
-    neighbor_dist: float = 3.0
-    max_neighbors: int = 8
-    time_horizon: float = 2.0
-    time_horizon_obst: float = 1.0
-    arrive_tol: float = 0.35
-    direct_dist: float = 1.0
-    queue_join_dist: float = 3.0
-    step_up_dist: float = 1.0
-    stuck_after_s: float = 60.0
-
-    def __post_init__(self) -> None:
-        for name in ("dt", "neighbor_dist", "time_horizon", "time_horizon_obst", "arrive_tol"):
-            if getattr(self, name) <= 0:
-                raise ConfigError(f"sim.{name} must be > 0, got {getattr(self, name)}")
-        if self.dt > 1 or abs(round(1 / self.dt) * self.dt - 1) > 1e-9:
-            raise ConfigError(
-                f"sim.dt must divide one second (0.05, 0.1, 0.2, 0.25, 0.5), got {self.dt}"
-            )
 
 
 @dataclass
@@ -286,19 +262,7 @@ class Simulation:
             self._next(w, t)
 
     def _clearance(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
-        w = self.world
-        h = w.hash_grid
-        return kernel.clearances(
-            np.ascontiguousarray(pts, dtype=np.float64),
-            w.segments,
-            w.seg_start,
-            w.seg_idx,
-            h.x0,
-            h.y0,
-            h.cell,
-            h.nx,
-            h.ny,
-        )
+        return kernel.clearances(np.ascontiguousarray(pts, dtype=np.float64), self.world.walls)
 
     def run(self, duration_s: int, recorder: Recorder, progress: bool = False) -> RunStats:
         """Simulate ``duration_s`` seconds, calling ``recorder`` each second (frame at the
@@ -306,45 +270,34 @@ class Simulation:
         p = self.params
         wd = self.world
         stats = RunStats(duration_s, self.n)
-        substeps = round(1 / p.dt)
-        h = wd.hash_grid
+        crowd = kernel.Crowd(
+            self.pos,
+            self.vel,
+            self.active,
+            self.mode,
+            self.target,
+            self.goal,
+            self.speed,
+            self.radius,
+            self.arrived,
+        )
+        params = kernel.StepParams(
+            float(p.dt),
+            round(1 / p.dt),
+            float(p.neighbor_dist),
+            int(p.max_neighbors),
+            float(p.time_horizon),
+            float(p.time_horizon_obst),
+            float(p.arrive_tol),
+            float(p.direct_dist),
+        )
         for t in tqdm(
             range(duration_s), desc="simulate", unit="s", disable=not progress, leave=False
         ):
             self._spawn(t)
             recorder.frame(t, self.pos, self.active, self.state)
             self._check(t, stats)
-            stats.guard_cuts += kernel.step(
-                self.pos,
-                self.vel,
-                self.active,
-                self.mode,
-                self.target,
-                self.goal,
-                self.speed,
-                self.radius,
-                self.arrived,
-                wd.dirs,
-                wd.nav.x0,
-                wd.nav.y0,
-                wd.nav.cell,
-                wd.segments,
-                wd.seg_start,
-                wd.seg_idx,
-                h.x0,
-                h.y0,
-                h.cell,
-                h.nx,
-                h.ny,
-                p.dt,
-                substeps,
-                p.neighbor_dist,
-                p.max_neighbors,
-                p.time_horizon,
-                p.time_horizon_obst,
-                p.arrive_tol,
-                p.direct_dist,
-            )
+            stats.guard_cuts += kernel.step(crowd, wd.directions, wd.walls, params)
             self._events(t + 1.0, recorder, stats)
         stats.cycles = self.cycles.copy()
         return stats

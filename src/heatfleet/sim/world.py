@@ -16,11 +16,13 @@ from numpy.typing import NDArray
 
 from heatfleet.errors import LayoutFormatError
 from heatfleet.grid import GridSpec, dilate_by_disk
+from heatfleet.lattice import blend, locate
 from heatfleet.layout.access import access_points
-from heatfleet.layout.objects_xml import Layout, SceneObject
+from heatfleet.layout.objects_xml import FactoryLayout, SceneObject
 from heatfleet.layout.raster import obstacle_mask
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
+from heatfleet.sim.kernel import Lattice, WallHash
 
 SEGMENT_MAX_M = 2.0
 HASH_CELL_M = 2.0
@@ -44,17 +46,15 @@ class Target:
 class World:
     """Static data of a simulation (see the module docstring)."""
 
-    layout: Layout
+    layout: FactoryLayout
     nav: GridSpec
     targets: list[Target]
     fields: NDArray[np.float64]
     """``[T, ny+1, nx+1]`` Field D* values to each target's access point (m)."""
-    dirs: NDArray[np.float64]
-    """``[T, ny+1, nx+1, 2]`` unit descent directions."""
-    segments: NDArray[np.float64]
-    seg_start: NDArray[np.int64]
-    seg_idx: NDArray[np.int64]
-    hash_grid: GridSpec
+    directions: Lattice
+    """Unit descent directions ``[T, ny+1, nx+1, 2]`` on the navigation lattice."""
+    walls: WallHash
+    """The obstacle boxes' edges as segments, hashed."""
     gate: SceneObject
     radius: float
 
@@ -77,19 +77,10 @@ class World:
         distance to it."""
         f = self.fields[target]
         g = self.nav
-        fx = (x - g.x0) / g.cell
-        fy = (y - g.y0) / g.cell
-        i = min(max(math.floor(fx), 0), g.nx - 1)
-        j = min(max(math.floor(fy), 0), g.ny - 1)
+        i, j, u, v = locate.py_func(x, y, g.x0, g.y0, g.cell, g.nx, g.ny)
         block = f[j : j + 2, i : i + 2]
         if np.isfinite(block).all():
-            u, v = fx - i, fy - j
-            return float(
-                (1 - u) * (1 - v) * block[0, 0]
-                + u * (1 - v) * block[0, 1]
-                + (1 - u) * v * block[1, 0]
-                + u * v * block[1, 1]
-            )
+            return float(blend.py_func(block[0, 0], block[0, 1], block[1, 0], block[1, 1], u, v))
         j0, j1 = max(j - 2, 0), min(j + 4, g.ny + 1)
         i0, i1 = max(i - 2, 0), min(i + 4, g.nx + 1)
         jj, ii = np.mgrid[j0:j1, i0:i1]
@@ -97,7 +88,7 @@ class World:
         return float(np.min(f[j0:j1, i0:i1] + d))
 
 
-def _segments(layout: Layout) -> NDArray[np.float64]:
+def _segments(layout: FactoryLayout) -> NDArray[np.float64]:
     out = []
     for o in layout.objects:
         if not o.is_obstacle:
@@ -201,7 +192,7 @@ def descent_directions(field: NDArray[np.float64], cell: float) -> NDArray[np.fl
 
 
 def build_world(
-    layout: Layout, radius: float = 0.3, nav_cell: float = 0.5, margin: float = 2.0
+    layout: FactoryLayout, radius: float = 0.3, nav_cell: float = 0.5, margin: float = 2.0
 ) -> World:
     """Compile a layout into a :class:`World`.
 
@@ -235,4 +226,7 @@ def build_world(
     hash_grid = GridSpec.covering(nav.x0, nav.y0, nav.x1, nav.y1, HASH_CELL_M)
     reach = 2.0 * 1.5 * 2.0 + radius + HASH_CELL_M  # obstacle horizon × top speed + margins
     start, idx = _hash_segments(seg, hash_grid, reach)
-    return World(layout, nav, targets, f, dirs, seg, start, idx, hash_grid, gates[0], radius)
+    h = hash_grid
+    walls = WallHash(seg, start, idx, h.x0, h.y0, h.cell, h.nx, h.ny)
+    directions = Lattice(dirs, nav.x0, nav.y0, nav.cell)
+    return World(layout, nav, targets, f, directions, walls, gates[0], radius)

@@ -8,6 +8,7 @@ real scenes) never reach an average heatmap, so no cost map knows the future of 
 
 from __future__ import annotations
 
+import logging
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,8 @@ from heatfleet.heatmap.average import HeatmapAverager, write_average
 from heatfleet.heatmap.runs import find_runs
 from heatfleet.io import atomic_dir
 from heatfleet.viz import plot_heatmap
+
+logger = logging.getLogger(__name__)
 
 
 def layout_key(layout_id: str) -> str:
@@ -64,6 +67,10 @@ def run_average(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                 "mean_occupancy": float(avg.occupancy.mean()),
                 "peak_occupancy": float(avg.occupancy.max()),
             }
+    logger.info(
+        "average: %d planning runs of %d layouts averaged (%d runs left out)",
+        len(runs), len(by_layout), len(found) - len(runs),
+    )  # fmt: skip
     return {
         "layouts": len(by_layout),
         "runs": len(runs),

@@ -12,6 +12,7 @@ group), ``groups.json`` (group names in field order and their access points) and
 from __future__ import annotations
 
 import json
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,8 @@ from heatfleet.planning.paths import extract_path
 from heatfleet.tasks.average import layout_key
 from heatfleet.tasks.layout_setup import layouts_dir
 from heatfleet.viz import plot_cost_levels, plot_field
+
+logger = logging.getLogger(__name__)
 
 
 def _start(fields: np.ndarray, grid: GridSpec) -> tuple[float, float]:
@@ -140,6 +143,10 @@ def run_costmaps(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             if k < cfg.costmap.figures:
                 draw_layout_cost(lc, cfg.costmap.thresholds, fig)
     planned = [m["runs"] for m in metrics.values()]
+    logger.info(
+        "costmaps: %d layouts priced (%d without runs)",
+        len(folders), sum(n == 0 for n in planned),
+    )  # fmt: skip
     return {
         "layouts": len(folders),
         "planning_runs_min": min(planned, default=0),

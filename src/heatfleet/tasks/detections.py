@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,8 @@ from heatfleet.heatmap.detections import Detections, detections_to_heatmaps, rea
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.io import atomic_dir
 from heatfleet.viz import animate_heatmaps, plot_heatmap
+
+logger = logging.getLogger(__name__)
 
 
 def _cut(det: Detections, max_seconds: int | None) -> Detections:
@@ -44,6 +47,7 @@ def run_detections(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     with atomic_dir(out_root) as data_tmp, atomic_dir(fig_root) as fig_tmp:
         for name in tqdm(cfg.detections.use, desc="detections", unit="scene"):
             metrics[name] = _scene(cfg, root, name, data_tmp, fig_tmp)
+    logger.info("detections: %d scenes into %s", len(metrics), out_root)
     shown = ("seconds", "tracks", "mean_people")
     return {**{name: {k: m[k] for k in shown} for name, m in metrics.items()}, "detail": metrics}
 

@@ -14,11 +14,9 @@ layout).
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
-
-from joblib import Parallel, delayed
-from tqdm import tqdm
 
 from heatfleet.config import HeatfleetConfig
 from heatfleet.errors import InputError
@@ -26,14 +24,16 @@ from heatfleet.fleet.figures import plot_kpis, render_fleet
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
 from heatfleet.fleet.replay import play_fleet
 from heatfleet.fleet.tasks import generate_tasks, read_tasks, working_stations, write_tasks
+from heatfleet.followers import FOLLOWER_LABELS
 from heatfleet.heatmap.parquet import HeatmapFile
-from heatfleet.heatmap.runs import RunInfo, find_runs
+from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
-from heatfleet.rl.evaluate import LABELS
 from heatfleet.rl.scenario import check_unplanned, load_layout, load_run
 from heatfleet.rl.train import torch_threads
+from heatfleet.tasks import in_parallel
 
-FOLLOWER_LABELS = {**LABELS, "agent": "RL path follower (Double DQN)"}
+logger = logging.getLogger(__name__)
+
 REPLANNERS = ("replan", "replan_oracle")
 """Followers that run a Field D* replan per robot-second: ~10 times the others' simulation time
 (docs/BENCHMARKS.md), so their jobs start first."""
@@ -41,7 +41,7 @@ HEADLINE = ("on_time_rate", "exposure_per_task")
 """The KPIs of every layout and follower that ``metrics.json`` shows (all: ``detail.json``)."""
 
 
-def fleet_run_infos(cfg: HeatfleetConfig, root: Path) -> dict[str, RunInfo]:
+def fleet_run_infos(cfg: HeatfleetConfig, root: Path) -> dict[str, RecordedRun]:
     """The recorded run of every fleet layout (``fleet.run``'s workers and seed).
 
     Raises:
@@ -64,7 +64,7 @@ def fleet_run_infos(cfg: HeatfleetConfig, root: Path) -> dict[str, RunInfo]:
 
 
 def _job(
-    cfg: HeatfleetConfig, root: Path, info: RunInfo, tasks_file: Path, name: str, keep: range
+    cfg: HeatfleetConfig, root: Path, info: RecordedRun, tasks_file: Path, name: str, keep: range
 ) -> tuple[dict[str, Any], list[dict[str, Any]], Any]:
     """One fleet simulation in a worker process: KPIs, task records, the result (when its
     snapshots are kept, for the animation)."""
@@ -103,10 +103,10 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         ],
         key=lambda job: job[1] not in REPLANNERS,  # the long jobs first, the short fill in
     )
-    outputs = Parallel(n_jobs=f.n_jobs, backend="loky")(
-        delayed(_job)(cfg, root, infos[k], reports / "tasks" / f"{k}.csv", name, keep)
-        for k, name, keep in tqdm(jobs, desc="fleet", unit="simulation")
-    )
+    calls = [
+        (cfg, root, infos[k], reports / "tasks" / f"{k}.csv", name, keep) for k, name, keep in jobs
+    ]
+    outputs = in_parallel(_job, calls, f.n_jobs, "loky", "fleet", "simulation")
     kpis: dict[str, dict[str, Any]] = {k: dict.fromkeys(f.compare) for k in f.layouts}
     records: dict[str, dict[str, Any]] = {k: dict.fromkeys(f.compare) for k in f.layouts}
     shown = None
@@ -121,6 +121,10 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             fig / "fleet.gif", f"{first}: {f.robots.count} robots, {f.follower}",
         )  # fmt: skip
     write_json_atomic(reports / "evaluation.json", {"kpis": json_ready(kpis), "tasks": records})
+    logger.info(
+        "fleet: %d simulations (%d layouts x %d followers)",
+        len(jobs), len(f.layouts), len(f.compare),
+    )  # fmt: skip
     write_text_atomic(reports / "table.md", markdown(kpis, FOLLOWER_LABELS))
     return {
         "robots": f.robots.count,

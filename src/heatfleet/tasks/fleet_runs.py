@@ -6,6 +6,7 @@ agent drives through a recording it has never seen."""
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,8 @@ from heatfleet.io import atomic_dir
 from heatfleet.tasks.layout_setup import layouts_dir
 from heatfleet.tasks.simulate import run_jobs, sim_params
 from heatfleet.tasks.workers import profiles_path
+
+logger = logging.getLogger(__name__)
 
 
 def run_fleet_runs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
@@ -36,6 +39,7 @@ def run_fleet_runs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             for k in f.layouts
         ]  # fmt: skip
         results = run_jobs(jobs, cfg.sim, "fleet runs")
+    logger.info("fleet_runs: %d runs of %d s", len(results), f.run.duration_s)
     keys = ("wall_penetrations", "overlap_p99_m", "stuck_events", "cycles_mean")
     return {
         "runs": len(results),

@@ -1,19 +1,27 @@
 """Stage ``forecaster`` (workflow step 7): train the configured forecasters on the simulated
 runs, evaluate them beside the baselines on held-out runs, held-out layouts and, zero-shot, on
-the real ETH/UCY scenes; write checkpoints, the seed's tables and figures."""
+the real ETH/UCY scenes; write checkpoints, the seed's tables and figures.
+
+The task runs as phases over small typed values: :func:`load_data` (the layouts, in the
+split's roles, and the real scenes) → :func:`train_models` → :func:`evaluate_models` →
+checkpoints → figures and tables → MLflow models (each checkpoint on the graph layout, logged
+to its model run) → the metrics."""
 
 from __future__ import annotations
 
 import json
+import logging
 import tempfile
+import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from heatfleet.config import ForecastConfig, HeatfleetConfig
-from heatfleet.errors import HeatmapFormatError, InputError
+from heatfleet.errors import ConfigError, HeatmapFormatError, InputError
 from heatfleet.forecast import figures, tables
 from heatfleet.forecast.data import LayoutSet, SplitRule, build_layout_sets
 from heatfleet.forecast.evaluate import (
@@ -26,12 +34,14 @@ from heatfleet.forecast.features import coarsen_occupancy
 from heatfleet.forecast.graph import grid_graph
 from heatfleet.forecast.models import scores
 from heatfleet.forecast.module import save_checkpoint
-from heatfleet.forecast.train import Fitted, fit
+from heatfleet.forecast.train import Fitted, fit, log_forecaster_model
 from heatfleet.forecast.windows import Windows, dense_frames
 from heatfleet.heatmap.parquet import HeatmapFile, read_objects
-from heatfleet.heatmap.runs import RunInfo, find_runs
+from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.io import atomic_dir, write_text_atomic
 from heatfleet.tracking import log_run_metrics, model_run
+
+logger = logging.getLogger(__name__)
 
 SUMMARY_SECONDS = (1, 5, 10, 20, 40)
 """Horizons whose MSE the summary lists."""
@@ -72,7 +82,7 @@ def real_layout_sets(
                 np.zeros((grid.n_cells, n_features), dtype=np.float32),
                 grid_graph(np.ones(grid.shape, dtype=bool)),
                 {"test": windows},
-                {"test": [RunInfo.read(path)]},
+                {"test": [RecordedRun.read(path)]},
             )
         )
     return out
@@ -244,6 +254,10 @@ def overview(results: dict[str, dict[str, dict[str, Any]]], groups: Sequence[str
     return "\n".join(lines)
 
 
+MAIN_MODELS = ("stgnn", "stgnn_transfer", "cnn")
+"""The model Figures 23–25 show: the first of these that was trained."""
+
+
 def draw(
     results: dict[str, dict[str, dict[str, Any]]],
     fitted: dict[str, Fitted],
@@ -254,14 +268,32 @@ def draw(
 ) -> None:
     """The seed's Figures 22–25 and MSE over the horizon per group."""
     graph_ls = next((ls for ls in layouts if ls.key == f.graph_layout), None)
+    if graph_ls is not None:
+        draw_edge_weights(fitted, graph_ls, fig)
+    draw_horizons(results, fig)
+    groups = sorted((g for g in results if g.startswith(f"{f.graph_layout}/n")), reverse=True)
+    main = next((n for n in MAIN_MODELS if n in fitted), None)
+    if not groups or main is None:
+        return
+    assert graph_ls is not None  # groups of the graph layout exist, so it does
+    draw_balanced_accuracy(results[groups[0]], main, groups[0], fig)
+    draw_forecast(fitted[main], graph_ls, objects_dir, fig)
+
+
+def draw_edge_weights(fitted: dict[str, Fitted], graph_ls: LayoutSet, fig: Path) -> None:
+    """Figure 22: the learned edge weights of the STGNNs that have any on the graph layout."""
     for name in ("stgnn", "stgnn_transfer"):
         fm = fitted.get(name)
-        if graph_ls is None or fm is None or fm.spec.get("edge_mode") in (None, "none"):
+        if fm is None or fm.spec.get("edge_mode") in (None, "none"):
             continue
         w = fm.model.edges(graph_ls.tensors()).detach().numpy()
         figures.plot_edge_weights(
-            w, fig / f"fig22_edge_weights_{name}.png", f"{name}: edge weights on {f.graph_layout}"
+            w, fig / f"fig22_edge_weights_{name}.png", f"{name}: edge weights on {graph_ls.key}"
         )
+
+
+def draw_horizons(results: dict[str, dict[str, dict[str, Any]]], fig: Path) -> None:
+    """Every group's MSE over the horizon, baselines dashed (``mse_<group>.png``)."""
     for group, by in sorted(results.items()):
         slug = group.replace("/", "_").replace(":", "_")
         figures.plot_over_horizon(
@@ -271,11 +303,11 @@ def draw(
             f"{group}: MSE over the horizon",
             dashed=("persistence", "history_mean", "layout_average"),
         )
-    groups = sorted((g for g in results if g.startswith(f"{f.graph_layout}/n")), reverse=True)
-    main = next((n for n in ("stgnn", "stgnn_transfer", "cnn") if n in fitted), None)
-    if not groups or main is None:
-        return
-    by = results[groups[0]]
+
+
+def draw_balanced_accuracy(by: dict[str, dict[str, Any]], main: str, group: str, fig: Path) -> None:
+    """Figure 23: ``main``'s balanced accuracy over the horizon per threshold on ``group``,
+    beside persistence's."""
     series = {
         f"{main} > {th}": by[main]["by_threshold"][th]["balanced_accuracy"]
         for th in ("0.00", "0.05", "0.10", "0.15", "0.25", "0.60")
@@ -285,23 +317,25 @@ def draw(
         series,
         fig / "fig23_balanced_accuracy.png",
         "balanced accuracy",
-        f"{groups[0]}: {main} balanced accuracy over the horizon",
+        f"{group}: {main} balanced accuracy over the horizon",
         dashed=("persistence",),
     )
-    ls = graph_ls
-    assert ls is not None  # groups of the graph layout exist, so it does
+
+
+def draw_forecast(fm: Fitted, ls: LayoutSet, objects_dir: Path, fig: Path) -> None:
+    """Figures 24–25: ``fm``'s beliefs on the middle test window of the run of ``ls`` with the
+    most workers, beside what happened, and as occupancy grids."""
+    from torch import from_numpy
+
     w = ls.windows["test"]
     runs = ls.runs["test"]
     r = max(range(len(runs)), key=lambda k: runs[k].n_workers)
     rows = np.flatnonzero(w.index[:, 0] == r)
     hist, targ = w.batch(rows[len(rows) // 2 : len(rows) // 2 + 1])
-    from torch import from_numpy
-
-    fm = fitted[main]
     belief = scores(fm.model(from_numpy((hist > 0).astype(np.float32)), ls.tensors()))
     belief = belief.detach().numpy()[0]
     objects = read_objects(objects_dir / ls.key / "objects.parquet")
-    title = f"{main} on {ls.key}, {runs[r].n_workers} workers, test run seed {runs[r].seed}"
+    title = f"{fm.name} on {ls.key}, {runs[r].n_workers} workers, test run seed {runs[r].seed}"
     figures.plot_predicted_heatmaps(
         belief, (targ[0] > 0).astype(float), ls.grid, objects, fig / "fig24_predicted.png", title
     )
@@ -310,9 +344,67 @@ def draw(
     )
 
 
+@dataclass(frozen=True)
+class ForecastData:
+    """The layouts the stage works on.
+
+    Attributes:
+        layouts: the simulated layouts (:func:`build_layout_sets`; their windows are memory
+            mapped from the stage's frame cache).
+        real: the real scenes (:func:`real_layout_sets`) when ``forecast.evaluate`` has
+            ``real``.
+        evaluated: the layouts whose test windows are evaluated: the graph layout, held-out
+            layouts and real scenes, as ``forecast.evaluate`` asks.
+    """
+
+    layouts: list[LayoutSet]
+    real: list[LayoutSet]
+    evaluated: list[LayoutSet]
+
+    def served(self, graph_layout: str) -> LayoutSet:
+        """The layout the logged MLflow models predict on: the graph layout (else the first)."""
+        return next((ls for ls in self.layouts if ls.key == graph_layout), self.layouts[0])
+
+
+@dataclass(frozen=True)
+class Trained:
+    """The fitted models by name (``forecast.train``'s order), with their MLflow run ids."""
+
+    fitted: dict[str, Fitted]
+    run_ids: dict[str, str]
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Metrics per group and predictor (``evaluation.json``), their summary (:func:`summarise`)
+    and the targets (:func:`targets`)."""
+
+    results: dict[str, dict[str, dict[str, Any]]]
+    summary: dict[str, Any]
+    targets: dict[str, Any]
+
+
 def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Train ``forecast.train``, evaluate everything, write models/forecaster/ and
-    reports/forecast/ (see the module docstring)."""
+    reports/forecast/ (see the module docstring); log the models to their MLflow runs."""
+    with tempfile.TemporaryDirectory(prefix="heatfleet-frames-") as cache:
+        data = load_data(cfg, root, cache)
+        trained = train_models(cfg, data)
+        ev = evaluate_models(cfg.forecast, data, trained)
+        _save_checkpoints(cfg, root, data, trained)
+        _write_reports(cfg, root, data, trained, ev)
+    _log_models(cfg, root, data, trained, ev)
+    return _metrics(cfg.forecast, data, trained, ev)
+
+
+def load_data(cfg: HeatfleetConfig, root: Path, cache: str) -> ForecastData:
+    """The simulated runs' layouts in the split's roles (windows cached under ``cache``), the
+    real scenes and the evaluated layouts.
+
+    Raises:
+        InputError: when there is no simulated run.
+        ConfigError: when no run has a role in the split.
+    """
     f = cfg.forecast
     data = root / cfg.paths.data
     runs = find_runs(data / "heatmaps" / "sim")
@@ -320,58 +412,119 @@ def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         raise InputError(data / "heatmaps" / "sim", "no simulated runs (stage simulate)")
     cfg.split.rule().check_layouts({r.layout_id for r in runs}, "layouts of the simulated runs")
     strides = f.stride.model_dump()
-    with tempfile.TemporaryDirectory(prefix="heatfleet-frames-") as cache:
-        layouts = build_layout_sets(
-            runs, split_rule(cfg), data / "layouts", f.features, f.q, f.p, strides, cache
-        )
-        fitted: dict[str, Fitted] = {}
-        run_ids: dict[str, str] = {}
-        for name in f.train:
-            with model_run(name, f.models[name].model_dump()) as logger:
-                fitted[name] = fit(name, f, layouts, cfg.seed, logger)
-                run_ids[name] = logger.run_id
-        cell_m = next(ls.grid.cell for ls in layouts)
-        real = (
-            real_layout_sets(f, data / "heatmaps" / "real", cell_m, len(f.features))
-            if "real" in f.evaluate
-            else []
-        )
-        # test windows of the graph layout, of held-out layouts and of the real scenes
-        tested = [
-            ls
-            for ls in layouts
-            if (ls.key == f.graph_layout and "graph" in f.evaluate)
-            or (not ls.seen and "held_out" in f.evaluate)
-        ]
-        evaluated = [*tested, *real]
-        predictors = baseline_predictors(evaluated, f.p)
-        for name, fm in fitted.items():
-            predictors[name] = fitted_predictor(fm, evaluated, f.graph_layout)
-        results = evaluate_predictors(
-            predictors, evaluated, group_of_factory(f.graph_layout), batch_size=f.batch_size
-        )
-        summary = summarise(results)
-        measured = targets(results, f)
-        models_dir = root / cfg.paths.models / "forecaster"
-        reports = root / cfg.paths.reports / "forecast"
-        with atomic_dir(models_dir) as mdir:
-            for name, fm in fitted.items():
-                info = {
-                    "name": name,
-                    "features": list(f.features),
-                    "cell_m": cell_m,
-                    "trained_on": fm.layouts,
-                }
-                if fm.per_edge:
-                    ls = next(ls for ls in layouts if ls.key == f.graph_layout)
-                    info.update(layout=ls.key, grid=ls.grid.to_dict())
-                save_checkpoint(mdir / f"{name}.pt", fm.model, fm.spec, info)
-        with atomic_dir(reports / "figures") as fig:
-            draw(results, fitted, layouts, f, data / "layouts", fig)
-        write_text_atomic(
-            reports / "evaluation.json", json.dumps(results, indent=1, sort_keys=True) + "\n"
-        )
-        write_tables(results, f, cfg.split.test_seeds, reports / "tables.md")
+    layouts = build_layout_sets(
+        runs, split_rule(cfg), data / "layouts", f.features, f.q, f.p, strides, cache
+    )
+    if not layouts:
+        raise ConfigError("split, forecast.workers: no simulated run has a train, val or test role")
+    cell_m = layouts[0].grid.cell
+    real = (
+        real_layout_sets(f, data / "heatmaps" / "real", cell_m, len(f.features))
+        if "real" in f.evaluate
+        else []
+    )
+    tested = [
+        ls
+        for ls in layouts
+        if (ls.key == f.graph_layout and "graph" in f.evaluate)
+        or (not ls.seen and "held_out" in f.evaluate)
+    ]
+    logger.info(
+        "forecaster: %d simulated runs on %d layouts (%d seen), %d real scenes; %d evaluated",
+        len(runs), len(layouts), sum(ls.seen for ls in layouts), len(real), len(tested) + len(real),
+    )  # fmt: skip
+    return ForecastData(layouts, real, [*tested, *real])
+
+
+def train_models(cfg: HeatfleetConfig, data: ForecastData) -> Trained:
+    """Fit every model of ``forecast.train``, each under its MLflow model run."""
+    f = cfg.forecast
+    fitted: dict[str, Fitted] = {}
+    run_ids: dict[str, str] = {}
+    for name in f.train:
+        with model_run(name, f.models[name].model_dump()) as run_logger:
+            fitted[name] = fit(name, f, data.layouts, cfg.seed, run_logger)
+            run_ids[name] = run_logger.run_id
+        logger.info("forecaster: trained %s on %s", name, ", ".join(fitted[name].layouts))
+    return Trained(fitted, run_ids)
+
+
+def evaluate_models(f: ForecastConfig, data: ForecastData, trained: Trained) -> Evaluation:
+    """The fitted models and the baselines on the evaluated layouts' test windows."""
+    predictors = baseline_predictors(data.evaluated, f.p)
+    for name, fm in trained.fitted.items():
+        predictors[name] = fitted_predictor(fm, data.evaluated, f.graph_layout)
+    results = evaluate_predictors(
+        predictors, data.evaluated, group_of_factory(f.graph_layout), batch_size=f.batch_size
+    )
+    logger.info("forecaster: %d predictors evaluated in %d groups", len(predictors), len(results))
+    return Evaluation(results, summarise(results), targets(results, f))
+
+
+def checkpoint_info(f: ForecastConfig, data: ForecastData, fm: Fitted) -> dict[str, Any]:
+    """What a checkpoint says of its model: features, cell size, training layouts and, for a
+    per-edge STGNN, the layout and grid its edge weights belong to."""
+    info: dict[str, Any] = {
+        "name": fm.name,
+        "features": list(f.features),
+        "cell_m": data.layouts[0].grid.cell,
+        "trained_on": fm.layouts,
+    }
+    if fm.per_edge:
+        ls = next(ls for ls in data.layouts if ls.key == f.graph_layout)
+        info.update(layout=ls.key, grid=ls.grid.to_dict())
+    return info
+
+
+def _save_checkpoints(
+    cfg: HeatfleetConfig, root: Path, data: ForecastData, trained: Trained
+) -> None:
+    """``models/forecaster/<name>.pt`` for every fitted model."""
+    with atomic_dir(root / cfg.paths.models / "forecaster") as out:
+        for name, fm in trained.fitted.items():
+            save_checkpoint(
+                out / f"{name}.pt", fm.model, fm.spec, checkpoint_info(cfg.forecast, data, fm)
+            )
+
+
+def _write_reports(
+    cfg: HeatfleetConfig, root: Path, data: ForecastData, trained: Trained, ev: Evaluation
+) -> None:
+    """``reports/forecast``: the figures (:func:`draw`), ``evaluation.json`` and ``tables.md``."""
+    f = cfg.forecast
+    reports = root / cfg.paths.reports / "forecast"
+    with atomic_dir(reports / "figures") as fig:
+        draw(ev.results, trained.fitted, data.layouts, f, root / cfg.paths.data / "layouts", fig)
+    write_text_atomic(
+        reports / "evaluation.json", json.dumps(ev.results, indent=1, sort_keys=True) + "\n"
+    )
+    write_tables(ev.results, f, cfg.split.test_seeds, reports / "tables.md")
+
+
+def _log_models(
+    cfg: HeatfleetConfig, root: Path, data: ForecastData, trained: Trained, ev: Evaluation
+) -> None:
+    """Each saved checkpoint as an MLflow model of its run, on the graph layout
+    (:func:`~heatfleet.forecast.train.log_forecaster_model`), and the run's summary figures."""
+    served = data.served(cfg.forecast.graph_layout)
+    objects = root / cfg.paths.data / "layouts" / served.key / "objects.parquet"
+    for name, fm in trained.fitted.items():
+        run_id = trained.run_ids[name]
+        start = time.perf_counter()
+        checkpoint = root / cfg.paths.models / "forecaster" / f"{name}.pt"
+        log_forecaster_model(run_id, checkpoint, fm.spec, served, objects)
+        logger.info(
+            "forecaster: %s logged as an MLflow model on %s in %.2f s",
+            name, served.key, time.perf_counter() - start,
+        )  # fmt: skip
+        log_run_metrics(run_id, {g: by[name] for g, by in ev.summary.items() if name in by})
+
+
+def _metrics(
+    f: ForecastConfig, data: ForecastData, trained: Trained, ev: Evaluation
+) -> dict[str, Any]:
+    """The stage's metrics: the headline group's figures and the targets; per group, layout
+    and model under ``detail``."""
     training = {
         name: {
             "layouts": fm.layouts,
@@ -379,24 +532,23 @@ def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             "epoch_s_median": float(np.median(fm.epoch_s)) if fm.epoch_s else None,
             "parameters": int(sum(p.numel() for p in fm.model.parameters())),
         }
-        for name, fm in fitted.items()
+        for name, fm in trained.fitted.items()
     }
-    for name, run_id in run_ids.items():
-        log_run_metrics(run_id, {g: by[name] for g, by in summary.items() if name in by})
-    headline = headline_group(summary, f.graph_layout)
+    headline = headline_group(ev.summary, f.graph_layout)
     return {
         "headline_group": headline,
         "headline": {
-            name: {k: m[k] for k in HEADLINE} for name, m in summary.get(headline, {}).items()
+            name: {k: m[k] for k in HEADLINE} for name, m in ev.summary.get(headline, {}).items()
         },
-        "targets": measured,
+        "targets": ev.targets,
         "detail": {
-            "beats_persistence_from_5s": beats_persistence_by_group(results),
+            "beats_persistence_from_5s": beats_persistence_by_group(ev.results),
             "layouts": {
-                ls.key: {"seen": ls.seen, "nodes": ls.graph.n_nodes} for ls in [*layouts, *real]
+                ls.key: {"seen": ls.seen, "nodes": ls.graph.n_nodes}
+                for ls in [*data.layouts, *data.real]
             },
             "training": training,
-            "summary": summary,
+            "summary": ev.summary,
         },
     }
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -11,7 +12,7 @@ from tqdm import tqdm
 
 from heatfleet.config import HeatfleetConfig
 from heatfleet.io import atomic_dir
-from heatfleet.layout.generate import LayoutGenerator
+from heatfleet.layout.generate import Generated, GeneratorParams, LayoutGenerator
 from heatfleet.layout.picture import read_picture, write_picture
 from heatfleet.tasks.layout_setup import (
     constraints,
@@ -22,8 +23,26 @@ from heatfleet.tasks.layout_setup import (
 )
 from heatfleet.viz import plot_pictures
 
+logger = logging.getLogger(__name__)
+
 SEED_STRIDE = 100_000
 """Generated layouts draw seeds from ``seed * SEED_STRIDE`` on, one after the other."""
+
+
+def summary(layout_id: str, sample: str, g: Generated, params: GeneratorParams) -> dict[str, Any]:
+    """``wfc_<k>.json``: what a generated layout is, how it was found and what it holds."""
+    return {
+        "id": layout_id,
+        "sample": sample,
+        "seed": g.seed,
+        "attempts": g.attempts,
+        "rejections": dict(sorted(g.rejections.items())),
+        "size_cells": [params.width_cells, params.height_cells],
+        "cell_m": params.cell_m,
+        "stations": len(g.regions.stations),
+        "coffee_machines": len(g.regions.coffees),
+        "free_share": round(g.check.free_share, 4),
+    }
 
 
 def run_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
@@ -54,20 +73,8 @@ def run_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             rejections.update(g.rejections)
             layout_id = f"wfc_{k:03d}"
             write_picture(out / f"{layout_id}.png", g.picture, pal)
-            summary = {
-                "id": layout_id,
-                "sample": name,
-                "seed": g.seed,
-                "attempts": g.attempts,
-                "rejections": dict(sorted(g.rejections.items())),
-                "size_cells": [params.width_cells, params.height_cells],
-                "cell_m": params.cell_m,
-                "stations": len(g.regions.stations),
-                "coffee_machines": len(g.regions.coffees),
-                "free_share": round(g.check.free_share, 4),
-            }
             (out / f"{layout_id}.json").write_text(
-                json.dumps(summary, indent=2, sort_keys=True) + "\n"
+                json.dumps(summary(layout_id, name, g, params), indent=2, sort_keys=True) + "\n"
             )
             if len(shown) < 12:
                 shown.append((f"{layout_id} ({name}, seed {g.seed})", pal.to_rgb(g.picture)))
@@ -75,6 +82,10 @@ def run_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     tiles = [(f"sample {n}", pal.to_rgb(s)) for n, s in samples.items()]
     plot_pictures(tiles + shown, reports / "gallery.png", columns=max(3, len(samples)))
     accepted = cfg.layout.count
+    logger.info(
+        "layouts: %d accepted of %d attempts on %d samples into %s",
+        accepted, attempts, len(samples), pictures_dir(cfg, root),
+    )  # fmt: skip
     return {
         "accepted": accepted,
         "attempts": attempts,

@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,8 @@ from heatfleet.errors import InputError
 from heatfleet.io import write_text_atomic
 from heatfleet.report import build_report
 from heatfleet.tasks import STAGES, report_folder
+
+logger = logging.getLogger(__name__)
 
 
 def _csv(rows: list[dict[str, Any]], columns: list[str]) -> str:
@@ -52,4 +55,5 @@ def run_report(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     write_text_atomic(out / "rl_validation.csv", _csv(curve, list(curve[0]) if curve else []))
     write_text_atomic(out / "fleet_kpis.csv", _csv(kpis, list(kpis[0])))
     write_text_atomic(reports / "index.html", page)
+    logger.info("report: %d figures and tables on %s", len(shown), reports / "index.html")
     return {"figures": len(shown), "gifs": sum(p.endswith(".gif") for p in shown)}

@@ -8,23 +8,24 @@ Inputs: layouts (``data/layouts``), cost maps (``data/costmaps``), simulated run
 :func:`heatfleet.rl.agent.load_policy`) and ``models/rl/spec.json``;
 ``reports/rl/`` ``metrics.json`` (headline figures and the issue's targets),
 ``evaluation.json`` (every episode), ``table.md`` and ``figures/`` (learning curves, the
-policies' bars, a GIF of one held-out episode).
+policies' bars, a GIF of one held-out episode). The policy is also logged as an MLflow model of
+the training's run (observations in, actions out).
 """
 
 from __future__ import annotations
 
+import logging
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from joblib import Parallel, delayed
-from tqdm import tqdm
 
 from heatfleet.config import HeatfleetConfig, RLConfig
 from heatfleet.errors import ConfigError, InputError
-from heatfleet.heatmap.runs import RunInfo, find_runs
+from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
 from heatfleet.rl.agent import build_policy, q_net_state, save_policy
 from heatfleet.rl.baselines import baselines
@@ -43,8 +44,8 @@ from heatfleet.rl.evaluate import (
 from heatfleet.rl.figures import plot_learning_curves, plot_policies, render_episode
 from heatfleet.rl.scenario import (
     Episode,
-    Layout,
-    Run,
+    PlanningLayout,
+    RunFrames,
     check_unplanned,
     empty_run,
     load_layout,
@@ -52,9 +53,12 @@ from heatfleet.rl.scenario import (
     sample_episodes,
     station_pairs,
 )
-from heatfleet.rl.train import RunPool, torch_threads, train_agent
+from heatfleet.rl.train import RunPool, log_policy_model, torch_threads, train_agent
 from heatfleet.split import Split
+from heatfleet.tasks import in_parallel
 from heatfleet.tracking import log_run_metrics, model_run
+
+logger = logging.getLogger(__name__)
 
 TARGET_SUCCESS = 0.98
 TARGET_EXPOSURE_VS_A = 0.5
@@ -64,7 +68,7 @@ HEADLINE = ("success", "exposure", "time_s")
 """The figures of every policy that ``metrics.json`` shows (all of them: ``detail.json``)."""
 
 
-def load_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Layout]:
+def load_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, PlanningLayout]:
     """Every layout that has a cost map, by id."""
     data = root / cfg.paths.data
     costmaps = data / "costmaps"
@@ -78,13 +82,13 @@ def load_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Layout]:
 class RLRuns:
     """The RL stage's runs by use (see :func:`split_runs`)."""
 
-    train: list[RunInfo]
-    val: list[RunInfo]
-    groups: dict[str, list[RunInfo]]
+    train: list[RecordedRun]
+    val: list[RecordedRun]
+    groups: dict[str, list[RecordedRun]]
 
 
 def split_runs(
-    infos: list[RunInfo], split: Split, r: RLConfig, layouts: dict[str, Layout]
+    infos: list[RecordedRun], split: Split, r: RLConfig, layouts: dict[str, PlanningLayout]
 ) -> RLRuns:
     """The split's training and validation runs of the curriculum's worker counts, and the
     evaluation groups of its test runs for the evaluated worker counts:
@@ -107,7 +111,7 @@ def split_runs(
                     f"rl.curriculum.workers: no {role} run with {w} workers (split seeds "
                     f"{list(seeds)}); simulate that count (sim.worker_counts) or drop the stage"
                 )
-    groups: dict[str, list[RunInfo]] = {}
+    groups: dict[str, list[RecordedRun]] = {}
     tests = split.select(infos, "test")
     for w in r.evaluate.workers:
         counted = [i for i in tests if i.n_workers == w]
@@ -121,12 +125,15 @@ def split_runs(
     return RLRuns(train, val, groups)
 
 
-def _load(infos: list[RunInfo], layouts: dict[str, Layout]) -> list[Run]:
+def _load(infos: list[RecordedRun], layouts: dict[str, PlanningLayout]) -> list[RunFrames]:
     return [load_run(i, layouts[i.layout_id]) for i in infos]
 
 
 def _pool(
-    cfg: HeatfleetConfig, infos: list[RunInfo], layouts: dict[str, Layout], models_dir: Path
+    cfg: HeatfleetConfig,
+    infos: list[RecordedRun],
+    layouts: dict[str, PlanningLayout],
+    models_dir: Path,
 ) -> RunPool:
     """Loaded runs with their forecast layers, plus an empty run per layout when the curriculum
     starts without workers."""
@@ -191,7 +198,7 @@ class Setup:
     """What training and evaluation share: layouts with cost maps, the runs by use, and the
     start-goal pairs of every layout."""
 
-    layouts: dict[str, Layout]
+    layouts: dict[str, PlanningLayout]
     runs: RLRuns
     pairs: dict[str, list[tuple[str, str]]]
 
@@ -202,7 +209,7 @@ class PlayJob:
     with the learned forecaster's layers instead of ``rl.env.forecast``'s."""
 
     group: str
-    infos: list[RunInfo]
+    infos: list[RecordedRun]
     episodes: list[Episode]
     policies: tuple[str, ...]
     learned: bool
@@ -229,6 +236,7 @@ def run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         ev = evaluate(cfg, root, setup, q_net)
         _write_reports(cfg, root, log, ev, model_policy(agent))
         _save(cfg, root, model, log, setup)
+        _log_model(cfg, root, run_id)
     return _metrics(cfg.rl, log, ev, run_id)
 
 
@@ -254,6 +262,11 @@ def prepare(cfg: HeatfleetConfig, root: Path) -> Setup:
             raise ConfigError(
                 f"rl.env.min_path_m / max_path_m leave no start-goal pair on layout {k!r}"
             )
+    logger.info(
+        "rl: %d layouts; %d training, %d validation runs; %d evaluation groups (%d runs)",
+        len(layouts), len(sets.train), len(sets.val), len(sets.groups),
+        sum(len(g) for g in sets.groups.values()),
+    )  # fmt: skip
     return Setup(layouts, sets, pairs)
 
 
@@ -265,7 +278,7 @@ def _train(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[Any, Curricu
         _pool(cfg, infos, setup.layouts, models_dir) for infos in (setup.runs.train, setup.runs.val)
     )
     params = {**r.train.model_dump(), "forecast": r.env.forecast, "stages": r.curriculum.workers}
-    with model_run("double_dqn", params) as logger:
+    with model_run("double_dqn", params) as run_logger:
         model, log = train_agent(
             setup.layouts,
             train_pool,
@@ -273,13 +286,13 @@ def _train(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[Any, Curricu
             setup.pairs,
             r,
             cfg.seed,
-            lambda m, step: logger.log_metrics(m, step=step),
+            lambda m, step: run_logger.log_metrics(m, step=step),
         )
-        return model, log, logger.run_id
+        return model, log, run_logger.run_id
 
 
 def _group_env(
-    cfg: RLConfig, setup: Setup, runs: list[Run], models_dir: Path, learned: bool
+    cfg: RLConfig, setup: Setup, runs: list[RunFrames], models_dir: Path, learned: bool
 ) -> PathFollowEnv:
     """An environment over ``runs`` with ``rl.env``'s forecast layers, or the learned
     forecaster's when ``learned``."""
@@ -341,13 +354,13 @@ def evaluate(cfg: HeatfleetConfig, root: Path, setup: Setup, q_net: dict[str, An
     """Every policy on every evaluation group's episodes (the same episodes for all), jobs in
     ``rl.evaluate.n_jobs`` processes; the agent with learned layers is row ``agent_learned``."""
     jobs, ev = play_jobs(cfg, root, setup)
-    outputs = Parallel(n_jobs=cfg.rl.evaluate.n_jobs, backend="loky", return_as="generator")(
-        delayed(_play_job)(cfg, root, setup, job, q_net) for job in jobs
-    )
+    outputs = in_parallel(
+        _play_job, [(cfg, root, setup, job, q_net) for job in jobs], cfg.rl.evaluate.n_jobs,
+        "loky", "rl evaluation", "job",
+    )  # fmt: skip
     results: dict[str, dict[str, list[EpisodeResult]]] = {g: {} for g in setup.runs.groups}
     learned: dict[str, list[EpisodeResult]] = {}
-    for job, res in zip(jobs, tqdm(outputs, total=len(jobs), desc="rl evaluation", unit="job"),
-                        strict=True):  # fmt: skip
+    for job, res in zip(jobs, outputs, strict=True):
         if job.learned:
             learned[job.group] = res["agent"]
         else:
@@ -402,6 +415,14 @@ def _save(cfg: HeatfleetConfig, root: Path, model: Any, log: CurriculumLog, setu
                 "best_evaluation": log.best,
             },
         )
+
+
+def _log_model(cfg: HeatfleetConfig, root: Path, run_id: str) -> None:
+    """The saved policy as an MLflow model of the training run
+    (:func:`~heatfleet.rl.train.log_policy_model`)."""
+    start = time.perf_counter()
+    log_policy_model(run_id, root / cfg.paths.models / "rl" / "policy.pt", cfg.rl.env)
+    logger.info("rl: policy logged as an MLflow model in %.2f s", time.perf_counter() - start)
 
 
 def _metrics(r: RLConfig, log: CurriculumLog, ev: Evaluation, run_id: str) -> dict[str, Any]:

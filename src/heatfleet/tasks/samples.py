@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +12,8 @@ from heatfleet.layout.picture import write_picture
 from heatfleet.layout.samples import sample
 from heatfleet.tasks.layout_setup import palette, samples_dir
 from heatfleet.viz import plot_pictures
+
+logger = logging.getLogger(__name__)
 
 
 def run_samples(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
@@ -26,6 +29,7 @@ def run_samples(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         root / cfg.paths.reports / "samples" / "samples.png",
         columns=len(pictures),
     )
+    logger.info("samples: %d sample pictures into %s", len(pictures), samples_dir(cfg, root))
     return {
         name: {"width_tiles": p.shape[1], "height_tiles": p.shape[0]}
         for name, p in pictures.items()

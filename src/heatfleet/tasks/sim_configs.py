@@ -9,6 +9,7 @@ access point: where a worker stands to use it).
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -21,24 +22,26 @@ from heatfleet.grid import GridSpec
 from heatfleet.heatmap.parquet import write_objects
 from heatfleet.io import atomic_dir
 from heatfleet.layout.access import access_points
-from heatfleet.layout.constraints import check_layout
+from heatfleet.layout.constraints import Constraints, check_layout
 from heatfleet.layout.from_picture import (
     cell_centre,
     layout_from_regions,
     picture_grid,
     rasterize_classes,
 )
-from heatfleet.layout.objects_xml import Layout, format_objects_xml, read_objects_xml
+from heatfleet.layout.objects_xml import FactoryLayout, format_objects_xml, read_objects_xml
 from heatfleet.layout.picture import Palette, read_picture, write_picture
 from heatfleet.layout.raster import rasterize_objects, walkable_mask
 from heatfleet.layout.regions import extract_regions
 from heatfleet.tasks.layout_setup import constraints, layouts_dir, palette, pictures_dir
 from heatfleet.viz import plot_layout
 
+logger = logging.getLogger(__name__)
+
 
 def _write_layout(
     out: Path,
-    layout: Layout,
+    layout: FactoryLayout,
     grid: GridSpec,
     picture: np.ndarray,
     pal: Palette,
@@ -68,7 +71,7 @@ def _entry(
 
 def seed_config(
     cfg: HeatfleetConfig, root: Path
-) -> tuple[Layout, GridSpec, np.ndarray, list[dict[str, Any]]]:
+) -> tuple[FactoryLayout, GridSpec, np.ndarray, list[dict[str, Any]]]:
     """The seed factory: its layout, grid, rasterised picture and stations with access points."""
     s = cfg.layout.seed
     layout = read_objects_xml(root / cfg.paths.external / s.objects_xml, layout_id=s.id)
@@ -82,18 +85,46 @@ def seed_config(
     return layout, grid, rasterize_classes(layout, grid), stations
 
 
+def generated_config(
+    cfg: HeatfleetConfig, path: Path, pal: Palette, cons: Constraints
+) -> tuple[FactoryLayout, GridSpec, np.ndarray, list[dict[str, Any]]]:
+    """A generated picture's layout, grid, picture and stations with access points.
+
+    Raises:
+        LayoutFormatError: naming the picture when it breaks the constraints or its
+            Objects.xml does not rasterise back to it.
+    """
+    gen = cfg.layout.generator
+    pic = read_picture(path, pal)
+    regions = extract_regions(pic, gen.max_station_cells)
+    check = check_layout(pic, regions, cons, gen.cell_m)
+    if not check.ok:
+        raise LayoutFormatError(path, f"breaks the constraints: {check.reason}: {check.detail}")
+    grid = picture_grid(*pic.shape, gen.cell_m)
+    layout, named = layout_from_regions(regions, grid, path.stem)
+    if not np.array_equal(rasterize_classes(layout, grid), pic):
+        raise LayoutFormatError(path, "Objects.xml does not rasterise back to the picture")
+    stations = [
+        _entry(
+            o.label, o.kind, o.station_type, o.pos, cell_centre(grid, check.access[named[o.label]])
+        )
+        for o in layout.objects
+        if o.kind in ("station", "coffee")
+    ]
+    return layout, grid, pic, stations
+
+
 def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Write the simulation config of the seed factory and of every picture in ``data/pictures``.
 
     Returns:
         Metrics: layouts written, objects per kind, and whether every generated layout's
-        Objects.xml rasterises back to its picture (``round_trip_exact``).
+        Objects.xml rasterises back to its picture (``round_trip_exact``; one that does not
+        raises).
     """
     pal = palette(cfg)
     cons = constraints(cfg)
-    gen = cfg.layout.generator
     pictures = sorted(pictures_dir(cfg, root).glob("*.png"))
-    exact = 0
     totals = {"wall": 0, "station": 0, "coffee": 0, "gate": 0}
     figures = root / cfg.paths.reports / "sim_configs" / "figures"
     with atomic_dir(layouts_dir(cfg, root)) as out, atomic_dir(figures) as fig:
@@ -101,30 +132,7 @@ def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         _write_layout(out / layout.layout_id, layout, grid, picture, pal, stations)
         plot_layout(layout, grid, rasterize_objects(layout, grid), fig / f"{layout.layout_id}.png")
         for k, path in enumerate(tqdm(pictures, desc="sim_configs", unit="layout")):
-            pic = read_picture(path, pal)
-            regions = extract_regions(pic, gen.max_station_cells)
-            check = check_layout(pic, regions, cons, gen.cell_m)
-            if not check.ok:
-                raise LayoutFormatError(
-                    path, f"breaks the constraints: {check.reason}: {check.detail}"
-                )
-            grid = picture_grid(*pic.shape, gen.cell_m)
-            layout, named = layout_from_regions(regions, grid, path.stem)
-            if np.array_equal(rasterize_classes(layout, grid), pic):
-                exact += 1
-            else:
-                raise LayoutFormatError(path, "Objects.xml does not rasterise back to the picture")
-            stations = [
-                _entry(
-                    o.label,
-                    o.kind,
-                    o.station_type,
-                    o.pos,
-                    cell_centre(grid, check.access[named[o.label]]),
-                )
-                for o in layout.objects
-                if o.kind in ("station", "coffee")
-            ]
+            layout, grid, pic, stations = generated_config(cfg, path, pal, cons)
             _write_layout(out / layout.layout_id, layout, grid, pic, pal, stations)
             for o in layout.objects:
                 totals[o.kind] += 1
@@ -132,9 +140,13 @@ def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                 plot_layout(
                     layout, grid, rasterize_objects(layout, grid), fig / f"{layout.layout_id}.png"
                 )
+    logger.info(
+        "sim_configs: %d layouts (the seed and %d generated) into %s",
+        len(pictures) + 1, len(pictures), layouts_dir(cfg, root),
+    )  # fmt: skip
     return {
         "layouts": len(pictures) + 1,
         "generated": len(pictures),
-        "round_trip_exact": exact,
+        "round_trip_exact": len(pictures),
         "objects": totals,
     }

@@ -9,37 +9,32 @@ worker count and seed, never on the backend or the order.
 from __future__ import annotations
 
 import json
+import logging
 import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from joblib import Parallel, delayed
-from tqdm import tqdm
 
 from heatfleet.config import HeatfleetConfig, SimConfig
 from heatfleet.errors import ConfigError
 from heatfleet.grid import GridSpec
 from heatfleet.io import atomic_dir
 from heatfleet.layout.objects_xml import read_objects_xml
+from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import read_profiles
 from heatfleet.sim.run import simulate_run
-from heatfleet.sim.simulation import SimParams
 from heatfleet.sim.world import build_world
+from heatfleet.tasks import in_parallel
 from heatfleet.tasks.layout_setup import layouts_dir
 from heatfleet.tasks.workers import profiles_path
+
+logger = logging.getLogger(__name__)
 
 
 def sim_params(cfg: HeatfleetConfig) -> SimParams:
     """``sim`` as simulation parameters."""
-    s = cfg.sim
-    return SimParams(
-        dt=s.dt,
-        neighbor_dist=s.neighbor_dist,
-        max_neighbors=s.max_neighbors,
-        time_horizon=s.time_horizon,
-        time_horizon_obst=s.time_horizon_obst,
-    )
+    return cfg.sim.params()
 
 
 def run_one(
@@ -68,9 +63,7 @@ def run_jobs(jobs: list[tuple[Any, ...]], s: SimConfig, desc: str) -> list[dict[
         from ray.util.joblib import register_ray
 
         register_ray()
-    return Parallel(n_jobs=s.n_jobs, backend=s.backend)(
-        delayed(run_one)(*job) for job in tqdm(jobs, desc=desc, unit="run")
-    )
+    return in_parallel(run_one, jobs, s.n_jobs, s.backend, desc, "run")
 
 
 def run_simulate(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
@@ -79,54 +72,65 @@ def run_simulate(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     Returns:
         Metrics: per run, and the worst validity figures over all runs.
     """
-    s = cfg.sim
+    names = simulated_layouts(cfg, root)
+    out_root = root / cfg.paths.data / "heatmaps" / "sim"
+    with atomic_dir(out_root) as out:
+        jobs = [job for name in names for job in _layout_jobs(cfg, root, name, out)]
+        results = run_jobs(jobs, cfg.sim, "simulate")
+    runs = {f"{r['layout']}/{r['run_id']}": r for r in results}
+    first_run = out_root / Path(jobs[0][5]).relative_to(out) if jobs else None
+    _pictures(cfg, root, names[0], first_run)
+    logger.info("simulate: %d runs on %d layouts into %s", len(results), len(names), out_root)
+    return {"runs": len(results), "all": worst(results), "detail": {"by_run": runs}}
+
+
+def simulated_layouts(cfg: HeatfleetConfig, root: Path) -> list[str]:
+    """The layouts ``sim.layouts`` names (``all``: every one in ``data/layouts``).
+
+    Raises:
+        ConfigError: naming ``sim.layouts`` when it names a layout not in ``data/layouts``.
+    """
     available = sorted(p.name for p in layouts_dir(cfg, root).iterdir() if p.is_dir())
-    names = available if s.layouts == "all" else list(s.layouts)
+    names = available if cfg.sim.layouts == "all" else list(cfg.sim.layouts)
     missing = [n for n in names if n not in available]
     if missing:
         raise ConfigError(
             f"sim.layouts names {missing}, not among data/layouts ({', '.join(available)})"
         )
-    profiles = profiles_path(cfg, root)
-    params = sim_params(cfg)
-    out_root = root / cfg.paths.data / "heatmaps" / "sim"
+    return names
+
+
+def _layout_jobs(cfg: HeatfleetConfig, root: Path, name: str, out: Path) -> list[tuple[Any, ...]]:
+    """The :func:`run_one` jobs of one layout (every worker count and seed) into
+    ``out/<name>/``, which gets the layout's ``objects.parquet``."""
+    s = cfg.sim
+    (out / name).mkdir()
+    shutil.copyfile(
+        layouts_dir(cfg, root) / name / "objects.parquet", out / name / "objects.parquet"
+    )
     jobs = []
-    with atomic_dir(out_root) as out:
-        for name in names:
-            (out / name).mkdir()
-            shutil.copyfile(
-                layouts_dir(cfg, root) / name / "objects.parquet", out / name / "objects.parquet"
-            )
-            first = True
-            for n in s.worker_counts:
-                for seed in s.seeds:
-                    run = f"n{n:03d}_s{seed:02d}"
-                    traj = s.trajectories == "all" or (s.trajectories == "first" and first)
-                    first = False
-                    jobs.append(
-                        (
-                            str(layouts_dir(cfg, root) / name),
-                            str(profiles),
-                            n,
-                            seed,
-                            s.duration_s,
-                            str(out / name / run),
-                            params,
-                            traj,
-                        )
-                    )
-        results = run_jobs(jobs, s, "simulate")
-    runs = {f"{r['layout']}/{r['run_id']}": r for r in results}
-    first_run = out_root / Path(jobs[0][5]).relative_to(out) if jobs else None
-    _pictures(cfg, root, names[0], first_run)
-    worst = {
+    first = True
+    for n in s.worker_counts:
+        for seed in s.seeds:
+            run = f"n{n:03d}_s{seed:02d}"
+            traj = s.trajectories == "all" or (s.trajectories == "first" and first)
+            first = False
+            jobs.append(
+                (str(layouts_dir(cfg, root) / name), str(profiles_path(cfg, root)), n, seed,
+                 s.duration_s, str(out / name / run), sim_params(cfg), traj)
+            )  # fmt: skip
+    return jobs
+
+
+def worst(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """The worst validity figures over all runs (sums, maxima, the mean cycle count)."""
+    return {
         "wall_penetrations": int(sum(r["wall_penetrations"] for r in results)),
         "overlap_p99_m": float(max(r["overlap_p99_m"] for r in results)),
         "overlap_max_m": float(max(r["overlap_max_m"] for r in results)),
         "stuck_events": int(sum(r["stuck_events"] for r in results)),
         "cycles_mean": float(np.mean([r["cycles_mean"] for r in results])),
     }
-    return {"runs": len(results), "all": worst, "detail": {"by_run": runs}}
 
 
 def _pictures(cfg: HeatfleetConfig, root: Path, layout: str, run_dir: Path | None) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -9,6 +10,8 @@ import yaml
 
 from heatfleet.config import HeatfleetConfig
 from heatfleet.io import write_text_atomic
+
+logger = logging.getLogger(__name__)
 
 
 def profiles_path(cfg: HeatfleetConfig, root: Path) -> Path:
@@ -20,6 +23,7 @@ def run_workers(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Write the validated ``workers`` config as the profile file the simulator reads."""
     data = cfg.workers.model_dump(mode="json")
     write_text_atomic(profiles_path(cfg, root), yaml.safe_dump(data, sort_keys=True))
+    logger.info("workers: %d profiles into %s", len(cfg.workers.profiles), profiles_path(cfg, root))
     return {
         "profiles": len(cfg.workers.profiles),
         "station_types": len(cfg.workers.station_types()),

@@ -1,0 +1,44 @@
+"""Numerical parameters of the crowd simulation, defined once.
+
+:class:`SimParams` is what :class:`heatfleet.sim.simulation.Simulation` runs with and, extended
+by :class:`heatfleet.config.SimConfig`, the schema of those keys of the ``sim`` config: every
+field is a key of ``conf/sim/default.yaml``, whose values are these defaults.
+"""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+
+class SimParams(BaseModel):
+    """Numerical parameters of the simulation (distances in metres, times in seconds)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    dt: float = Field(default=0.2, gt=0, le=1)
+    """Time step; it divides one second."""
+    neighbor_dist: float = Field(default=3.0, gt=0)
+    """ORCA: how far away other workers are taken into account."""
+    max_neighbors: int = Field(default=8, ge=0, le=32)
+    """ORCA: how many of the nearest workers are taken into account."""
+    time_horizon: float = Field(default=2.0, gt=0)
+    """ORCA: how far ahead collisions with other workers are avoided."""
+    time_horizon_obst: float = Field(default=1.0, gt=0)
+    """ORCA: how far ahead collisions with walls are avoided."""
+    arrive_tol: float = Field(default=0.35, gt=0)
+    """A worker this close to its target's access point has arrived."""
+    direct_dist: float = Field(default=1.0, ge=0)
+    """Closer than this, a worker walks straight to its target instead of along the field."""
+    queue_join_dist: float = Field(default=3.0, gt=0)
+    """A worker this close to a taken target joins its queue."""
+    step_up_dist: float = Field(default=1.0, gt=0)
+    """A queue's head this close to its freed target starts working there."""
+    stuck_after_s: float = Field(default=60.0, gt=0)
+    """A walker making no progress this long counts as a stuck event."""
+
+    @field_validator("dt")
+    @classmethod
+    def _divides_one_second(cls, dt: float) -> float:
+        if abs(round(1 / dt) * dt - 1) > 1e-9:
+            raise ValueError(f"must divide one second (0.05, 0.1, 0.2, 0.25, 0.5), got {dt}")
+        return dt
