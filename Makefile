@@ -32,6 +32,7 @@ tiny: install  ## the whole DAG on the tiny profile in a standalone copy (as CI 
 
 lint: install
 	$(BIN)/ruff check .
+	$(BIN)/mypy
 
 # Every documented install path resolves against the pins (a dry run: nothing is installed).
 EXTRAS := dev cluster

@@ -31,6 +31,7 @@ stages:
       - src/heatfleet/tasks/samples.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - layout.palette
       - layout.samples
@@ -71,6 +72,7 @@ stages:
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - seed
       - layout
@@ -116,6 +118,7 @@ stages:
       - src/heatfleet/tasks/sim_configs.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - layout
       - paths
@@ -143,6 +146,7 @@ stages:
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/tasks/workers.py
       - src/heatfleet/tracking.py
+      - src/heatfleet/workspace.py
     params:
       - workers
     outs:
@@ -190,6 +194,7 @@ stages:
       - src/heatfleet/tasks/workers.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - sim
     outs:
@@ -228,6 +233,7 @@ stages:
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - detections
       - heatmap
@@ -268,6 +274,7 @@ stages:
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - paths
       - split
@@ -317,6 +324,7 @@ stages:
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - costmap
       - paths
@@ -371,6 +379,7 @@ stages:
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - seed
       - split
@@ -429,6 +438,7 @@ stages:
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - seed
       - split
@@ -485,6 +495,7 @@ stages:
       - src/heatfleet/tasks/workers.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - fleet.layouts
       - fleet.run
@@ -553,6 +564,7 @@ stages:
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/tracking.py
       - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
     params:
       - seed
       - split
@@ -604,6 +616,7 @@ stages:
       - src/heatfleet/tasks/report.py
       - src/heatfleet/tasks/runner.py
       - src/heatfleet/tracking.py
+      - src/heatfleet/workspace.py
     params:
       - profile_name
     outs:

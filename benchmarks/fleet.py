@@ -15,13 +15,14 @@ from pathlib import Path
 from _common import machine, median_time
 
 from heatfleet.config import compose, validate
-from heatfleet.fleet.replay import play_fleet
+from heatfleet.fleet.replay import Driver, play_fleet
 from heatfleet.fleet.tasks import generate_tasks, working_stations
 from heatfleet.followers import FOLLOWERS
 from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.io import write_json_atomic
 from heatfleet.rl.scenario import RunFrames, load_layout, load_run
 from heatfleet.rl.train import torch_threads
+from heatfleet.workspace import Workspace
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,23 +34,21 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "reports/benchmarks/fleet.json")
     args = ap.parse_args()
     cfg = validate(compose([], ROOT))
-    f, data = cfg.fleet, ROOT / "data"
-    path = data / f"heatmaps/fleet/seed/n{f.run.workers:03d}_s{f.run.seed:02d}/heatmaps.parquet"
-    layout = load_layout(data / "layouts", data / "costmaps", "seed")
+    f, ws = cfg.fleet, Workspace.of(cfg, ROOT)
+    path = ws.fleet_heatmaps / f"seed/n{f.run.workers:03d}_s{f.run.seed:02d}/heatmaps.parquet"
+    layout = load_layout(ws.layouts, ws.costmaps, "seed")
     full = load_run(RecordedRun.read(path), layout)
     # the first --seconds (plus the forecast horizons) of the recording
     frames = full.frames[: args.seconds + max(cfg.rl.env.horizons) + 1]
     run = RunFrames(full.name, full.layout_id, full.n_workers, full.seed, frames)
-    tasks = generate_tasks(working_stations(data / "layouts/seed"), f.tasks, args.seconds, cfg.seed)
+    tasks = generate_tasks(working_stations(ws.layout("seed")), f.tasks, args.seconds, cfg.seed)
     rows = []
     with torch_threads(1):
         for name in FOLLOWERS:
             res: list = []
 
             def once(name: str = name, res: list = res) -> None:
-                res.append(
-                    play_fleet(layout, run, tasks, f, name, cfg.rl, ROOT / "models", cfg.seed)
-                )
+                res.append(play_fleet(layout, run, tasks, f, Driver(name, cfg.rl, ws), cfg.seed))
 
             wall = median_time(args.repeats, once)
             simulated = res[-1].end_s - res[-1].start_s

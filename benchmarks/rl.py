@@ -32,10 +32,12 @@ TARGET_ENV_STEPS_S = 2000
 def _setup(forecast: str = "oracle") -> Any:
     from heatfleet.config import compose, validate
     from heatfleet.rl.agent import replay_env
+    from heatfleet.workspace import Workspace
 
     cfg = validate(compose([f"rl.env.forecast={forecast}"], ROOT))
-    run = ROOT / "data" / "heatmaps" / "sim" / "seed" / "n100_s00" / "heatmaps.parquet"
-    env = replay_env(ROOT / "data", ROOT / "models", [run], cfg.rl.env, evaluated=False)
+    ws = Workspace.of(cfg, ROOT)
+    run = ws.sim_run("seed", "n100_s00") / "heatmaps.parquet"
+    env = replay_env(ws, [run], cfg.rl.env, evaluated=False)
     return cfg, env
 
 

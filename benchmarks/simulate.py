@@ -38,7 +38,7 @@ def one_case(cell: float, seed: int, duration: int) -> dict:
 
     from heatfleet.layout.objects_xml import read_objects_xml
     from heatfleet.sim.profiles import parse_profiles
-    from heatfleet.sim.run import simulate_run
+    from heatfleet.sim.run import Recording, RunSpec, simulate_run
     from heatfleet.sim.world import build_world
 
     layout = read_objects_xml(SEED, layout_id="seed")
@@ -48,11 +48,11 @@ def one_case(cell: float, seed: int, duration: int) -> dict:
     grid = layout.heatmap_grid(cell, (-50.0, -50.0, 50.0, 50.0))
     profiles = parse_profiles(yaml.safe_load((ROOT / "conf/workers/seed.yaml").read_text()))
     with tempfile.TemporaryDirectory() as tmp:
-        simulate_run(
-            world, grid, profiles, 100, seed + 1000, 60, Path(tmp) / "warm"
-        )  # numba warm-up
+        warm_up = RunSpec(world, profiles, 100, seed + 1000, 60)  # numba's compilation
+        simulate_run(warm_up, Recording(Path(tmp) / "warm", grid))
         start = time.perf_counter()
-        m = simulate_run(world, grid, profiles, 100, seed, duration, Path(tmp) / "run")
+        spec = RunSpec(world, profiles, 100, seed, duration)
+        m = simulate_run(spec, Recording(Path(tmp) / "run", grid))
         run_s = time.perf_counter() - start
         size = (Path(tmp) / "run" / "heatmaps.parquet").stat().st_size
     return {

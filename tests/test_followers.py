@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from heatfleet.cli import app
 from heatfleet.config import FleetConfig, compose, validate
 from heatfleet.errors import ConfigError
-from heatfleet.followers import FOLLOWER_LABELS, FOLLOWERS, POLICY_LABELS, Follower
+from heatfleet.followers import FOLLOWER_LABELS, FOLLOWERS, POLICY_LABELS, REPLANNERS, Follower
 from heatfleet.rl.baselines import baselines
 
 
@@ -18,6 +18,7 @@ def test_every_follower_is_the_agent_or_a_baseline() -> None:
     cfg = validate(compose())
     assert FOLLOWERS == get_args(Follower) == ("agent", *baselines(cfg.rl.baselines))
     assert get_args(FleetConfig.model_fields["follower"].annotation) == FOLLOWERS
+    assert set(REPLANNERS) < set(FOLLOWERS)
 
 
 def test_every_follower_has_its_labels() -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, cast
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -22,6 +22,9 @@ from heatfleet.io import read_yaml_mapping
 from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
 from heatfleet.split import Split
+
+if TYPE_CHECKING:
+    from pydantic_core import ErrorDetails
 
 
 class _Strict(BaseModel):
@@ -458,7 +461,7 @@ def _dotted(loc: tuple[Any, ...]) -> str:
     return out or "<root>"
 
 
-def _describe(err: dict[str, Any]) -> str:
+def _describe(err: ErrorDetails) -> str:
     template = _MESSAGES.get(err["type"])
     ctx = {
         k: int(v) if isinstance(v, float) and v.is_integer() else v
@@ -549,8 +552,9 @@ def compose(overrides: list[str] | None = None, root: str | Path | None = None) 
     except (HydraException, OmegaConfBaseException) as exc:
         first = str(exc).strip().splitlines()[0]
         raise ConfigError(f"conf/: cannot compose with overrides {overrides}: {first}") from None
-    data = OmegaConf.to_container(cfg, resolve=True)
-    assert isinstance(data, dict)
+    container = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(container, dict)
+    data = cast(dict[str, Any], container)  # a composed config's keys are strings
     validate(data, "conf/")
     return data
 

@@ -19,7 +19,7 @@ class InputError(ValueError):
         prefix = self.source if where is None else f"{self.source}:{where}"
         super().__init__(f"{prefix}: {message}")
 
-    def __reduce__(self) -> tuple:
+    def __reduce__(self) -> tuple[type[InputError], tuple[str, str, str | int | None]]:
         """Pickle with the constructor's arguments (errors cross process pools in sweeps)."""
         return (type(self), (self.source, self.reason, self.where))
 

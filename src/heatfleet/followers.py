@@ -15,6 +15,10 @@ Follower = Literal["agent", "shortest", "costmap", "replan", "replan_oracle"]
 FOLLOWERS: tuple[Follower, ...] = get_args(Follower)
 """Every follower, the agent first, then the baselines (a)–(d) in order."""
 
+REPLANNERS: tuple[Follower, ...] = ("replan", "replan_oracle")
+"""Followers that compute a Field D* field per robot-second (baselines (c), (d)): about ten
+times the others' simulation time (docs/BENCHMARKS.md)."""
+
 POLICY_LABELS: dict[str, str] = {
     "agent": "RL agent (Double DQN)",
     "agent_learned": "RL agent, learned forecast layers",

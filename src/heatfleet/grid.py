@@ -236,9 +236,9 @@ def box_corners(cx: float, cy: float, sx: float, sy: float, yaw_deg: float) -> N
     (counter-clockwise), shape ``[4, 2]``, in counter-clockwise order."""
     ca, sa = _cos_sin(yaw_deg)
     hx, hy = sx / 2.0, sy / 2.0
-    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
-    rot = np.array([[ca, -sa], [sa, ca]])
-    return local @ rot.T + np.array([cx, cy])
+    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]], dtype=np.float64)
+    rot = np.array([[ca, -sa], [sa, ca]], dtype=np.float64)
+    return local @ rot.T + np.array([cx, cy], dtype=np.float64)
 
 
 def box_cells(
@@ -271,9 +271,9 @@ def box_cells(
     j_hi = min(math.floor((by1 - grid.y0) / c), grid.ny - 1)
     if i_lo > i_hi or j_lo > j_hi:
         return np.zeros(0, dtype=np.int64)
-    ii, jj = np.meshgrid(np.arange(i_lo, i_hi + 1), np.arange(j_lo, j_hi + 1))
-    ii = ii.ravel()
-    jj = jj.ravel()
+    ii, jj = (
+        m.ravel() for m in np.meshgrid(np.arange(i_lo, i_hi + 1), np.arange(j_lo, j_hi + 1))
+    )
     xlo = grid.x0 + ii * c
     ylo = grid.y0 + jj * c
     # Cell axes: the box's projection [bx0, bx1] must overlap the cell's open interval by more

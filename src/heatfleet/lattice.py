@@ -14,7 +14,7 @@ forms for world points.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numba
 import numpy as np
@@ -22,6 +22,11 @@ from numpy.typing import NDArray
 
 if TYPE_CHECKING:
     from heatfleet.grid import GridSpec
+
+F = TypeVar("F", float, NDArray[np.float64])
+"""What :func:`blend` and :func:`blend_gradient` work on: floats or arrays alike."""
+Points = NDArray[np.floating] | float
+"""Coordinates of world points for the array forms: an array, or one point's float."""
 
 
 @numba.njit(cache=True, inline="always")
@@ -38,14 +43,14 @@ def locate(
 
 
 @numba.njit(cache=True, inline="always")
-def blend(g00, g10, g01, g11, u, v):  # type: ignore[no-untyped-def]  # floats or arrays alike
+def blend(g00: F, g10: F, g01: F, g11: F, u: F, v: F) -> F:
     """Bilinear blend of the corners ``g[j, i]``, ``g[j, i+1]``, ``g[j+1, i]``,
     ``g[j+1, i+1]`` at fractions ``(u, v)``."""
     return (1 - u) * (1 - v) * g00 + u * (1 - v) * g10 + (1 - u) * v * g01 + u * v * g11
 
 
 @numba.njit(cache=True)
-def blend_gradient(g00, g10, g01, g11, u, v, cell):  # type: ignore[no-untyped-def]  # floats or arrays
+def blend_gradient(g00: F, g10: F, g01: F, g11: F, u: F, v: F, cell: float) -> tuple[F, F]:
     """Gradient ``(d/dx, d/dy)`` per metre of the bilinear blend (arguments as :func:`blend`)."""
     gx = ((1 - v) * (g10 - g00) + v * (g11 - g01)) / cell
     gy = ((1 - u) * (g01 - g00) + u * (g11 - g10)) / cell
@@ -53,8 +58,15 @@ def blend_gradient(g00, g10, g01, g11, u, v, cell):  # type: ignore[no-untyped-d
 
 
 def corners(
-    field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
-) -> tuple[NDArray[np.float64], ...]:
+    field: NDArray[np.float64], grid: GridSpec, x: Points, y: Points
+) -> tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]:
     """Array form of :func:`locate`: ``(g00, g10, g01, g11, u, v)`` of each point's cell."""
     fx = (np.asarray(x, dtype=np.float64) - grid.x0) / grid.cell
     fy = (np.asarray(y, dtype=np.float64) - grid.y0) / grid.cell
@@ -66,7 +78,7 @@ def corners(
 
 
 def sample(
-    field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
+    field: NDArray[np.float64], grid: GridSpec, x: Points, y: Points
 ) -> NDArray[np.float64]:
     """Field values at world points, shape of ``x`` (``inf`` where a corner is unreachable)."""
     with np.errstate(invalid="ignore"):
@@ -75,7 +87,7 @@ def sample(
 
 
 def gradient(
-    field: NDArray[np.float64], grid: GridSpec, x: NDArray[np.floating], y: NDArray[np.floating]
+    field: NDArray[np.float64], grid: GridSpec, x: Points, y: Points
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Gradient of the field at world points (field units per metre), each the shape of ``x``."""
     with np.errstate(invalid="ignore"):

@@ -13,7 +13,7 @@ runs the task under an MLflow run and returns the metrics. The launcher is jobli
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -28,8 +28,9 @@ CONF_DIR = str(conf_dir())
 
 def job_params(cfg: DictConfig, output_dir: str | Path, root: Path) -> tuple[str, dict[str, Any]]:
     """The stage and the validated-to-be params of one sweep job, outputs redirected."""
-    data = OmegaConf.to_container(cfg, resolve=True)
-    assert isinstance(data, dict)
+    container = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(container, dict)
+    data = cast(dict[str, Any], container)  # a composed config's keys are strings
     stage = str(data.pop("stage"))
     if stage not in STAGES:
         raise SystemExit(f"error: stage must be one of {', '.join(STAGES)}, got {stage!r}")

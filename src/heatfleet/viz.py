@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import ListedColormap
 from matplotlib.patches import Polygon
 from numpy.typing import NDArray
@@ -30,10 +31,8 @@ def _station_colour(station_type: int) -> tuple[float, float, float, float]:
     return STATION_CMAP((station_type - 1) / 7.0)
 
 
-def _background(objects: CellObjects | None, grid: GridSpec) -> NDArray[np.float64] | None:
+def _background(objects: CellObjects, grid: GridSpec) -> NDArray[np.float64]:
     """An RGBA image ``[ny, nx, 4]`` of cells that list static objects, for underlays."""
-    if objects is None:
-        return None
     img = np.zeros((grid.n_cells, 4))
     for r in objects.rows:
         if r.kind == "station":
@@ -63,6 +62,7 @@ def plot_layout(
     ax.imshow(np.ones((*grid.shape, 3)), extent=grid.extent, origin="lower")
     ax.imshow(_background(objects, grid), extent=grid.extent, origin="lower", alpha=0.55)
     for o in layout.objects:
+        colour: str | tuple[float, float, float, float]
         if o.kind == "station":
             colour = _station_colour(o.station_type)
         else:
@@ -125,9 +125,8 @@ def draw_heatmap(
     vmax: float | None,
     label: str | None,
 ) -> None:
-    bg = _background(objects, grid)
-    if bg is not None:
-        ax.imshow(bg, extent=grid.extent, origin="lower")
+    if objects is not None:
+        ax.imshow(_background(objects, grid), extent=grid.extent, origin="lower")
     cmap = ListedColormap(plt.get_cmap("YlOrRd")(np.linspace(0.15, 1, 256))).with_extremes(
         bad=(0, 0, 0, 0)
     )
@@ -143,6 +142,7 @@ def draw_heatmap(
 
 def grab(fig: plt.Figure) -> Image.Image:
     """The figure's current canvas as a 64-colour GIF frame."""
+    assert isinstance(fig.canvas, FigureCanvasAgg)  # the backend is Agg
     fig.canvas.draw()
     rgba = np.asarray(fig.canvas.buffer_rgba())
     return Image.fromarray(rgba[..., :3]).quantize(colors=64, dither=Image.Dither.NONE)

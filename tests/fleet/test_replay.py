@@ -14,6 +14,7 @@ from heatfleet.fleet.replay import replay_recording
 from heatfleet.fleet.tasks import Task, write_tasks
 from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import write_heatmaps
+from heatfleet.workspace import Workspace
 from tests.rl.conftest import open_layout
 
 
@@ -44,7 +45,8 @@ def test_replay_writes_the_kpis_and_every_task(tmp_path: Path) -> None:
     write_tasks(tasks, [Task("T0", 5.0, "W", "E", 0, 300.0)])
     cfg = validate(compose(["fleet.robots.count=1"]))
     out = tmp_path / "out"
-    kpis = replay_recording(run, out, cfg, "shortest", tmp_path / "data", tmp_path, tasks)
+    ws = Workspace.from_data(tmp_path / "data", tmp_path)
+    kpis = replay_recording(run, out, cfg, "shortest", ws, tasks)
     assert list(kpis) == ["toy"] and list(kpis["toy"]) == ["shortest"]
     assert kpis["toy"]["shortest"]["completed"] == 1
     assert json.loads((out / "kpis.json").read_text())["completed"] == 1
@@ -56,5 +58,6 @@ def test_replay_refuses_a_run_that_built_the_cost_map(tmp_path: Path) -> None:
     run = _data(tmp_path / "data", ["n000_s02"])
     cfg = validate(compose())
     with pytest.raises(InputError, match="built the cost map of layout 'toy'"):
-        replay_recording(run, tmp_path / "out", cfg, "shortest", tmp_path / "data", tmp_path)
+        ws = Workspace.from_data(tmp_path / "data", tmp_path)
+        replay_recording(run, tmp_path / "out", cfg, "shortest", ws)
     assert not (tmp_path / "out").exists()

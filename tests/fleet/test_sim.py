@@ -12,10 +12,11 @@ from heatfleet.config import FleetConfig, compose, validate
 from heatfleet.errors import InputError
 from heatfleet.fleet.depot import auto_charger, bays
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
-from heatfleet.fleet.replay import play_fleet
+from heatfleet.fleet.replay import Driver, play_fleet
 from heatfleet.fleet.sim import FleetResult, RobotState, TaskRecord, _handle
 from heatfleet.fleet.tasks import Task
 from heatfleet.rl.scenario import PlanningLayout
+from heatfleet.workspace import Workspace
 from tests.rl.conftest import open_layout, still_run
 
 CFG = validate(compose())
@@ -36,7 +37,8 @@ def _play(
     lay: PlanningLayout, tasks: list[Task], fleet: FleetConfig, frames: int = 400, **kw: object
 ):  # type: ignore[no-untyped-def]
     run = still_run(lay, frames, [])
-    return play_fleet(lay, run, tasks, fleet, "shortest", CFG.rl, Path("no-models"), 0, **kw)
+    driver = Driver("shortest", CFG.rl, Workspace.from_data(Path("no-data"), Path("no-models")))
+    return play_fleet(lay, run, tasks, fleet, driver, 0, **kw)
 
 
 def test_a_task_takes_the_legs_and_the_handling() -> None:

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from heatfleet.heatmap.parquet import HeatmapFile
-from heatfleet.tasks import STAGES, report_folder
+from heatfleet.tasks import STAGES
 from heatfleet.tasks.rl import HEADLINE
 from heatfleet.tasks.runner import execute
+from heatfleet.workspace import report_folder
 from tests.conftest import REPO, tiny_params
 from tests.integration.browser import browser_images
 

@@ -46,7 +46,7 @@ def simulated(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
     seen: dict[str, Any] = {}
 
     def simulate_run(*args: Any, **kwargs: Any) -> dict[str, Any]:
-        seen["params"], seen["profiles"] = args[7], args[2]
+        seen["params"], seen["profiles"] = args[0].params, args[0].profiles
         return {"run_id": "r"}
 
     monkeypatch.setattr("heatfleet.sim.run.simulate_run", simulate_run)

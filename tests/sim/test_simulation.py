@@ -15,7 +15,7 @@ from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.layout.objects_xml import FactoryLayout, read_objects_xml
 from heatfleet.sim.profiles import parse_profiles
 from heatfleet.sim.recorders import Recorders, UsageRecorder
-from heatfleet.sim.run import simulate_run
+from heatfleet.sim.run import Recording, RunSpec, simulate_run
 from heatfleet.sim.simulation import Simulation
 from heatfleet.sim.world import build_world
 from tests.conftest import EXTERNAL, REPO
@@ -103,13 +103,15 @@ def test_runs_are_byte_identical(seed_world, tmp_path: Path) -> None:  # type: i
     digests = []
     for k in range(2):
         run = tmp_path / f"copy{k}" / "r0"  # the folder name is the run id in the metadata
-        simulate_run(seed_world, grid, prof, 40, 7, 300, run, trajectories=True)
+        simulate_run(RunSpec(seed_world, prof, 40, 7, 300), Recording(run, grid, trajectories=True))
         digests.append(
             {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(run.iterdir())}
         )
     assert digests[0] == digests[1] and len(digests[0]) == 3
     first = tmp_path / "copy0" / "r0"
-    other = simulate_run(seed_world, grid, prof, 40, 8, 300, tmp_path / "other" / "r0")
+    other = simulate_run(
+        RunSpec(seed_world, prof, 40, 8, 300), Recording(tmp_path / "other" / "r0", grid)
+    )
     assert other["seed"] == 8
     assert (tmp_path / "other/r0/heatmaps.parquet").read_bytes() != (
         first / "heatmaps.parquet"

@@ -9,7 +9,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, TypeVar
+from typing import TYPE_CHECKING, Annotated, ParamSpec, TypeVar
 
 import typer
 
@@ -21,21 +21,22 @@ if TYPE_CHECKING:
     from heatfleet.config import HeatfleetConfig
     from heatfleet.layout.objects_xml import FactoryLayout
 
-F = TypeVar("F", bound=Callable[..., Any])
+P = ParamSpec("P")
+R = TypeVar("R")
 
 
-def guard(fn: F) -> F:
+def guard(fn: Callable[P, R]) -> Callable[P, R]:
     """Turn bad-input errors into one line on stderr and exit code 2."""
 
     @functools.wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
         try:
             return fn(*args, **kwargs)
         except (InputError, ConfigError, GridError) as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(2) from None
 
-    return wrapper  # type: ignore[return-value]
+    return wrapper
 
 
 def floats(text: str, n: int, what: str) -> list[float]:

@@ -74,9 +74,10 @@ def fleet_run(
     from heatfleet.fleet.kpis import markdown
     from heatfleet.fleet.replay import replay_recording
     from heatfleet.followers import FOLLOWER_LABELS
+    from heatfleet.workspace import Workspace
 
     cfg = configured(overrides)
     name = follower or cfg.fleet.follower
-    kpis = replay_recording(run, out, cfg, name, data, models, tasks, gif)
+    kpis = replay_recording(run, out, cfg, name, Workspace.from_data(data, models), tasks, gif)
     typer.echo(markdown(kpis, FOLLOWER_LABELS))
     typer.echo(f"wrote {out}")

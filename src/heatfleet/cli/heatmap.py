@@ -55,7 +55,7 @@ def heatmap_from_detections(
     """Turn timestamped positions (camera detections, ETH/UCY tracks) into 1 Hz heatmaps."""
     from heatfleet.heatmap.detections import detections_to_heatmaps, read_detections
 
-    det = read_detections(file, format, frame_period)  # type: ignore[arg-type]
+    det = read_detections(file, format, frame_period)  # type: ignore[arg-type]  # a str from typer: read_detections rejects others
     meta = detections_to_heatmaps(
         det, out, cell=cell, radius=radius, grid=grid_option(grid), max_gap_s=max_gap
     )

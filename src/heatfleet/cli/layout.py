@@ -41,7 +41,7 @@ def wfc(
     spec = PictureWFC(
         n=n, width=width or size, height=height or size, periodic=periodic,
         periodic_input=periodic_input, symmetry=symmetry, ground=ground,
-        heuristic=heuristic,  # type: ignore[arg-type]
+        heuristic=heuristic,  # type: ignore[arg-type]  # a str from typer: WFC rejects others
         seed=seed, max_attempts=max_attempts, limit=limit,
     )  # fmt: skip
     try:

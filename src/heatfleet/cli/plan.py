@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from heatfleet.cli._common import BoundsOpt, CellOpt, ObjectsXmlArg, floats, guard, layout_on_grid
 from heatfleet.errors import InputError
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+    from heatfleet.grid import GridSpec
+    from heatfleet.layout.objects_xml import FactoryLayout
 
 app = typer.Typer(help="Distance fields and paths on a layout (Field D*).", no_args_is_help=True)
 
@@ -21,7 +29,7 @@ MethodOpt = Annotated[str, typer.Option(help="field_dstar | dijkstra8")]
 
 def _planning_inputs(
     objects_xml: Path, cell: float, bounds: str | None, cost: Path | None, radius: float
-):  # type: ignore[no-untyped-def]
+) -> tuple[FactoryLayout, GridSpec, NDArray[np.float64], dict[str, tuple[float, float]]]:
     """Layout, grid, cost grid and access points for the plan commands."""
     from heatfleet.layout.access import access_points
     from heatfleet.layout.raster import walkable_mask
@@ -33,13 +41,19 @@ def _planning_inputs(
     return layout, grid, grid_cost, access_points(layout, grid, 0.3)
 
 
-def _goal_field(grid, grid_cost, goals, method: str, option: str):  # type: ignore[no-untyped-def]
+def _goal_field(
+    grid: GridSpec,
+    grid_cost: NDArray[np.float64],
+    goals: Sequence[tuple[float, float]],
+    method: str,
+    option: str,
+) -> NDArray[np.float64]:
     """The distance field to ``goals``; a planning error becomes bad input naming ``option``."""
     from heatfleet.planning.costmap import group_goal
     from heatfleet.planning.fields import PlanningError, distance_field
 
     try:
-        return distance_field(grid_cost, group_goal(grid, grid_cost, goals), grid.cell, method)  # type: ignore[arg-type]
+        return distance_field(grid_cost, group_goal(grid, grid_cost, goals), grid.cell, method)  # type: ignore[arg-type]  # a str from typer: distance_field rejects others
     except PlanningError as exc:
         raise InputError(option, str(exc)) from None
 

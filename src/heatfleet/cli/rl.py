@@ -42,9 +42,10 @@ def rl_evaluate(
     from heatfleet.io import write_json_atomic
     from heatfleet.rl.agent import load_policy, replay_env, replay_episodes, replay_policies
     from heatfleet.rl.evaluate import as_rows, compare, markdown, play_all
+    from heatfleet.workspace import Workspace
 
     model, env_cfg = load_policy(policy)
-    env = replay_env(data, models, runs, env_cfg, evaluated=True)
+    env = replay_env(Workspace.from_data(data, models), runs, env_cfg, evaluated=True)
     policies = replay_policies(model, configured([]).rl.baselines if with_baselines else None)
     res = play_all(env, replay_episodes(env, episodes, seed), policies)
     reference = "shortest" if with_baselines else "agent"
@@ -78,10 +79,11 @@ def rl_render(
 
     from heatfleet.rl.agent import chosen_episode, load_policy, replay_env, replay_policies
     from heatfleet.rl.figures import render_episode
+    from heatfleet.workspace import Workspace
 
     name = follower or "agent"
     model, env_cfg = load_policy(policy)
-    env = replay_env(data, models, [run], env_cfg, evaluated=False)
+    env = replay_env(Workspace.from_data(data, models), [run], env_cfg, evaluated=False)
     ep = chosen_episode(env, seed, start, goal, t0)
     play = replay_policies(model, configured([]).rl.baselines)[name]
     info = render_episode(env, ep, play, out, seconds, title=f"{name}: {ep.start} -> {ep.goal}")

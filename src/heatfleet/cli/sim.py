@@ -45,17 +45,15 @@ def simulate(
     import json
 
     from heatfleet.sim.profiles import read_profiles
-    from heatfleet.sim.run import simulate_run
+    from heatfleet.sim.run import Recording, RunSpec, simulate_run
     from heatfleet.sim.world import build_world
 
     cfg = configured([*(overrides or []), *([] if dt is None else [f"sim.dt={dt}"])])
     profiles = cfg.workers if workers is None else read_profiles(workers)
     layout, grid = layout_on_grid(objects_xml, cell, bounds)
     world = build_world(layout, radius=profiles.radius_m)
-    metrics = simulate_run(
-        world, grid, profiles, n_workers, seed, duration, out, cfg.sim.params(), trajectories,
-        progress=True,
-    )  # fmt: skip
+    spec = RunSpec(world, profiles, n_workers, seed, duration, cfg.sim.params())
+    metrics = simulate_run(spec, Recording(out, grid, trajectories), progress=True)
     typer.echo(json.dumps({k: v for k, v in metrics.items() if k != "stations"}, indent=1))
     typer.echo(f"wrote {out}")
 

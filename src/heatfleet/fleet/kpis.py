@@ -63,8 +63,12 @@ def fleet_kpis(result: FleetResult) -> dict[str, Any]:
             str(p): on_time([r for r in due if r.task.priority == p])
             for p in sorted({r.task.priority for r in result.records})
         },
-        "mean_lateness_s": mean([max(0.0, r.done_s - r.task.due_s) for r in done]),
-        "mean_service_s": mean([r.done_s - r.task.release_s for r in done]),
+        "mean_lateness_s": mean(
+            [max(0.0, r.done_s - r.task.due_s) for r in released if r.done_s is not None]
+        ),
+        "mean_service_s": mean(
+            [r.done_s - r.task.release_s for r in released if r.done_s is not None]
+        ),
         "distance_km": sum(r.path_m for r in result.robots) / 1000.0,
         "occupied_s_per_task": mean([r.occupied_s for r in done]),
         "exposure_per_task": mean([r.exposure for r in done]),

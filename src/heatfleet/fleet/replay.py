@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +13,7 @@ from heatfleet.fleet.depot import auto_charger, bays
 from heatfleet.fleet.dispatch import check_fleet
 from heatfleet.fleet.figures import render_fleet
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, task_rows
-from heatfleet.fleet.sim import FleetResult, simulate_fleet
+from heatfleet.fleet.sim import FleetResult, Site, Window, simulate_fleet
 from heatfleet.fleet.tasks import Task, check_tasks, generate_tasks, read_tasks, working_stations
 from heatfleet.followers import Follower
 from heatfleet.heatmap.parquet import HeatmapFile
@@ -31,6 +32,18 @@ from heatfleet.rl.scenario import (
     load_layout,
     load_run,
 )
+from heatfleet.workspace import Workspace
+
+
+@dataclass(frozen=True)
+class Driver:
+    """What moves the robots: follower ``name`` (the trained agent, in the ``rl.env`` it was
+    trained in, or a baseline of ``rl.baselines`` in ``rl.env``) and the workspace whose
+    models hold the agent's policy and the learned forecaster."""
+
+    name: Follower
+    rl: RLConfig
+    workspace: Workspace
 
 
 def follower(name: Follower, rl: RLConfig, policy_file: Path) -> tuple[Policy, RLEnvConfig]:
@@ -63,15 +76,13 @@ def play_fleet(
     run: RunFrames,
     tasks: Sequence[Task],
     cfg: FleetConfig,
-    name: Follower,
-    rl: RLConfig,
-    models_dir: Path,
+    driver: Driver,
     seed: int,
     keep: range = range(0),
 ) -> FleetResult:
-    """Simulate ``cfg.robots.count`` robots moved by follower ``name`` serving ``tasks``
-    through ``run`` of ``layout``, over every second of the recording the forecast layers
-    allow, keeping snapshots of the seconds in ``keep``.
+    """Simulate ``cfg.robots.count`` robots moved by ``driver`` serving ``tasks`` through
+    ``run`` of ``layout``, over every second of the recording the forecast layers allow
+    (sidesteps drawn with ``seed``), keeping snapshots of the seconds in ``keep``.
 
     Raises:
         InputError: naming the task, robot, charger or file that makes the fleet unworkable.
@@ -81,20 +92,20 @@ def play_fleet(
     check_tasks(tasks, layout.access, f"tasks of layout {layout.key}")
     if not tasks:
         raise InputError(f"tasks of layout {layout.key}", "the task list is empty")
-    policy, env_cfg = follower(name, rl, models_dir / "rl" / "policy.pt")
+    ws = driver.workspace
+    policy, env_cfg = follower(driver.name, driver.rl, ws.rl_policy)
     charger = charger_of(layout, cfg)
-    homes = bays(layout, charger, cfg.robots.count)
+    site = Site(charger, tuple(bays(layout, charger, cfg.robots.count)))
     layouts = {layout.key: layout}
-    beliefs = make_beliefs(env_cfg, [run], layouts, models_dir / "forecaster")
+    beliefs = make_beliefs(env_cfg, [run], layouts, ws.forecaster_models)
     pairs = {layout.key: sorted({(t.origin, t.destination) for t in tasks})}
     envs = [PathFollowEnv(layouts, [run], pairs, env_cfg, beliefs) for _ in range(cfg.robots.count)]
     start = beliefs.history_s if beliefs is not None else 0
     end = run.frames.shape[0] - 1 - (max(env_cfg.horizons) if beliefs is not None else 0)
     if end <= start:
         raise InputError(run.name, f"{run.frames.shape[0]} s recorded: too short for the fleet")
-    return simulate_fleet(
-        envs, policy, tasks, cfg, charger, homes, start, end, seed, keep, f"{layout.key} {name}"
-    )
+    window = Window(start, end, seed, keep)
+    return simulate_fleet(envs, policy, tasks, cfg, site, window, f"{layout.key} {driver.name}")
 
 
 def replay_recording(
@@ -102,16 +113,16 @@ def replay_recording(
     out: Path,
     cfg: HeatfleetConfig,
     name: Follower,
-    data_dir: Path,
-    models_dir: Path,
+    ws: Workspace,
     tasks: Path | None = None,
     gif: bool = False,
 ) -> dict[str, dict[str, dict[str, Any]]]:
     """Simulate the fleet of ``cfg.fleet`` moved by follower ``name`` serving a task list
     (``tasks``, else drawn from ``fleet.tasks``) through the recorded run ``run`` (a
-    ``heatmaps.parquet`` of a layout and cost map under ``data_dir``); write ``kpis.json``,
-    ``tasks.json`` (every task's record) and, with ``gif``, ``fleet.gif`` (``fleet.gif_seconds``
-    from ``fleet.gif_start_s``) into ``out``.
+    ``heatmaps.parquet`` of a layout with a cost map in ``ws``, whose models hold the agent
+    and the learned forecaster); write ``kpis.json``, ``tasks.json`` (every task's record)
+    and, with ``gif``, ``fleet.gif`` (``fleet.gif_seconds`` from ``fleet.gif_start_s``) into
+    ``out``.
 
     Returns:
         The KPIs by layout and follower (one of each), as :func:`heatfleet.fleet.kpis.markdown`
@@ -122,18 +133,18 @@ def replay_recording(
             it built its layout's cost map.
     """
     meta = HeatmapFile(run).meta
-    layout = load_layout(data_dir / "layouts", data_dir / "costmaps", meta.layout_id)
+    layout = load_layout(ws.layouts, ws.costmaps, meta.layout_id)
     info = RecordedRun.read(run)
     check_unplanned([info], {meta.layout_id: layout})
     recording = load_run(info, layout)
     if tasks is not None:
         items = read_tasks(tasks)
     else:
-        stations = working_stations(data_dir / "layouts" / meta.layout_id)
+        stations = working_stations(ws.layout(meta.layout_id))
         items = generate_tasks(stations, cfg.fleet.tasks, meta.duration_s, cfg.seed)
     f = cfg.fleet
     keep = range(f.gif_start_s, f.gif_start_s + f.gif_seconds) if gif else range(0)
-    res = play_fleet(layout, recording, items, f, name, cfg.rl, models_dir, cfg.seed, keep)
+    res = play_fleet(layout, recording, items, f, Driver(name, cfg.rl, ws), cfg.seed, keep)
     kpis = fleet_kpis(res)
     write_json_atomic(out / "kpis.json", json_ready(kpis))
     write_json_atomic(out / "tasks.json", task_rows(res))

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from heatfleet.config import FleetConfig
+from heatfleet.config import FleetConfig, FleetRobotsConfig
 from heatfleet.fleet.dispatch import Robot, assign, check_fleet
 from heatfleet.fleet.tasks import Task
 from heatfleet.rl.env import PathFollowEnv
@@ -105,72 +105,122 @@ class FleetResult:
     snapshots: list[Snapshot] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class Site:
+    """Where the fleet lives on its layout: the charger and one bay per robot (its start)."""
+
+    charger: Point
+    bays: tuple[Point, ...]
+
+
+@dataclass(frozen=True)
+class Window:
+    """How the recording is simulated: its seconds ``[start_s, end_s)`` (of run 0), the seed
+    of the sidesteps, and the seconds to keep a snapshot of the fleet at (the animation's)."""
+
+    start_s: int
+    end_s: int
+    seed: int
+    keep: range = range(0)
+
+
 def simulate_fleet(
     envs: Sequence[PathFollowEnv],
     policy: Policy,
     tasks: Sequence[Task],
     cfg: FleetConfig,
-    charger: Point,
-    bays: Sequence[Point],
-    start_s: int,
-    end_s: int,
-    seed: int,
-    keep: range = range(0),
+    site: Site,
+    window: Window,
     desc: str = "fleet",
 ) -> FleetResult:
-    """Simulate the fleet from second ``start_s`` to ``end_s`` of run 0 of ``envs``.
+    """Simulate the fleet over ``window`` of run 0 of ``envs``, one second after the other:
+    handling and charging (:func:`_tend`), dispatch of the released tasks
+    (:func:`_dispatch`), then one step of every driving robot (:func:`_drive`).
 
     Args:
         envs: one environment per robot, all over the same layout and run (index 0).
         policy: the follower: (environment, observation) → action.
         tasks: the task list (checked against the layout by the caller).
         cfg: ``fleet`` (robots, yield_s).
-        charger: the charger's position.
-        bays: one bay per robot (its start).
-        start_s, end_s: the simulated seconds of the recording.
-        seed: seed of the sidesteps.
-        keep: the seconds to keep snapshots of (for the animation).
+        site: the charger and the robots' bays.
+        window: the simulated seconds, the seed of the sidesteps, the snapshots kept.
+        desc: the progress bar's label.
 
     Raises:
         InputError: naming the robot or the charger when the fleet cannot work on the layout
             (:func:`heatfleet.fleet.dispatch.check_fleet`).
     """
-    rc = cfg.robots
-    robots: list[RobotState] = []
-    for k, (env, bay) in enumerate(zip(envs, bays, strict=True)):
-        env.start_leg(0, start_s, bay, bay)
-        robots.append(RobotState(f"R{k}", bay, env, rc.battery_s, rc.battery_s))
-    layout = envs[0].layout
-    speed = envs[0].cfg.speed_mps
-    check_fleet([Robot(r.robot_id, *r.bay, speed, r.battery_s) for r in robots], layout, charger)
-    reserve = rc.recharge_below * rc.battery_s
-    rng = np.random.default_rng(seed)
+    robots = _set_up_robots(envs, site, cfg.robots.battery_s, window.start_s)
     records = {t.task_id: TaskRecord(t) for t in tasks}
     pending = sorted(tasks, key=lambda t: (t.release_s, t.task_id))
-    result = FleetResult(start_s, end_s, charger, list(records.values()), robots)
-    for t in tqdm(range(start_s, end_s), desc=desc, unit="s", leave=False, mininterval=2):
-        for r in robots:
-            _handle(r, t, rc.handling_s, rc.battery_s, rc.charge_rate, rc.resume_above)
-            if r.mode in ("parked", "to_bay") and r.battery_s < reserve and not r.needs_charge:
-                r.needs_charge = True
-                r.charges += 1
-        idle = [
-            Robot(r.robot_id, *r.xy, speed, r.battery_s - reserve)
-            for r in robots
-            if r.mode in ("parked", "to_bay") and not r.needs_charge
-        ]
-        if idle and pending and pending[0].release_s <= t:
-            by_id = {r.robot_id: r for r in robots}
-            for a in assign(idle, pending, t, layout, charger):
-                r, rec = by_id[a.robot_id], records[a.task_id]
-                rec.robot_id, rec.assigned_s = r.robot_id, t
-                r.record = rec
-                _start(r, "to_origin", t, layout.access[rec.task.origin], rc.handling_s)
-                pending = [p for p in pending if p.task_id != a.task_id]
-        _drive(robots, layout.blocked, policy, cfg.yield_s, rc.handling_s, rng)
-        if t + 1 in keep:
+    result = FleetResult(window.start_s, window.end_s, site.charger, list(records.values()), robots)
+    blocked = envs[0].layout.blocked
+    rng = np.random.default_rng(window.seed)
+    seconds = range(window.start_s, window.end_s)
+    for t in tqdm(seconds, desc=desc, unit="s", leave=False, mininterval=2):
+        _tend(robots, t, cfg.robots)
+        pending = _dispatch(robots, pending, records, t, site.charger, cfg.robots)
+        _drive(robots, blocked, policy, cfg.yield_s, cfg.robots.handling_s, rng)
+        if t + 1 in window.keep:
             result.snapshots.append(_snapshot(t + 1, robots))
     return result
+
+
+def _set_up_robots(
+    envs: Sequence[PathFollowEnv], site: Site, battery_s: float, start_s: int
+) -> list[RobotState]:
+    """One robot per environment, parked at its bay at ``start_s`` with a full battery; the
+    fleet checked against the layout."""
+    robots: list[RobotState] = []
+    for k, (env, bay) in enumerate(zip(envs, site.bays, strict=True)):
+        env.start_leg(0, start_s, bay, bay)
+        robots.append(RobotState(f"R{k}", bay, env, battery_s, battery_s))
+    speed = envs[0].cfg.speed_mps
+    check_fleet(
+        [Robot(r.robot_id, *r.bay, speed, r.battery_s) for r in robots],
+        envs[0].layout,
+        site.charger,
+    )
+    return robots
+
+
+def _tend(robots: Sequence[RobotState], t: int, rc: FleetRobotsConfig) -> None:
+    """Second ``t`` at the stations and bays: loading and unloading that end, charging, and
+    the robots whose battery fell below the reserve sent to charge."""
+    reserve = rc.recharge_below * rc.battery_s
+    for r in robots:
+        _handle(r, t, rc.handling_s, rc.battery_s, rc.charge_rate, rc.resume_above)
+        if r.mode in ("parked", "to_bay") and r.battery_s < reserve and not r.needs_charge:
+            r.needs_charge = True
+            r.charges += 1
+
+
+def _dispatch(
+    robots: Sequence[RobotState],
+    pending: list[Task],
+    records: Mapping[str, TaskRecord],
+    t: int,
+    charger: Point,
+    rc: FleetRobotsConfig,
+) -> list[Task]:
+    """Second ``t``'s dispatch: the released tasks :func:`~heatfleet.fleet.dispatch.assign`
+    gives to idle robots start their first leg; the tasks still pending."""
+    reserve = rc.recharge_below * rc.battery_s
+    layout, speed = robots[0].env.layout, robots[0].env.cfg.speed_mps
+    idle = [
+        Robot(r.robot_id, *r.xy, speed, r.battery_s - reserve)
+        for r in robots
+        if r.mode in ("parked", "to_bay") and not r.needs_charge
+    ]
+    if idle and pending and pending[0].release_s <= t:
+        by_id = {r.robot_id: r for r in robots}
+        for a in assign(idle, pending, t, layout, charger):
+            r, rec = by_id[a.robot_id], records[a.task_id]
+            rec.robot_id, rec.assigned_s = r.robot_id, t
+            r.record = rec
+            _start(r, "to_origin", t, layout.access[rec.task.origin], rc.handling_s)
+            pending = [p for p in pending if p.task_id != a.task_id]
+    return pending
 
 
 def _snapshot(t: int, robots: Sequence[RobotState]) -> Snapshot:

@@ -15,7 +15,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyarrow as pa
@@ -208,7 +208,9 @@ def read_tasks(path: str | Path) -> list[Task]:
         if missing:
             raise InputError(path, f"missing column(s) {missing}; a task list has {list(COLUMNS)}")
         records = table.select(list(COLUMNS)).to_pylist()
-        rows = [(f"row {k}", r) for k, r in enumerate(records)]
+        rows: list[tuple[int | str, Mapping[str, object]]] = [
+            (f"row {k}", r) for k, r in enumerate(records)
+        ]
     elif path.suffix == ".csv":
         with open(path, newline="") as fh:
             reader = csv.DictReader(fh)
@@ -236,7 +238,7 @@ def _checked(path: Path, rows: Sequence[tuple[int | str, Mapping[str, object]]])
 
 
 def _task(path: Path, where: int | str, r: Mapping[str, object]) -> Task:
-    values = {}
+    values: dict[str, Any] = {}
     for col in COLUMNS:
         v = r.get(col)
         if v is None or str(v).strip() == "":
@@ -252,4 +254,4 @@ def _task(path: Path, where: int | str, r: Mapping[str, object]) -> Task:
                 path, f"{col} must be a finite number >= 0, got {values[col]!r}", where
             )
         values[col] = number
-    return Task(**values)  # type: ignore[arg-type]
+    return Task(**values)

@@ -18,7 +18,7 @@ from tqdm import tqdm
 from heatfleet.forecast import baselines
 from heatfleet.forecast.data import LayoutSet, WindowDataset
 from heatfleet.forecast.metrics import ALL_THRESHOLDS, MetricAccumulator
-from heatfleet.forecast.models import LayoutTensors, scores
+from heatfleet.forecast.models import ForecastModel, LayoutTensors, scores
 
 Predictor = Callable[[torch.Tensor, int], NDArray[np.floating] | None]
 """``(history [B, Q, C], layout index) -> beliefs [B, P, N]`` or None."""
@@ -26,7 +26,7 @@ GroupOf = Callable[[LayoutSet, int], Sequence[str]]
 """``(layout, n_workers of the window's run) -> group names`` the window counts in."""
 
 
-def model_predictor(model: torch.nn.Module, layouts: Sequence[LayoutTensors]) -> Predictor:
+def model_predictor(model: ForecastModel, layouts: Sequence[LayoutTensors]) -> Predictor:
     """A predictor of a trained model (eval mode, no gradients)."""
     model.eval()
 

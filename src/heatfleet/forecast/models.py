@@ -115,7 +115,7 @@ class CNNForecaster(nn.Module):
                 k = layer.kernel_size[0]
                 out += k - 1 - (k - 1) // 2  # the padded side of an even kernel reaches farther
             elif isinstance(layer, nn.MaxPool2d):
-                out += int(layer.padding)  # type: ignore[arg-type]
+                out += int(layer.padding)  # type: ignore[arg-type]  # __init__ pads its pools by an int
         return out
 
     def forward_nodes(self, history: Tensor, layout: LayoutTensors) -> Tensor:
@@ -148,6 +148,9 @@ class EdgeWeights(nn.Module):
             another graph raises, or uses the mean of its learned weights on every edge (the
             best it can do there; used to compare it with the transferable variant).
     """
+
+    graph_cells: Tensor
+    """``learnable``: the node cells of the graph the weights belong to (a buffer)."""
 
     def __init__(
         self,
@@ -308,7 +311,11 @@ class STGNNForecaster(nn.Module):
         return full
 
 
-def build_model(spec: dict[str, Any]) -> nn.Module:
+ForecastModel = CNNForecaster | STGNNForecaster
+"""A model :func:`build_model` makes."""
+
+
+def build_model(spec: dict[str, Any]) -> ForecastModel:
     """A model from its spec (the ``hparams`` a checkpoint stores).
 
     ``spec`` keys: ``kind`` (``cnn`` | ``stgnn``), ``q``, ``p``, ``n_features``; for the CNN

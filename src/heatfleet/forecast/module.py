@@ -17,7 +17,7 @@ import torch
 from torch import Tensor, nn
 
 from heatfleet.errors import InputError
-from heatfleet.forecast.models import LayoutTensors, build_model
+from heatfleet.forecast.models import ForecastModel, LayoutTensors, build_model
 from heatfleet.io import read_torch_weights, write_torch_atomic
 
 CHECKPOINT_FORMAT = "heatfleet-forecaster/1"
@@ -52,7 +52,7 @@ class ForecastModule(L.LightningModule):
     ) -> None:
         super().__init__()
         self.spec = dict(spec)
-        self.model: nn.Module = build_model(self.spec)
+        self.model: ForecastModel = build_model(self.spec)
         self.layouts = layouts
         self.lr, self.weight_decay = lr, weight_decay
         self.crop = crop if spec["kind"] == "cnn" else None
@@ -132,7 +132,7 @@ def save_checkpoint(
     write_torch_atomic(path, payload)
 
 
-def load_checkpoint(path: str | Path) -> tuple[nn.Module, dict[str, Any], dict[str, Any]]:
+def load_checkpoint(path: str | Path) -> tuple[ForecastModel, dict[str, Any], dict[str, Any]]:
     """The model (in eval mode), its spec and info from a checkpoint, loaded ``weights_only``.
 
     Raises:

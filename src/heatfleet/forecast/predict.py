@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from heatfleet.errors import InputError
 from heatfleet.forecast.features import context_features, reachable_cells
 from heatfleet.forecast.graph import grid_graph
-from heatfleet.forecast.models import LayoutTensors, scores
+from heatfleet.forecast.models import LayoutTensors, STGNNForecaster, scores
 from heatfleet.forecast.module import load_checkpoint
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects, HeatmapMeta
@@ -66,6 +66,7 @@ class Forecaster:
                     f"its edge weights belong to layout {self.info.get('layout')!r} on grid "
                     f"{own}; got grid {grid} (use a transferable or CNN checkpoint)",
                 )
+            assert isinstance(self.model, STGNNForecaster)  # edge modes are the STGNN's
             keep = np.zeros(grid.n_cells, dtype=bool)
             keep[self.model.edges.graph_cells.numpy()] = True
             nodes = keep.reshape(grid.shape)

@@ -7,7 +7,7 @@ import json
 import shutil
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Sequence, Sized
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,11 +15,11 @@ from typing import Any
 import lightning as L
 import numpy as np
 from lightning.pytorch.loggers import Logger
-from torch import nn
 
 from heatfleet.config import ForecastConfig, ForecastModelConfig
 from heatfleet.errors import ConfigError
 from heatfleet.forecast.data import ForecastDataModule, LayoutSet
+from heatfleet.forecast.models import ForecastModel, STGNNForecaster
 from heatfleet.forecast.module import ForecastModule
 from heatfleet.grid import GridSpec
 from heatfleet.tracking import log_pyfunc_model, requirements
@@ -48,7 +48,7 @@ class Fitted:
     """A trained model and what describes it."""
 
     name: str
-    model: nn.Module
+    model: ForecastModel
     spec: dict[str, Any]
     layouts: list[str]
     epoch_s: list[float] = field(default_factory=list)
@@ -112,6 +112,7 @@ def fit(
     tensors = [ls.tensors() for ls in chosen]
     module = ForecastModule(spec, tensors, mcfg.lr, mcfg.weight_decay, mcfg.crop, seed)
     if spec.get("edge_mode") == "learnable":
+        assert isinstance(module.model, STGNNForecaster)  # edge modes are the STGNN's
         module.model.edges.bind(tensors[0])
     data = ForecastDataModule(chosen, fcfg.batch_size, seed, fcfg.target, mcfg.every)
     timer = EpochTimer()
@@ -129,6 +130,7 @@ def fit(
     val = data.val_dataloader() if data.has("val") else None
     trainer.fit(module, train_dataloaders=train, val_dataloaders=val)
     model = module.model.cpu().eval()
+    assert isinstance(train.dataset, Sized)  # a WindowDataset
     return Fitted(name, model, spec, [ls.key for ls in chosen], timer.epoch_s, len(train.dataset))
 
 

@@ -291,7 +291,9 @@ def detections_to_heatmaps(
         },
     )
     frame_of = uniq // n
-    bounds = np.flatnonzero(np.r_[True, frame_of[1:] != frame_of[:-1], True]) if uniq.size else []
+    bounds: NDArray[np.intp] | list[int] = (
+        np.flatnonzero(np.r_[True, frame_of[1:] != frame_of[:-1], True]) if uniq.size else []
+    )
     with HeatmapWriter(out, meta) as w:
         for a, b in itertools.pairwise(bounds):
             w.write_sparse(int(frame_of[a]), uniq[a:b] % n, counts[a:b])

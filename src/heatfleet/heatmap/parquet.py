@@ -12,7 +12,7 @@ import json
 from collections.abc import Iterator
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyarrow as pa
@@ -40,7 +40,7 @@ ROW_GROUP_ROWS = 1 << 20
 """Rows buffered before a row group is flushed (bounded memory while writing)."""
 
 
-def _schema_with_meta(schema: pa.Schema, meta: dict) -> pa.Schema:
+def _schema_with_meta(schema: pa.Schema, meta: dict[str, Any]) -> pa.Schema:
     return schema.with_metadata({META_KEY: json.dumps(meta, sort_keys=True).encode()})
 
 
@@ -197,7 +197,7 @@ class HeatmapFile:
     @property
     def num_rows(self) -> int:
         """Number of stored (non-zero) cell entries."""
-        return self._pf.metadata.num_rows
+        return int(self._pf.metadata.num_rows)
 
     def to_frame(self, t0: int | None = None, t1: int | None = None) -> pd.DataFrame:
         """The stored rows with ``t0 <= t < t1`` as a DataFrame, validated like every read.
@@ -306,7 +306,8 @@ class HeatmapFile:
         if not parts:
             z = np.zeros(0, dtype=np.int64)
             return z, z.copy(), np.zeros(0, dtype=np.uint16)
-        return tuple(np.concatenate(p) for p in zip(*parts, strict=True))  # type: ignore[return-value]
+        t, cell, count = (np.concatenate(p) for p in zip(*parts, strict=True))
+        return t, cell, count
 
     def to_dense(self, t0: int | None = None, t1: int | None = None) -> NDArray[np.uint16]:
         """Dense frames ``[T, ny, nx]`` for the frame times in ``[t0, t1)`` (all by default)."""
@@ -357,14 +358,14 @@ def read_heatmaps(path: str | Path) -> tuple[HeatmapMeta, NDArray[np.uint16]]:
     return f.meta, f.to_dense()
 
 
-def write_table(path: str | Path, table: pa.Table, meta: dict) -> None:
+def write_table(path: str | Path, table: pa.Table, meta: dict[str, Any]) -> None:
     """Write a small table with ``heatfleet`` JSON metadata as zstd Parquet, atomically."""
     table = table.replace_schema_metadata({META_KEY: json.dumps(meta, sort_keys=True).encode()})
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp, compression="zstd")
 
 
-def read_table(path: str | Path, columns: list[str]) -> tuple[pa.Table, dict]:
+def read_table(path: str | Path, columns: list[str]) -> tuple[pa.Table, dict[str, Any]]:
     """Read a table written by :func:`write_table`: the table and its ``heatfleet`` metadata.
 
     Raises:

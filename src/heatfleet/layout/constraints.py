@@ -79,7 +79,8 @@ class Check:
 def obstacles(picture: NDArray[np.integer]) -> NDArray[np.bool_]:
     """Cells that block walking: everything but floor and gate."""
     p = np.asarray(picture)
-    return (p != FLOOR) & (p != GATE)
+    blocked: NDArray[np.bool_] = (p != FLOOR) & (p != GATE)
+    return blocked
 
 
 def standable(picture: NDArray[np.integer], cell_m: float, radius_m: float) -> NDArray[np.bool_]:
@@ -97,7 +98,7 @@ def reachable_from(start: NDArray[np.bool_], free: NDArray[np.bool_]) -> NDArray
     """Cells of ``free`` 4-connected to any cell of ``start & free`` (breadth-first)."""
     h, w = free.shape
     seen = np.zeros_like(free)
-    queue = deque()
+    queue: deque[tuple[int, int]] = deque()
     for r, c in zip(*np.nonzero(start & free), strict=True):
         seen[r, c] = True
         queue.append((int(r), int(c)))
@@ -176,7 +177,8 @@ def entrances(picture: NDArray[np.integer]) -> NDArray[np.bool_]:
     start = p == GATE
     border = np.zeros_like(start)
     border[0, :] = border[-1, :] = border[:, 0] = border[:, -1] = True
-    return start | (border & (p == FLOOR))
+    entry: NDArray[np.bool_] = start | (border & (p == FLOOR))
+    return entry
 
 
 def find_access(

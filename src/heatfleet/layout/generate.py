@@ -67,7 +67,7 @@ class GeneratorParams:
     tile_cells: int = 2
     n: int = 3
     symmetry: int = 8
-    heuristic: str = "entropy"
+    heuristic: Heuristic = "entropy"
     gate_tiles: int = 5
     max_station_cells: int = 6
     max_attempts: int = 200
@@ -111,7 +111,7 @@ class Generated:
     check: Check
     seed: int
     attempts: int
-    rejections: Counter = field(default_factory=Counter)
+    rejections: Counter[str] = field(default_factory=Counter)
 
 
 def wfc_sample(sample: NDArray[np.integer]) -> NDArray[np.int64]:
@@ -161,7 +161,7 @@ class LayoutGenerator:
             periodic_input=True,
             periodic=False,
             symmetry=params.symmetry,
-            heuristic=params.heuristic,  # type: ignore[arg-type]
+            heuristic=params.heuristic,
         )
         total = 8 * constraints.stations_per_type[0]
         if total * params.max_station_cells * 2 > params.width_cells * params.height_cells:
@@ -205,7 +205,7 @@ class LayoutGenerator:
         Raises:
             LayoutGenerationError: after ``max_attempts`` rejected seeds, with the reasons.
         """
-        rejections: Counter = Counter()
+        rejections: Counter[str] = Counter()
         last = ""
         for k in range(self.params.max_attempts):
             seed = first_seed + k

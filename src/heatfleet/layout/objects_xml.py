@@ -123,7 +123,7 @@ class FactoryLayout:
         if bounds is None:
             walls = self.by_kind("wall")
             if walls:
-                pts = []
+                pts: list[NDArray[np.float64]] = []
                 for w in walls:
                     c = w.corners()
                     if w.scale[0] >= w.scale[1]:  # centre line: midpoints of the short sides
@@ -165,7 +165,8 @@ class _Handler(xml.sax.ContentHandler):
         self.locator = locator
 
     def _line(self) -> int:
-        return self.locator.getLineNumber() if self.locator else 0
+        line = self.locator.getLineNumber() if self.locator else None
+        return line or 0  # 0: unknown, as on a field without a line
 
     def startElement(self, name: str, attrs: xml.sax.xmlreader.AttributesImpl) -> None:
         self.depth += 1
@@ -214,7 +215,7 @@ def _build_objects(source: str, raw: list[tuple[int, dict[str, str]]]) -> tuple[
                 line,
             )
         parsed.append((line, model, name, pos, scale, ypr))
-    given = {}
+    given: dict[str, int] = {}
     for line, _, name, *_ in parsed:
         if name is not None:
             if name in given:

@@ -87,7 +87,8 @@ class Palette:
                 f"pixel ({x}, {y}) has colour {colour}, which is not in the palette "
                 f"({', '.join(CLASS_NAMES)})",
             )
-        return order[pos].reshape(rgb.shape[:2])
+        classes: NDArray[np.int64] = order[pos].reshape(rgb.shape[:2])
+        return classes
 
 
 def read_rgb(path: str | Path) -> NDArray[np.uint8]:

@@ -100,7 +100,7 @@ class Regions:
 def extract_regions(picture: NDArray[np.integer], max_station_cells: int) -> Regions:
     """Rectangles of every class of a class picture ``[H, W]``."""
     picture = np.asarray(picture)
-    stations = []
+    stations: list[tuple[Rect, int]] = []
     for k in range(1, 9):
         for rect in cover_rectangles(picture == STATION_1 + k - 1):
             stations.extend((piece, k) for piece in split_long(rect, max_station_cells))

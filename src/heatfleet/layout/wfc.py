@@ -97,17 +97,17 @@ def extract_patterns(
         periodic_input: patterns wrap around the sample's edges.
         symmetry: how many of the 8 dihedral variants to add (1, 2, 4 or 8).
     """
-    sample = np.asarray(sample, dtype=np.int64)
-    if sample.ndim != 2 or sample.size == 0:
-        raise WFCError(f"sample must be a non-empty 2-D picture, got shape {sample.shape}")
-    sy, sx = sample.shape
+    picture = np.asarray(sample, dtype=np.int64)
+    if picture.ndim != 2 or picture.size == 0:
+        raise WFCError(f"sample must be a non-empty 2-D picture, got shape {picture.shape}")
+    sy, sx = picture.shape
     if symmetry not in (1, 2, 4, 8):
         raise WFCError(f"symmetry must be 1, 2, 4 or 8, got {symmetry}")
     if not 2 <= n <= 5:
         raise WFCError(f"n must be 2..5, got {n}")
     if n > sx or n > sy:
         raise WFCError(f"n={n} is larger than the {sx}×{sy} sample")
-    patterns, weights = _count_patterns(sample, n, periodic_input, symmetry)
+    patterns, weights = _count_patterns(picture, n, periodic_input, symmetry)
     starts, data = _propagator(patterns.reshape(-1, n, n))
     return Patterns(n, patterns, weights, starts, data)
 
@@ -293,7 +293,7 @@ def _neighbour(rules: _Rules, i: int, d: int) -> int:
         y = (y + rules.my) % rules.my
     elif x < 0 or y < 0 or x >= rules.mx or y >= rules.my:
         return -1
-    return x + y * rules.mx
+    return int(x + y * rules.mx)
 
 
 @numba.njit(cache=True)
@@ -326,7 +326,7 @@ def _observe_next(s: _State, heuristic: int, scan: NDArray[np.int64]) -> int:
     if heuristic == SCANLINE:
         while scan[0] < n_cells:
             if s.sums_ones[scan[0]] > 1:
-                return scan[0]
+                return int(scan[0])
             scan[0] += 1
         return -1
     node = -1

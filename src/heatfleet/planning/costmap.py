@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -72,7 +73,7 @@ def read_multipliers(path: str | Path, shape: tuple[int, int]) -> NDArray[np.flo
         InputError: naming the file when it is no readable ``.npy`` array of ``shape``.
     """
     try:
-        values = np.load(path, allow_pickle=False)
+        values: NDArray[np.float64] = np.load(path, allow_pickle=False)
     except (OSError, ValueError) as exc:
         raise InputError(path, f"not a readable .npy cost grid: {exc}") from None
     if values.shape != shape:
@@ -86,7 +87,8 @@ def group_goal(
     """Initial node values for a goal made of several points (a station group's access points)."""
     if not points:
         raise PlanningError("a station group needs at least one access point")
-    return np.minimum.reduce([point_goal(grid, cost, x, y) for x, y in points])
+    goal: NDArray[np.float64] = np.minimum.reduce([point_goal(grid, cost, x, y) for x, y in points])
+    return goal
 
 
 def group_fields(
@@ -98,7 +100,7 @@ def group_fields(
     )
 
 
-def station_groups(stations: Sequence[Mapping]) -> dict[str, list[tuple[float, float]]]:
+def station_groups(stations: Sequence[Mapping[str, Any]]) -> dict[str, list[tuple[float, float]]]:
     """Access points by group: ``station<k>`` for working stations of type k, ``coffee``."""
     groups: dict[str, list[tuple[float, float]]] = {}
     for s in stations:

@@ -36,15 +36,15 @@ class PlanningError(ValueError):
 
 
 @numba.njit(cache=True, inline="always")
-def _cell_cost(cost, i, j):  # type: ignore[no-untyped-def]
+def _cell_cost(cost: NDArray[np.float64], i: int, j: int) -> float:
     ny, nx = cost.shape
     if i < 0 or j < 0 or i >= nx or j >= ny:
         return np.inf
-    return cost[j, i]
+    return float(cost[j, i])
 
 
 @numba.njit(cache=True)
-def _interp_cost(g1, g2, c, b):  # type: ignore[no-untyped-def]
+def _interp_cost(g1: float, g2: float, c: float, b: float) -> float:
     """Ferguson & Stentz's ComputeCost for one triangle, in cell units.
 
     ``g1``: value at the straight neighbour s1, ``g2``: at the diagonal neighbour s2, ``c``: cost
@@ -68,7 +68,7 @@ def _interp_cost(g1, g2, c, b):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True)
-def _node_value(g, cost, i, j):  # type: ignore[no-untyped-def]
+def _node_value(g: NDArray[np.float64], cost: NDArray[np.float64], i: int, j: int) -> float:
     """Best Field D* value of node (i, j) from its neighbours' current values."""
     nny, nnx = g.shape
     best = np.inf
@@ -113,7 +113,7 @@ def _node_value(g, cost, i, j):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True)
-def _dijkstra8_value(g, cost, i, j):  # type: ignore[no-untyped-def]
+def _dijkstra8_value(g: NDArray[np.float64], cost: NDArray[np.float64], i: int, j: int) -> float:
     nny, nnx = g.shape
     best = np.inf
     for k in range(8):
@@ -137,7 +137,9 @@ def _dijkstra8_value(g, cost, i, j):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True)
-def _heap_push(keys, vals, size, key, val):  # type: ignore[no-untyped-def]
+def _heap_push(
+    keys: NDArray[np.float64], vals: NDArray[np.int64], size: int, key: float, val: int
+) -> int:
     k = size
     keys[k] = key
     vals[k] = val
@@ -152,7 +154,9 @@ def _heap_push(keys, vals, size, key, val):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True)
-def _heap_pop(keys, vals, size):  # type: ignore[no-untyped-def]
+def _heap_pop(
+    keys: NDArray[np.float64], vals: NDArray[np.int64], size: int
+) -> tuple[float, int, int]:
     key = keys[0]
     val = vals[0]
     size -= 1
@@ -175,7 +179,7 @@ def _heap_pop(keys, vals, size):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True)
-def _solve(cost, g, interpolated):  # type: ignore[no-untyped-def]
+def _solve(cost: NDArray[np.float64], g: NDArray[np.float64], interpolated: bool) -> None:
     """Settle every node from the finite seeds of ``g`` (in place), Dijkstra order."""
     nny, nnx = g.shape
     cap = nny * nnx * 9 + 16
@@ -209,18 +213,18 @@ def _solve(cost, g, interpolated):  # type: ignore[no-untyped-def]
 
 def check_cost(cost: NDArray[np.floating], name: str = "cost") -> NDArray[np.float64]:
     """A cost grid ``[ny, nx]`` as float64; NaN, negative or zero costs are errors."""
-    cost = np.asarray(cost, dtype=np.float64)
-    if cost.ndim != 2 or cost.size == 0:
-        raise PlanningError(f"{name} must be a non-empty [ny, nx] array, got shape {cost.shape}")
-    if np.isnan(cost).any():
-        j, i = np.argwhere(np.isnan(cost))[0]
+    c = np.asarray(cost, dtype=np.float64)
+    if c.ndim != 2 or c.size == 0:
+        raise PlanningError(f"{name} must be a non-empty [ny, nx] array, got shape {c.shape}")
+    if np.isnan(c).any():
+        j, i = np.argwhere(np.isnan(c))[0]
         raise PlanningError(f"{name} has NaN at cell (i={i}, j={j})")
-    if (cost <= 0).any():
-        j, i = np.argwhere(cost <= 0)[0]
+    if (c <= 0).any():
+        j, i = np.argwhere(c <= 0)[0]
         raise PlanningError(
-            f"{name} must be > 0 (inf for obstacles), got {cost[j, i]} at cell (i={i}, j={j})"
+            f"{name} must be > 0 (inf for obstacles), got {c[j, i]} at cell (i={i}, j={j})"
         )
-    return cost
+    return c
 
 
 def distance_field(
@@ -242,14 +246,14 @@ def distance_field(
         Node values ``[ny+1, nx+1]`` in cost·metres; ``inf`` where the goal cannot be reached.
     """
     cost = check_cost(cost)
-    goal = np.asarray(goal, dtype=np.float64)
-    if goal.shape != (cost.shape[0] + 1, cost.shape[1] + 1):
+    g0 = np.asarray(goal, dtype=np.float64)
+    if g0.shape != (cost.shape[0] + 1, cost.shape[1] + 1):
         nodes = (cost.shape[0] + 1, cost.shape[1] + 1)
-        raise PlanningError(f"goal must have the node shape {nodes}, got {goal.shape}")
-    if not np.isfinite(goal).any():
+        raise PlanningError(f"goal must have the node shape {nodes}, got {g0.shape}")
+    if not np.isfinite(g0).any():
         raise PlanningError("the goal has no node: every initial value is inf")
     if method not in ("field_dstar", "dijkstra8"):
         raise PlanningError(f"method must be field_dstar or dijkstra8, got {method!r}")
-    g = goal / cell
+    g = g0 / cell
     _solve(cost, g, method == "field_dstar")
     return g * cell

@@ -33,6 +33,7 @@ from heatfleet.rl.scenario import (
     sample_episodes,
     station_pairs,
 )
+from heatfleet.workspace import Workspace
 
 POLICY_FORMAT = "heatfleet-rl-policy/1"
 SPEC = "spec.json"
@@ -92,16 +93,12 @@ def load_policy(path: str | Path) -> tuple[MultiInputPolicy, RLEnvConfig]:
 
 
 def replay_env(
-    data_dir: Path,
-    models_dir: Path,
-    run_paths: Sequence[Path],
-    env_cfg: RLEnvConfig,
-    evaluated: bool,
+    ws: Workspace, run_paths: Sequence[Path], env_cfg: RLEnvConfig, evaluated: bool
 ) -> PathFollowEnv:
     """An environment replaying ``run_paths`` (``heatmaps.parquet`` files) on the layouts and
-    cost maps under ``data_dir``, with the forecast layers ``env_cfg`` asks for (a learned
-    forecaster from ``models_dir/forecaster``). ``evaluated``: the runs are played to measure,
-    so none may be one its layout's cost map was built from.
+    cost maps of ``ws``, with the forecast layers ``env_cfg`` asks for (a learned forecaster
+    from its ``models/forecaster``). ``evaluated``: the runs are played to measure, so none
+    may be one its layout's cost map was built from.
 
     Raises:
         InputError: naming the run when its layout has no cost map here, or when it is
@@ -113,11 +110,9 @@ def replay_env(
     for path in run_paths:
         meta = HeatmapFile(path).meta
         if meta.layout_id not in layouts:
-            if not (data_dir / "costmaps" / meta.layout_id).is_dir():
-                raise InputError(path, f"layout {meta.layout_id!r} has no cost map in {data_dir}")
-            layouts[meta.layout_id] = load_layout(
-                data_dir / "layouts", data_dir / "costmaps", meta.layout_id
-            )
+            if not ws.costmap(meta.layout_id).is_dir():
+                raise InputError(path, f"layout {meta.layout_id!r} has no cost map in {ws.data}")
+            layouts[meta.layout_id] = load_layout(ws.layouts, ws.costmaps, meta.layout_id)
         infos.append(RecordedRun.read(path))
         runs.append(load_run(infos[-1], layouts[meta.layout_id]))
     if evaluated:
@@ -125,7 +120,7 @@ def replay_env(
     pairs = {
         k: station_pairs(lay, env_cfg.min_path_m, env_cfg.max_path_m) for k, lay in layouts.items()
     }
-    beliefs = make_beliefs(env_cfg, runs, layouts, models_dir / "forecaster")
+    beliefs = make_beliefs(env_cfg, runs, layouts, ws.forecaster_models)
     return PathFollowEnv(layouts, runs, pairs, env_cfg, beliefs)
 
 

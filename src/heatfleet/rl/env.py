@@ -108,7 +108,7 @@ class PathFollowEnv(gym.Env):
             or a run is too short for an episode.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 1}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 1}  # type: ignore[misc]  # gym.make reads the class's; gymnasium types it per instance
 
     def __init__(
         self,
@@ -332,7 +332,7 @@ class PathFollowEnv(gym.Env):
         cy = g.y0 + (jj + j0 + 0.5) * g.cell
         return count, near, float(min(np.hypot(cx - self.x, cy - self.y).min(), self._radius_m))
 
-    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+    def render(self) -> NDArray[np.uint8] | None:
         """With ``render_mode="rgb_array"``: the current second as an RGB array ``[ny * 4,
         nx * 4, 3]`` (:func:`heatfleet.rl.render.rgb_frame`); else None."""
         return _render(self) if self.render_mode == "rgb_array" else None

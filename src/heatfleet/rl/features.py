@@ -29,15 +29,18 @@ class MapExtractor(BaseFeaturesExtractor):
         channels: Sequence[int] = (16, 32),
     ) -> None:
         super().__init__(observation_space, features_dim)
-        c = observation_space["map"].shape[0]
+        map_shape = observation_space["map"].shape
+        scalars_shape = observation_space["scalars"].shape
+        assert map_shape is not None and scalars_shape is not None  # Box spaces
+        c = map_shape[0]
         layers: list[nn.Module] = []
         for k, out in enumerate(channels):
             layers += [nn.Conv2d(c, out, 3, stride=1 if k == 0 else 2, padding=1), nn.ReLU()]
             c = out
         self.cnn = nn.Sequential(*layers, nn.Flatten())
         with torch.no_grad():
-            n_flat = self.cnn(torch.zeros(1, *observation_space["map"].shape)).shape[1]
-        n_scalars = observation_space["scalars"].shape[0]
+            n_flat = self.cnn(torch.zeros(1, *map_shape)).shape[1]
+        n_scalars = scalars_shape[0]
         self.head = nn.Sequential(nn.Linear(n_flat + n_scalars, features_dim), nn.ReLU())
 
     def forward(self, observations: dict[str, Tensor]) -> Tensor:

@@ -128,7 +128,7 @@ def train_agent(
         log_metrics,
     )
     model = build_model(venv, cfg.train, seed)
-    writers = [MetricsWriter(log_metrics)] if log_metrics is not None else []
+    writers: list[KVWriter] = [MetricsWriter(log_metrics)] if log_metrics is not None else []
     model.set_logger(Logger(folder=None, output_formats=writers))
     with torch_threads(cfg.train.threads):
         model.learn(cfg.train.timesteps, callback=callback, progress_bar=True)
@@ -168,13 +168,14 @@ def log_policy_model(run_id: str, policy: Path, env_cfg: RLEnvConfig) -> str:
     float32 arrays, ``map [B, layers, window, window]`` and ``scalars [B, n]``) and gives the
     greedy actions ``[B]`` (int64: a heading index, ``N_HEADINGS`` to stop). Returns its URI."""
     from mlflow.models import ModelSignature
-    from mlflow.types import Schema, TensorSpec
+    from mlflow.types import ColSpec, Schema, TensorSpec
 
-    space = observation_space(env_cfg)
+    inputs: list[ColSpec | TensorSpec] = []
+    for key, box in observation_space(env_cfg).items():
+        assert box.shape is not None  # Box spaces
+        inputs.append(TensorSpec(np.dtype(np.float32), (-1, *box.shape), key))
     signature = ModelSignature(
-        inputs=Schema(
-            [TensorSpec(np.dtype(np.float32), (-1, *box.shape), key) for key, box in space.items()]
-        ),
+        inputs=Schema(inputs),
         outputs=Schema([TensorSpec(np.dtype(np.int64), (-1,))]),
     )
     reqs = requirements("heatfleet", "mlflow", "torch", "stable-baselines3", "gymnasium")

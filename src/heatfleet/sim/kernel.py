@@ -15,14 +15,23 @@ The records are named tuples, which numba passes to compiled code as typed tuple
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import TYPE_CHECKING, NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from heatfleet.lattice import blend, locate
+from heatfleet import lattice
+from heatfleet.lattice import locate
 from heatfleet.sim.orca import agent_line, insert_neighbor, solve
+
+if TYPE_CHECKING:
+    from numba.core.dispatcher import Dispatcher
+
+blend: Dispatcher[Callable[[float, float, float, float, float, float], float]] = lattice.blend
+""":func:`heatfleet.lattice.blend` on floats, as the step calls it (numba's stubs type a call of
+a compiled function through ``Callable[P, R]``, which loses its type variable)."""
 
 MODE_HOLD = 0  # stay at the target point (working, waiting in a queue slot)
 MODE_FIELD = 1  # follow the target's direction field, then the last metre straight
@@ -270,7 +279,12 @@ def _obstacle_reach(crowd: Crowd, time_horizon_obst: float) -> float:
 
 @numba.njit(cache=True, inline="always")
 def _obstacle_lines(
-    i: int, crowd: Crowd, walls: WallHash, reach: float, params: StepParams, lines: NDArray
+    i: int,
+    crowd: Crowd,
+    walls: WallHash,
+    reach: float,
+    params: StepParams,
+    lines: NDArray[np.float64],
 ) -> int:
     """Write agent ``i``'s hard half-planes against the nearby walls; returns their count."""
     px, py, r = crowd.pos[i, 0], crowd.pos[i, 1], crowd.radius[i]

@@ -24,12 +24,20 @@ EPSILON = 1e-5
 
 
 @numba.njit(cache=True, inline="always")
-def _det(ax, ay, bx, by):  # type: ignore[no-untyped-def]
+def _det(ax: float, ay: float, bx: float, by: float) -> float:
     return ax * by - ay * bx
 
 
 @numba.njit(cache=True)
-def lp1(lines, line_no, radius, opt_x, opt_y, direction_opt, result):  # type: ignore[no-untyped-def]
+def lp1(
+    lines: NDArray[np.float64],
+    line_no: int,
+    radius: float,
+    opt_x: float,
+    opt_y: float,
+    direction_opt: bool,
+    result: NDArray[np.float64],
+) -> bool:
     """Best point on line ``line_no`` within the disk and the earlier lines; False if none."""
     px, py, dx, dy = lines[line_no, 0], lines[line_no, 1], lines[line_no, 2], lines[line_no, 3]
     dot = px * dx + py * dy
@@ -64,7 +72,15 @@ def lp1(lines, line_no, radius, opt_x, opt_y, direction_opt, result):  # type: i
 
 
 @numba.njit(cache=True)
-def lp2(lines, n_lines, radius, opt_x, opt_y, direction_opt, result):  # type: ignore[no-untyped-def]
+def lp2(
+    lines: NDArray[np.float64],
+    n_lines: int,
+    radius: float,
+    opt_x: float,
+    opt_y: float,
+    direction_opt: bool,
+    result: NDArray[np.float64],
+) -> int:
     """Velocity nearest the optimum satisfying lines 0..n_lines-1; returns the first line that
     could not be satisfied (``n_lines`` on success)."""
     if direction_opt:
@@ -87,7 +103,15 @@ def lp2(lines, n_lines, radius, opt_x, opt_y, direction_opt, result):  # type: i
 
 
 @numba.njit(cache=True)
-def lp3(lines, n_lines, n_obst, begin, radius, result, proj):  # type: ignore[no-untyped-def]
+def lp3(
+    lines: NDArray[np.float64],
+    n_lines: int,
+    n_obst: int,
+    begin: int,
+    radius: float,
+    result: NDArray[np.float64],
+    proj: NDArray[np.float64],
+) -> None:
     """Minimise the largest violation of the agent lines from ``begin`` on, obstacles hard."""
     distance = 0.0
     for i in range(begin, n_lines):
@@ -191,7 +215,16 @@ def agent_line(
 
 
 @numba.njit(cache=True)
-def solve(lines, n_lines, n_obst, max_speed, pref_x, pref_y, result, proj):  # type: ignore[no-untyped-def]
+def solve(
+    lines: NDArray[np.float64],
+    n_lines: int,
+    n_obst: int,
+    max_speed: float,
+    pref_x: float,
+    pref_y: float,
+    result: NDArray[np.float64],
+    proj: NDArray[np.float64],
+) -> None:
     """New velocity from the lines (obstacle lines first): writes ``result``."""
     fail = lp2(lines, n_lines, max_speed, pref_x, pref_y, False, result)
     if fail < n_lines:
@@ -199,7 +232,14 @@ def solve(lines, n_lines, n_obst, max_speed, pref_x, pref_y, result, proj):  # t
 
 
 @numba.njit(cache=True, inline="always")
-def insert_neighbor(j, dsq, cnt, max_neighbors, idx, dist):  # type: ignore[no-untyped-def]
+def insert_neighbor(
+    j: int,
+    dsq: float,
+    cnt: int,
+    max_neighbors: int,
+    idx: NDArray[np.int64],
+    dist: NDArray[np.float64],
+) -> tuple[int, float]:
     """Insert neighbour ``j`` at squared distance ``dsq`` into the sorted k-nearest list (as
     RVO2's ``insertAgentNeighbor``); returns the new count and the new squared range."""
     if cnt < max_neighbors:
@@ -215,7 +255,14 @@ def insert_neighbor(j, dsq, cnt, max_neighbors, idx, dist):  # type: ignore[no-u
 
 
 @numba.njit(cache=True)
-def _nearest_neighbors(i, pos, neighbor_dist, max_neighbors, idx, dist):  # type: ignore[no-untyped-def]
+def _nearest_neighbors(
+    i: int,
+    pos: NDArray[np.float64],
+    neighbor_dist: float,
+    max_neighbors: int,
+    idx: NDArray[np.int64],
+    dist: NDArray[np.float64],
+) -> int:
     """Brute-force k nearest (strictly within range), sorted by distance; returns the count."""
     n = 0
     range_sq = neighbor_dist * neighbor_dist
@@ -232,7 +279,18 @@ def _nearest_neighbors(i, pos, neighbor_dist, max_neighbors, idx, dist):  # type
 
 
 @numba.njit(cache=True)
-def _velocities(pos, vel, pref, radius, max_speed, neighbor_dist, max_neighbors, horizon, dt):  # type: ignore[no-untyped-def]  # compiled body of orca_velocities, same arguments
+def _velocities(
+    pos: NDArray[np.float64],
+    vel: NDArray[np.float64],
+    pref: NDArray[np.float64],
+    radius: NDArray[np.float64],
+    max_speed: NDArray[np.float64],
+    neighbor_dist: float,
+    max_neighbors: int,
+    horizon: float,
+    dt: float,
+) -> NDArray[np.float64]:
+    """Compiled body of :func:`orca_velocities` (the same arguments)."""
     n = pos.shape[0]
     out = np.empty((n, 2))
     lines = np.empty((max_neighbors + 1, 4))

@@ -8,7 +8,7 @@ Engineer1–4 (STAR D5.8 §3.2): 30 s at types 1, 2, 4, 5, 7, 8 and 10 s at 3 an
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -120,7 +120,7 @@ class WorkerProfiles(_Strict):
         return out
 
 
-def parse_profiles(data: dict, source: str = "workers") -> WorkerProfiles:
+def parse_profiles(data: dict[str, Any], source: str = "workers") -> WorkerProfiles:
     """Validate a profile mapping; errors name the key (``profiles.Engineer1.share …``)."""
     try:
         return WorkerProfiles.model_validate(data)

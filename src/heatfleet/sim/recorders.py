@@ -25,6 +25,9 @@ class Recorder(Protocol):
     """What the simulation calls. Positions ``[N, 2]``, states ``[N]`` (codes of
     :data:`heatfleet.sim.simulation.STATES`), ``active`` ``[N]``."""
 
+    failed: bool
+    """Set when the run failed: :meth:`close` then finishes no file."""
+
     def frame(
         self, t: int, pos: NDArray[np.float64], active: NDArray[np.bool_], states: NDArray[np.int8]
     ) -> None:
@@ -74,7 +77,7 @@ class TrajectoryRecorder:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self._rows: list[tuple[NDArray, ...]] = []
+        self._rows: list[tuple[NDArray[np.generic], ...]] = []
         self.failed = False
 
     def frame(
@@ -160,6 +163,7 @@ class Recorders:
 
     def __init__(self, *recorders: Recorder):
         self.recorders = recorders
+        self.failed = False
 
     def frame(
         self, t: int, pos: NDArray[np.float64], active: NDArray[np.bool_], states: NDArray[np.int8]
@@ -175,8 +179,9 @@ class Recorders:
 
     def fail(self) -> None:
         """Mark every recorder failed (no file is finished)."""
+        self.failed = True
         for r in self.recorders:
-            r.failed = True  # type: ignore[attr-defined]
+            r.failed = True
 
     def close(self) -> None:
         """Close every recorder."""

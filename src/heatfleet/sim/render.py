@@ -64,7 +64,7 @@ def animate_workers(
     for second in range(int(t.max()) + 1 if t.size else 0):
         m = t == second
         dots.set_offsets(np.c_[x[m], y[m]])
-        dots.set_facecolors(palette[state[m]])
+        dots.set_facecolor(palette[state[m]])
         title.set_text(f"{layout.layout_id}: {int(m.sum())} workers, t = {second} s")
         images.append(grab(fig))
     plt.close(fig)

@@ -1,4 +1,5 @@
-"""One simulation run into a run folder: the function the ``simulate`` stage and CLI call.
+"""One simulation run into a run folder: the function the ``simulate`` stage and CLI call,
+given what is simulated (:class:`RunSpec`) and where and what is recorded (:class:`Recording`).
 
 ``<run_dir>/heatmaps.parquet`` (1 Hz heatmaps), ``usage.parquet`` (the equipment-usage log),
 optionally ``trajectories.parquet``; nothing is left behind when the run fails.
@@ -7,6 +8,7 @@ optionally ``trajectories.parquet``; nothing is left behind when the run fails.
 from __future__ import annotations
 
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -15,52 +17,73 @@ from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.io import atomic_dir
 from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
-from heatfleet.sim.recorders import HeatmapRecorder, Recorders, TrajectoryRecorder, UsageRecorder
+from heatfleet.sim.recorders import (
+    HeatmapRecorder,
+    Recorder,
+    Recorders,
+    TrajectoryRecorder,
+    UsageRecorder,
+)
 from heatfleet.sim.simulation import Simulation
 from heatfleet.sim.world import World
 
 
-def simulate_run(
-    world: World,
-    grid: GridSpec,
-    profiles: WorkerProfiles,
-    n_workers: int,
-    seed: int,
-    duration_s: int,
-    run_dir: str | Path,
-    params: SimParams | None = None,
-    trajectories: bool = False,
-    run_id: str | None = None,
-    progress: bool = False,
-) -> dict[str, Any]:
-    """Simulate and record one run into ``run_dir`` (replaced whole, atomically).
+@dataclass(frozen=True)
+class RunSpec:
+    """What one run simulates: ``n_workers`` workers of ``profiles`` on ``world`` for
+    ``duration_s`` seconds, drawn with ``seed``, with the numerical ``params`` (None: the
+    defaults of :class:`SimParams`)."""
+
+    world: World
+    profiles: WorkerProfiles
+    n_workers: int
+    seed: int
+    duration_s: int
+    params: SimParams | None = None
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Where and what one run records: its folder ``run_dir`` (whose name is the run id
+    unless ``run_id`` is given), the heatmaps' ``grid``, and whether the trajectories too."""
+
+    run_dir: Path
+    grid: GridSpec
+    trajectories: bool = False
+    run_id: str | None = None
+
+
+def simulate_run(spec: RunSpec, out: Recording, progress: bool = False) -> dict[str, Any]:
+    """Simulate ``spec`` and record it as ``out`` asks into ``out.run_dir`` (replaced whole,
+    atomically); ``progress``: show a progress bar.
 
     Returns:
         The run's validity and behaviour metrics (:meth:`RunStats.summary`) with its ids.
     """
-    run_dir = Path(run_dir)
-    rid = run_id or run_dir.name
-    sim = Simulation(world, profiles, n_workers, seed, params)  # validates before any work
+    run_dir = out.run_dir
+    rid = out.run_id or run_dir.name
+    world, profiles = spec.world, spec.profiles
+    sim = Simulation(world, profiles, spec.n_workers, spec.seed, spec.params)  # validates first
     meta = HeatmapMeta(
-        grid,
+        out.grid,
         rid,
         world.layout.layout_id,
-        duration_s=duration_s,
-        n_workers=n_workers,
-        seed=seed,
+        duration_s=spec.duration_s,
+        n_workers=spec.n_workers,
+        seed=spec.seed,
         human_radius_m=profiles.radius_m,
         source={"simulator": "heatfleet.sim", "dt": sim.params.dt},
     )
     with atomic_dir(run_dir) as tmp:
-        recs = [
+        recs: list[Recorder] = [
             HeatmapRecorder(tmp / "heatmaps.parquet", meta, profiles.radius_m),
             UsageRecorder(tmp / "usage.parquet"),
         ]
-        if trajectories:
+        if out.trajectories:
             recs.append(TrajectoryRecorder(tmp / "trajectories.parquet"))
         rec = Recorders(*recs)
         try:
-            stats = sim.run(duration_s, rec, progress=progress)
+            stats = sim.run(spec.duration_s, rec, progress=progress)
         except BaseException:
             rec.fail()
             rec.close()
@@ -70,7 +93,7 @@ def simulate_run(
     return {
         "run_id": rid,
         "layout": world.layout.layout_id,
-        "n_workers": n_workers,
-        "seed": seed,
+        "n_workers": spec.n_workers,
+        "seed": spec.seed,
         **stats.summary(world),
     }

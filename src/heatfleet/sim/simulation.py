@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,11 +49,11 @@ class RunStats:
     stuck_events: int = 0
     guard_cuts: int = 0
     cycles: NDArray[np.int64] | None = None
-    busy_s: Counter = field(default_factory=Counter)
-    queue_s: Counter = field(default_factory=Counter)
+    busy_s: Counter[str] = field(default_factory=Counter)
+    queue_s: Counter[str] = field(default_factory=Counter)
     speeds: list[float] = field(default_factory=list)
 
-    def summary(self, world: World) -> dict:
+    def summary(self, world: World) -> dict[str, Any]:
         """JSON-friendly metrics (``overlap`` depths in metres, utilisation in [0, 1])."""
         depths = np.asarray(self.overlap_depths) if self.overlap_depths else np.zeros(1)
         speeds = np.asarray(self.speeds) if self.speeds else np.zeros(1)
@@ -324,7 +325,7 @@ class Simulation:
             self.arrived | self.stepping | (dist < max(p.queue_join_dist, p.step_up_dist))
         )
         due = self.active & (self.state == WORKING) & (self.work_end <= t)
-        for w in np.flatnonzero(near | due):
+        for w in np.flatnonzero(near | due).tolist():
             k = int(self.target[w])
             place = self.places[k]
             if self.state[w] == WORKING:

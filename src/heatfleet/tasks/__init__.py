@@ -40,15 +40,6 @@ STAGES = (
 )
 """Stages in DAG order."""
 
-REPORT_FOLDERS = {"forecaster": "forecast"}
-"""Stages whose reports folder is not named after the stage (``reports/forecast/``)."""
-
-
-def report_folder(stage: str) -> str:
-    """The folder under ``paths.reports`` where ``stage`` writes ``metrics.json``."""
-    return REPORT_FOLDERS.get(stage, stage)
-
-
 READS_ONLY: dict[str, frozenset[str]] = {
     "forecaster": frozenset({"data"}),
     "rl": frozenset({"data"}),

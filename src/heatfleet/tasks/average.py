@@ -20,6 +20,7 @@ from heatfleet.heatmap.average import HeatmapAverager, write_average
 from heatfleet.heatmap.runs import find_runs
 from heatfleet.io import atomic_dir
 from heatfleet.viz import plot_heatmap
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -38,15 +39,15 @@ def run_average(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         Metrics per layout: runs, frames, mean and peak occupancy probability.
     """
     split = cfg.split.rule()
-    found = find_runs(root / cfg.paths.data / "heatmaps" / "sim")
+    ws = Workspace.of(cfg, root)
+    found = find_runs(ws.sim_heatmaps)
     split.check_layouts({r.layout_id for r in found}, "layouts of the simulated runs")
     runs = [r for r in found if split.planning_input(r)]
     by_layout: dict[str, list[Path]] = defaultdict(list)
     for run in runs:
         by_layout[run.layout_id].append(run.path)
     metrics: dict[str, Any] = {}
-    figures = root / cfg.paths.reports / "average" / "figures"
-    with atomic_dir(root / cfg.paths.data / "average") as out, atomic_dir(figures) as fig:
+    with atomic_dir(ws.average) as out, atomic_dir(ws.figures("average")) as fig:
         for layout_id, paths in tqdm(sorted(by_layout.items()), desc="average", unit="layout"):
             acc = HeatmapAverager()
             for p in paths:

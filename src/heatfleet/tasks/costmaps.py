@@ -28,8 +28,8 @@ from heatfleet.io import atomic_dir
 from heatfleet.planning.costmap import cost_levels, cost_map, group_fields, station_groups
 from heatfleet.planning.paths import extract_path
 from heatfleet.tasks.average import layout_key
-from heatfleet.tasks.layout_setup import layouts_dir
 from heatfleet.viz import plot_cost_levels, plot_field
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -62,7 +62,7 @@ def price_layout(cfg: HeatfleetConfig, root: Path, folder: Path) -> LayoutCost:
     c = cfg.costmap
     grid = GridSpec.from_dict(json.loads((folder / "grid.json").read_text()))
     walkable = np.load(folder / "walkable.npy")
-    avg_path = root / cfg.paths.data / "average" / layout_key(folder.name) / "average.parquet"
+    avg_path = Workspace.of(cfg, root).average_of(layout_key(folder.name))
     run_ids: list[str] = []
     occupancy = np.zeros(grid.shape)
     if avg_path.is_file():
@@ -133,10 +133,10 @@ def draw_layout_cost(lc: LayoutCost, thresholds: list[float], fig: Path) -> None
 
 def run_costmaps(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Cost maps and station-group fields for every layout; figures for the first few."""
-    folders = sorted(p for p in layouts_dir(cfg, root).iterdir() if p.is_dir())
-    figures = root / cfg.paths.reports / "costmaps" / "figures"
+    ws = Workspace.of(cfg, root)
+    folders = sorted(p for p in ws.layouts.iterdir() if p.is_dir())
     metrics: dict[str, Any] = {}
-    with atomic_dir(root / cfg.paths.data / "costmaps") as out, atomic_dir(figures) as fig:
+    with atomic_dir(ws.costmaps) as out, atomic_dir(ws.figures("costmaps")) as fig:
         for k, folder in enumerate(tqdm(folders, desc="costmaps", unit="layout")):
             lc = price_layout(cfg, root, folder)
             metrics[folder.name] = write_layout_cost(lc, out / folder.name)

@@ -14,6 +14,7 @@ from heatfleet.heatmap.detections import Detections, detections_to_heatmaps, rea
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.io import atomic_dir
 from heatfleet.viz import animate_heatmaps, plot_heatmap
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -42,25 +43,24 @@ def run_detections(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         cells, stored rows, mean and peak occupancy.
     """
     metrics: dict[str, Any] = {}
-    out_root = root / cfg.paths.data / "heatmaps" / "real"
-    fig_root = root / cfg.paths.reports / "detections" / "figures"
-    with atomic_dir(out_root) as data_tmp, atomic_dir(fig_root) as fig_tmp:
+    ws = Workspace.of(cfg, root)
+    with atomic_dir(ws.real_heatmaps) as data_tmp, atomic_dir(ws.figures("detections")) as fig_tmp:
         for name in tqdm(cfg.detections.use, desc="detections", unit="scene"):
-            metrics[name] = _scene(cfg, root, name, data_tmp, fig_tmp)
-    logger.info("detections: %d scenes into %s", len(metrics), out_root)
+            metrics[name] = _scene(cfg, ws, name, data_tmp, fig_tmp)
+    logger.info("detections: %d scenes into %s", len(metrics), ws.real_heatmaps)
     shown = ("seconds", "tracks", "mean_people")
     return {**{name: {k: m[k] for k in shown} for name, m in metrics.items()}, "detail": metrics}
 
 
 def _scene(
-    cfg: HeatfleetConfig, root: Path, name: str, data_dir: Path, fig_dir: Path
+    cfg: HeatfleetConfig, ws: Workspace, name: str, data_dir: Path, fig_dir: Path
 ) -> dict[str, Any]:
     """One scene: its heatmap run under ``data_dir/<name>``, its pictures in ``fig_dir``, its
     figures."""
     d = cfg.detections
     scene = d.scenes[name]
     det = _cut(
-        read_detections(root / cfg.paths.external / scene.file, scene.format, scene.frame_period_s),
+        read_detections(ws.external / scene.file, scene.format, scene.frame_period_s),
         d.max_seconds,
     )
     run = data_dir / name / "heatmaps.parquet"

@@ -22,21 +22,19 @@ from heatfleet.config import HeatfleetConfig
 from heatfleet.errors import InputError
 from heatfleet.fleet.figures import plot_kpis, render_fleet
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
-from heatfleet.fleet.replay import play_fleet
+from heatfleet.fleet.replay import Driver, play_fleet
 from heatfleet.fleet.tasks import generate_tasks, read_tasks, working_stations, write_tasks
-from heatfleet.followers import FOLLOWER_LABELS
+from heatfleet.followers import FOLLOWER_LABELS, REPLANNERS, Follower
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
 from heatfleet.rl.scenario import check_unplanned, load_layout, load_run
 from heatfleet.rl.train import torch_threads
 from heatfleet.tasks import in_parallel
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
-REPLANNERS = ("replan", "replan_oracle")
-"""Followers that run a Field D* replan per robot-second: ~10 times the others' simulation time
-(docs/BENCHMARKS.md), so their jobs start first."""
 HEADLINE = ("on_time_rate", "exposure_per_task")
 """The KPIs of every layout and follower that ``metrics.json`` shows (all: ``detail.json``)."""
 
@@ -47,7 +45,7 @@ def fleet_run_infos(cfg: HeatfleetConfig, root: Path) -> dict[str, RecordedRun]:
     Raises:
         InputError: naming the folder when a layout has no such run.
     """
-    folder = root / cfg.paths.data / "heatmaps" / "fleet"
+    folder = Workspace.of(cfg, root).fleet_heatmaps
     r = cfg.fleet.run
     found = {
         i.layout_id: i
@@ -64,17 +62,22 @@ def fleet_run_infos(cfg: HeatfleetConfig, root: Path) -> dict[str, RecordedRun]:
 
 
 def _job(
-    cfg: HeatfleetConfig, root: Path, info: RecordedRun, tasks_file: Path, name: str, keep: range
+    cfg: HeatfleetConfig,
+    root: Path,
+    info: RecordedRun,
+    tasks_file: Path,
+    name: Follower,
+    keep: range,
 ) -> tuple[dict[str, Any], list[dict[str, Any]], Any]:
     """One fleet simulation in a worker process: KPIs, task records, the result (when its
     snapshots are kept, for the animation)."""
-    data = root / cfg.paths.data
-    layout = load_layout(data / "layouts", data / "costmaps", info.layout_id)
+    ws = Workspace.of(cfg, root)
+    layout = load_layout(ws.layouts, ws.costmaps, info.layout_id)
     run = load_run(info, layout)
     with torch_threads(1):
         res = play_fleet(
-            layout, run, read_tasks(tasks_file), cfg.fleet, name, cfg.rl,
-            root / cfg.paths.models, cfg.seed, keep,
+            layout, run, read_tasks(tasks_file), cfg.fleet, Driver(name, cfg.rl, ws), cfg.seed,
+            keep,
         )  # fmt: skip
     return fleet_kpis(res), task_rows(res), res if keep else None
 
@@ -82,15 +85,15 @@ def _job(
 def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Every follower on every fleet layout; the KPIs, tables and pictures."""
     f = cfg.fleet
-    data = root / cfg.paths.data
+    ws = Workspace.of(cfg, root)
     infos = fleet_run_infos(cfg, root)
-    layouts = {k: load_layout(data / "layouts", data / "costmaps", k) for k in infos}
+    layouts = {k: load_layout(ws.layouts, ws.costmaps, k) for k in infos}
     check_unplanned(list(infos.values()), layouts)
-    reports = root / cfg.paths.reports / "fleet"
-    with atomic_dir(reports / "tasks") as out:
+    reports = ws.report("fleet")
+    with atomic_dir(ws.fleet_tasks) as out:
         for k, info in infos.items():
             duration = HeatmapFile(info.path).meta.duration_s
-            stations = working_stations(data / "layouts" / k)
+            stations = working_stations(ws.layout(k))
             tasks = generate_tasks(stations, f.tasks, duration, cfg.seed)
             write_tasks(out / f"{k}.csv", tasks)
     first = f.layouts[0]
@@ -104,7 +107,7 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         key=lambda job: job[1] not in REPLANNERS,  # the long jobs first, the short fill in
     )
     calls = [
-        (cfg, root, infos[k], reports / "tasks" / f"{k}.csv", name, keep) for k, name, keep in jobs
+        (cfg, root, infos[k], ws.fleet_tasks / f"{k}.csv", name, keep) for k, name, keep in jobs
     ]
     outputs = in_parallel(_job, calls, f.n_jobs, "loky", "fleet", "simulation")
     kpis: dict[str, dict[str, Any]] = {k: dict.fromkeys(f.compare) for k in f.layouts}
@@ -113,7 +116,8 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     for (k, name, _), (kp, rec, res) in zip(jobs, outputs, strict=True):
         kpis[k][name], records[k][name] = kp, rec
         shown = res if res is not None else shown
-    with atomic_dir(reports / "figures") as fig:
+    assert shown is not None  # the job of the first layout and the follower keeps its snapshots
+    with atomic_dir(ws.figures("fleet")) as fig:
         plot_kpis(kpis, FOLLOWER_LABELS, fig / "kpis.png")
         layout = layouts[first]
         render_fleet(

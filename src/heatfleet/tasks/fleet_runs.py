@@ -13,9 +13,8 @@ from typing import Any
 from heatfleet.config import HeatfleetConfig
 from heatfleet.errors import ConfigError
 from heatfleet.io import atomic_dir
-from heatfleet.tasks.layout_setup import layouts_dir
 from heatfleet.tasks.simulate import run_jobs, sim_params
-from heatfleet.tasks.workers import profiles_path
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -26,15 +25,15 @@ def run_fleet_runs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     Raises:
         ConfigError: naming ``fleet.layouts`` when a layout is not in ``data/layouts``.
     """
-    f, folder = cfg.fleet, layouts_dir(cfg, root)
-    available = sorted(p.name for p in folder.iterdir() if p.is_dir())
+    f, ws = cfg.fleet, Workspace.of(cfg, root)
+    available = sorted(p.name for p in ws.layouts.iterdir() if p.is_dir())
     missing = [k for k in f.layouts if k not in available]
     if missing:
         raise ConfigError(f"fleet.layouts names {missing}, not among data/layouts ({available})")
     name = f"n{f.run.workers:03d}_s{f.run.seed:02d}"
-    with atomic_dir(root / cfg.paths.data / "heatmaps" / "fleet") as out:
+    with atomic_dir(ws.fleet_heatmaps) as out:
         jobs = [
-            (str(folder / k), str(profiles_path(cfg, root)), f.run.workers, f.run.seed,
+            (str(ws.layout(k)), str(ws.worker_profiles), f.run.workers, f.run.seed,
              f.run.duration_s, str(out / k / name), sim_params(cfg), False)
             for k in f.layouts
         ]  # fmt: skip

@@ -32,7 +32,7 @@ from heatfleet.forecast.evaluate import (
 )
 from heatfleet.forecast.features import coarsen_occupancy
 from heatfleet.forecast.graph import grid_graph
-from heatfleet.forecast.models import scores
+from heatfleet.forecast.models import STGNNForecaster, scores
 from heatfleet.forecast.module import save_checkpoint
 from heatfleet.forecast.train import Fitted, fit, log_forecaster_model
 from heatfleet.forecast.windows import Windows, dense_frames
@@ -40,6 +40,7 @@ from heatfleet.heatmap.parquet import HeatmapFile, read_objects
 from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.io import atomic_dir, write_text_atomic
 from heatfleet.tracking import log_run_metrics, model_run
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -109,6 +110,7 @@ def fitted_predictor(fm: Fitted, layouts: Sequence[LayoutSet], graph_layout: str
     inner = model_predictor(fm.model, tensors)
     if not fm.per_edge:
         return inner
+    assert isinstance(fm.model, STGNNForecaster)  # edge modes are the STGNN's
     fm.model.edges.on_unseen_graph = "mean"
 
     def predict(history: Any, i: int) -> Any:
@@ -286,6 +288,7 @@ def draw_edge_weights(fitted: dict[str, Fitted], graph_ls: LayoutSet, fig: Path)
         fm = fitted.get(name)
         if fm is None or fm.spec.get("edge_mode") in (None, "none"):
             continue
+        assert isinstance(fm.model, STGNNForecaster)  # edge modes are the STGNN's
         w = fm.model.edges(graph_ls.tensors()).detach().numpy()
         figures.plot_edge_weights(
             w, fig / f"fig22_edge_weights_{name}.png", f"{name}: edge weights on {graph_ls.key}"
@@ -406,20 +409,20 @@ def load_data(cfg: HeatfleetConfig, root: Path, cache: str) -> ForecastData:
         ConfigError: when no run has a role in the split.
     """
     f = cfg.forecast
-    data = root / cfg.paths.data
-    runs = find_runs(data / "heatmaps" / "sim")
+    ws = Workspace.of(cfg, root)
+    runs = find_runs(ws.sim_heatmaps)
     if not runs:
-        raise InputError(data / "heatmaps" / "sim", "no simulated runs (stage simulate)")
+        raise InputError(ws.sim_heatmaps, "no simulated runs (stage simulate)")
     cfg.split.rule().check_layouts({r.layout_id for r in runs}, "layouts of the simulated runs")
     strides = f.stride.model_dump()
     layouts = build_layout_sets(
-        runs, split_rule(cfg), data / "layouts", f.features, f.q, f.p, strides, cache
+        runs, split_rule(cfg), ws.layouts, f.features, f.q, f.p, strides, cache
     )
     if not layouts:
         raise ConfigError("split, forecast.workers: no simulated run has a train, val or test role")
     cell_m = layouts[0].grid.cell
     real = (
-        real_layout_sets(f, data / "heatmaps" / "real", cell_m, len(f.features))
+        real_layout_sets(f, ws.real_heatmaps, cell_m, len(f.features))
         if "real" in f.evaluate
         else []
     )
@@ -480,7 +483,7 @@ def _save_checkpoints(
     cfg: HeatfleetConfig, root: Path, data: ForecastData, trained: Trained
 ) -> None:
     """``models/forecaster/<name>.pt`` for every fitted model."""
-    with atomic_dir(root / cfg.paths.models / "forecaster") as out:
+    with atomic_dir(Workspace.of(cfg, root).forecaster_models) as out:
         for name, fm in trained.fitted.items():
             save_checkpoint(
                 out / f"{name}.pt", fm.model, fm.spec, checkpoint_info(cfg.forecast, data, fm)
@@ -492,9 +495,10 @@ def _write_reports(
 ) -> None:
     """``reports/forecast``: the figures (:func:`draw`), ``evaluation.json`` and ``tables.md``."""
     f = cfg.forecast
-    reports = root / cfg.paths.reports / "forecast"
-    with atomic_dir(reports / "figures") as fig:
-        draw(ev.results, trained.fitted, data.layouts, f, root / cfg.paths.data / "layouts", fig)
+    ws = Workspace.of(cfg, root)
+    reports = ws.report("forecaster")
+    with atomic_dir(ws.figures("forecaster")) as fig:
+        draw(ev.results, trained.fitted, data.layouts, f, ws.layouts, fig)
     write_text_atomic(
         reports / "evaluation.json", json.dumps(ev.results, indent=1, sort_keys=True) + "\n"
     )
@@ -507,11 +511,12 @@ def _log_models(
     """Each saved checkpoint as an MLflow model of its run, on the graph layout
     (:func:`~heatfleet.forecast.train.log_forecaster_model`), and the run's summary figures."""
     served = data.served(cfg.forecast.graph_layout)
-    objects = root / cfg.paths.data / "layouts" / served.key / "objects.parquet"
+    ws = Workspace.of(cfg, root)
+    objects = ws.layout(served.key) / "objects.parquet"
     for name, fm in trained.fitted.items():
         run_id = trained.run_ids[name]
         start = time.perf_counter()
-        checkpoint = root / cfg.paths.models / "forecaster" / f"{name}.pt"
+        checkpoint = ws.forecaster_models / f"{name}.pt"
         log_forecaster_model(run_id, checkpoint, fm.spec, served, objects)
         logger.info(
             "forecaster: %s logged as an MLflow model on %s in %.2f s",

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from heatfleet.config import HeatfleetConfig
 from heatfleet.layout.constraints import Constraints
 from heatfleet.layout.generate import GeneratorParams
@@ -29,18 +27,3 @@ def constraints(cfg: HeatfleetConfig) -> Constraints:
         min_free_share=c.min_free_share,
         worker_radius_m=c.worker_radius_m,
     )
-
-
-def samples_dir(cfg: HeatfleetConfig, root: Path) -> Path:
-    """``data/samples/``: the WFC sample pictures."""
-    return root / cfg.paths.data / "samples"
-
-
-def pictures_dir(cfg: HeatfleetConfig, root: Path) -> Path:
-    """``data/pictures/``: accepted layout pictures with their JSON summaries."""
-    return root / cfg.paths.data / "pictures"
-
-
-def layouts_dir(cfg: HeatfleetConfig, root: Path) -> Path:
-    """``data/layouts/``: one simulation-config folder per layout."""
-    return root / cfg.paths.data / "layouts"

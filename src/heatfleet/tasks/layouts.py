@@ -8,20 +8,17 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
 from tqdm import tqdm
 
 from heatfleet.config import HeatfleetConfig
 from heatfleet.io import atomic_dir
 from heatfleet.layout.generate import Generated, GeneratorParams, LayoutGenerator
 from heatfleet.layout.picture import read_picture, write_picture
-from heatfleet.tasks.layout_setup import (
-    constraints,
-    generator_params,
-    palette,
-    pictures_dir,
-    samples_dir,
-)
+from heatfleet.tasks.layout_setup import constraints, generator_params, palette
 from heatfleet.viz import plot_pictures
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -55,16 +52,14 @@ def run_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     pal = palette(cfg)
     params = generator_params(cfg)
     cons = constraints(cfg)
-    samples = {
-        name: read_picture(samples_dir(cfg, root) / f"{name}.png", pal)
-        for name in cfg.layout.samples
-    }
+    ws = Workspace.of(cfg, root)
+    samples = {name: read_picture(ws.samples / f"{name}.png", pal) for name in cfg.layout.samples}
     generators = {name: LayoutGenerator(s, params, cons) for name, s in samples.items()}
     rejections: Counter = Counter()
     attempts = 0
     next_seed = cfg.seed * SEED_STRIDE
-    shown = []
-    with atomic_dir(pictures_dir(cfg, root)) as out:
+    shown: list[tuple[str, NDArray[np.uint8]]] = []
+    with atomic_dir(ws.pictures) as out:
         for k in tqdm(range(cfg.layout.count), desc="layouts", unit="layout"):
             name = cfg.layout.samples[k % len(cfg.layout.samples)]
             g = generators[name].generate(next_seed)
@@ -78,13 +73,12 @@ def run_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             )
             if len(shown) < 12:
                 shown.append((f"{layout_id} ({name}, seed {g.seed})", pal.to_rgb(g.picture)))
-    reports = root / cfg.paths.reports / "layouts"
     tiles = [(f"sample {n}", pal.to_rgb(s)) for n, s in samples.items()]
-    plot_pictures(tiles + shown, reports / "gallery.png", columns=max(3, len(samples)))
+    plot_pictures(tiles + shown, ws.report("layouts") / "gallery.png", columns=max(3, len(samples)))
     accepted = cfg.layout.count
     logger.info(
         "layouts: %d accepted of %d attempts on %d samples into %s",
-        accepted, attempts, len(samples), pictures_dir(cfg, root),
+        accepted, attempts, len(samples), ws.pictures,
     )  # fmt: skip
     return {
         "accepted": accepted,

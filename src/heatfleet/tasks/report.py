@@ -15,7 +15,8 @@ from heatfleet.config import HeatfleetConfig
 from heatfleet.errors import InputError
 from heatfleet.io import write_text_atomic
 from heatfleet.report import build_report
-from heatfleet.tasks import STAGES, report_folder
+from heatfleet.tasks import STAGES
+from heatfleet.workspace import Workspace, report_folder
 
 logger = logging.getLogger(__name__)
 
@@ -36,22 +37,23 @@ def _json(path: Path, stage: str) -> Any:
 
 def run_report(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Write the page and the plot data; metrics: how many figures and tables it shows."""
-    reports = root / cfg.paths.reports
+    ws = Workspace.of(cfg, root)
+    reports = ws.reports
     folders = [report_folder(s) for s in STAGES if s != "report"]
     page, shown = build_report(reports, root / "docs" / "BENCHMARKS.md", cfg.profile_name, folders)
-    rl = _json(reports / "rl" / "evaluation.json", "rl")
+    rl = _json(ws.report("rl") / "evaluation.json", "rl")
     curve = [
         {k: e[k] for k in ("step", "workers", "success", "exposure")}
         for e in rl["curriculum"]["evaluations"]
     ]
-    fleet = _json(reports / "fleet" / "evaluation.json", "fleet")["kpis"]
+    fleet = _json(ws.report("fleet") / "evaluation.json", "fleet")["kpis"]
     kpis = [
         {"case": f"{layout}/{name}", "on_time_rate": k["on_time_rate"],
          "exposure_per_task": k["exposure_per_task"], "completed": k["completed"]}
         for layout, rows in fleet.items()
         for name, k in rows.items()
     ]  # fmt: skip
-    out = reports / "report"
+    out = ws.report("report")
     write_text_atomic(out / "rl_validation.csv", _csv(curve, list(curve[0]) if curve else []))
     write_text_atomic(out / "fleet_kpis.csv", _csv(kpis, list(kpis[0])))
     write_text_atomic(reports / "index.html", page)

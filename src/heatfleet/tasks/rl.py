@@ -57,6 +57,7 @@ from heatfleet.rl.train import RunPool, log_policy_model, torch_threads, train_a
 from heatfleet.split import Split
 from heatfleet.tasks import in_parallel
 from heatfleet.tracking import log_run_metrics, model_run
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -70,12 +71,11 @@ HEADLINE = ("success", "exposure", "time_s")
 
 def load_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, PlanningLayout]:
     """Every layout that has a cost map, by id."""
-    data = root / cfg.paths.data
-    costmaps = data / "costmaps"
-    if not costmaps.is_dir():
-        raise InputError(costmaps, "missing: run `dvc repro costmaps` first")
-    keys = sorted(p.name for p in costmaps.iterdir() if p.is_dir())
-    return {k: load_layout(data / "layouts", costmaps, k) for k in keys}
+    ws = Workspace.of(cfg, root)
+    if not ws.costmaps.is_dir():
+        raise InputError(ws.costmaps, "missing: run `dvc repro costmaps` first")
+    keys = sorted(p.name for p in ws.costmaps.iterdir() if p.is_dir())
+    return {k: load_layout(ws.layouts, ws.costmaps, k) for k in keys}
 
 
 @dataclass(frozen=True)
@@ -133,7 +133,7 @@ def _pool(
     cfg: HeatfleetConfig,
     infos: list[RecordedRun],
     layouts: dict[str, PlanningLayout],
-    models_dir: Path,
+    forecaster_dir: Path,
 ) -> RunPool:
     """Loaded runs with their forecast layers, plus an empty run per layout when the curriculum
     starts without workers."""
@@ -146,7 +146,7 @@ def _pool(
             )
         length = max(run.frames.shape[0] for run in runs)
         runs += [empty_run(layouts[k], length) for k in sorted({x.layout_id for x in infos})]
-    return RunPool(runs, make_beliefs(cfg.rl.env, runs, layouts, models_dir / "forecaster"))
+    return RunPool(runs, make_beliefs(cfg.rl.env, runs, layouts, forecaster_dir))
 
 
 def headline_group(summary: dict[str, Any]) -> str:
@@ -251,7 +251,7 @@ def prepare(cfg: HeatfleetConfig, root: Path) -> Setup:
     """
     r = cfg.rl
     layouts = load_layouts(cfg, root)
-    infos = find_runs(root / cfg.paths.data / "heatmaps" / "sim")
+    infos = find_runs(Workspace.of(cfg, root).sim_heatmaps)
     sets = split_runs(infos, cfg.split.rule(), r, layouts)
     check_unplanned([i for g in sets.groups.values() for i in g], layouts)
     pairs = {
@@ -273,9 +273,10 @@ def prepare(cfg: HeatfleetConfig, root: Path) -> Setup:
 def _train(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[Any, CurriculumLog, str]:
     """The curriculum's training under an MLflow model run: the model, its log, the run id."""
     r = cfg.rl
-    models_dir = root / cfg.paths.models
+    forecaster_dir = Workspace.of(cfg, root).forecaster_models
     train_pool, val_pool = (
-        _pool(cfg, infos, setup.layouts, models_dir) for infos in (setup.runs.train, setup.runs.val)
+        _pool(cfg, infos, setup.layouts, forecaster_dir)
+        for infos in (setup.runs.train, setup.runs.val)
     )
     params = {**r.train.model_dump(), "forecast": r.env.forecast, "stages": r.curriculum.workers}
     with model_run("double_dqn", params) as run_logger:
@@ -292,12 +293,12 @@ def _train(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[Any, Curricu
 
 
 def _group_env(
-    cfg: RLConfig, setup: Setup, runs: list[RunFrames], models_dir: Path, learned: bool
+    cfg: RLConfig, setup: Setup, runs: list[RunFrames], forecaster_dir: Path, learned: bool
 ) -> PathFollowEnv:
     """An environment over ``runs`` with ``rl.env``'s forecast layers, or the learned
-    forecaster's when ``learned``."""
+    forecaster's (a checkpoint in ``forecaster_dir``) when ``learned``."""
     env_cfg = cfg.env.model_copy(update={"forecast": "learned"}) if learned else cfg.env
-    beliefs = make_beliefs(env_cfg, runs, setup.layouts, models_dir / "forecaster")
+    beliefs = make_beliefs(env_cfg, runs, setup.layouts, forecaster_dir)
     return PathFollowEnv(setup.layouts, runs, setup.pairs, env_cfg, beliefs)
 
 
@@ -307,7 +308,7 @@ def play_jobs(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[list[Play
     episodes sampled once for all, and an empty :class:`Evaluation` holding the GIF's case
     (the first episode of the last held-out-layout group, else of the first group)."""
     r = cfg.rl
-    models_dir = root / cfg.paths.models
+    forecaster_dir = Workspace.of(cfg, root).forecaster_models
     learned_row = r.evaluate.learned_forecast and r.env.forecast == "oracle"
     names = ("agent", *baselines(r.baselines))
     first: list[PlayJob] = []
@@ -315,10 +316,10 @@ def play_jobs(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[list[Play
     ev = Evaluation({}, {}, {}, None)
     for gi, (group, infos) in enumerate(setup.runs.groups.items()):
         runs = _load(infos, setup.layouts)
-        env = _group_env(r, setup, runs, models_dir, learned=False)
+        env = _group_env(r, setup, runs, forecaster_dir, learned=False)
         history = env.history_s
         if learned_row:
-            history = max(history, _group_env(r, setup, runs, models_dir, True).history_s)
+            history = max(history, _group_env(r, setup, runs, forecaster_dir, True).history_s)
         rng = np.random.default_rng([cfg.seed, 11, gi])
         eps = sample_episodes(rng, runs, setup.pairs, r.evaluate.episodes, env.episode_frames,
                               None, history)  # fmt: skip
@@ -343,7 +344,7 @@ def _play_job(
     r = cfg.rl
     with torch_threads(1):
         runs = _load(job.infos, setup.layouts)
-        env = _group_env(r, setup, runs, root / cfg.paths.models, job.learned)
+        env = _group_env(r, setup, runs, Workspace.of(cfg, root).forecaster_models, job.learned)
         every = {"agent": model_policy(build_policy(r.env, r.train, q_net)),
                  **baselines(r.baselines)}  # fmt: skip
         desc = f"{job.group}{' learned' if job.learned else ''}"
@@ -379,10 +380,11 @@ def _write_reports(
     """``reports/rl``: the figures (learning curves, policy bars, the GIF of the agent on the
     shown episode), ``evaluation.json`` and ``table.md``."""
     r = cfg.rl
-    reports = root / cfg.paths.reports / "rl"
+    ws = Workspace.of(cfg, root)
+    reports = ws.report("rl")
     assert ev.shown is not None
     env, ep, group = ev.shown
-    with atomic_dir(reports / "figures") as fig:
+    with atomic_dir(ws.figures("rl")) as fig:
         plot_learning_curves(log, fig / "learning_curves.png")
         plot_policies(ev.summary, fig / "policies.png")
         render_episode(env, ep, agent, fig / "episode.gif", r.evaluate.gif_seconds,
@@ -402,9 +404,10 @@ def _write_reports(
 def _save(cfg: HeatfleetConfig, root: Path, model: Any, log: CurriculumLog, setup: Setup) -> None:
     """``models/rl``: the policy and its spec."""
     r = cfg.rl
-    with atomic_dir(root / cfg.paths.models / "rl") as out:
+    ws = Workspace.of(cfg, root)
+    with atomic_dir(ws.rl_models) as out:
         save_policy(
-            out / "policy.pt",
+            out / ws.rl_policy.name,
             model,
             {
                 "env": r.env.model_dump(),
@@ -421,7 +424,7 @@ def _log_model(cfg: HeatfleetConfig, root: Path, run_id: str) -> None:
     """The saved policy as an MLflow model of the training run
     (:func:`~heatfleet.rl.train.log_policy_model`)."""
     start = time.perf_counter()
-    log_policy_model(run_id, root / cfg.paths.models / "rl" / "policy.pt", cfg.rl.env)
+    log_policy_model(run_id, Workspace.of(cfg, root).rl_policy, cfg.rl.env)
     logger.info("rl: policy logged as an MLflow model in %.2f s", time.perf_counter() - start)
 
 

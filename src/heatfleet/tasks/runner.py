@@ -10,8 +10,9 @@ from typing import Any
 from heatfleet.config import HeatfleetConfig, load_params, validate
 from heatfleet.errors import ConfigError, InputError
 from heatfleet.io import write_json_atomic
-from heatfleet.tasks import get_task, report_folder
+from heatfleet.tasks import get_task
 from heatfleet.tracking import stage_run
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -27,14 +28,15 @@ LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
 def execute(stage: str, params: dict[str, Any], root: Path) -> dict[str, Any]:
     """Run ``stage`` on a composed config mapping under an MLflow run; write its metrics.
 
-    Headline metrics go to ``<paths.reports>/<stage>/metrics.json`` (see :func:`report_folder`)
-    and to MLflow under ``<stage>/…``, with ``<stage>/wall_s`` added; what the task returns under
-    :data:`DETAIL` goes to ``detail.json`` beside it (not a DVC metric, not logged). Then the
-    folder's figures and tables (:func:`report_files`) are logged as the run's artifacts.
+    Headline metrics go to ``<paths.reports>/<stage>/metrics.json`` (see
+    :meth:`~heatfleet.workspace.Workspace.report`) and to MLflow under ``<stage>/…``, with
+    ``<stage>/wall_s`` added; what the task returns under :data:`DETAIL` goes to
+    ``detail.json`` beside it (not a DVC metric, not logged). Then the folder's figures and
+    tables (:func:`report_files`) are logged as the run's artifacts.
     """
     cfg: HeatfleetConfig = validate(params)
     task = get_task(stage)
-    reports = root / cfg.paths.reports / report_folder(stage)
+    reports = Workspace.of(cfg, root).report(stage)
     logger.info("stage %s: start (profile %s, seed %d)", stage, cfg.profile_name, cfg.seed)
     with stage_run(
         stage, params, cfg.profile_name, cfg.seed, cfg.tracking.uri, cfg.tracking.experiment, root

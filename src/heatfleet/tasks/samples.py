@@ -10,8 +10,9 @@ from heatfleet.config import HeatfleetConfig
 from heatfleet.io import atomic_dir
 from heatfleet.layout.picture import write_picture
 from heatfleet.layout.samples import sample
-from heatfleet.tasks.layout_setup import palette, samples_dir
+from heatfleet.tasks.layout_setup import palette
 from heatfleet.viz import plot_pictures
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -20,16 +21,17 @@ def run_samples(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Draw every sample of ``layout.samples`` to ``data/samples/<name>.png`` (one pixel per
     tile) and a preview to ``reports/samples/samples.png``."""
     pal = palette(cfg)
+    ws = Workspace.of(cfg, root)
     pictures = {name: sample(name) for name in cfg.layout.samples}
-    with atomic_dir(samples_dir(cfg, root)) as out:
+    with atomic_dir(ws.samples) as out:
         for name, pic in pictures.items():
             write_picture(out / f"{name}.png", pic, pal)
     plot_pictures(
         [(f"sample {n}", pal.to_rgb(p)) for n, p in pictures.items()],
-        root / cfg.paths.reports / "samples" / "samples.png",
+        ws.report("samples") / "samples.png",
         columns=len(pictures),
     )
-    logger.info("samples: %d sample pictures into %s", len(pictures), samples_dir(cfg, root))
+    logger.info("samples: %d sample pictures into %s", len(pictures), ws.samples)
     return {
         name: {"width_tiles": p.shape[1], "height_tiles": p.shape[0]}
         for name, p in pictures.items()

@@ -33,8 +33,9 @@ from heatfleet.layout.objects_xml import FactoryLayout, format_objects_xml, read
 from heatfleet.layout.picture import Palette, read_picture, write_picture
 from heatfleet.layout.raster import rasterize_objects, walkable_mask
 from heatfleet.layout.regions import extract_regions
-from heatfleet.tasks.layout_setup import constraints, layouts_dir, palette, pictures_dir
+from heatfleet.tasks.layout_setup import constraints, palette
 from heatfleet.viz import plot_layout
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -74,8 +75,9 @@ def seed_config(
 ) -> tuple[FactoryLayout, GridSpec, np.ndarray, list[dict[str, Any]]]:
     """The seed factory: its layout, grid, rasterised picture and stations with access points."""
     s = cfg.layout.seed
-    layout = read_objects_xml(root / cfg.paths.external / s.objects_xml, layout_id=s.id)
-    grid = layout.heatmap_grid(s.cell_m, tuple(s.bounds) if s.bounds else None)  # type: ignore[arg-type]
+    layout = read_objects_xml(Workspace.of(cfg, root).external / s.objects_xml, layout_id=s.id)
+    b = s.bounds
+    grid = layout.heatmap_grid(s.cell_m, (b[0], b[1], b[2], b[3]) if b else None)
     access = access_points(layout, grid, cfg.layout.constraints.worker_radius_m)
     stations = [
         _entry(o.label, o.kind, o.station_type, o.pos, access[o.label])
@@ -100,7 +102,8 @@ def generated_config(
     check = check_layout(pic, regions, cons, gen.cell_m)
     if not check.ok:
         raise LayoutFormatError(path, f"breaks the constraints: {check.reason}: {check.detail}")
-    grid = picture_grid(*pic.shape, gen.cell_m)
+    height, width = pic.shape
+    grid = picture_grid(height, width, gen.cell_m)
     layout, named = layout_from_regions(regions, grid, path.stem)
     if not np.array_equal(rasterize_classes(layout, grid), pic):
         raise LayoutFormatError(path, "Objects.xml does not rasterise back to the picture")
@@ -124,10 +127,10 @@ def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """
     pal = palette(cfg)
     cons = constraints(cfg)
-    pictures = sorted(pictures_dir(cfg, root).glob("*.png"))
+    ws = Workspace.of(cfg, root)
+    pictures = sorted(ws.pictures.glob("*.png"))
     totals = {"wall": 0, "station": 0, "coffee": 0, "gate": 0}
-    figures = root / cfg.paths.reports / "sim_configs" / "figures"
-    with atomic_dir(layouts_dir(cfg, root)) as out, atomic_dir(figures) as fig:
+    with atomic_dir(ws.layouts) as out, atomic_dir(ws.figures("sim_configs")) as fig:
         layout, grid, picture, stations = seed_config(cfg, root)
         _write_layout(out / layout.layout_id, layout, grid, picture, pal, stations)
         plot_layout(layout, grid, rasterize_objects(layout, grid), fig / f"{layout.layout_id}.png")
@@ -142,7 +145,7 @@ def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                 )
     logger.info(
         "sim_configs: %d layouts (the seed and %d generated) into %s",
-        len(pictures) + 1, len(pictures), layouts_dir(cfg, root),
+        len(pictures) + 1, len(pictures), ws.layouts,
     )  # fmt: skip
     return {
         "layouts": len(pictures) + 1,

@@ -23,11 +23,10 @@ from heatfleet.io import atomic_dir
 from heatfleet.layout.objects_xml import read_objects_xml
 from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import read_profiles
-from heatfleet.sim.run import simulate_run
+from heatfleet.sim.run import Recording, RunSpec, simulate_run
 from heatfleet.sim.world import build_world
 from heatfleet.tasks import in_parallel
-from heatfleet.tasks.layout_setup import layouts_dir
-from heatfleet.tasks.workers import profiles_path
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -51,10 +50,10 @@ def run_one(
     folder = Path(layout_dir)
     layout = read_objects_xml(folder / "objects.xml", layout_id=folder.name)
     grid = GridSpec.from_dict(json.loads((folder / "grid.json").read_text()))
-    world = build_world(layout, radius=read_profiles(profiles_file).radius_m)
-    return simulate_run(
-        world, grid, read_profiles(profiles_file), n, seed, duration, out, params, trajectories
-    )
+    profiles = read_profiles(profiles_file)
+    world = build_world(layout, radius=profiles.radius_m)
+    spec = RunSpec(world, profiles, n, seed, duration, params)
+    return simulate_run(spec, Recording(Path(out), grid, trajectories))
 
 
 def run_jobs(jobs: list[tuple[Any, ...]], s: SimConfig, desc: str) -> list[dict[str, Any]]:
@@ -73,14 +72,16 @@ def run_simulate(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         Metrics: per run, and the worst validity figures over all runs.
     """
     names = simulated_layouts(cfg, root)
-    out_root = root / cfg.paths.data / "heatmaps" / "sim"
-    with atomic_dir(out_root) as out:
-        jobs = [job for name in names for job in _layout_jobs(cfg, root, name, out)]
+    ws = Workspace.of(cfg, root)
+    with atomic_dir(ws.sim_heatmaps) as out:
+        jobs = [job for name in names for job in _layout_jobs(cfg, ws, name, out)]
         results = run_jobs(jobs, cfg.sim, "simulate")
     runs = {f"{r['layout']}/{r['run_id']}": r for r in results}
-    first_run = out_root / Path(jobs[0][5]).relative_to(out) if jobs else None
-    _pictures(cfg, root, names[0], first_run)
-    logger.info("simulate: %d runs on %d layouts into %s", len(results), len(names), out_root)
+    first_run = ws.sim_run(names[0], Path(jobs[0][5]).name) if jobs else None
+    _pictures(cfg, ws, names[0], first_run)
+    logger.info(
+        "simulate: %d runs on %d layouts into %s", len(results), len(names), ws.sim_heatmaps
+    )
     return {"runs": len(results), "all": worst(results), "detail": {"by_run": runs}}
 
 
@@ -90,7 +91,7 @@ def simulated_layouts(cfg: HeatfleetConfig, root: Path) -> list[str]:
     Raises:
         ConfigError: naming ``sim.layouts`` when it names a layout not in ``data/layouts``.
     """
-    available = sorted(p.name for p in layouts_dir(cfg, root).iterdir() if p.is_dir())
+    available = sorted(p.name for p in Workspace.of(cfg, root).layouts.iterdir() if p.is_dir())
     names = available if cfg.sim.layouts == "all" else list(cfg.sim.layouts)
     missing = [n for n in names if n not in available]
     if missing:
@@ -100,14 +101,14 @@ def simulated_layouts(cfg: HeatfleetConfig, root: Path) -> list[str]:
     return names
 
 
-def _layout_jobs(cfg: HeatfleetConfig, root: Path, name: str, out: Path) -> list[tuple[Any, ...]]:
+def _layout_jobs(
+    cfg: HeatfleetConfig, ws: Workspace, name: str, out: Path
+) -> list[tuple[Any, ...]]:
     """The :func:`run_one` jobs of one layout (every worker count and seed) into
     ``out/<name>/``, which gets the layout's ``objects.parquet``."""
     s = cfg.sim
     (out / name).mkdir()
-    shutil.copyfile(
-        layouts_dir(cfg, root) / name / "objects.parquet", out / name / "objects.parquet"
-    )
+    shutil.copyfile(ws.layout(name) / "objects.parquet", out / name / "objects.parquet")
     jobs = []
     first = True
     for n in s.worker_counts:
@@ -116,7 +117,7 @@ def _layout_jobs(cfg: HeatfleetConfig, root: Path, name: str, out: Path) -> list
             traj = s.trajectories == "all" or (s.trajectories == "first" and first)
             first = False
             jobs.append(
-                (str(layouts_dir(cfg, root) / name), str(profiles_path(cfg, root)), n, seed,
+                (str(ws.layout(name)), str(ws.worker_profiles), n, seed,
                  s.duration_s, str(out / name / run), sim_params(cfg), traj)
             )  # fmt: skip
     return jobs
@@ -133,17 +134,11 @@ def worst(results: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def _pictures(cfg: HeatfleetConfig, root: Path, layout: str, run_dir: Path | None) -> None:
+def _pictures(cfg: HeatfleetConfig, ws: Workspace, layout: str, run_dir: Path | None) -> None:
     """The GIF of workers over the layout and the average heatmap of the first run."""
     from heatfleet.sim.render import render_run
 
     if run_dir is None:
         return
-    figures = root / cfg.paths.reports / "simulate" / "figures"
-    with atomic_dir(figures) as fig:
-        render_run(
-            run_dir,
-            layouts_dir(cfg, root) / layout / "objects.xml",
-            fig,
-            seconds=cfg.sim.render_seconds,
-        )
+    with atomic_dir(ws.figures("simulate")) as fig:
+        render_run(run_dir, ws.layout(layout) / "objects.xml", fig, seconds=cfg.sim.render_seconds)

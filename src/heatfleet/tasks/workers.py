@@ -10,20 +10,17 @@ import yaml
 
 from heatfleet.config import HeatfleetConfig
 from heatfleet.io import write_text_atomic
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
-
-
-def profiles_path(cfg: HeatfleetConfig, root: Path) -> Path:
-    """``data/workers/profiles.yaml``."""
-    return root / cfg.paths.data / "workers" / "profiles.yaml"
 
 
 def run_workers(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Write the validated ``workers`` config as the profile file the simulator reads."""
     data = cfg.workers.model_dump(mode="json")
-    write_text_atomic(profiles_path(cfg, root), yaml.safe_dump(data, sort_keys=True))
-    logger.info("workers: %d profiles into %s", len(cfg.workers.profiles), profiles_path(cfg, root))
+    path = Workspace.of(cfg, root).worker_profiles
+    write_text_atomic(path, yaml.safe_dump(data, sort_keys=True))
+    logger.info("workers: %d profiles into %s", len(cfg.workers.profiles), path)
     return {
         "profiles": len(cfg.workers.profiles),
         "station_types": len(cfg.workers.station_types()),
