@@ -88,7 +88,7 @@ stages:
     deps:
       - pipeline/sim_configs.py
       - data/pictures
-      - ${paths.external}/${layout.seed.objects_xml}
+      - ${paths.external}/${layout.star_factory.objects_xml}
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py

@@ -5,8 +5,8 @@ layout:
   palette: {floor: '#ffffff', wall: '#3c3c3c', station1: '#e6194b', station2: '#f58231', station3: '#ffe119',
     station4: '#bfef45', station5: '#3cb44b', station6: '#42d4f4', station7: '#4363d8', station8: '#911eb4',
     coffee: '#8b4513', gate: '#00a86b'}
-  seed:
-    id: seed
+  star_factory:
+    id: star_factory
     objects_xml: layouts/seed_factory_objects.xml
     cell_m: 1.0
     bounds: [-50.0, -50.0, 50.0, 50.0]
@@ -94,7 +94,7 @@ forecast:
   features: [wall, coffee, workbench]
   target: occupancy
   workers: null
-  graph_layout: seed
+  graph_layout: star_factory
   stride: {train: 5, val: 120, test: 30}
   batch_size: 32
   train: [cnn, stgnn, stgnn_unweighted, stgnn_transfer]
@@ -178,7 +178,7 @@ fleet:
   yield_s: 5
   follower: agent
   compare: [agent, shortest, costmap, replan]
-  layouts: [seed, wfc_006]
+  layouts: [star_factory, wfc_006]
   run: {workers: 100, seed: 3, duration_s: 7200}
   gif_start_s: 900
   gif_seconds: 120

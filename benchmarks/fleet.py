@@ -1,6 +1,6 @@
 """Benchmark: the fleet simulation's speed per follower, in simulated seconds per wall second.
 
-The seed factory with its ``fleet_runs`` recording (2 h, 100 workers), the small profile's fleet
+The STAR factory with its ``fleet_runs`` recording (2 h, 100 workers), the small profile's fleet
 (3 robots, 60 tasks/h), ``--seconds`` simulated seconds from the start, one process, one torch
 thread; median of ``--repeats`` runs per follower. The RL follower needs ``models/rl``
 (``dvc repro rl``); every follower needs ``dvc repro fleet_runs costmaps``. Writes
@@ -35,13 +35,17 @@ def main() -> None:
     args = ap.parse_args()
     cfg = validate(compose([], ROOT))
     f, ws = cfg.fleet, Workspace.of(cfg, ROOT)
-    path = ws.fleet_heatmaps / f"seed/n{f.run.workers:03d}_s{f.run.seed:02d}/heatmaps.parquet"
-    layout = load_layout(ws.layouts, ws.costmaps, "seed")
+    path = (
+        ws.fleet_heatmaps / f"star_factory/n{f.run.workers:03d}_s{f.run.seed:02d}/heatmaps.parquet"
+    )
+    layout = load_layout(ws.layouts, ws.costmaps, "star_factory")
     full = load_run(RecordedRun.read(path), layout)
     # the first --seconds (plus the forecast horizons) of the recording
     frames = full.frames[: args.seconds + max(cfg.rl.env.horizons) + 1]
     run = RunFrames(full.name, full.layout_id, full.n_workers, full.seed, frames)
-    tasks = generate_tasks(working_stations(ws.layout("seed")), f.tasks, args.seconds, cfg.seed)
+    tasks = generate_tasks(
+        working_stations(ws.layout("star_factory")), f.tasks, args.seconds, cfg.seed
+    )
     rows = []
     with torch_threads(1):
         for name in FOLLOWERS:

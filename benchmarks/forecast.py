@@ -1,9 +1,9 @@
-"""Benchmark: forecaster inference latency on the seed factory grid and training cost on the
+"""Benchmark: forecaster inference latency on the STAR factory grid and training cost on the
 small profile's data.
 
-Inference: one 40-step forecast from a 5-s history on the seed factory at 1 m (100×100 =
-10 000 cells), batch 1, CPU, for the seed's CNN and the STGNN at 32 hidden units (the small
-profile) and at the seed's 256, with the graph of the cells the small profile's training runs
+Inference: one 40-step forecast from a 5-s history on the STAR factory at 1 m (100×100 =
+10 000 cells), batch 1, CPU, for STAR's CNN and the STGNN at 32 hidden units (the small
+profile) and at STAR's 256, with the graph of the cells the small profile's training runs
 occupied (all walkable cells when no data is there). Median of ``--repeats`` calls after a warm-up,
 with torch's default threads and with one thread.
 
@@ -29,21 +29,21 @@ from _common import machine, median_time
 from heatfleet.io import write_json_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
+STAR_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 
 
 def seed_nodes() -> tuple[Any, np.ndarray]:
-    """The seed factory's 1 m grid and the node cells (occupied in training, or walkable)."""
+    """The STAR factory's 1 m grid and the node cells (occupied in training, or walkable)."""
     from heatfleet.config import compose, validate
     from heatfleet.forecast.data import SplitRule, build_layout_sets
     from heatfleet.heatmap.runs import find_runs
     from heatfleet.layout.objects_xml import read_objects_xml
     from heatfleet.layout.raster import walkable_mask
 
-    layout = read_objects_xml(SEED)
+    layout = read_objects_xml(STAR_XML)
     grid = layout.heatmap_grid(1.0, (-50.0, -50.0, 50.0, 50.0))
     sim = ROOT / "data" / "heatmaps" / "sim"
-    runs = [r for r in find_runs(sim) if r.layout_id == "seed"] if sim.is_dir() else []
+    runs = [r for r in find_runs(sim) if r.layout_id == "star_factory"] if sim.is_dir() else []
     if runs:
         rule = SplitRule(validate(compose([], ROOT)).split.rule())
         sets = build_layout_sets(runs, rule, ROOT / "data" / "layouts", [], 5, 40, {"train": 600})
@@ -59,7 +59,7 @@ def inference(repeats: int) -> list[dict[str, Any]]:
 
     grid, nodes = seed_nodes()
     g = grid_graph(nodes)
-    lt = LayoutTensors.build("seed", g, np.zeros((grid.n_cells, 3), dtype=np.float32))
+    lt = LayoutTensors.build("star_factory", g, np.zeros((grid.n_cells, 3), dtype=np.float32))
     history = (torch.rand(1, 5, grid.n_cells) < 0.05).float()
     models = {
         "cnn": CNNForecaster(3, 40, 3),

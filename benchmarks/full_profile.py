@@ -1,8 +1,8 @@
 """Benchmark: what the full profile costs on this machine, stage by stage.
 
-The full profile (``conf/profile/full.yaml``) is the seed's scale: 200 generated layouts of
-200 × 200 cells at 0.5 m plus the seed factory at 0.5 m, 2-hour runs with 25, 50 and 100
-workers, 3 seeds each, the seed's forecaster sizes, 2 M RL steps, a fleet of 6 on 6 layouts.
+The full profile (``conf/profile/full.yaml``) is STAR's scale: 200 generated layouts of
+200 × 200 cells at 0.5 m plus the STAR factory at 0.5 m, 2-hour runs with 25, 50 and 100
+workers, 3 seeds each, STAR's forecaster sizes, 2 M RL steps, a fleet of 6 on 6 layouts.
 It does not fit a 2-core laptop, so this script measures what can be measured and scales it:
 
 * ``measured``: the full profile's own stages at reduced counts (``layout.count=2``, one 2-h
@@ -55,7 +55,7 @@ def _bench(name: str) -> dict[str, Any]:
 
 def main() -> None:
     full = validate(compose(["profile=full"], ROOT))
-    n_layouts = full.layout.count + 1  # and the seed factory
+    n_layouts = full.layout.count + 1  # and the STAR factory
     n_runs = n_layouts * len(full.sim.worker_counts) * len(full.sim.seeds)
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="heatfleet-full-") as tmp:
@@ -83,9 +83,9 @@ def main() -> None:
                 }
             )
             print(rows[-1])
-        walkable = np.load(Path(tmp) / "data/layouts/seed/walkable.npy")
+        walkable = np.load(Path(tmp) / "data/layouts/star_factory/walkable.npy")
         nodes_full = int(walkable.sum())
-    # forecaster: an epoch of the STGNN (seed's hidden 256) over every training window
+    # forecaster: an epoch of the STGNN (STAR's hidden 256) over every training window
     fc = {r["model"]: r for r in _bench("forecast")["training"]}["stgnn"]
     small = validate(compose([], ROOT))
     small_nodes = {r["model"]: r for r in _bench("forecast")["inference"]}["stgnn_h32"]["nodes"]

@@ -1,11 +1,11 @@
-"""Benchmark: heatmap storage for a synthetic 2-hour, 100-worker run of the seed factory.
+"""Benchmark: heatmap storage for a synthetic 2-hour, 100-worker run of the STAR factory.
 
-The run has the seed's shape: 100×100 cells at 1 m, 1 Hz, 7200 frames, 100 workers as 0.3 m
+The run has STAR's shape: 100×100 cells at 1 m, 1 Hz, 7200 frames, 100 workers as 0.3 m
 disks walking at 1.2 m/s between random walkable cells (straight lines; this is storage load,
 not behaviour). It measures, as the median of several repetitions:
 
 - Parquet (heatfleet's format): file size, write time, full dense read, streaming average;
-- the seed's raw log (one text file per frame, the peer format): total size of all 7200 frames
+- STAR's raw log (one text file per frame, the peer format): total size of all 7200 frames
   (formatted in memory) and the time to write 600 frames to disk, extrapolated;
 - the dense uint16 array as a reference size.
 
@@ -34,14 +34,14 @@ from heatfleet.layout.objects_xml import read_objects_xml
 from heatfleet.layout.raster import rasterize_objects, walkable_mask
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
+STAR_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 
 
 def synthetic_run(
     n_frames: int, n_workers: int, seed: int = 0
 ) -> tuple[HeatmapMeta, np.ndarray, object]:
-    """Dense frames ``[n_frames, 100, 100]`` of workers walking in the seed factory."""
-    layout = read_objects_xml(SEED_XML)
+    """Dense frames ``[n_frames, 100, 100]`` of workers walking in the STAR factory."""
+    layout = read_objects_xml(STAR_XML)
     grid = layout.heatmap_grid(1.0, (-50.0, -50.0, 50.0, 50.0))
     objects = rasterize_objects(layout, grid)
     free = np.flatnonzero(walkable_mask(layout, grid).reshape(-1))
@@ -62,7 +62,9 @@ def synthetic_run(
         pos = np.where(arrived[:, None], goal, pos + step / np.maximum(dist, 1e-9)[:, None] * 1.2)
         if arrived.any():
             goal[arrived] = waypoint(int(arrived.sum()))
-    meta = HeatmapMeta(grid, "bench", "seed", duration_s=n_frames, n_workers=n_workers, seed=seed)
+    meta = HeatmapMeta(
+        grid, "bench", "star_factory", duration_s=n_frames, n_workers=n_workers, seed=seed
+    )
     return meta, frames, objects
 
 

@@ -1,6 +1,6 @@
-"""The peer of ``benchmarks/simulate.py``: the seed factory in JuPedSim (dev-only peer).
+"""The peer of ``benchmarks/simulate.py``: the STAR factory in JuPedSim (dev-only peer).
 
-Same walkable geometry (the world box minus every obstacle box), 100 agents of the seed's
+Same walkable geometry (the world box minus every obstacle box), 100 agents of STAR's
 Engineer1–4 (radius 0.3 m, 1.3 m/s) entering at the gate, each profile's cycle as a journey
 of queue stages at the stations' access points (a cycle: the last station leads back to the
 first), each station releasing one worker per work time (30 s, or 10 s for types 3 and 6): the
@@ -24,7 +24,7 @@ from heatfleet.layout.objects_xml import read_objects_xml
 from heatfleet.sim.world import build_world
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
+STAR_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 CYCLES = {
     "Engineer1": [1, 2, 3],
     "Engineer2": [5, 6, 7, 8],
@@ -34,7 +34,7 @@ CYCLES = {
 
 
 def main(dt: float, duration: float) -> None:
-    layout = read_objects_xml(SEED, layout_id="seed")
+    layout = read_objects_xml(STAR_XML, layout_id="star_factory")
     world = build_world(layout)
     nav = world.nav
     boxes = [shapely.Polygon(o.corners()).buffer(0.0) for o in layout.objects if o.is_obstacle]

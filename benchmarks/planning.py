@@ -1,4 +1,4 @@
-"""Benchmark: distance fields on the seed factory at 1 m (100×100) and 0.5 m (200×200).
+"""Benchmark: distance fields on the STAR factory at 1 m (100×100) and 0.5 m (200×200).
 
 Times, as medians, one field to a station group and the fields to all station groups of the
 layout (9 groups), for Field D*, 8-connected Dijkstra and scikit-fmm (``travel_time``, the peer)
@@ -24,7 +24,7 @@ from heatfleet.planning.costmap import cost_map, group_goal, station_groups
 from heatfleet.planning.fields import distance_field
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
+STAR_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 
 
 def main() -> None:
@@ -32,7 +32,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "benchmarks" / "planning.json")
     args = ap.parse_args()
-    layout = read_objects_xml(SEED)
+    layout = read_objects_xml(STAR_XML)
     rows = []
     for cell in (1.0, 0.5):
         grid = layout.heatmap_grid(cell, (-50.0, -50.0, 50.0, 50.0))

@@ -1,6 +1,6 @@
 """Benchmark: exact disk rasterisation (heatmap counting) against shapely, in the same run.
 
-For D random 0.3 m disks on the seed factory's grids (100×100 at 1 m, 200×200 at 0.5 m) it times
+For D random 0.3 m disks on the STAR factory's grids (100×100 at 1 m, 200×200 at 0.5 m) it times
 ``heatfleet.grid.disk_cells`` and the peer: shapely 2 vectorised — an STRtree of the cell squares
 queried with the disks' polygons (``predicate="intersects"``) and then filtered to pairs whose
 intersection has positive area, the same definition heatfleet uses. It checks both give the same

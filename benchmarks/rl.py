@@ -1,6 +1,6 @@
 """Benchmark: the path-following environment's and Double DQN training's throughput on one core.
 
-Environment: steps per second on the seed factory (1 m, 100×100) replaying a small-profile run
+Environment: steps per second on the STAR factory (1 m, 100×100) replaying a small-profile run
 with 100 workers, oracle forecast layers (the default observation), for random actions and for
 following the guidance; also with the learned forecaster's layers (``stgnn_transfer``, when
 ``models/forecaster`` has it) and the planning baselines' decisions per second for scale.
@@ -36,7 +36,7 @@ def _setup(forecast: str = "oracle") -> Any:
 
     cfg = validate(compose([f"rl.env.forecast={forecast}"], ROOT))
     ws = Workspace.of(cfg, ROOT)
-    run = ws.sim_run("seed", "n100_s00") / "heatmaps.parquet"
+    run = ws.sim_run("star_factory", "n100_s00") / "heatmaps.parquet"
     env = replay_env(ws, [run], cfg.rl.env, evaluated=False)
     return cfg, env
 

@@ -1,6 +1,6 @@
 """Benchmark: the crowd simulation and its ORCA kernel.
 
-1. The seed factory, 100 workers, 2 simulated hours, 1 Hz heatmaps at 1 m and at 0.5 m: wall
+1. The STAR factory, 100 workers, 2 simulated hours, 1 Hz heatmaps at 1 m and at 0.5 m: wall
    time of the run (world built beforehand and timed apart), peak memory (each case in its own
    process, ``ru_maxrss``), Parquet size. Median of ``--repeats`` runs (different seeds).
 2. JuPedSim (``benchmarks/jupedsim_peer.py``, the same geometry, journeys and waiting) at dt
@@ -29,7 +29,7 @@ import numpy as np
 from _common import machine
 
 ROOT = Path(__file__).resolve().parents[1]
-SEED = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
+STAR_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 
 
 def one_case(cell: float, seed: int, duration: int) -> dict:
@@ -41,12 +41,12 @@ def one_case(cell: float, seed: int, duration: int) -> dict:
     from heatfleet.sim.run import Recording, RunSpec, simulate_run
     from heatfleet.sim.world import build_world
 
-    layout = read_objects_xml(SEED, layout_id="seed")
+    layout = read_objects_xml(STAR_XML, layout_id="star_factory")
     start = time.perf_counter()
     world = build_world(layout)
     world_s = time.perf_counter() - start
     grid = layout.heatmap_grid(cell, (-50.0, -50.0, 50.0, 50.0))
-    profiles = parse_profiles(yaml.safe_load((ROOT / "conf/workers/seed.yaml").read_text()))
+    profiles = parse_profiles(yaml.safe_load((ROOT / "conf/workers/star.yaml").read_text()))
     with tempfile.TemporaryDirectory() as tmp:
         warm_up = RunSpec(world, profiles, 100, seed + 1000, 60)  # numba's compilation
         simulate_run(warm_up, Recording(Path(tmp) / "warm", grid))

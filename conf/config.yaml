@@ -5,7 +5,7 @@ defaults:
   - layout: default
   - heatmap: default
   - detections: eth_ucy
-  - workers: seed
+  - workers: star
   - split: default
   - sim: default
   - costmap: default

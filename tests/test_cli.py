@@ -14,7 +14,7 @@ from tests.conftest import DATA, random_run
 
 runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[1]
-SEED_XML = Path(__file__).resolve().parents[1] / "data/external/layouts/seed_factory_objects.xml"
+STAR_XML = Path(__file__).resolve().parents[1] / "data/external/layouts/seed_factory_objects.xml"
 ZARA = Path(__file__).resolve().parents[1] / "data/external/trajectories/zara1/crowds_zara01.txt"
 
 
@@ -75,7 +75,7 @@ def test_convert_both_ways(tmp_path: Path) -> None:
 def test_convert_seed_log_with_grid_option(tmp_path: Path) -> None:
     raw = tmp_path / "seedlog"
     raw.mkdir()
-    (raw / "heatmap_000000.txt").write_bytes((DATA / "seed_figure5.txt").read_bytes())
+    (raw / "heatmap_000000.txt").write_bytes((DATA / "star_figure5.txt").read_bytes())
     r = runner.invoke(
         app,
         [
@@ -93,7 +93,7 @@ def test_convert_seed_log_with_grid_option(tmp_path: Path) -> None:
         app, ["heatmap", "convert", str(tmp_path / "o" / "h.parquet"), str(tmp_path / "r2")]
     )
     assert (tmp_path / "r2" / "heatmap_000000.txt").read_bytes() == (
-        DATA / "seed_figure5.txt"
+        DATA / "star_figure5.txt"
     ).read_bytes()
 
 
@@ -167,7 +167,7 @@ def test_layout_show(external: Path, tmp_path: Path) -> None:
         [
             "layout",
             "show",
-            str(SEED_XML),
+            str(STAR_XML),
             "--out",
             str(tmp_path / "seed.png"),
             "--bounds",
@@ -274,7 +274,7 @@ def test_plan_commands(external: Path, tmp_path: Path) -> None:
         [
             "plan",
             "field",
-            str(SEED_XML),
+            str(STAR_XML),
             "--goal",
             "station3",
             "--bounds=-50,-50,50,50",
@@ -290,7 +290,7 @@ def test_plan_commands(external: Path, tmp_path: Path) -> None:
         [
             "plan",
             "path",
-            str(SEED_XML),
+            str(STAR_XML),
             "--from=-45,45",
             "--to",
             "WS8B",
@@ -306,7 +306,7 @@ def test_plan_commands(external: Path, tmp_path: Path) -> None:
         [
             "plan",
             "path",
-            str(SEED_XML),
+            str(STAR_XML),
             "--from=0,4.77",
             "--to",
             "WS8B",
@@ -317,7 +317,7 @@ def test_plan_commands(external: Path, tmp_path: Path) -> None:
     )
     assert r.exit_code == 2 and "lies in an obstacle" in r.output
     r = runner.invoke(
-        app, ["plan", "field", str(SEED_XML), "--goal", "nowhere", "--out", str(tmp_path / "g.npy")]
+        app, ["plan", "field", str(STAR_XML), "--goal", "nowhere", "--out", str(tmp_path / "g.npy")]
     )
     assert r.exit_code == 2 and "is no station" in r.output and not (tmp_path / "g.npy").exists()
     bad = tmp_path / "cost.npy"
@@ -327,7 +327,7 @@ def test_plan_commands(external: Path, tmp_path: Path) -> None:
         [
             "plan",
             "field",
-            str(SEED_XML),
+            str(STAR_XML),
             "--goal",
             "coffee",
             "--cost",

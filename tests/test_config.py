@@ -30,7 +30,7 @@ def test_profiles_differ_where_they_should() -> None:
     tiny = compose(["profile=tiny"], REPO)
     full = compose(["profile=full"], REPO)
     assert tiny["detections"]["use"] == ["zara1"] and tiny["detections"]["max_seconds"] == 120
-    assert full["layout"]["seed"]["cell_m"] == 0.5 and full["layout"]["count"] >= 200
+    assert full["layout"]["star_factory"]["cell_m"] == 0.5 and full["layout"]["count"] >= 200
     assert tiny["layout"]["count"] == 2
 
 
@@ -44,8 +44,12 @@ def test_out_of_range_value_names_the_dotted_key() -> None:
     [
         (("seed",), "zero", "seed must be an integer, got 'zero'"),
         (("seed",), -3, "seed must be >= 0, got -3"),
-        (("layout", "seed", "cell_m"), 0, "layout.seed.cell_m must be > 0, got 0"),
-        (("layout", "seed", "bounds"), [1, 2, 3], "layout.seed.bounds must have at least 4"),
+        (("layout", "star_factory", "cell_m"), 0, "layout.star_factory.cell_m must be > 0, got 0"),
+        (
+            ("layout", "star_factory", "bounds"),
+            [1, 2, 3],
+            "layout.star_factory.bounds must have at least 4",
+        ),
         (("layout", "generator", "symmetry"), 3, "layout.generator.symmetry must be one of"),
         (("layout", "generator", "n"), 7, "layout.generator.n must be <= 4, got 7"),
         (("layout", "count"), -1, "layout.count must be >= 0, got -1"),

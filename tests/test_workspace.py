@@ -59,9 +59,9 @@ def test_every_folder_lies_under_its_root_as_the_stage_declares_it(name: str) ->
 
 def test_keyed_folders() -> None:
     assert WS.layout("wfc_003") == Path("D/layouts/wfc_003")
-    assert WS.sim_run("seed", "n100_s02") == Path("D/heatmaps/sim/seed/n100_s02")
+    assert WS.sim_run("star_factory", "n100_s02") == Path("D/heatmaps/sim/star_factory/n100_s02")
     assert WS.average_of("real_zara1") == Path("D/average/real_zara1/average.parquet")
-    assert WS.costmap("seed") == Path("D/costmaps/seed")
+    assert WS.costmap("star_factory") == Path("D/costmaps/star_factory")
     assert WS.rl_policy == Path("M/rl/policy.pt")
     assert WS.report("forecaster") == Path("R/forecast")
 
@@ -109,18 +109,18 @@ def test_the_stages_write_where_the_workspace_says(tmp_path: Path) -> None:
     assert (ws.report("samples") / "samples.png").is_file()
     run_workers(cfg, REPO)
     assert yaml.safe_load(ws.worker_profiles.read_text())["profiles"]
-    run_sim_configs(cfg, REPO)  # no pictures: the seed factory only
-    seed = ws.layout(cfg.layout.seed.id)
+    run_sim_configs(cfg, REPO)  # no pictures: the STAR factory only
+    seed = ws.layout(cfg.layout.star_factory.id)
     assert sorted(p.name for p in seed.iterdir()) == [
         "grid.json", "objects.parquet", "objects.xml", "picture.png", "stations.json",
         "walkable.npy",
     ]  # fmt: skip
-    assert (ws.figures("sim_configs") / f"{cfg.layout.seed.id}.png").is_file()
+    assert (ws.figures("sim_configs") / f"{cfg.layout.star_factory.id}.png").is_file()
     out = tmp_path / "sim"  # what simulate fills, then renames onto ws.sim_heatmaps
     out.mkdir()
-    jobs = _layout_jobs(cfg, ws, cfg.layout.seed.id, out)
+    jobs = _layout_jobs(cfg, ws, cfg.layout.star_factory.id, out)
     assert len(jobs) == len(cfg.sim.worker_counts) * len(cfg.sim.seeds)
     for layout_dir, profiles, *_, run_dir, _, _ in jobs:
         assert (layout_dir, profiles) == (str(seed), str(ws.worker_profiles))
-        run = ws.sim_run(cfg.layout.seed.id, Path(run_dir).name)
+        run = ws.sim_run(cfg.layout.star_factory.id, Path(run_dir).name)
         assert run.relative_to(ws.sim_heatmaps) == Path(run_dir).relative_to(out)

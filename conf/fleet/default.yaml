@@ -1,4 +1,4 @@
-# The fleet level (seed §5.1). Logistic tasks carry goods from one working station to another:
+# The fleet level (STAR §5.1). Logistic tasks carry goods from one working station to another:
 # a Poisson stream of tasks between station types, with priorities and due times.
 tasks:
   rate_per_h: 60
@@ -18,7 +18,7 @@ charger: auto             # [x, y] in metres, or auto: the wall cell nearest all
 yield_s: 5                # seconds held up by other robots before a sidestep
 follower: agent           # what moves the robots: agent or a baseline (heatfleet.followers)
 compare: [agent, shortest, costmap, replan]   # the followers of the fleet stage's table
-layouts: [seed, wfc_006]  # layouts with a recorded run for the fleet (stage fleet_runs)
+layouts: [star_factory, wfc_006]  # layouts with a recorded run for the fleet (stage fleet_runs)
 run:
   workers: 100
   seed: 3                 # a test seed of `split` that no other stage simulates

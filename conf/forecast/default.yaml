@@ -1,10 +1,10 @@
-# Heatmap forecasters (workflow step 7, seed §4): q past seconds -> p future seconds.
+# Heatmap forecasters (workflow step 7, STAR §4): q past seconds -> p future seconds.
 q: 5                       # history length (s) of the dataset; each model reads its last `q`
-p: 40                      # horizon (s), as the seed's STGNN
-features: [wall, coffee, workbench]   # contextual per-cell features (seed §4.3.7)
-target: occupancy          # occupancy (count > 0, the seed) | counts
+p: 40                      # horizon (s), as STAR's STGNN
+features: [wall, coffee, workbench]   # contextual per-cell features (STAR §4.3.7)
+target: occupancy          # occupancy (count > 0, as STAR) | counts
 workers: null              # keep only runs with these worker counts (null: all)
-graph_layout: seed         # the layout whose graph the per-edge STGNN variants learn (seed §4.3)
+graph_layout: star_factory # the layout whose graph the per-edge STGNN variants learn (STAR §4.3)
 stride:                    # window stride (s) per split
   train: 5
   val: 120
@@ -12,7 +12,7 @@ stride:                    # window stride (s) per split
 batch_size: 32
 train: [cnn, stgnn, stgnn_unweighted, stgnn_transfer]   # the models the stage trains
 models:
-  cnn:                     # seed §4.2: 3-s window; the seed trains 100 epochs at 1e-4 (full profile)
+  cnn:                     # STAR §4.2: 3-s window; STAR trains 100 epochs at 1e-4 (full profile)
     kind: cnn
     q: 3
     dropout: 0.2
@@ -22,24 +22,24 @@ models:
     layouts: seen          # every layout with training runs
     every: 2               # every 2nd training window per epoch
     crop: 32               # train on random 32x32 windows (fully convolutional: predicts whole grids)
-  stgnn:                   # seed §4.3: A3T-GCN, one learnable weight per directed edge
+  stgnn:                   # STAR §4.3: A3T-GCN, one learnable weight per directed edge
     kind: stgnn
     edge_mode: learnable
     q: 5
-    hidden: 32             # the seed uses 256 (the full profile); 32 keeps CPU training short
+    hidden: 32             # STAR uses 256 (the full profile); 32 keeps CPU training short
     lr: 0.01
-    weight_decay: 0.05      # the seed's L2, decoupled (AdamW)
+    weight_decay: 0.05      # STAR's L2, decoupled (AdamW)
     epochs: 5
     layouts: graph         # its weights belong to graph_layout's graph
     every: 1
     crop: null
-  stgnn_unweighted:        # seed Table 4's comparison: the same model on an unweighted graph
+  stgnn_unweighted:        # STAR Table 4's comparison: the same model on an unweighted graph
     kind: stgnn
     edge_mode: none
     q: 5
     hidden: 32
     lr: 0.01
-    weight_decay: 0.05      # the seed's L2, decoupled (AdamW)
+    weight_decay: 0.05      # STAR's L2, decoupled (AdamW)
     epochs: 5
     layouts: graph
     every: 1
@@ -50,7 +50,7 @@ models:
     q: 5
     hidden: 32
     lr: 0.01
-    weight_decay: 0.05      # the seed's L2, decoupled (AdamW)
+    weight_decay: 0.05      # STAR's L2, decoupled (AdamW)
     epochs: 3
     layouts: seen
     every: 8

@@ -1,15 +1,15 @@
-# Factory layouts: the seed's own factory and WFC-generated ones (workflow steps 1-4).
+# Factory layouts: STAR's own factory and WFC-generated ones (workflow steps 1-4).
 defaults:
   - palette: factory
   - _self_
 
-# The seed factory of STAR D5.8 §3.2 (Figure 10): a 100 m square of walls in a 120 m world.
-seed:
-  id: seed
+# The STAR factory (STAR D5.8 §3.2, Figure 10): a 100 m square of walls in a 120 m world.
+star_factory:
+  id: star_factory
   objects_xml: layouts/seed_factory_objects.xml   # relative to paths.external
   cell_m: 1.0
   # Heatmap area (xmin, ymin, xmax, ymax): the 100 m square of the outer walls. Pinned because
-  # one inner wall of the seed file pokes 0.34 m through the top wall.
+  # one inner wall of the STAR file pokes 0.34 m through the top wall.
   bounds: [-50.0, -50.0, 50.0, 50.0]
 
 # WFC samples (heatfleet.layout.samples) used in turn, one per generated layout.

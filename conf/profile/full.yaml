@@ -1,5 +1,5 @@
 # @package _global_
-# The seed's scale (many layouts, 2 h runs, 100 workers); GPU and cluster for later stages.
+# STAR's scale (many layouts, 2 h runs, 100 workers); GPU and cluster for later stages.
 profile_name: full
 sim:
   worker_counts: [25, 50, 100]
@@ -7,7 +7,7 @@ sim:
   duration_s: 7200
   trajectories: none
 layout:
-  seed:
+  star_factory:
     cell_m: 0.5
   count: 200
   generator:
@@ -27,8 +27,8 @@ forecast:
     val: 10
     test: 5
   models:
-    cnn: {epochs: 100, lr: 1.0e-4, every: 1}   # the seed's 100 epochs at 1e-4
-    stgnn: {hidden: 256}    # the seed's 256 hidden units, 5 epochs
+    cnn: {epochs: 100, lr: 1.0e-4, every: 1}   # STAR's 100 epochs at 1e-4
+    stgnn: {hidden: 256}    # STAR's 256 hidden units, 5 epochs
     stgnn_unweighted: {hidden: 256}
     stgnn_transfer: {hidden: 256, epochs: 5, every: 1}
   accelerator: auto         # a GPU when there is one
@@ -51,4 +51,4 @@ fleet:
   robots:
     count: 6
   compare: [agent, shortest, costmap, replan, replan_oracle]
-  layouts: [seed, wfc_190, wfc_191, wfc_192, wfc_193, wfc_194]
+  layouts: [star_factory, wfc_190, wfc_191, wfc_192, wfc_193, wfc_194]

@@ -4,7 +4,7 @@ profile_name: tiny
 layout:
   count: 2
 sim:
-  layouts: [seed, wfc_000]
+  layouts: [star_factory, wfc_000]
   worker_counts: [30]
   duration_s: 240
   render_seconds: 30
@@ -48,7 +48,7 @@ rl:
 fleet:
   robots:
     count: 2
-  layouts: [seed]
+  layouts: [star_factory]
   run:
     workers: 30
     duration_s: 420

@@ -1,12 +1,12 @@
-# RL robot path follower (workflow step 10, seed §5.3): Double DQN with a curriculum over
+# RL robot path follower (workflow step 10, STAR §5.3): Double DQN with a curriculum over
 # worker counts, against planning baselines (a)-(d) on held-out layouts and runs.
 env:
   speed_mps: 1.0          # robot speed; one step is one heatmap frame (1 s)
   substep_m: 0.25         # moves are cut into sub-steps this long (no corner cutting)
   goal_radius_m: 0.5
-  guidance: costmap       # the field followed: costmap (average-heatmap cost map, seed 5.2-5.3) | obstacles
+  guidance: costmap       # the field followed: costmap (average-heatmap cost map, STAR §5.2-5.3) | obstacles
   window_cells: 15        # egocentric map window, cells a side, rotated to the guidance direction
-  forecast: oracle        # forecast layers: oracle (the recording's t+h frames, seed 10b) | learned | none
+  forecast: oracle        # forecast layers: oracle (the recording's t+h frames, STAR step 10b) | learned | none
   horizons: [2, 5]        # seconds ahead of each forecast layer
   forecaster: stgnn_transfer   # models/forecaster/<name>.pt when forecast: learned (runs on any layout)
   time_factor: 2.5        # an episode ends after time_factor x the shortest time + slack_s

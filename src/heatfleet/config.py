@@ -40,8 +40,8 @@ class PathsConfig(_Strict):
     reports: str = "reports"
 
 
-class SeedLayoutConfig(_Strict):
-    """The seed's own factory (an Objects.xml in ``paths.external``)."""
+class StarFactoryConfig(_Strict):
+    """The STAR factory: the deliverable's own layout (an Objects.xml in ``paths.external``)."""
 
     id: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     objects_xml: str
@@ -74,10 +74,10 @@ class ConstraintsConfig(_Strict):
 
 
 class LayoutConfig(_Strict):
-    """Layouts: the palette, the seed factory and the WFC generator."""
+    """Layouts: the palette, the STAR factory and the WFC generator."""
 
     palette: dict[str, str]
-    seed: SeedLayoutConfig
+    star_factory: StarFactoryConfig
     samples: list[str] = Field(min_length=1)
     count: int = Field(ge=0)
     generator: GeneratorConfig
@@ -163,7 +163,7 @@ class ForecastStridesConfig(_Strict):
 
 
 class ForecastConfig(_Strict):
-    """Heatmap forecasters (workflow step 7, seed §4)."""
+    """Heatmap forecasters (workflow step 7, STAR §4)."""
 
     q: int = Field(ge=1)
     p: int = Field(ge=1)
@@ -340,7 +340,7 @@ class FleetRunConfig(_Strict):
 
 
 class FleetConfig(_Strict):
-    """The fleet level (seed §5.1)."""
+    """The fleet level (STAR §5.1)."""
 
     tasks: FleetTasksConfig
     robots: FleetRobotsConfig

@@ -271,9 +271,7 @@ def box_cells(
     j_hi = min(math.floor((by1 - grid.y0) / c), grid.ny - 1)
     if i_lo > i_hi or j_lo > j_hi:
         return np.zeros(0, dtype=np.int64)
-    ii, jj = (
-        m.ravel() for m in np.meshgrid(np.arange(i_lo, i_hi + 1), np.arange(j_lo, j_hi + 1))
-    )
+    ii, jj = (m.ravel() for m in np.meshgrid(np.arange(i_lo, i_hi + 1), np.arange(j_lo, j_hi + 1)))
     xlo = grid.x0 + ii * c
     ylo = grid.y0 + jj * c
     # Cell axes: the box's projection [bx0, bx1] must overlap the cell's open interval by more

@@ -77,9 +77,7 @@ def corners(
     return field[j, i], field[j, i + 1], field[j + 1, i], field[j + 1, i + 1], u, v
 
 
-def sample(
-    field: NDArray[np.float64], grid: GridSpec, x: Points, y: Points
-) -> NDArray[np.float64]:
+def sample(field: NDArray[np.float64], grid: GridSpec, x: Points, y: Points) -> NDArray[np.float64]:
     """Field values at world points, shape of ``x`` (``inf`` where a corner is unreachable)."""
     with np.errstate(invalid="ignore"):
         out = blend.py_func(*corners(field, grid, x, y))

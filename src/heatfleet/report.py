@@ -46,7 +46,7 @@ SECTIONS = (
     Section(
         "layouts", "Factory layouts", "layouts",
         "WFC sample bitmaps, then the generated layouts as pictures and as the simulator's "
-        "objects (the seed's factory first).",
+        "objects (STAR's factory first).",
         figures=("samples/samples.png", "layouts/gallery.png", "sim_configs/figures/*.png"),
     ),
     Section(
@@ -69,7 +69,7 @@ SECTIONS = (
     ),
     Section(
         "forecast", "Heatmap forecasting", "forecaster",
-        "CNN and spatio-temporal GNN forecasters against persistence, beside the seed's tables.",
+        "CNN and spatio-temporal GNN forecasters against persistence, beside STAR's tables.",
         tables=("forecast/tables.md",),
         figures=("forecast/figures/*.png",),
     ),

@@ -214,7 +214,7 @@ def plot_cost_levels(
     out: str | Path,
     title: str = "",
 ) -> None:
-    """Cost levels of a cost map like the seed's Figure 26 (the hotter, the more to avoid)."""
+    """Cost levels of a cost map like STAR's Figure 26 (the hotter, the more to avoid)."""
     n = len(thresholds) + 1
     img = np.asarray(levels, dtype=float)
     img = np.where(np.isfinite(cost), img, n)  # obstacles last
@@ -266,7 +266,7 @@ def plot_field(
     title: str = "",
     goals: list[tuple[float, float]] | None = None,
 ) -> None:
-    """A distance field with contour lines and paths, like the seed's Figure 27."""
+    """A distance field with contour lines and paths, like STAR's Figure 27."""
     fig, ax = plt.subplots(figsize=(7, 6.4))
     f = np.ma.masked_invalid(np.where(np.isfinite(field), field, np.nan))
     ext = (grid.x0, grid.x1, grid.y0, grid.y1)

@@ -160,7 +160,7 @@ def test_task_lists_and_kpis_as_dataframes() -> None:
     with pytest.raises(InputError, match=r"missing column\(s\) \['due_s'\]"):
         tasks_from_frame(df.drop(columns="due_s"))
     k = {"completed": 3, "on_time_rate": 0.5, "by_priority": {"0": 1.0, "1": None}}
-    frame = kpis_frame({"seed": {"agent": k, "shortest": {**k, "completed": 4}}})
-    assert frame.loc[("seed", "shortest"), "completed"] == 4
-    assert frame.loc[("seed", "agent"), "on_time_rate_p0"] == 1.0
-    assert pd.isna(frame.loc[("seed", "agent"), "on_time_rate_p1"])
+    frame = kpis_frame({"star_factory": {"agent": k, "shortest": {**k, "completed": 4}}})
+    assert frame.loc[("star_factory", "shortest"), "completed"] == 4
+    assert frame.loc[("star_factory", "agent"), "on_time_rate_p0"] == 1.0
+    assert pd.isna(frame.loc[("star_factory", "agent"), "on_time_rate_p1"])

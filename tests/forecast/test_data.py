@@ -153,7 +153,7 @@ def test_a_graph_layout_without_training_runs_is_a_config_error(tmp_path: Path) 
     world = make_world(tmp_path)
     sets = build_layout_sets(find_runs(world / "sim"), rule_of(), world / "layouts", [], 3, 4, {})
     with pytest.raises(
-        ConfigError, match=r"forecast.models.stgnn: no training runs on layout 'seed'"
+        ConfigError, match=r"forecast.models.stgnn: no training runs on layout 'star_factory'"
     ):
         training_layouts("stgnn", f.models["stgnn"], f, sets)
     assert [ls.key for ls in training_layouts("cnn", f.models["cnn"], f, sets)] == ["a", "b"]

@@ -1,4 +1,4 @@
-"""Grid → graph (seed Figure 19 and its edge count), contextual features, exact coarsening."""
+"""Grid → graph (STAR Figure 19 and its edge count), contextual features, exact coarsening."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from heatfleet.heatmap.frame import CellObject, CellObjects
 
 
 def test_full_grid_has_the_seeds_edge_count() -> None:
-    # seed §4.3.1: "without omitting these nodes, the graph would have 10000 nodes with
+    # STAR §4.3.1: "without omitting these nodes, the graph would have 10000 nodes with
     # 88,804 edges"
     g = grid_graph(np.ones((100, 100), dtype=bool))
     assert g.n_nodes == 10_000 and g.n_edges == 88_804

@@ -1,4 +1,4 @@
-"""The seed's tables beside ours, and tables over a sweep's jobs."""
+"""STAR's tables beside ours, and tables over a sweep's jobs."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def test_tables_show_the_seeds_figures_beside_ours() -> None:
     m = fake_metrics(0)
     t1 = tables.table1({50: m, 100: None})
     assert "0.566 / " in t1 and "| 100 | 0.2 | 0.576 / – |" in t1
-    # the seed's Table 1 RMSE is that of the thresholded prediction: sqrt(1 - accuracy)
+    # STAR's Table 1 RMSE is that of the thresholded prediction: sqrt(1 - accuracy)
     acc = np.asarray(m["by_threshold"]["0.20"]["accuracy"])
     assert f"{np.mean(np.sqrt(1 - acc)):.3f}" in t1.splitlines()[2]
     t3 = tables.table23(m, 100)
@@ -47,13 +47,15 @@ def test_tables_show_the_seeds_figures_beside_ours() -> None:
 
 def write_job(folder: Path, overrides: list[str], features: list[str], workers, seed: int) -> None:
     (folder / ".hydra").mkdir(parents=True)
-    forecast = {"graph_layout": "seed", "features": features, "workers": workers}
+    forecast = {"graph_layout": "star_factory", "features": features, "workers": workers}
     (folder / ".hydra" / "config.yaml").write_text(yaml.safe_dump({"forecast": forecast}))
     (folder / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
     ev = folder / "reports" / "forecast" / "evaluation.json"
     ev.parent.mkdir(parents=True)
     n = workers[0] if workers else 100
-    results = {f"seed/n{n:03d}": {"stgnn": fake_metrics(seed), "cnn": fake_metrics(seed + 9)}}
+    results = {
+        f"star_factory/n{n:03d}": {"stgnn": fake_metrics(seed), "cnn": fake_metrics(seed + 9)}
+    }
     ev.write_text(json.dumps(results))
 
 
@@ -68,8 +70,11 @@ def test_compare_collects_a_sweep(tmp_path: Path) -> None:
         "forecast.workers=[50]",
     ]
     text = compare_tables(jobs)
-    assert f"| None | 0.4219 / {jobs[0].results['seed/n100']['stgnn']['mean_mse']:.4f} |" in text
-    cnn50 = jobs[2].results["seed/n050"]["cnn"]
+    assert (
+        f"| None | 0.4219 / {jobs[0].results['star_factory/n100']['stgnn']['mean_mse']:.4f} |"
+        in text
+    )
+    cnn50 = jobs[2].results["star_factory/n050"]["cnn"]
     assert f"| 1 | 0.080 / {cnn50['rmse'][0]:.3f} |" in text
     with pytest.raises(InputError, match="no finished forecaster job"):
         collect_jobs(tmp_path / "0" / ".hydra")

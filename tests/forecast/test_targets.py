@@ -22,12 +22,16 @@ PERSISTENCE = result(0.7, 0.5, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
 
 
 def test_targets_met_and_missed() -> None:
-    good = {"seed/n100": {"stgnn": result(0.90, 0.80, [0.2] * 6), "persistence": PERSISTENCE}}
+    good = {
+        "star_factory/n100": {"stgnn": result(0.90, 0.80, [0.2] * 6), "persistence": PERSISTENCE}
+    }
     out = targets(good, F)
-    assert out["stgnn_group"] == "seed/n100"
+    assert out["stgnn_group"] == "star_factory/n100"
     assert out["stgnn_ba_0.10"]["met"] and out["stgnn_f2_0.15"]["met"]
     assert out["beats_persistence_from_5s"] == {"stgnn": 1.0}
-    bad = {"seed/n100": {"stgnn": result(0.85, 0.70, [0.9] * 6), "persistence": PERSISTENCE}}
+    bad = {
+        "star_factory/n100": {"stgnn": result(0.85, 0.70, [0.9] * 6), "persistence": PERSISTENCE}
+    }
     out = targets(bad, F)
     assert not out["stgnn_ba_0.10"]["met"] and not out["stgnn_f2_0.15"]["met"]
     assert out["beats_persistence_from_5s"] == {"stgnn": 0.0}
@@ -35,13 +39,13 @@ def test_targets_met_and_missed() -> None:
 
 def test_share_of_groups_beating_persistence() -> None:
     res = {
-        "seed/n100": {"stgnn": result(0.9, 0.8, [0.2] * 6), "persistence": PERSISTENCE},
+        "star_factory/n100": {"stgnn": result(0.9, 0.8, [0.2] * 6), "persistence": PERSISTENCE},
         "held_out": {"stgnn": result(0.9, 0.8, [0.9] * 6), "persistence": PERSISTENCE},
         "real": {"cnn": result(0.9, 0.8, [0.2] * 6), "persistence": PERSISTENCE},
         "no_reference": {"stgnn": result(0.9, 0.8, [0.2] * 6)},
     }
     assert beats_persistence_by_group(res) == {
-        "stgnn": {"seed/n100": True, "held_out": False},
+        "stgnn": {"star_factory/n100": True, "held_out": False},
         "cnn": {"real": True},
     }
     assert targets(res, F)["beats_persistence_from_5s"] == {"stgnn": 0.5, "cnn": 1.0}
@@ -49,16 +53,18 @@ def test_share_of_groups_beating_persistence() -> None:
 
 def test_the_most_workers_of_the_graph_layout_is_the_target_group() -> None:
     res = {
-        "seed/n050": {"stgnn": result(0.95, 0.9, [0.1] * 6)},
-        "seed/n100": {"stgnn": result(0.80, 0.6, [0.1] * 6)},
+        "star_factory/n050": {"stgnn": result(0.95, 0.9, [0.1] * 6)},
+        "star_factory/n100": {"stgnn": result(0.80, 0.6, [0.1] * 6)},
         "held_out": {"stgnn": result(0.99, 0.99, [0.1] * 6)},
     }
     out = targets(res, F)
-    assert out["stgnn_group"] == "seed/n100" and not out["stgnn_ba_0.10"]["met"]
-    assert headline_group(res, "seed") == "seed/n100"
+    assert out["stgnn_group"] == "star_factory/n100" and not out["stgnn_ba_0.10"]["met"]
+    assert headline_group(res, "star_factory") == "star_factory/n100"
 
 
 def test_a_missing_group_or_model_sets_no_target() -> None:
     assert "stgnn_group" not in targets({"held_out": {"cnn": result(0.9, 0.9, [0.1] * 6)}}, F)
-    assert "stgnn_group" not in targets({"seed/n100": {"cnn": result(0.9, 0.9, [0.1] * 6)}}, F)
-    assert headline_group({"held_out": {}}, "seed") == "held_out"
+    assert "stgnn_group" not in targets(
+        {"star_factory/n100": {"cnn": result(0.9, 0.9, [0.1] * 6)}}, F
+    )
+    assert headline_group({"held_out": {}}, "star_factory") == "held_out"

@@ -1,4 +1,4 @@
-"""The seed's raw log (Figure 5): byte-exact round trip and clear errors."""
+"""STAR's raw log (Figure 5): byte-exact round trip and clear errors."""
 
 from __future__ import annotations
 
@@ -21,28 +21,28 @@ from heatfleet.heatmap.rawlog import (
 )
 from tests.conftest import DATA, random_run
 
-SEED_FIG5 = DATA / "seed_figure5.txt"
+STAR_FIG5 = DATA / "star_figure5.txt"
 
 
-def test_seed_figure5_reads_as_the_seed_describes() -> None:
-    counts, names = read_frame_file(SEED_FIG5, 25)
+def test_star_figure5_reads_as_star_describes() -> None:
+    counts, names = read_frame_file(STAR_FIG5, 25)
     assert {k: int(v) for k, v in enumerate(counts) if v} == {10: 1, 11: 1, 15: 1, 16: 2}
     assert names == {k: ["coffee1"] for k in (1, 2, 3, 6, 7, 8)}
 
 
-def test_seed_figure5_writes_back_byte_exactly() -> None:
-    counts, names = read_frame_file(SEED_FIG5, 25)
+def test_star_figure5_writes_back_byte_exactly() -> None:
+    counts, names = read_frame_file(STAR_FIG5, 25)
     objects = CellObjects.from_names(25, names, {"coffee1": ("coffee", 0)})
-    assert format_frame(counts, objects).encode() == SEED_FIG5.read_bytes()
+    assert format_frame(counts, objects).encode() == STAR_FIG5.read_bytes()
 
 
-def test_seed_figure5_is_what_the_geometry_gives() -> None:
+def test_star_figure5_is_what_the_geometry_gives() -> None:
     """Rebuild Figure 4 from shapes: a coffee machine box and two human disks on 0.8 m cells."""
     g = GridSpec(0.0, 0.0, 0.8, 5, 5)
     coffee = box_cells(g, 2.0, 0.8, 2.0, 1.2, 0.0)  # x 1.0..3.0, y 0.2..1.4: columns 1-3, rows 0-1
     humans = count_disks(g, [0.8, 1.2], [2.3, 2.8], 0.3)
     objects = CellObjects.from_names(25, {int(c): ["coffee1"] for c in coffee})
-    assert format_frame(humans, objects).encode() == SEED_FIG5.read_bytes()
+    assert format_frame(humans, objects).encode() == STAR_FIG5.read_bytes()
 
 
 @pytest.mark.parametrize(
@@ -65,7 +65,7 @@ def test_malformed_lines_name_file_and_line(text: str, line: int, message: str) 
 
 
 def test_crlf_frames_are_accepted() -> None:
-    counts, names = parse_frame(SEED_FIG5.read_text().replace("\n", "\r\n"), 25)
+    counts, names = parse_frame(STAR_FIG5.read_text().replace("\n", "\r\n"), 25)
     assert int(counts[16]) == 2 and names[1] == ["coffee1"]
 
 
@@ -105,7 +105,7 @@ def test_rawlog_rejects_changing_objects(tmp_path: Path) -> None:
 def test_rawlog_without_meta_needs_the_grid(tmp_path: Path) -> None:
     folder = tmp_path / "seedlog"
     folder.mkdir()
-    (folder / "heatmap_000000.txt").write_bytes(SEED_FIG5.read_bytes())
+    (folder / "heatmap_000000.txt").write_bytes(STAR_FIG5.read_bytes())
     with pytest.raises(HeatmapFormatError, match="meta.json"):
         read_rawlog(folder)
     meta = HeatmapMeta(GridSpec(0, 0, 0.8, 5, 5), "fig5", "toy", duration_s=1)
@@ -117,7 +117,7 @@ def test_rawlog_without_meta_needs_the_grid(tmp_path: Path) -> None:
 def test_frame_time_outside_the_run_is_refused(tmp_path: Path) -> None:
     folder = tmp_path / "log"
     folder.mkdir()
-    (folder / "heatmap_000005.txt").write_bytes(SEED_FIG5.read_bytes())
+    (folder / "heatmap_000005.txt").write_bytes(STAR_FIG5.read_bytes())
     meta = HeatmapMeta(GridSpec(0, 0, 0.8, 5, 5), "x", "toy", duration_s=3)
     with pytest.raises(HeatmapFormatError, match="t=5 is not a frame time"):
         read_rawlog(folder, meta)
@@ -137,7 +137,7 @@ def test_a_folder_of_other_files_is_refused_naming_them(tmp_path: Path) -> None:
     folder.mkdir()
     with pytest.raises(HeatmapFormatError, match="no frame files heatmap_<t>.txt"):
         list_frames(folder)
-    (folder / "frame_1.txt").write_bytes(SEED_FIG5.read_bytes())
+    (folder / "frame_1.txt").write_bytes(STAR_FIG5.read_bytes())
     (folder / "notes.md").write_text("x")
     with pytest.raises(HeatmapFormatError, match=r"2 file\(s\) that are not frames.*frame_1.txt"):
         list_frames(folder)
@@ -145,9 +145,9 @@ def test_a_folder_of_other_files_is_refused_naming_them(tmp_path: Path) -> None:
 
 def test_a_frame_printed_with_line_numbers_is_refused() -> None:
     printed = "".join(
-        f"{k + 1} {line}\n" for k, line in enumerate(SEED_FIG5.read_text().splitlines())
+        f"{k + 1} {line}\n" for k, line in enumerate(STAR_FIG5.read_text().splitlines())
     )
-    assert printed.startswith("1 0\n2 0 coffee1\n")  # the seed's Figure 5 as printed
+    assert printed.startswith("1 0\n2 0 coffee1\n")  # STAR's Figure 5 as printed
     with pytest.raises(HeatmapFormatError, match=r":1: every line starts with its line number"):
         parse_frame(printed, 25, "fig5.txt")
     # counts that merely grow are no line numbers when an object name sits where a count would

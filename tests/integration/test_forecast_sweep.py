@@ -1,4 +1,4 @@
-"""A Hydra multirun of the forecaster stage over contextual features (the seed's Table 5
+"""A Hydra multirun of the forecaster stage over contextual features (STAR's Table 5
 experiment) on tiny data, and the tables `heatfleet forecast compare` makes of it."""
 
 from __future__ import annotations

@@ -71,7 +71,10 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 
 def test_log_and_read_back_over_rest(server: str, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("MLFLOW_TRACKING_URI", server)
-    params = {"heatmap": {"human_radius_m": 0.3}, "layout": {"seed": {"id": "seed"}}}
+    params = {
+        "heatmap": {"human_radius_m": 0.3},
+        "layout": {"star_factory": {"id": "star_factory"}},
+    }
     with stage_run("detections", params, "tiny", 7, experiment="rest-check") as run:
         run.log_metrics({"detections": {"zara1": {"seconds": 120}}})
     r = requests.get(f"{server}/api/2.0/mlflow/runs/get", params={"run_id": run.run_id}, timeout=10)
@@ -80,7 +83,10 @@ def test_log_and_read_back_over_rest(server: str, monkeypatch: pytest.MonkeyPatc
     params_back = {p["key"]: p["value"] for p in data["params"]}
     tags = {t["key"]: t["value"] for t in data["tags"]}
     metrics = {m["key"]: m["value"] for m in data["metrics"]}
-    assert params_back == {"heatmap.human_radius_m": "0.3", "layout.seed.id": "seed"}
+    assert params_back == {
+        "heatmap.human_radius_m": "0.3",
+        "layout.star_factory.id": "star_factory",
+    }
     assert tags["stage"] == "detections" and tags["profile"] == "tiny" and tags["seed"] == "7"
     assert "git_commit" in tags
     assert metrics == {"detections/zara1/seconds": 120.0}

@@ -31,8 +31,8 @@ def test_ray_and_loky_give_the_same_runs(external: Path, tmp_path: Path) -> None
     from heatfleet.config import compose
     from heatfleet.sim.profiles import parse_profiles
 
-    # the seed layout's folder as sim_configs writes it: objects.xml + grid.json
-    layout_dir = tmp_path / "layouts" / "seed"
+    # the STAR factory's folder as sim_configs writes it: objects.xml + grid.json
+    layout_dir = tmp_path / "layouts" / "star_factory"
     layout_dir.mkdir(parents=True)
     shutil.copyfile(
         REPO / "data/external/layouts/seed_factory_objects.xml", layout_dir / "objects.xml"
@@ -55,7 +55,9 @@ def test_ray_and_loky_give_the_same_runs(external: Path, tmp_path: Path) -> None
             register_ray()
         try:
             Parallel(n_jobs=2, backend=backend)(
-                delayed(run_one)(*job[:5], str(out / "seed" / f"n{job[2]:03d}_s00"), *job[6:])
+                delayed(run_one)(
+                    *job[:5], str(out / "star_factory" / f"n{job[2]:03d}_s00"), *job[6:]
+                )
                 for job in jobs
             )
         finally:

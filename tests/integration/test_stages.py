@@ -88,15 +88,17 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
     )
     assert metrics["detections"]["zara1"]["seconds"] == 120
     assert metrics["simulate"]["runs"] == 6 and metrics["simulate"]["all"]["wall_penetrations"] == 0
-    # the seed factory's cost map from its training run; the held-out layout's from its runs of
+    # the STAR factory's cost map from its training run; the held-out layout's from its runs of
     # the training and validation seeds (preparation runs); no test run
-    assert metrics["costmaps"]["detail"]["by_layout"]["seed"]["runs"] == 1
+    assert metrics["costmaps"]["detail"]["by_layout"]["star_factory"]["runs"] == 1
     assert metrics["costmaps"]["detail"]["by_layout"]["wfc_000"]["runs"] == 2
     assert metrics["average"]["runs_left_out"] == 3
     fc = metrics["forecaster"]["detail"]
     assert set(fc["training"]) == {"cnn", "stgnn", "stgnn_unweighted", "stgnn_transfer"}
     assert fc["layouts"]["wfc_000"] == {"seen": False, "nodes": fc["layouts"]["wfc_000"]["nodes"]}
-    assert {"seed", "seed/n030", "held_out", "real", "real:zara1"} <= set(fc["summary"])
+    assert {"star_factory", "star_factory/n030", "held_out", "real", "real:zara1"} <= set(
+        fc["summary"]
+    )
     assert "stgnn" not in fc["summary"]["real"]  # per-edge weights do not exist on real scenes
     assert "stgnn" in fc["summary"]["held_out"]  # … but run with their mean on held-out layouts
     for name in ("fig22_edge_weights_stgnn", "fig23_balanced_accuracy", "fig24_predicted"):
@@ -130,14 +132,16 @@ def test_tiny_fleet(tiny: tuple[Path, dict, list]) -> None:
     out, metrics, _ = tiny
     fl = metrics["fleet"]
     assert fl["follower"] == "agent" and fl["robots"] == 2
-    assert set(fl["layouts"]["seed"]["agent"]) >= {"on_time_rate", "exposure_per_task"}
-    rows = fl["detail"]["layouts"]["seed"]
+    assert set(fl["layouts"]["star_factory"]["agent"]) >= {"on_time_rate", "exposure_per_task"}
+    rows = fl["detail"]["layouts"]["star_factory"]
     assert set(rows) == {"agent", "shortest", "costmap", "replan"}
     for k in rows.values():
         assert k["released"] > 0 and k["completed"] > 0 and k["stranded"] == 0
         assert set(k["by_priority"]) == {"0", "1", "2"}
     assert len({k["released"] for k in rows.values()}) == 1  # one task list for all
-    assert (out / "reports/fleet/tasks/seed.csv").read_text().startswith("task_id,release_s")
+    assert (
+        (out / "reports/fleet/tasks/star_factory.csv").read_text().startswith("task_id,release_s")
+    )
     for name in ("kpis.png", "fleet.gif"):
         assert (out / f"reports/fleet/figures/{name}").stat().st_size > 10_000
     assert "RL path follower (Double DQN)" in (out / "reports/fleet/table.md").read_text()
@@ -150,9 +154,9 @@ def _fleet_commands(out: Path) -> None:
 
     from heatfleet.cli import app
 
-    run = str(out / "data/heatmaps/fleet/seed/n030_s03/heatmaps.parquet")
+    run = str(out / "data/heatmaps/fleet/star_factory/n030_s03/heatmaps.parquet")
     common = ["--data", str(out / "data"), "--models", str(out / "models")]
-    tasks = out / "reports/fleet/tasks/seed.csv"
+    tasks = out / "reports/fleet/tasks/star_factory.csv"
     cli = CliRunner()
     res = cli.invoke(app, ["fleet", "run", run, "--out", str(out / "cli"), "--tasks", str(tasks),
                            "--follower", "costmap", *common, "fleet.robots.count=1"])  # fmt: skip
@@ -182,7 +186,7 @@ def test_tiny_report_opens_in_headless_chromium(tiny: tuple[Path, dict, list]) -
     text = page.read_text()
     for heading in ("Heatmap forecasting", "RL path follower", "Fleet", "Benchmarks"):
         assert f">{heading}</h2>" in text
-    assert "<table>" in text and "Table 4" in text  # the forecast tables beside the seed's
+    assert "<table>" in text and "Table 4" in text  # the forecast tables beside STAR's
 
 
 def _rl_commands(out: Path) -> None:

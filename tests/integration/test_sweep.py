@@ -24,7 +24,7 @@ def test_multirun_over_cell_size(external: Path, tmp_path: Path) -> None:
             "heatfleet.sweep",
             "-m",
             "stage=sim_configs",
-            "layout.seed.cell_m=1.0,0.5",
+            "layout.star_factory.cell_m=1.0,0.5",
             f"hydra.sweep.dir={tmp_path / 'sweep'}",
         ],
         cwd=REPO,
@@ -37,7 +37,7 @@ def test_multirun_over_cell_size(external: Path, tmp_path: Path) -> None:
     assert "Joblib" in result.stderr + result.stdout
     grids = {}
     for job in ("0", "1"):
-        seed = tmp_path / "sweep" / job / "data/layouts/seed"
+        seed = tmp_path / "sweep" / job / "data/layouts/star_factory"
         grid = json.loads((seed / "grid.json").read_text())
         grids[grid["cell"]] = grid["nx"]
         assert (seed / "objects.parquet").is_file()

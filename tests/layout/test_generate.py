@@ -200,9 +200,9 @@ def test_picture_to_objects_round_trip(generated: list) -> None:
         assert back == layout and np.array_equal(rasterize_classes(back, grid), g.picture)
         stations = layout.stations()
         assert len(stations) == len(g.regions.stations)
-        assert all(s.scale[0] <= s.scale[1] for s in stations)  # (short, long) as in the seed
+        assert all(s.scale[0] <= s.scale[1] for s in stations)  # (short, long) as in STAR
         assert {s.name for s in stations} <= set(named)
-        assert grid.x0 == -50 and grid.y1 == 50  # centred like the seed factory
+        assert grid.x0 == -50 and grid.y1 == 50  # centred like the STAR factory
 
 
 def test_toy_picture_objects_by_hand() -> None:

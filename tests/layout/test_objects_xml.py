@@ -1,4 +1,4 @@
-"""Objects.xml: the seed file with its quirks, round trip, and bad input."""
+"""Objects.xml: the STAR file with its quirks, round trip, and bad input."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from heatfleet.layout.objects_xml import (
 )
 from heatfleet.layout.raster import obstacle_mask, rasterize_objects, walkable_mask
 
-SEED = Path(__file__).resolve().parents[2] / "data/external/layouts/seed_factory_objects.xml"
+STAR_XML = Path(__file__).resolve().parents[2] / "data/external/layouts/seed_factory_objects.xml"
 SEED_BOUNDS = (-50.0, -50.0, 50.0, 50.0)
 
 
@@ -27,7 +27,7 @@ def _doc(body: str) -> str:
 
 @pytest.fixture(scope="module")
 def seed(external: Path):  # type: ignore[no-untyped-def]
-    return read_objects_xml(SEED)
+    return read_objects_xml(STAR_XML)
 
 
 def test_seed_factory_has_what_the_seed_describes(seed) -> None:  # type: ignore[no-untyped-def]

@@ -73,7 +73,7 @@ def test_costmap_config_is_checked() -> None:
 def test_stage_on_synthetic_heatmaps_bends_paths_around_the_crowd(
     external: Path, tmp_path: Path, monkeypatch
 ) -> None:  # type: ignore[no-untyped-def]
-    """Crowd recorded with the heatmap core across the seed factory's middle aisle: the
+    """Crowd recorded with the heatmap core across the STAR factory's middle aisle: the
     costmap stage must price it and the path from the entrance to WS5B must go around."""
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     params = compose(["profile=tiny", "layout.count=0", "split.test_layouts=[]"], REPO)
@@ -86,22 +86,24 @@ def test_stage_on_synthetic_heatmaps_bends_paths_around_the_crowd(
     params["tracking"]["uri"] = f"sqlite:///{tmp_path / 'mlflow.db'}"
     for stage in ("samples", "layouts", "sim_configs"):
         execute(stage, params, REPO)
-    grid = GridSpec.from_dict(json.loads((tmp_path / "data/layouts/seed/grid.json").read_text()))
+    grid = GridSpec.from_dict(
+        json.loads((tmp_path / "data/layouts/star_factory/grid.json").read_text())
+    )
     rng = np.random.default_rng(0)
     # 30 workers milling in the open floor around (-10..10, -5..3), for 200 s
-    meta = HeatmapMeta(grid, "synthetic0", "seed", duration_s=200, n_workers=30, seed=0)
-    run = tmp_path / "data/heatmaps/sim/seed/synthetic0/heatmaps.parquet"  # a training run
+    meta = HeatmapMeta(grid, "synthetic0", "star_factory", duration_s=200, n_workers=30, seed=0)
+    run = tmp_path / "data/heatmaps/sim/star_factory/synthetic0/heatmaps.parquet"  # a training run
     with HeatmapWriter(run, meta) as w:
         for t in range(200):
             x = rng.uniform(-12, 12, 30)
             y = rng.uniform(-8, 3, 30)
             w.write(t, count_disks(grid, x, y, 0.3))
     avg = execute("average", params, REPO)
-    assert avg["detail"]["by_layout"]["seed"]["runs"] == 1
+    assert avg["detail"]["by_layout"]["star_factory"]["runs"] == 1
     cm = execute("costmaps", params, REPO)
-    assert cm["detail"]["by_layout"]["seed"]["runs"] == 1
-    assert cm["detail"]["by_layout"]["seed"]["mean_cost"] > 1.0
-    out = tmp_path / "data/costmaps/seed"
+    assert cm["detail"]["by_layout"]["star_factory"]["runs"] == 1
+    assert cm["detail"]["by_layout"]["star_factory"]["mean_cost"] > 1.0
+    out = tmp_path / "data/costmaps/star_factory"
     cost = np.load(out / "cost.npy")
     groups = json.loads((out / "groups.json").read_text())
     fields = np.load(out / "fields.npy").astype(np.float64)
@@ -116,7 +118,7 @@ def test_stage_on_synthetic_heatmaps_bends_paths_around_the_crowd(
     # the crowd sits in x -12..12, y -8..3: the path goes below it
     crossing = (np.abs(path.points[:, 0]) < 8) & (path.points[:, 1] > -6) & (path.points[:, 1] < 1)
     assert not crossing.any()
-    assert (tmp_path / "reports/costmaps/figures/seed_levels.png").stat().st_size > 10_000
+    assert (tmp_path / "reports/costmaps/figures/star_factory_levels.png").stat().st_size > 10_000
 
 
 def test_obstacle_cost_without_workers(tmp_path: Path) -> None:

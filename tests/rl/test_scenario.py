@@ -74,11 +74,15 @@ def _info(layout: str, n: int, seed: int) -> RecordedRun:
 
 def test_split_keeps_held_out_runs_and_layouts_out_of_training() -> None:
     cfg = validate(compose())
-    layouts = {"seed": None, "wfc_000": None, "wfc_006": None, "wfc_007": None}
+    layouts = {"star_factory": None, "wfc_000": None, "wfc_006": None, "wfc_007": None}
     infos = [_info(k, n, s) for k in layouts for n in (50, 100) for s in (0, 1, 2)]
     sets = split_runs(infos, cfg.split.rule(), cfg.rl, layouts)  # type: ignore[arg-type]
-    assert {(i.layout_id, i.seed) for i in sets.train} == {(k, 0) for k in ("seed", "wfc_000")}
-    assert {(i.layout_id, i.seed) for i in sets.val} == {(k, 1) for k in ("seed", "wfc_000")}
+    assert {(i.layout_id, i.seed) for i in sets.train} == {
+        (k, 0) for k in ("star_factory", "wfc_000")
+    }
+    assert {(i.layout_id, i.seed) for i in sets.val} == {
+        (k, 1) for k in ("star_factory", "wfc_000")
+    }
     assert {i.seed for i in sets.groups["held_out_runs/n100"]} == {2}
     held = sets.groups["held_out_layouts/n100"]
     assert {(i.layout_id, i.seed) for i in held} == {("wfc_006", 2), ("wfc_007", 2)}
@@ -87,12 +91,12 @@ def test_split_keeps_held_out_runs_and_layouts_out_of_training() -> None:
 def test_split_refuses_a_stage_without_runs_and_unknown_test_layouts() -> None:
     cfg = validate(compose())
     split = cfg.split.rule()
-    layouts = {"seed": None, "wfc_006": None, "wfc_007": None}
+    layouts = {"star_factory": None, "wfc_006": None, "wfc_007": None}
     infos = [_info(k, 100, s) for k in layouts for s in (0, 1, 2)]
     with pytest.raises(ConfigError, match="rl.curriculum.workers: no training run with 50"):
         split_runs(infos, split, cfg.rl, layouts)  # type: ignore[arg-type]
-    no_val = [i for i in infos if i.seed != 1] + [_info("seed", 50, 0)]
+    no_val = [i for i in infos if i.seed != 1] + [_info("star_factory", 50, 0)]
     with pytest.raises(ConfigError, match="no validation run with 50"):
         split_runs(no_val, split, cfg.rl, layouts)  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="split.test_layouts names"):
-        split_runs(infos, split, cfg.rl, {"seed": None})  # type: ignore[arg-type]
+        split_runs(infos, split, cfg.rl, {"star_factory": None})  # type: ignore[arg-type]

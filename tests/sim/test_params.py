@@ -16,7 +16,7 @@ from heatfleet.sim.params import SimParams
 from heatfleet.tasks.simulate import sim_params
 from tests.conftest import REPO
 
-SEED_XML = REPO / "data/external/layouts/seed_factory_objects.xml"
+STAR_XML = REPO / "data/external/layouts/seed_factory_objects.xml"
 
 
 def test_conf_sim_sets_every_parameter_to_its_default() -> None:
@@ -58,7 +58,7 @@ def test_simulate_command_runs_with_conf_sim_and_overrides(
     external: Path, tmp_path: Path, simulated: dict[str, Any]
 ) -> None:
     runner = CliRunner()
-    args = ["simulate", str(SEED_XML), "--out", str(tmp_path / "run"), "--duration", "10"]
+    args = ["simulate", str(STAR_XML), "--out", str(tmp_path / "run"), "--duration", "10"]
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
     assert simulated["params"] == SimParams()

@@ -1,4 +1,4 @@
-"""The crowd simulation on the seed factory: validity, behaviour, determinism, bad input."""
+"""The crowd simulation on the STAR factory: validity, behaviour, determinism, bad input."""
 
 from __future__ import annotations
 
@@ -20,13 +20,13 @@ from heatfleet.sim.simulation import Simulation
 from heatfleet.sim.world import build_world
 from tests.conftest import EXTERNAL, REPO
 
-SEED_XML = EXTERNAL / "layouts/seed_factory_objects.xml"
-PROFILES = yaml.safe_load((REPO / "conf/workers/seed.yaml").read_text())
+STAR_XML = EXTERNAL / "layouts/seed_factory_objects.xml"
+PROFILES = yaml.safe_load((REPO / "conf/workers/star.yaml").read_text())
 
 
 @pytest.fixture(scope="module")
 def seed_world():  # type: ignore[no-untyped-def]
-    return build_world(read_objects_xml(SEED_XML, layout_id="seed"))
+    return build_world(read_objects_xml(STAR_XML, layout_id="star_factory"))
 
 
 @pytest.fixture(scope="module")

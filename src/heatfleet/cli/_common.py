@@ -80,7 +80,7 @@ def configured(overrides: list[str] | None) -> HeatfleetConfig:
 
 
 GridOpt = Annotated[
-    str | None, typer.Option(help="Grid as x0,y0,cell,nx,ny (metres; cells of the seed order).")
+    str | None, typer.Option(help="Grid as x0,y0,cell,nx,ny (metres; cells in STAR's order).")
 ]
 ObjectsXmlArg = Annotated[Path, typer.Argument(help="Objects.xml layout.")]
 CellOpt = Annotated[float, typer.Option(help="Cell size (m) of the layout's grid.")]

@@ -49,7 +49,7 @@ def forecast_compare(
         Path | None, typer.Option(help="Markdown file (default <sweep>/tables.md).")
     ] = None,
 ) -> None:
-    """The seed's experiment tables (4, 5, 6; 2–3 by worker count) from a sweep's jobs."""
+    """STAR's experiment tables (4, 5, 6; 2–3 by worker count) from a sweep's jobs."""
     from heatfleet.forecast.compare import collect_jobs, compare_tables
     from heatfleet.io import write_text_atomic
 

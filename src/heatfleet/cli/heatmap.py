@@ -23,7 +23,7 @@ def heatmap_convert(
         int | None, typer.Option(help="Run length in s, for a raw-log folder without meta.json.")
     ] = None,
 ) -> None:
-    """Convert a raw-log folder (seed Figure 5 files) to Parquet or back, by extension."""
+    """Convert a raw-log folder (STAR Figure 5 files) to Parquet or back, by extension."""
     from heatfleet.heatmap.convert import parquet_to_rawlog, rawlog_meta, rawlog_to_parquet
 
     if src.suffix == ".parquet" and dst.suffix != ".parquet":

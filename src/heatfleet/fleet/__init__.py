@@ -1,1 +1,1 @@
-"""Fleet level (seed §5.1): logistic tasks, dispatch, multi-AMR evaluation."""
+"""Fleet level (STAR §5.1): logistic tasks, dispatch, multi-AMR evaluation."""

@@ -1,6 +1,6 @@
 """Where the robots charge and park: the charger and one bay per robot beside it.
 
-The seed's factory has no charger, so ``fleet.charger: auto`` places one: on a free cell
+STAR's factory has no charger, so ``fleet.charger: auto`` places one: on a free cell
 beside an obstacle (a wall spot rather than the middle of an aisle), the one with the least
 summed obstacle-only distance to the working stations' access points. Every robot has its own
 bay, a free cell near the charger (nearest first along the obstacle-only field); a robot parked

@@ -1,4 +1,4 @@
-"""Dispatching logistic tasks to idle AMRs (seed §5.1).
+"""Dispatching logistic tasks to idle AMRs (STAR §5.1).
 
 Released tasks are served in order of priority (0 first), then due time, then release time; each
 goes to the idle robot with the shortest travel to its origin among those whose battery covers

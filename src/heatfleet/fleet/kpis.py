@@ -1,4 +1,4 @@
-"""Fleet KPIs (seed §5.1: tasks in due time, by priority) and their table."""
+"""Fleet KPIs (STAR §5.1: tasks in due time, by priority) and their table."""
 
 from __future__ import annotations
 

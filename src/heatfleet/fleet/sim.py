@@ -18,7 +18,7 @@ Battery: a driving robot uses one second of ``battery_s`` per second; parked at 
 takes no task until it has charged above ``resume_above``. A robot whose battery runs out on a
 leg stops where it is (stranded) and its task is never done.
 
-Workers are replayed and never react to the robots (as in the RL environment, seed step 10a).
+Workers are replayed and never react to the robots (as in the RL environment, STAR step 10a).
 """
 
 from __future__ import annotations

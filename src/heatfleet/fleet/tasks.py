@@ -1,4 +1,4 @@
-"""Logistic tasks (seed §5.1): carry goods from one working station to another, with a priority
+"""Logistic tasks (STAR §5.1): carry goods from one working station to another, with a priority
 and a due time; generated from arrival rates or read from a user's task list.
 
 A task list is a CSV or Parquet table with one row per task and the columns of :data:`COLUMNS`

@@ -1,2 +1,2 @@
-"""Heatmap forecasting (seed §4): windows and splits over runs, the seed's CNN and STGNN,
-baselines, the seed's metrics, tables and figures, and a predict API on saved checkpoints."""
+"""Heatmap forecasting (STAR §4): windows and splits over runs, STAR's CNN and STGNN,
+baselines, STAR's metrics, tables and figures, and a predict API on saved checkpoints."""

@@ -1,4 +1,4 @@
-"""Forecasting baselines, evaluated by the same code as the learned models (seed §4).
+"""Forecasting baselines, evaluated by the same code as the learned models (STAR §4).
 
 All take the history ``[N, Q, C]`` (occupancy or counts of the last Q frames) and return scores
 ``[N, P, C]`` in [0, 1] for the next P frames.

@@ -85,9 +85,9 @@ def compare_tables(jobs: list[Job]) -> str:
                 f"{tables.fmt(m['by_threshold']['0.10']['mean_balanced_accuracy'])} | "
                 f"{tables.fmt(m['by_threshold']['0.15']['mean_f2'])} |"
             )
-    parts = ["# Forecasting experiments beside the seed's\n"]
+    parts = ["# Forecasting experiments beside STAR's\n"]
     parts += [
-        "Seed figures from the seed's simulations, ours from heatfleet's: different data.\n",
+        "STAR figures from STAR's simulations, ours from heatfleet's: different data.\n",
         "## Table 5: STGNN MSE by contextual features\n",
         tables.table5(by_features),
         "\n## Table 6: STGNN by contextual features, first 10 s\n",

@@ -2,7 +2,7 @@
 
 A :class:`LayoutSet` holds one layout's windows per split, its contextual features and its
 node set. On a layout seen in training the nodes are the cells some training run occupied
-(the seed omits the others, §4.3.1); on a held-out layout, which has no training history,
+(STAR omits the others, §4.3.1); on a held-out layout, which has no training history,
 they are the cells a body can touch (:func:`~heatfleet.forecast.features.reachable_cells`).
 Batches never mix layouts, because each layout has its own grid and graph.
 """

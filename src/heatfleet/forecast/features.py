@@ -1,6 +1,6 @@
 """Per-cell inputs of the forecasters: contextual features, the node set, coarser real grids.
 
-Contextual features follow seed §4.3.1: for every cell, whether a wall, a coffee machine or a
+Contextual features follow STAR §4.3.1: for every cell, whether a wall, a coffee machine or a
 workbench (working station) overlaps it. They are static per layout, ``[C, F]`` float32 with
 ``C = ny*nx`` in the grid's flat order (DESIGN.md §3).
 """

@@ -1,4 +1,4 @@
-"""The seed's forecasting figures for our models: Figure 22 (edge-weight histogram), 23
+"""STAR's forecasting figures for our models: Figure 22 (edge-weight histogram), 23
 (balanced accuracy over the horizon), 24 (predicted heatmaps) and 25 (occupancy grids), and
 the MSE over the horizon of every model against the baselines."""
 
@@ -18,7 +18,7 @@ from heatfleet.io import atomic_path
 from heatfleet.viz import draw_heatmap, save_figure
 
 SNAPSHOT_SECONDS = (1, 10, 20, 40)
-"""The horizons the seed's Figures 24 and 25 show."""
+"""The horizons STAR's Figures 24 and 25 show."""
 
 
 def plot_edge_weights(weights: NDArray[np.floating], out: str | Path, title: str) -> None:

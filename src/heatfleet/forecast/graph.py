@@ -1,4 +1,4 @@
-"""Grid → graph (seed §4.3.1, Figure 19): nodes are kept cells, edges link each node to itself
+"""Grid → graph (STAR §4.3.1, Figure 19): nodes are kept cells, edges link each node to itself
 and its 8 neighbours in both directions.
 
 Node ``n`` is the ``n``-th kept cell in flat order; ``edge_index [2, E]`` follows PyG (row 0 the

@@ -1,8 +1,8 @@
-"""The seed's forecasting metrics (§4.3.3): regression and thresholded classification.
+"""STAR's forecasting metrics (§4.3.3): regression and thresholded classification.
 
 Predictions are occupancy scores in [0, 1] (or counts), targets occupancy (count > 0). A cell
 is *predicted occupied* when its score exceeds the threshold (``>``, so threshold 0.00 means
-"any belief at all", as in the seed's Table 6). Cells outside ``mask`` (nodes the seed omits:
+"any belief at all", as in STAR's Table 6). Cells outside ``mask`` (nodes STAR omits:
 never occupied in training) are excluded from every figure.
 """
 
@@ -14,11 +14,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 SEED_THRESHOLDS = (0.0, 0.05, 0.10, 0.15, 0.25, 0.60)
-"""The thresholds of the seed's Tables 4–6."""
+"""The thresholds of STAR's Tables 4–6."""
 CNN_THRESHOLDS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
-"""The thresholds of the seed's Table 1."""
+"""The thresholds of STAR's Table 1."""
 ALL_THRESHOLDS = tuple(sorted(set(SEED_THRESHOLDS) | set(CNN_THRESHOLDS)))
-"""Every threshold the seed reports (0.00–0.70)."""
+"""Every threshold STAR reports (0.00–0.70)."""
 
 
 def confusion(

@@ -1,9 +1,9 @@
-"""The forecasters: the seed's CNN (§4.2) and the A3T-GCN STGNN (§4.3) with three kinds of
+"""The forecasters: STAR's CNN (§4.2) and the A3T-GCN STGNN (§4.3) with three kinds of
 edge weights.
 
 Both map a layout's occupancy history ``[B, Q, C]`` (C cells in flat grid order) to raw scores
 ``[B, P, C]`` for the next P seconds; :func:`scores` clamps them to the belief in [0, 1] that
-the metrics threshold (the seed trains on MSE against 0/1 occupancy and reads its regression
+the metrics threshold (STAR trains on MSE against 0/1 occupancy and reads its regression
 output as a belief, so 0.00 is a meaningful threshold: exactly-zero cells stay unoccupied).
 """
 
@@ -20,12 +20,12 @@ from torch_geometric.nn.conv.gcn_conv import gcn_norm
 from heatfleet.forecast.graph import N_DIRECTIONS, GridGraph
 
 EdgeMode = Literal["learnable", "none", "transferable"]
-"""``learnable``: one weight per directed edge of one layout's graph (the seed);
-``none``: the unweighted graph (seed Table 4); ``transferable``: weights shared per direction
+"""``learnable``: one weight per directed edge of one layout's graph (as STAR);
+``none``: the unweighted graph (STAR Table 4); ``transferable``: weights shared per direction
 and conditioned on the contextual features of the two cells, so they exist on any layout."""
 
 INIT_EDGE_WEIGHT = 1.0 / 8.0
-"""The seed initialises every edge weight to 1/8 (8 = the mean number of edges per node)."""
+"""STAR initialises every edge weight to 1/8 (8 = the mean number of edges per node)."""
 
 
 @dataclass
@@ -40,7 +40,7 @@ class LayoutTensors:
         edge_index: ``[2, E]`` (int64).
         direction: ``[E]`` direction codes (int64).
 
-    The nodes are also the cells that losses and metrics use (the seed's omitted nodes are
+    The nodes are also the cells that losses and metrics use (STAR's omitted nodes are
     left out of both).
     """
 
@@ -78,7 +78,7 @@ def scores(raw: Tensor) -> Tensor:
 
 
 class CNNForecaster(nn.Module):
-    """The seed's CNN (§4.2.2) as a fully convolutional map from the grid to P horizons.
+    """STAR's CNN (§4.2.2) as a fully convolutional map from the grid to P horizons.
 
     Three convolutions of 128, 64 and 32 channels with kernels 5, 2 and 1, each followed by ReLU
     and a 3×3 max-pooling of stride 1 (the grid keeps its size: every cell gets a prediction),
@@ -134,7 +134,7 @@ class CNNForecaster(nn.Module):
 
 
 class EdgeWeights(nn.Module):
-    """Edge weights of the STGNN's graph convolutions, made non-negative by a ReLU (seed §4.3.2).
+    """Edge weights of the STGNN's graph convolutions, made non-negative by a ReLU (STAR §4.3.2).
 
     Args:
         mode: see :data:`EdgeMode`.
@@ -175,7 +175,7 @@ class EdgeWeights(nn.Module):
             )
             last = self.condition[-1]
             assert isinstance(last, nn.Linear)
-            nn.init.zeros_(last.weight)  # starts at 1/8 on every edge, like the seed
+            nn.init.zeros_(last.weight)  # starts at 1/8 on every edge, like STAR's
             nn.init.zeros_(last.bias)
         elif mode != "none":
             raise ValueError(f"edge mode must be learnable, none or transferable, got {mode!r}")
@@ -250,7 +250,7 @@ class StaticGCNConv(nn.Module):
 
 
 class STGNNForecaster(nn.Module):
-    """A3T-GCN (Bai et al., seed §4.3.2): a 2-layer GCN per frame, a GRU over the Q frames,
+    """A3T-GCN (Bai et al., STAR §4.3.2): a 2-layer GCN per frame, a GRU over the Q frames,
     attention over the Q hidden states, a linear head predicting all P seconds at once.
 
     The graph is static, so one batch runs every sample through the same normalised adjacency

@@ -28,7 +28,7 @@ class NonFiniteLossError(FloatingPointError):
 
 
 class ForecastModule(L.LightningModule):
-    """MSE on the layout's node cells (the seed's loss), Adam with L2 (``weight_decay``).
+    """MSE on the layout's node cells (STAR's loss), Adam with L2 (``weight_decay``).
 
     Args:
         spec: the model spec.

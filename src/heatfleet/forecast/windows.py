@@ -126,7 +126,7 @@ class Windows:
         return hist, targ
 
     def never_occupied(self) -> NDArray[np.bool_]:
-        """``[C]`` True for cells that no run ever occupied (the seed omits these nodes)."""
+        """``[C]`` True for cells that no run ever occupied (STAR omits these nodes)."""
         seen = np.zeros(self.grid.n_cells, dtype=bool)
         for frames in self.runs:
             seen |= np.asarray(frames).max(axis=0) > 0

@@ -1,1 +1,1 @@
-"""Heatmaps: frames, the seed's raw log, the Parquet dataset format, averaging, detections."""
+"""Heatmaps: frames, STAR's raw log, the Parquet dataset format, averaging, detections."""

@@ -1,4 +1,4 @@
-"""Average heatmaps over time ranges and over many runs, streaming (seed §3.2 Figure 11, §5.2).
+"""Average heatmaps over time ranges and over many runs, streaming (STAR §3.2 Figure 11, §5.2).
 
 Two statistics per cell, over every frame of the selected range of every run (zero frames
 included): the mean count (expected number of humans overlapping the cell) and the occupancy

@@ -24,7 +24,7 @@ def run_objects(run_path: str | Path) -> CellObjects | None:
 
 
 def rawlog_meta(src: str | Path, grid: GridSpec, duration_s: int | None = None) -> HeatmapMeta:
-    """Metadata for a raw-log folder without ``meta.json`` (the seed's own logs) on ``grid``:
+    """Metadata for a raw-log folder without ``meta.json`` (STAR's own logs) on ``grid``:
     the folder's name as run id, layout ``unknown``, ``duration_s`` long (default: up to its
     last frame)."""
     frames = list_frames(src)
@@ -40,7 +40,7 @@ def rawlog_to_parquet(
     Args:
         src: raw-log folder (with ``meta.json`` unless ``meta`` is given).
         dst: destination ``.parquet`` file.
-        meta: run metadata for folders without ``meta.json`` (the seed's own logs).
+        meta: run metadata for folders without ``meta.json`` (STAR's own logs).
 
     Returns:
         The run metadata. Nothing is written if any frame is malformed.

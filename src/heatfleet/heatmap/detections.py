@@ -1,4 +1,4 @@
-"""Detections → heatmaps: the camera / video-analytics entry point (seed §2, T5.3 VCA output).
+"""Detections → heatmaps: the camera / video-analytics entry point (STAR §2, T5.3 VCA output).
 
 Input: timestamped world positions of people, optionally with a track id, in one of three
 formats:

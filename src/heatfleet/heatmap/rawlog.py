@@ -1,10 +1,10 @@
-"""The seed's raw heatmap log (STAR D5.8 Figure 5): one text file per frame.
+"""STAR's raw heatmap log (STAR D5.8 Figure 5): one text file per frame.
 
 Line ``k+1`` of a frame file describes cell ``k`` as ``<count>[ <object name>…]``, cells from the
 bottom-left to the top-right (flat index order), LF line endings, a final newline. A raw-log
 *folder* holds one file per frame named ``heatmap_<t>.txt`` (``t``: whole seconds since the run
 started, zero-padded to six digits when written) and a ``meta.json`` with the run metadata (grid,
-ids, duration) and the kinds of the named objects; the seed's own logs lack ``meta.json``, so
+ids, duration) and the kinds of the named objects; STAR's own logs lack ``meta.json``, so
 readers also take the metadata from the caller.
 """
 
@@ -100,7 +100,7 @@ def parse_frame(
 
 
 def _refuse_numbered_lines(lines: Sequence[str], source: str | Path) -> None:
-    """Refuse a frame written as the seed's Figure 5 is printed: a line number before each
+    """Refuse a frame written as STAR's Figure 5 is printed: a line number before each
     count (``1 0``, ``2 0 coffee1``, …), which would otherwise read as counts 1, 2, 3, …"""
     if len(lines) < 2:
         return
@@ -111,7 +111,7 @@ def _refuse_numbered_lines(lines: Sequence[str], source: str | Path) -> None:
     raise HeatmapFormatError(
         source,
         f"every line starts with its line number ({lines[0].strip()!r}, "
-        f"{lines[1].strip()!r}, …) as the seed's Figure 5 prints it; a frame line is "
+        f"{lines[1].strip()!r}, …) as STAR's Figure 5 prints it; a frame line is "
         "'<count>[ <object>…]' (drop the numbers: line k+1 is cell k)",
         1,
     )
@@ -182,7 +182,7 @@ def read_rawlog(
 
     Args:
         folder: the folder of ``heatmap_<t>.txt`` files.
-        meta: run metadata to use instead of the folder's ``meta.json`` (the seed's logs have
+        meta: run metadata to use instead of the folder's ``meta.json`` (STAR's logs have
             none); object kinds are then unknown.
 
     The iterator checks that every frame lists the same static objects (heatfleet keeps them
@@ -236,7 +236,7 @@ def write_rawlog(
         folder: destination folder (replaced whole).
         meta: run metadata for ``meta.json``.
         frames: ``(t, counts [ny, nx])`` in time order; frame times missing from it are written
-            as all-zero frames when ``include_zero_frames`` (the seed logs every second).
+            as all-zero frames when ``include_zero_frames`` (STAR logs every second).
         objects: static objects listed on every frame's lines.
     """
     n = 0

@@ -16,7 +16,7 @@ def access_points(
 ) -> dict[str, tuple[float, float]]:
     """``{label: (x, y)}`` for every station and coffee machine of a layout on ``grid``.
 
-    Objects need not be cell-aligned (the seed's are not): each is taken as the bounding
+    Objects need not be cell-aligned (STAR's are not): each is taken as the bounding
     rectangle of the cells it overlaps on the layout's class picture.
 
     Raises:

@@ -86,7 +86,7 @@ def obstacles(picture: NDArray[np.integer]) -> NDArray[np.bool_]:
 def standable(picture: NDArray[np.integer], cell_m: float, radius_m: float) -> NDArray[np.bool_]:
     """``[H, W]`` True where a worker's disk centred on the cell overlaps no obstacle cell.
 
-    Beyond the picture counts as open (the seed's workers come in from a gate outside it;
+    Beyond the picture counts as open (STAR's workers come in from a gate outside it;
     generated layouts are closed by their wall ring anyway).
     """
     h, w = picture.shape
@@ -171,7 +171,7 @@ def check_layout(
 
 
 def entrances(picture: NDArray[np.integer]) -> NDArray[np.bool_]:
-    """Where workers enter: gate cells, and floor cells on the picture's border (the seed
+    """Where workers enter: gate cells, and floor cells on the picture's border (the STAR
     factory's 10 m gap in its top wall; its gate object stands outside the heatmap area)."""
     p = np.asarray(picture)
     start = p == GATE

@@ -1,9 +1,9 @@
 """Layout picture → simulation config (workflow step 4), and back.
 
-Every class region becomes axis-aligned boxes in the seed's Objects.xml schema: walls (unnamed,
-long side along x with yaw 0 or 90 like the seed's), working stations ``WS<type><letter>`` with
-``scale = (short, long)`` and yaw 0 when the long side runs along y (the seed's convention),
-coffee machines ``coffee<k>`` and the gate. The layout is centred on the origin like the seed
+Every class region becomes axis-aligned boxes in STAR's Objects.xml schema: walls (unnamed,
+long side along x with yaw 0 or 90 like STAR's), working stations ``WS<type><letter>`` with
+``scale = (short, long)`` and yaw 0 when the long side runs along y (STAR's convention),
+coffee machines ``coffee<k>`` and the gate. The layout is centred on the origin like STAR's
 factory. :func:`rasterize_classes` draws a layout back as a class picture; for a picture made
 here it gives the picture back exactly.
 """
@@ -105,7 +105,7 @@ def layout_from_regions(
 
 
 PRIORITY = ("gate", "coffee", "station", "wall")
-"""Where objects overlap (the seed's walls run through stations), the later kind is drawn."""
+"""Where objects overlap (STAR's walls run through stations), the later kind is drawn."""
 
 
 def rasterize_classes(layout: FactoryLayout, grid: GridSpec) -> NDArray[np.int64]:

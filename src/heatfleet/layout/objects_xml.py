@@ -1,8 +1,8 @@
-"""Objects.xml, the SE-Star simulation config of the seed (STAR D5.8 §3.2, Figure 10).
+"""Objects.xml, the SE-Star simulation config of the STAR deliverable (D5.8 §3.2, Figure 10).
 
 ``<SmartObjects>`` holds ``<Object model=… name=… pos="(x,y,z)" scale="(sx,sy,sz)"
 yprDegree="(yaw,pitch,roll)"/>`` elements. A box's footprint is ``scale`` x, y turned by yaw
-about ``pos``. The reader accepts the seed file's quirks: a ``meters`` suffix after a tuple,
+about ``pos``. The reader accepts the STAR file's quirks: a ``meters`` suffix after a tuple,
 ``-0.00``, comments, unnamed walls and gate, UTF-8 text. It parses with defusedxml (no entity
 expansion, no external references) and reports the line of every problem.
 
@@ -116,8 +116,8 @@ class FactoryLayout:
             bounds: ``(xmin, ymin, xmax, ymax)`` of the area; by default the bounding box of
                 the walls' centre lines (of all footprints when there are no walls).
 
-        The seed factory's heatmaps cover its 100 m square (100×100 cells at 1 m, the seed's
-        10 000 graph nodes); its config passes those bounds because one inner wall of the seed
+        The STAR factory's heatmaps cover its 100 m square (100×100 cells at 1 m, STAR's
+        10 000 graph nodes); its config passes those bounds because one inner wall of the STAR
         file (at (11.31, 43.20)) pokes 0.34 m through the top wall.
         """
         if bounds is None:
@@ -300,7 +300,7 @@ def _tuple(values: tuple[float, float, float]) -> str:
 
 
 def format_objects_xml(layout: FactoryLayout) -> str:
-    """Objects.xml text of a layout in the seed's style (one ``<Object/>`` per line)."""
+    """Objects.xml text of a layout in STAR's style (one ``<Object/>`` per line)."""
     lines = ["<SmartObjects>"]
     for o in layout.objects:
         attrs = [f"model={quoteattr(o.model)}"]

@@ -1,4 +1,4 @@
-"""Cost maps from average heatmaps (seed §5.2, Figure 26) and fields to station groups (Fig. 27).
+"""Cost maps from average heatmaps (STAR §5.2, Figure 26) and fields to station groups (Fig. 27).
 
 The average occupancy probability of each cell is discretised by thresholds into cost levels
 (level 0 below the first threshold); each level has a traversal cost; obstacles, and cells too

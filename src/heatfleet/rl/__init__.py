@@ -1,4 +1,4 @@
-"""The RL robot path follower (seed §5.3): Double DQN on stable-baselines3.
+"""The RL robot path follower (STAR §5.3): Double DQN on stable-baselines3.
 
 Importing it registers the environment with Gymnasium as ``heatfleet/PathFollow-v0``:
 ``gym.make("heatfleet/PathFollow-v0", layouts=..., runs=..., pairs=..., cfg=...)`` takes

@@ -6,7 +6,7 @@ at all 36 headings with the environment's own sub-step rules
 field value, so it moves exactly as the agent can.
 
 (a) ``shortest``: the obstacle-only field, ignoring workers.
-(b) ``costmap``: the average-heatmap cost map's field (seed §5.2, planning-level avoidance).
+(b) ``costmap``: the average-heatmap cost map's field (STAR §5.2, planning-level avoidance).
 (c) ``replan``: replanned every second on the cost map plus ``occupied_cost`` per worker in a
     cell (half of it in the eight cells around), from the current heatmap.
 (d) ``replan_oracle``: as (c) but each cell's workers are read ``τ`` seconds ahead in the

@@ -1,6 +1,6 @@
 """Forecast layers for the path follower: where workers will be ``h`` seconds ahead.
 
-:class:`OracleBeliefs` reads the recording's own future frames (seed step 10b: the upper bound
+:class:`OracleBeliefs` reads the recording's own future frames (STAR step 10b: the upper bound
 of what a forecaster can give); :class:`LearnedBeliefs` asks a trained forecaster
 (:class:`heatfleet.forecast.predict.Forecaster`) on the last ``q`` frames, as a deployed robot
 would. Both return occupancy in [0, 1] per cell, flat ``[H, ny*nx]``.

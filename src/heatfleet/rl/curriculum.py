@@ -1,4 +1,4 @@
-"""The curriculum over worker counts (seed step 10c) as an SB3 callback.
+"""The curriculum over worker counts (STAR step 10c) as an SB3 callback.
 
 Training starts on runs with the first stage's worker count. Every ``eval_every`` environment
 steps the greedy policy plays fixed validation episodes of the current stage; when its success

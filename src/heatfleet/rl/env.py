@@ -1,8 +1,8 @@
-"""The path-following environment (seed §5.3): a robot drives from one station to another
-through a replayed heatmap run; workers do not react to it (seed step 10a).
+"""The path-following environment (STAR §5.3): a robot drives from one station to another
+through a replayed heatmap run; workers do not react to it (STAR step 10a).
 
 Guidance. The robot follows a Field D* distance field to the goal (``rl.env.guidance``): by
-default the average-heatmap cost map's (seed §5.2–5.3: the RL follower rides on the planning
+default the average-heatmap cost map's (STAR §5.2–5.3: the RL follower rides on the planning
 level's distance map), or the obstacle-only field. Progress is paid along the guidance field,
 scaled by the start's obstacle-only distance over its guidance value so that an episode's
 progress sums to its shortest distance in metres whatever the route (potential-based shaping:

@@ -1,4 +1,4 @@
-"""Pictures of the path follower: learning curves (like seed Figure 36), the policies side by
+"""Pictures of the path follower: learning curves (like STAR Figure 36), the policies side by
 side, and an animated episode with the robot, the workers' heatmap and the forecast."""
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Worker-behaviour profiles (workflow step 5): generic, independent of any layout.
 
 A profile has a population share and a cycle of station types; work times are drawn per type;
-before each cycle a worker takes a coffee with some probability. Defaults are the seed's
+before each cycle a worker takes a coffee with some probability. Defaults are STAR's
 Engineer1–4 (STAR D5.8 §3.2): 30 s at types 1, 2, 4, 5, 7, 8 and 10 s at 3 and 6, coffee 0.1.
 """
 

@@ -2,7 +2,7 @@
 
 :class:`Recorder` is the interface; :class:`HeatmapRecorder` streams 1 Hz heatmaps to the
 Parquet format, :class:`TrajectoryRecorder` and :class:`UsageRecorder` collect trajectories and
-the equipment-usage log (the seed's station log) and write them as Parquet when closed.
+the equipment-usage log (STAR's station log) and write them as Parquet when closed.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Pictures of a simulation run: workers over the layout (GIF, like seed Figure 8) and the
+"""Pictures of a simulation run: workers over the layout (GIF, like STAR Figure 8) and the
 average heatmap (PNG, like Figure 11)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The crowd simulation: workers following their business processes (seed §3.1.2–3.2).
+"""The crowd simulation: workers following their business processes (STAR §3.1.2–3.2).
 
 Workers enter at the gate (arrival process of the profiles), then repeat their profile's cycle
 of station types: before each cycle a coffee with the profile file's probability; for each type

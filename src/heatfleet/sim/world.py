@@ -1,7 +1,7 @@
 """The simulated world of a layout: wall segments, navigation fields, targets, queues, the gate.
 
 Everything here is computed once per layout: the obstacle boxes as line segments (cut to at
-most 2 m and hashed), a navigation grid over the whole world (the seed's gate stands outside its
+most 2 m and hashed), a navigation grid over the whole world (STAR's gate stands outside its
 walls, so workers walk around the outside to the 10 m gap), the access point and queue slots of
 every station and coffee machine, one Field D* field and descent-direction field per target.
 """

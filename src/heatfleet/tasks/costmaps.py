@@ -103,7 +103,7 @@ def write_layout_cost(lc: LayoutCost, dst: Path) -> dict[str, Any]:
 
 
 def draw_layout_cost(lc: LayoutCost, thresholds: list[float], fig: Path) -> None:
-    """The cost levels (like seed Fig. 26) and a field with paths to three groups (Fig. 27)."""
+    """The cost levels (like STAR Fig. 26) and a field with paths to three groups (Fig. 27)."""
     plot_cost_levels(
         lc.levels,
         lc.cost,

@@ -1,4 +1,4 @@
-"""Stage ``fleet`` (seed §5.1): the AMR fleet serving logistic tasks through the recorded runs
+"""Stage ``fleet`` (STAR §5.1): the AMR fleet serving logistic tasks through the recorded runs
 of ``fleet_runs``, once per follower of ``fleet.compare`` (the RL path follower and planning
 baselines), with the same run, task list and fleet for each.
 

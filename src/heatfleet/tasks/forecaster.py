@@ -1,6 +1,6 @@
 """Stage ``forecaster`` (workflow step 7): train the configured forecasters on the simulated
 runs, evaluate them beside the baselines on held-out runs, held-out layouts and, zero-shot, on
-the real ETH/UCY scenes; write checkpoints, the seed's tables and figures.
+the real ETH/UCY scenes; write checkpoints, STAR's tables and figures.
 
 The task runs as phases over small typed values: :func:`load_data` (the layouts, in the
 split's roles, and the real scenes) → :func:`train_models` → :func:`evaluate_models` →
@@ -50,7 +50,7 @@ HEADLINE = ("ba_0.10", "f2_0.15", "mse")
 """The summary figures of every predictor in ``metrics.json`` (all of them: ``detail.json``)."""
 TARGET_BA_010 = 0.88
 TARGET_F2_015 = 0.75
-"""The issue's targets for the STGNN on the seed factory with 100 workers."""
+"""The issue's targets for the STGNN on the STAR factory with 100 workers."""
 
 
 def split_rule(cfg: HeatfleetConfig) -> SplitRule:
@@ -197,7 +197,7 @@ def write_tables(
     test_seeds: Sequence[int],
     out: Path,
 ) -> None:
-    """``tables.md``: the seed's Tables 1–6 beside ours, then transfer and zero-shot tables."""
+    """``tables.md``: STAR's Tables 1–6 beside ours, then transfer and zero-shot tables."""
     g = f.graph_layout
 
     def get(group: str, name: str) -> dict[str, Any] | None:
@@ -205,10 +205,10 @@ def write_tables(
 
     feats = tables.feature_key(f.features)
     parts = [
-        "# Forecasting results beside the seed's\n",
-        "Seed figures come from the seed's simulations, ours from heatfleet's (different data, "
+        "# Forecasting results beside STAR's\n",
+        "STAR figures come from STAR's simulations, ours from heatfleet's (different data, "
         f"different simulator). Ours: test runs (seeds {list(test_seeds)}) of layout `{g}`, "
-        "never seen in training; metrics exclude cells never occupied in training (seed "
+        "never seen in training; metrics exclude cells never occupied in training (STAR "
         f"§4.3.3). Horizon {f.p} s.\n",
         "## Table 1: CNN, all horizons, per threshold\n",
         tables.table1({w: get(f"{g}/n{w:03d}", "cnn") for w in (50, 100)}),
@@ -268,7 +268,7 @@ def draw(
     objects_dir: Path,
     fig: Path,
 ) -> None:
-    """The seed's Figures 22–25 and MSE over the horizon per group."""
+    """STAR's Figures 22–25 and MSE over the horizon per group."""
     graph_ls = next((ls for ls in layouts if ls.key == f.graph_layout), None)
     if graph_ls is not None:
         draw_edge_weights(fitted, graph_ls, fig)

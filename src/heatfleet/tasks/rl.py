@@ -1,4 +1,4 @@
-"""Stage ``rl`` (workflow step 10, seed §5.3): train the Double DQN path follower with the
+"""Stage ``rl`` (workflow step 10, STAR §5.3): train the Double DQN path follower with the
 curriculum over worker counts and evaluate it against the planning baselines (a)–(d) on held-out
 runs and held-out layouts.
 

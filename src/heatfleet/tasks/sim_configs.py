@@ -1,7 +1,7 @@
 """Stage ``sim_configs`` (workflow step 4): Objects.xml and per-cell data for every layout.
 
-Each layout, the seed factory included, gets ``data/layouts/<id>/`` with ``objects.xml`` (the
-seed's schema), ``objects.parquet`` (objects per heatmap cell), ``walkable.npy`` (``[ny, nx]``),
+Each layout, the STAR factory included, gets ``data/layouts/<id>/`` with ``objects.xml`` (the
+STAR's schema), ``objects.parquet`` (objects per heatmap cell), ``walkable.npy`` (``[ny, nx]``),
 ``grid.json``, ``picture.png`` and ``stations.json`` (every station and coffee machine with its
 access point: where a worker stands to use it).
 """
@@ -70,11 +70,11 @@ def _entry(
     }
 
 
-def seed_config(
+def star_factory_config(
     cfg: HeatfleetConfig, root: Path
 ) -> tuple[FactoryLayout, GridSpec, np.ndarray, list[dict[str, Any]]]:
-    """The seed factory: its layout, grid, rasterised picture and stations with access points."""
-    s = cfg.layout.seed
+    """The STAR factory: its layout, grid, rasterised picture and stations with access points."""
+    s = cfg.layout.star_factory
     layout = read_objects_xml(Workspace.of(cfg, root).external / s.objects_xml, layout_id=s.id)
     b = s.bounds
     grid = layout.heatmap_grid(s.cell_m, (b[0], b[1], b[2], b[3]) if b else None)
@@ -118,7 +118,7 @@ def generated_config(
 
 
 def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
-    """Write the simulation config of the seed factory and of every picture in ``data/pictures``.
+    """Write the simulation config of the STAR factory and of every picture in ``data/pictures``.
 
     Returns:
         Metrics: layouts written, objects per kind, and whether every generated layout's
@@ -131,7 +131,7 @@ def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     pictures = sorted(ws.pictures.glob("*.png"))
     totals = {"wall": 0, "station": 0, "coffee": 0, "gate": 0}
     with atomic_dir(ws.layouts) as out, atomic_dir(ws.figures("sim_configs")) as fig:
-        layout, grid, picture, stations = seed_config(cfg, root)
+        layout, grid, picture, stations = star_factory_config(cfg, root)
         _write_layout(out / layout.layout_id, layout, grid, picture, pal, stations)
         plot_layout(layout, grid, rasterize_objects(layout, grid), fig / f"{layout.layout_id}.png")
         for k, path in enumerate(tqdm(pictures, desc="sim_configs", unit="layout")):
@@ -144,7 +144,7 @@ def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                     layout, grid, rasterize_objects(layout, grid), fig / f"{layout.layout_id}.png"
                 )
     logger.info(
-        "sim_configs: %d layouts (the seed and %d generated) into %s",
+        "sim_configs: %d layouts (the STAR factory and %d generated) into %s",
         len(pictures) + 1, len(pictures), ws.layouts,
     )  # fmt: skip
     return {

@@ -1,4 +1,4 @@
-# The seed's Engineer1-4 (STAR D5.8 §3.2): cycles of station types, 30 s of work at types
+# STAR's Engineer1-4 (STAR D5.8 §3.2): cycles of station types, 30 s of work at types
 # 1, 2, 4, 5, 7, 8 and 10 s at 3 and 6, a coffee before a cycle with probability 0.1.
 profiles:
   Engineer1: {share: 0.25, cycle: [1, 2, 3]}
