@@ -30,7 +30,7 @@ repro: install  ## run the whole DAG on the default (small) profile
 tiny: install  ## the whole DAG on the tiny profile in a standalone copy (as CI does), then checks
 	bash .ci/tiny
 
-lint: install
+lint: install  ## ruff and mypy (strict on the core packages: pyproject.toml)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
@@ -52,8 +52,14 @@ browser:  ## install chromium and chromium-driver unless they are there
 
 # The integration tests run the tiny DAG through DVC in a standalone copy (.ci/tiny, as
 # `make tiny` does) and once more in process, and compare the two runs' outputs byte for byte.
-test: lint resolve browser  ## lint, resolve the extras, unit and integration tests (the tiny DAG)
-	HEATFLEET_REQUIRE_BROWSER=1 $(BIN)/python -m pytest --durations=15
+# mypy (~45 s from a clean clone) runs beside the tests: the tiny DAG leaves a core idle much
+# of the time. Both must pass.
+test: install resolve browser  ## ruff, mypy, resolve the extras, unit and integration tests (the tiny DAG)
+	$(BIN)/ruff check .
+	@$(BIN)/mypy > .mypy.out 2>&1 & mypy=$$!; \
+	HEATFLEET_REQUIRE_BROWSER=1 $(BIN)/python -m pytest --durations=15; tests=$$?; \
+	wait $$mypy; typed=$$?; cat .mypy.out; rm -f .mypy.out; \
+	[ $$tests -eq 0 ] && [ $$typed -eq 0 ]
 
 bench: install  ## benchmarks -> reports/benchmarks/*.json
 	$(BIN)/python benchmarks/heatmap_io.py
