@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 
 from heatfleet.grid import GridSpec
-from heatfleet.rl.motion import N_HEADINGS, best_heading, close_pinches, heading_index, move
+from heatfleet.rl.motion import (
+    N_HEADINGS,
+    Stride,
+    best_heading,
+    close_pinches,
+    heading_index,
+    move,
+)
 
 GRID = GridSpec(0.0, 0.0, 1.0, 12, 12)
 FAR = (-100.0, -100.0)
@@ -28,7 +35,7 @@ def _cell_blocked(blocked: np.ndarray, x: float, y: float) -> bool:
 def test_straight_moves_are_exact_in_free_space() -> None:
     blocked = np.zeros(GRID.shape, dtype=bool)
     for k in range(N_HEADINGS):
-        m = move(GRID, blocked, 6.0, 6.0, k, 1.0, 0.25, FAR, 0.5)
+        m = move(GRID, blocked, 6.0, 6.0, k, Stride(1.0, 0.25, FAR, 0.5))
         assert math.hypot(m.x - 6.0, m.y - 6.0) == pytest.approx(1.0)
         assert math.atan2(m.y - 6.0, m.x - 6.0) == pytest.approx(
             math.atan2(math.sin(k * math.pi / 18), math.cos(k * math.pi / 18))
@@ -47,17 +54,19 @@ def test_heading_index_rounds_to_the_nearest_ten_degrees() -> None:
 def test_a_wall_ahead_slides_the_robot_along_it() -> None:
     blocked = np.zeros(GRID.shape, dtype=bool)
     blocked[:, 7] = True  # a wall x in [7, 8)
-    m = move(GRID, blocked, 6.5, 3.5, 2, 1.0, 0.25, FAR, 0.5)  # 20 degrees into the wall
+    m = move(GRID, blocked, 6.5, 3.5, 2, Stride(1.0, 0.25, FAR, 0.5))  # 20 degrees into the wall
     assert m.bumped and m.x < 7.0
     assert m.y > 3.5 + 0.3  # it kept the component along the wall
-    head_on = move(GRID, blocked, 6.5, 3.5, 0, 1.0, 0.25, FAR, 0.5)
+    head_on = move(GRID, blocked, 6.5, 3.5, 0, Stride(1.0, 0.25, FAR, 0.5))
     assert head_on.bumped and head_on.x == pytest.approx(6.75) and head_on.y == pytest.approx(3.5)
 
 
 def test_no_corner_cutting_between_two_diagonal_blocks() -> None:
     blocked = np.zeros(GRID.shape, dtype=bool)
     blocked[6, 5] = blocked[5, 6] = True  # cells (5, 6) and (6, 5) touch at the corner (6, 6)
-    m = move(GRID, blocked, 5.5, 5.5, 4 + 1, 2.0, 0.25, FAR, 0.5)  # 50 degrees, through (6, 6)
+    m = move(
+        GRID, blocked, 5.5, 5.5, 4 + 1, Stride(2.0, 0.25, FAR, 0.5)
+    )  # 50 degrees, through (6, 6)
     assert math.floor(m.x) == 5 and math.floor(m.y) == 5  # still in the cell below-left
     assert m.bumped
 
@@ -73,7 +82,7 @@ def test_random_moves_never_enter_a_blocked_cell(seed: int) -> None:
     x, y = i + rng.random(), j + rng.random()
     for _ in range(200):
         k = int(rng.integers(N_HEADINGS))
-        m = move(GRID, blocked, x, y, k, 0.25, 0.25, FAR, 0.5)
+        m = move(GRID, blocked, x, y, k, Stride(0.25, 0.25, FAR, 0.5))
         for s in np.linspace(0, 1, 101):
             assert not _cell_blocked(blocked, x + s * (m.x - x), y + s * (m.y - y)), (x, y, k)
         x, y = m.x, m.y
@@ -81,7 +90,7 @@ def test_random_moves_never_enter_a_blocked_cell(seed: int) -> None:
 
 def test_a_move_stops_at_the_goal() -> None:
     blocked = np.zeros(GRID.shape, dtype=bool)
-    m = move(GRID, blocked, 2.0, 2.0, 0, 1.0, 0.25, (2.6, 2.0), 0.5)
+    m = move(GRID, blocked, 2.0, 2.0, 0, Stride(1.0, 0.25, (2.6, 2.0), 0.5))
     assert m.reached and m.x == pytest.approx(2.25)
 
 
@@ -119,11 +128,11 @@ def _field_to(goal: tuple[float, float], blocked: np.ndarray) -> np.ndarray:
 def test_best_heading_points_at_the_goal_in_open_space() -> None:
     blocked = np.zeros(GRID.shape, dtype=bool)
     field = _field_to((10.5, 6.5), blocked)
-    assert best_heading(GRID, blocked, field, 2.5, 6.5, 1.0, 0.25, (10.5, 6.5), 0.5) == 0
+    assert best_heading(GRID, blocked, field, 2.5, 6.5, Stride(1.0, 0.25, (10.5, 6.5), 0.5)) == 0
     field = _field_to((2.5, 10.5), blocked)
-    assert best_heading(GRID, blocked, field, 2.5, 2.5, 1.0, 0.25, (2.5, 10.5), 0.5) == 9
+    assert best_heading(GRID, blocked, field, 2.5, 2.5, Stride(1.0, 0.25, (2.5, 10.5), 0.5)) == 9
     # next to the goal the heading that reaches it wins
-    assert best_heading(GRID, blocked, field, 2.5, 9.8, 1.0, 0.25, (2.5, 10.5), 0.5) == 9
+    assert best_heading(GRID, blocked, field, 2.5, 9.8, Stride(1.0, 0.25, (2.5, 10.5), 0.5)) == 9
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -143,8 +152,10 @@ def test_best_heading_is_the_lowest_unrefused_move(seed: int) -> None:
         x, y = i + rng.random(), j + rng.random()
         if not np.isfinite(sample(field, GRID, np.array(x), np.array(y))):
             continue
-        k = best_heading(GRID, blocked, field, x, y, 1.0, 0.25, goal, 0.5)
-        moves = [move(GRID, blocked, x, y, h, 1.0, 0.25, goal, 0.5) for h in range(N_HEADINGS)]
+        k = best_heading(GRID, blocked, field, x, y, Stride(1.0, 0.25, goal, 0.5))
+        moves = [
+            move(GRID, blocked, x, y, h, Stride(1.0, 0.25, goal, 0.5)) for h in range(N_HEADINGS)
+        ]
         if any(m.reached for m in moves):
             assert k is not None and moves[k].reached
             continue

@@ -102,8 +102,6 @@ def build_layout_sets(
         HeatmapFormatError: a run on another grid than its layout's other runs, or too short.
         InputError: naming a layout file that is missing.
     """
-    from heatfleet.heatmap.parquet import read_objects
-
     by_layout: dict[str, dict[str, list[RecordedRun]]] = {}
     for run in runs:
         split = rule.assign(run)
@@ -112,40 +110,56 @@ def build_layout_sets(
     out = []
     for key in sorted(by_layout):
         split_runs = by_layout[key]
-        windows = {
-            s: Windows.from_runs([r.path for r in rs], q, p, strides.get(s, 1), cache_dir)
-            for s, rs in split_runs.items()
-        }
-        grid = next(iter(windows.values())).grid
-        for s, w in windows.items():
-            if w.grid != grid:
-                raise HeatmapFormatError(
-                    split_runs[s][0].path, f"grid {w.grid} differs from {grid} of layout {key}"
-                )
-        folder = Path(layouts_dir) / key
-        for name in ("objects.parquet", "walkable.npy"):
-            if not (folder / name).is_file():
-                raise InputError(
-                    folder / name, f"missing: layout {key!r} needs it (stage sim_configs)"
-                )
-        objects: CellObjects = read_objects(folder / "objects.parquet")
-        seen = "train" in windows
-        if seen:
-            keep = ~windows["train"].never_occupied().reshape(grid.shape)
-        else:
-            keep = reachable_cells(np.load(folder / "walkable.npy"))
-        out.append(
-            LayoutSet(
-                key,
-                grid,
-                seen,
-                context_features(objects, grid.n_cells, features),
-                grid_graph(keep),
-                windows,
-                split_runs,
-            )
-        )
+        windows = _windows(key, split_runs, q, p, strides, cache_dir)
+        out.append(_layout_set(key, Path(layouts_dir) / key, features, windows, split_runs))
     return out
+
+
+def _windows(
+    key: str,
+    split_runs: dict[str, list[RecordedRun]],
+    q: int,
+    p: int,
+    strides: dict[str, int],
+    cache_dir: str | Path | None,
+) -> dict[str, Windows]:
+    """The windows of a layout's runs per split, all on one grid."""
+    windows = {
+        s: Windows.from_runs([r.path for r in rs], q, p, strides.get(s, 1), cache_dir)
+        for s, rs in split_runs.items()
+    }
+    grid = next(iter(windows.values())).grid
+    for s, w in windows.items():
+        if w.grid != grid:
+            raise HeatmapFormatError(
+                split_runs[s][0].path, f"grid {w.grid} differs from {grid} of layout {key}"
+            )
+    return windows
+
+
+def _layout_set(
+    key: str,
+    folder: Path,
+    features: Sequence[str],
+    windows: dict[str, Windows],
+    split_runs: dict[str, list[RecordedRun]],
+) -> LayoutSet:
+    """A layout's set: its context features and graph (the cells its training runs ever
+    occupied, or, on a layout without training runs, every reachable cell)."""
+    from heatfleet.heatmap.parquet import read_objects
+
+    for name in ("objects.parquet", "walkable.npy"):
+        if not (folder / name).is_file():
+            raise InputError(folder / name, f"missing: layout {key!r} needs it (stage sim_configs)")
+    grid = next(iter(windows.values())).grid
+    objects: CellObjects = read_objects(folder / "objects.parquet")
+    seen = "train" in windows
+    if seen:
+        keep = ~windows["train"].never_occupied().reshape(grid.shape)
+    else:
+        keep = reachable_cells(np.load(folder / "walkable.npy"))
+    context = context_features(objects, grid.n_cells, features)
+    return LayoutSet(key, grid, seen, context, grid_graph(keep), windows, split_runs)
 
 
 class WindowDataset(Dataset):

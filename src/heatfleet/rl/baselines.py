@@ -36,9 +36,8 @@ _RING = np.array([[0.5, 0.5, 0.5], [0.5, 1.0, 0.5], [0.5, 0.5, 0.5]])
 def greedy_action(env: PathFollowEnv, field: NDArray[np.float64]) -> int:
     """The action whose 1-s move ends lowest on ``field`` (stop when none improves on
     staying); see :func:`heatfleet.rl.motion.best_heading`."""
-    lay, c = env.layout, env.cfg
-    k = best_heading(lay.grid, lay.blocked, field, env.x, env.y, c.speed_mps, c.substep_m,
-                     env.goal, c.goal_radius_m)  # fmt: skip
+    lay = env.layout
+    k = best_heading(lay.grid, lay.blocked, field, env.x, env.y, env.stride())
     return STOP if k is None else env.action_for_heading(k)
 
 

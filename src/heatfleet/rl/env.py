@@ -56,7 +56,7 @@ from heatfleet.config import RLEnvConfig
 from heatfleet.errors import InputError
 from heatfleet.lattice import value_and_gradient
 from heatfleet.rl.beliefs import Beliefs, OracleBeliefs
-from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, STOP, best_heading, move
+from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, STOP, Stride, best_heading, move
 from heatfleet.rl.scenario import Episode, PlanningLayout, Point, RunFrames, sample_episodes
 
 N_SCALARS = 4
@@ -250,15 +250,19 @@ class PathFollowEnv(gym.Env):
     def _guide(self, gx: float, gy: float) -> None:
         """The guidance heading ``g`` (:func:`best_heading` on the guidance field, else the last
         one) and the offset of the steepest descent from it."""
-        c, lay = self.cfg, self.layout
-        best = best_heading(lay.grid, lay.blocked, self.field, self.x, self.y, c.speed_mps,
-                            c.substep_m, self.goal, c.goal_radius_m)  # fmt: skip
+        lay = self.layout
+        best = best_heading(lay.grid, lay.blocked, self.field, self.x, self.y, self.stride())
         descent = math.isfinite(gx) and math.isfinite(gy) and math.hypot(gx, gy) > 1e-12
         self.g = best if best is not None else getattr(self, "g", 0)
         self.g_offset = 0.0
         if descent:
             off = (math.atan2(-gy, -gx) - self.g * HEADING_STEP + math.pi) % (2 * math.pi) - math.pi
             self.g_offset = max(-1.0, min(1.0, off / math.pi))
+
+    def stride(self) -> Stride:
+        """One second's move: the robot's speed, its sub-step and the goal it stops at."""
+        c = self.cfg
+        return Stride(c.speed_mps, c.substep_m, self.goal, c.goal_radius_m)
 
     def action_for_heading(self, k: int) -> int:
         """The action that drives along absolute heading ``k`` (0..35) from this state."""
@@ -275,17 +279,8 @@ class PathFollowEnv(gym.Env):
         x0, y0 = self.x, self.y
         reached = bumped = False
         if a != STOP:
-            m = move(
-                lay.grid,
-                self.motion_blocked,
-                self.x,
-                self.y,
-                (self.g + a) % N_HEADINGS,
-                self.cfg.speed_mps,
-                self.cfg.substep_m,
-                self.goal,
-                self.cfg.goal_radius_m,
-            )
+            heading = (self.g + a) % N_HEADINGS
+            m = move(lay.grid, self.motion_blocked, self.x, self.y, heading, self.stride())
             self.x, self.y, reached, bumped = m.x, m.y, m.reached, m.bumped
         self.t += 1
         self.steps += 1

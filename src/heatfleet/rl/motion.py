@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -66,28 +67,31 @@ def _step_ok(
     return True
 
 
+class Stride(NamedTuple):
+    """How far one move goes and where it stops early."""
+
+    dist: float
+    """Metres to travel (speed × step)."""
+    substep: float
+    """Longest sub-step, metres (at most half a cell keeps every crossing checked)."""
+    goal: tuple[float, float]
+    """The move stops at the first sub-step within ``goal_radius`` of the goal."""
+    goal_radius: float
+
+
 def move(
-    grid: GridSpec,
-    blocked: NDArray[np.bool_],
-    x: float,
-    y: float,
-    heading: int,
-    dist: float,
-    substep: float,
-    goal: tuple[float, float],
-    goal_radius: float,
+    grid: GridSpec, blocked: NDArray[np.bool_], x: float, y: float, heading: int, stride: Stride
 ) -> Move:
-    """Move from ``(x, y)`` along ``heading`` (0..35) by ``dist`` metres.
+    """Move from ``(x, y)`` along ``heading`` (0..35) by ``stride.dist`` metres.
 
     Args:
         grid: the grid of ``blocked``.
         blocked: ``[ny, nx]`` cells the robot may not enter (outside the grid counts as blocked).
         x, y: start, world metres (in a free cell).
         heading: heading index.
-        dist: metres to travel (speed × step).
-        substep: longest sub-step, metres (at most half a cell keeps every crossing checked).
-        goal, goal_radius: the move stops at the first sub-step within ``goal_radius`` of goal.
+        stride: the move's length, sub-step and goal.
     """
+    dist, substep, goal, goal_radius = stride
     n = max(1, math.ceil(dist / substep - 1e-9))
     dx, dy = UNIT[heading, 0] * dist / n, UNIT[heading, 1] * dist / n
     bumped = False
@@ -140,10 +144,7 @@ def best_heading(
     field: NDArray[np.float64],
     x: float,
     y: float,
-    dist: float,
-    substep: float,
-    goal: tuple[float, float],
-    goal_radius: float,
+    stride: Stride,
 ) -> int | None:
     """The heading whose straight 1-step move ends lowest on ``field`` (corner values
     ``[ny+1, nx+1]``), looking at all 36 at once; of the headings that pass the goal, the one
@@ -151,6 +152,7 @@ def best_heading(
     would refuse (no sliding in the look-ahead). When no heading ends lower than staying
     (pressed against a wall, where only sliding makes progress), the heading nearest the
     field's steepest descent; None where that is undefined too (at the goal, or no way on)."""
+    dist, substep, goal, goal_radius = stride
     n = max(1, math.ceil(dist / substep - 1e-9))
     frac = np.arange(1, n + 1) * (dist / n)
     px = x + UNIT[:, 0:1] * frac  # [36, n]
