@@ -1,15 +1,18 @@
 """The compiled simulation step: preferred velocities from direction fields, ORCA among
 workers and against wall segments, a guard that never lets a body overlap a wall, integration.
 
-Agents are rows of flat arrays (:class:`Crowd`). Each step reads like RVO2's
-``Agent::computeNeighbors`` → ``computeNewVelocity`` → ``update``: rebuild the agents' hash grid
-(counting sort), compute the preferred velocities, the obstacle and agent half-planes and ORCA's
-new velocity, then guard and integrate. Wall segments are hashed once (:class:`WallHash`).
+Agents are rows of flat arrays (:class:`Crowd`). Each step is a sequence of phases over all
+agents, as RVO2's ``computeNeighbors`` → ``computeNewVelocity`` → ``update``: hash the agents
+(counting sort), preferred velocities, nearest neighbours, ORCA's new velocity (obstacle and
+agent half-planes), guard and integrate. Wall segments are hashed once (:class:`WallHash`).
 Obstacle half-planes are hard: a worker may approach a wall at most
 ``(d - r) / time_horizon_obst`` per second, and a move that would still overlap a wall (float
 rounding, crowd pressure) is cut to its sliding part or cancelled.
 
-The records are named tuples, which numba passes to compiled code as typed tuples.
+The records are named tuples, which numba passes to compiled code as typed tuples. Each phase
+takes the arrays it needs out of its records once, before its loop over agents: numba counts
+references to an array taken out of a tuple, and doing that per agent made the step a third
+slower (RVO2's Circle benchmark).
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from numpy.typing import NDArray
 
 from heatfleet import lattice
 from heatfleet.lattice import locate
-from heatfleet.sim.orca import agent_line, insert_neighbor, solve
+from heatfleet.sim.orca import Body, agent_line, insert_neighbor, solve
 
 if TYPE_CHECKING:
     from numba.core.dispatcher import Dispatcher
@@ -127,6 +130,10 @@ class _Scratch(NamedTuple):
     proj: NDArray[np.float64]
     nb_idx: NDArray[np.int64]
     nb_dist: NDArray[np.float64]
+    neighbours: NDArray[np.int64]
+    """``[N, max_neighbors]`` each agent's nearest neighbours, nearest first."""
+    n_neighbours: NDArray[np.int64]
+    """``[N]`` how many of them there are."""
     result: NDArray[np.float64]
     new_vel: NDArray[np.float64]
     pref: NDArray[np.float64]
@@ -196,6 +203,8 @@ def _scratch(n: int, max_neighbors: int) -> _Scratch:
         np.empty((rows, 4)),
         np.empty(max_neighbors + 1, dtype=np.int64),
         np.empty(max_neighbors + 1),
+        np.zeros((n, max(max_neighbors, 1)), dtype=np.int64),
+        np.zeros(n, dtype=np.int64),
         np.empty(2),
         np.zeros((n, 2)),
         np.zeros((n, 2)),
@@ -222,22 +231,23 @@ def _agent_hash(walls: WallHash, neighbor_dist: float, n: int) -> _AgentHash:
 @numba.njit(cache=True)
 def _hash_agents(crowd: Crowd, h: _AgentHash) -> None:
     """Counting sort of the active agents into the hash cells (CSR in ``h.start``/``h.idx``)."""
-    h.start[:] = 0
-    for i in range(crowd.pos.shape[0]):
-        if not crowd.active[i]:
-            h.cell_of[i] = -1
+    pos, active, start, cell_of = crowd.pos, crowd.active, h.start, h.cell_of
+    start[:] = 0
+    for i in range(pos.shape[0]):
+        if not active[i]:
+            cell_of[i] = -1
             continue
-        ci = min(max(int((crowd.pos[i, 0] - h.x0) / h.cell), 0), h.nx - 1)
-        cj = min(max(int((crowd.pos[i, 1] - h.y0) / h.cell), 0), h.ny - 1)
-        h.cell_of[i] = cj * h.nx + ci
-        h.start[h.cell_of[i] + 1] += 1
+        ci = min(max(int((pos[i, 0] - h.x0) / h.cell), 0), h.nx - 1)
+        cj = min(max(int((pos[i, 1] - h.y0) / h.cell), 0), h.ny - 1)
+        cell_of[i] = cj * h.nx + ci
+        start[cell_of[i] + 1] += 1
     for c in range(h.nx * h.ny):
-        h.start[c + 1] += h.start[c]
-    fill = h.start.copy()
-    for i in range(crowd.pos.shape[0]):
-        if h.cell_of[i] >= 0:
-            h.idx[fill[h.cell_of[i]]] = i
-            fill[h.cell_of[i]] += 1
+        start[c + 1] += start[c]
+    fill = start.copy()
+    for i in range(pos.shape[0]):
+        if cell_of[i] >= 0:
+            h.idx[fill[cell_of[i]]] = i
+            fill[cell_of[i]] += 1
 
 
 @numba.njit(cache=True)
@@ -246,18 +256,18 @@ def _preferred_velocities(
 ) -> None:
     """Along the target's field, or straight at the goal when holding or within
     ``direct_dist`` (slowing down so as not to overshoot); marks arrivals."""
-    pos, goal, speed = crowd.pos, crowd.goal, crowd.speed
+    pos, goal, speed, active, mode = crowd.pos, crowd.goal, crowd.speed, crowd.active, crowd.mode
     for i in range(pos.shape[0]):
         pref[i, 0] = 0.0
         pref[i, 1] = 0.0
-        if not crowd.active[i]:
+        if not active[i]:
             continue
         ddx = goal[i, 0] - pos[i, 0]
         ddy = goal[i, 1] - pos[i, 1]
         dist = math.hypot(ddx, ddy)
-        if crowd.mode[i] == MODE_FIELD and dist < params.arrive_tol:
+        if mode[i] == MODE_FIELD and dist < params.arrive_tol:
             crowd.arrived[i] = True
-        if crowd.mode[i] == MODE_HOLD or dist < params.direct_dist:
+        if mode[i] == MODE_HOLD or dist < params.direct_dist:
             s = min(speed[i], dist)  # arrive gently instead of overshooting
             if dist > 1e-9:
                 pref[i, 0] = ddx / dist * s
@@ -279,15 +289,11 @@ def _obstacle_reach(crowd: Crowd, time_horizon_obst: float) -> float:
 
 @numba.njit(cache=True, inline="always")
 def _obstacle_lines(
-    i: int,
-    crowd: Crowd,
-    walls: WallHash,
-    reach: float,
-    params: StepParams,
-    lines: NDArray[np.float64],
+    me: Body, walls: WallHash, reach: float, params: StepParams, lines: NDArray[np.float64]
 ) -> int:
-    """Write agent ``i``'s hard half-planes against the nearby walls; returns their count."""
-    px, py, r = crowd.pos[i, 0], crowd.pos[i, 1], crowd.radius[i]
+    """Write the hard half-planes of agent ``me`` against the nearby walls; returns their
+    count."""
+    px, py, _, _, r = me
     c = _wall_cell(walls, px, py)
     if c < 0:
         return 0
@@ -311,86 +317,80 @@ def _obstacle_lines(
     return n_lines
 
 
-@numba.njit(cache=True, inline="always")
-def _nearest_agents(
-    i: int, crowd: Crowd, h: _AgentHash, params: StepParams, scratch: _Scratch
-) -> int:
-    """The ``max_neighbors`` nearest agents within range from the 3×3 hash cells around
-    agent ``i``, sorted, into ``scratch.nb_idx``; returns their count."""
-    cnt = 0
-    if params.max_neighbors <= 0:
-        return cnt
-    pos = crowd.pos
-    px, py = pos[i, 0], pos[i, 1]
-    range_sq = params.neighbor_dist * params.neighbor_dist
-    ai = h.cell_of[i] % h.nx
-    aj = h.cell_of[i] // h.nx
-    for jj in range(aj - 1, aj + 2):
-        for ii in range(ai - 1, ai + 2):
-            if ii < 0 or jj < 0 or ii >= h.nx or jj >= h.ny:
-                continue
-            c = jj * h.nx + ii
-            for k in range(h.start[c], h.start[c + 1]):
-                j = h.idx[k]
-                if j == i:
-                    continue
-                dx = px - pos[j, 0]
-                dy = py - pos[j, 1]
-                dsq = dx * dx + dy * dy
-                if dsq < range_sq:
-                    cnt, shrunk = insert_neighbor(
-                        j, dsq, cnt, params.max_neighbors, scratch.nb_idx, scratch.nb_dist
-                    )
-                    range_sq = min(range_sq, shrunk)
-    return cnt
-
-
-@numba.njit(cache=True, inline="always")
-def _body(crowd: Crowd, i: int) -> tuple[float, float, float, float, float]:
-    """Agent ``i`` as ORCA sees it: ``(x, y, vx, vy, r)``."""
-    return crowd.pos[i, 0], crowd.pos[i, 1], crowd.vel[i, 0], crowd.vel[i, 1], crowd.radius[i]
+@numba.njit(cache=True)
+def _find_neighbours(crowd: Crowd, h: _AgentHash, params: StepParams, scratch: _Scratch) -> None:
+    """Every active agent's ``max_neighbors`` nearest agents within ``neighbor_dist``, from the
+    3×3 hash cells around it, sorted, into ``scratch.neighbours`` (RVO2's
+    ``computeNeighbors``)."""
+    pos, active, start, idx, cell_of = crowd.pos, crowd.active, h.start, h.idx, h.cell_of
+    nb_idx, nb_dist, max_nb = scratch.nb_idx, scratch.nb_dist, params.max_neighbors
+    neighbours, counts = scratch.neighbours, scratch.n_neighbours
+    for i in range(pos.shape[0]):
+        cnt = 0
+        if active[i] and max_nb > 0:
+            px, py = pos[i, 0], pos[i, 1]
+            range_sq = params.neighbor_dist * params.neighbor_dist
+            ai, aj = cell_of[i] % h.nx, cell_of[i] // h.nx
+            for jj in range(max(aj - 1, 0), min(aj + 2, h.ny)):
+                for ii in range(max(ai - 1, 0), min(ai + 2, h.nx)):
+                    c = jj * h.nx + ii
+                    for k in range(start[c], start[c + 1]):
+                        j = idx[k]
+                        dx = px - pos[j, 0]
+                        dy = py - pos[j, 1]
+                        dsq = dx * dx + dy * dy
+                        if j != i and dsq < range_sq:
+                            cnt, shrunk = insert_neighbor(j, dsq, cnt, max_nb, nb_idx, nb_dist)
+                            range_sq = min(range_sq, shrunk)
+        counts[i] = cnt
+        for m in range(cnt):
+            neighbours[i, m] = nb_idx[m]
 
 
 @numba.njit(cache=True)
 def _new_velocities(
-    crowd: Crowd,
-    walls: WallHash,
-    h: _AgentHash,
-    params: StepParams,
-    scratch: _Scratch,
-    reach: float,
+    crowd: Crowd, walls: WallHash, params: StepParams, scratch: _Scratch, reach: float
 ) -> None:
-    """ORCA's velocity of every active agent into ``scratch.new_vel``: obstacle lines first
-    (hard, from the walls within ``reach``), then one line per neighbour, solved nearest the
-    preferred velocity."""
-    lines = scratch.lines
-    for i in range(crowd.pos.shape[0]):
-        if not crowd.active[i]:
+    """ORCA's velocity of every active agent into ``scratch.new_vel`` (RVO2's
+    ``computeNewVelocity``): obstacle lines first (hard, from the walls within ``reach``), then
+    one line per neighbour, solved nearest the preferred velocity."""
+    pos, vel, radius, speed, active = crowd.pos, crowd.vel, crowd.radius, crowd.speed, crowd.active
+    lines, proj, pref, result, new_vel = (
+        scratch.lines,
+        scratch.proj,
+        scratch.pref,
+        scratch.result,
+        scratch.new_vel,
+    )
+    neighbours, counts = scratch.neighbours, scratch.n_neighbours
+    inv_h, inv_dt = 1.0 / params.time_horizon, 1.0 / params.dt
+    for i in range(pos.shape[0]):
+        if not active[i]:
             continue
-        n_obst = _obstacle_lines(i, crowd, walls, reach, params, lines)
-        cnt = _nearest_agents(i, crowd, h, params, scratch)
-        me = _body(crowd, i)
+        me = (pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], radius[i])
+        n_obst = _obstacle_lines(me, walls, reach, params, lines)
+        cnt = counts[i]
         for m in range(cnt):
-            other = _body(crowd, scratch.nb_idx[m])
-            agent_line(me, other, 1.0 / params.time_horizon, 1.0 / params.dt, lines, n_obst + m)
-        max_speed = crowd.speed[i] * MAX_SPEED_FACTOR
-        pref, result = scratch.pref, scratch.result
-        solve(lines, n_obst + cnt, n_obst, max_speed, pref[i, 0], pref[i, 1], result, scratch.proj)
-        scratch.new_vel[i, 0] = result[0]
-        scratch.new_vel[i, 1] = result[1]
+            j = neighbours[i, m]
+            other = (pos[j, 0], pos[j, 1], vel[j, 0], vel[j, 1], radius[j])
+            agent_line(me, other, inv_h, inv_dt, lines, n_obst + m)
+        max_speed = speed[i] * MAX_SPEED_FACTOR
+        solve(lines, n_obst + cnt, n_obst, max_speed, pref[i, 0], pref[i, 1], result, proj)
+        new_vel[i, 0] = result[0]
+        new_vel[i, 1] = result[1]
 
 
 @numba.njit(cache=True)
 def _guard_and_move(crowd: Crowd, walls: WallHash, new_vel: NDArray[np.float64], dt: float) -> int:
     """Integrate the new velocities, cutting a move that would overlap a wall to its sliding
     part along x, then along y, else cancelling it; returns the number of cut moves."""
-    pos, vel = crowd.pos, crowd.vel
+    pos, vel, active, radius = crowd.pos, crowd.vel, crowd.active, crowd.radius
     cut = 0
     for i in range(pos.shape[0]):
-        if not crowd.active[i]:
+        if not active[i]:
             continue
         vx, vy = new_vel[i, 0], new_vel[i, 1]
-        r = crowd.radius[i] - GUARD_SLACK_M
+        r = radius[i] - GUARD_SLACK_M
         ok = False
         for attempt in range(3):
             if attempt == 1:
@@ -429,7 +429,8 @@ def step(crowd: Crowd, lattice: Lattice, walls: WallHash, params: StepParams) ->
     for _ in range(params.n_steps):
         _hash_agents(crowd, h)
         _preferred_velocities(crowd, lattice, params, scratch.pref)
-        _new_velocities(crowd, walls, h, params, scratch, reach)
+        _find_neighbours(crowd, h, params, scratch)
+        _new_velocities(crowd, walls, params, scratch, reach)
         cut += _guard_and_move(crowd, walls, scratch.new_vel, params.dt)
     return cut
 
