@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import shutil
+import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -9,10 +13,15 @@ import pytest
 
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import HeatmapMeta
+from tests.integration import tiny_run
 
 REPO = Path(__file__).resolve().parents[1]
 EXTERNAL = REPO / "data" / "external"
 DATA = Path(__file__).resolve().parent / "data"
+_RUN = pytest.StashKey[subprocess.Popen]()
+"""The tiny DAG's background run, where this process started it."""
+_OWN_FOLDER = pytest.StashKey[bool]()
+"""Whether this process named the run's folder (and removes it at the end)."""
 
 
 @pytest.fixture(scope="session")
@@ -46,3 +55,49 @@ def tiny_params(tmp: Path) -> dict:
     from heatfleet.config import compose_under
 
     return compose_under(["profile=tiny"], REPO, tmp)
+
+
+def _is_worker(config: pytest.Config) -> bool:
+    return hasattr(config, "workerinput")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """The controller (or the only process) names the folder of the tiny DAG's run."""
+    if not _is_worker(config) and tiny_run.FOLDER_ENV not in os.environ:
+        os.environ[tiny_run.FOLDER_ENV] = tempfile.mkdtemp(prefix="heatfleet-tiny-")
+        config.stash[_OWN_FOLDER] = True
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The tests that read the tiny DAG's run last: it runs while the others do."""
+    items.sort(key=lambda item: tiny_run.FIXTURE in getattr(item, "fixturenames", ()))
+
+
+def pytest_collection_finish(session: pytest.Session) -> None:
+    """The first worker (or the only process) starts the tiny DAG's run if a test needs it."""
+    config = session.config
+    first = not _is_worker(config) or config.workerinput["workerid"] == "gw0"
+    needed = any(tiny_run.FIXTURE in getattr(i, "fixturenames", ()) for i in session.items)
+    if first and needed:
+        config.stash[_RUN] = tiny_run.start()
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """The run outlives no session: waited for (a test on another worker may be reading it),
+    or stopped when the session was interrupted."""
+    run = session.config.stash.get(_RUN, None)
+    if run is None or run.poll() is not None:
+        return
+    if exitstatus == pytest.ExitCode.INTERRUPTED:
+        os.killpg(run.pid, 15)
+    try:
+        run.wait(timeout=tiny_run.TIMEOUT_S + 60)
+    except subprocess.TimeoutExpired:
+        os.killpg(run.pid, 9)
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """The controller removes the run's folder once every worker has finished."""
+    if config.stash.get(_OWN_FOLDER, False):
+        shutil.rmtree(os.environ.pop(tiny_run.FOLDER_ENV), ignore_errors=True)
+

@@ -1,5 +1,5 @@
-"""DVC experiments compare: two queued tiny experiments of the layouts stage (one and two
-layouts), run by the queue, show their differing metrics in `dvc exp show --json`."""
+"""DVC experiments compare: two queued tiny experiments of the samples stage (one and two WFC
+samples), run by the queue, show their differing metrics in `dvc exp show --json`."""
 
 from __future__ import annotations
 
@@ -43,12 +43,12 @@ def copy_repo(dst: Path, env: dict[str, str]) -> None:
 
 
 def metrics_of(shown: list[dict], name: str) -> dict:
-    """The layouts stage's metrics of the experiment ``name`` in `dvc exp show --json`."""
+    """The samples stage's metrics of the experiment ``name`` in `dvc exp show --json`."""
     for commit in shown:
         for exp in commit.get("experiments") or []:
             for rev in exp.get("revs", []):
                 if rev.get("name") == name:
-                    data = rev["data"]["metrics"]["reports/layouts/metrics.json"]["data"]
+                    data = rev["data"]["metrics"]["reports/samples/metrics.json"]["data"]
                     return data
     raise AssertionError(f"experiment {name!r} not in dvc exp show: {json.dumps(shown)[:2000]}")
 
@@ -62,9 +62,9 @@ def test_queued_experiments_show_their_metrics(tmp_path: Path) -> None:
     repo.mkdir()
     copy_repo(repo, env)
     dvc = [str(Path(sys.executable).parent / "dvc")]
-    for count in (1, 2):
-        sh([*dvc, "exp", "run", "layouts", "--queue", "-S", "profile=tiny", "-S",
-            f"layout.count={count}", "-n", f"tiny-count{count}"], repo, env)  # fmt: skip
+    for count, samples in ((1, "[hall]"), (2, "[hall,bays]")):
+        sh([*dvc, "exp", "run", "samples", "--queue", "-S", "profile=tiny", "-S",
+            f"layout.samples={samples}", "-n", f"tiny-count{count}"], repo, env)  # fmt: skip
     sh([*dvc, "queue", "start", "-j", "1"], repo, env)
     deadline = time.monotonic() + 600
     while time.monotonic() < deadline:
@@ -77,4 +77,5 @@ def test_queued_experiments_show_their_metrics(tmp_path: Path) -> None:
     assert "Failed" not in status, sh([*dvc, "queue", "logs", "tiny-count1"], repo, env)
     shown = json.loads(sh([*dvc, "exp", "show", "--json"], repo, env))
     one, two = (metrics_of(shown, f"tiny-count{c}") for c in (1, 2))
-    assert (one["accepted"], two["accepted"]) == (1, 2)  # each experiment's params reached it
+    assert (sorted(one), sorted(two)) == (["hall", "wall_s"], ["bays", "hall", "wall_s"])  # each
+    # experiment's params reached it

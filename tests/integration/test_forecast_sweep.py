@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from heatfleet.cli import app
 from tests.conftest import REPO
 
-pytestmark = [pytest.mark.integration, pytest.mark.xdist_group("tiny")]  # one tiny DAG run
+pytestmark = pytest.mark.integration
 
 
 def test_feature_sweep_and_compare(tiny_dvc: Path, tmp_path: Path) -> None:

@@ -18,7 +18,8 @@ from heatfleet.workspace import report_folder
 from tests.conftest import REPO, tiny_params
 from tests.integration.browser import browser_images
 
-pytestmark = [pytest.mark.integration, pytest.mark.xdist_group("tiny")]  # one tiny DAG run
+# the module's fixture trains the tiny DAG's models again in process: once, on one worker
+pytestmark = [pytest.mark.integration, pytest.mark.xdist_group("tiny")]
 
 
 def _digests(folder: Path) -> dict[str, str]:
