@@ -1,8 +1,9 @@
 """Benchmark: the crowd simulation and its ORCA kernel.
 
-1. The STAR factory, 100 workers, 2 simulated hours, 1 Hz heatmaps at 1 m and at 0.5 m: wall
-   time of the run (world built beforehand and timed apart), peak memory (each case in its own
-   process, ``ru_maxrss``), Parquet size. Median of ``--repeats`` runs (different seeds).
+1. The STAR factory (``star_factory`` in the JSON), 100 workers, 2 simulated hours, 1 Hz
+   heatmaps at 1 m and at 0.5 m: wall time of the run (world built beforehand and timed apart),
+   peak memory (each case in its own process, ``ru_maxrss``), Parquet size. Median of
+   ``--repeats`` runs (different seeds).
 2. JuPedSim (``benchmarks/jupedsim_peer.py``, the same geometry, journeys and waiting) at dt
    0.05 s for the whole duration and at its default 0.01 s for ``--jupedsim-short`` seconds,
    as wall seconds per simulated hour and the ratio to heatfleet.
@@ -100,7 +101,7 @@ def circle(n: int = 250, steps: int = 300) -> dict:
         np.zeros((0, 4)), np.zeros(26 * 26 + 1, dtype=np.int64), np.zeros(0, dtype=np.int64),
         -260.0, -260.0, 20.0, 26, 26,
     )  # fmt: skip
-    lattice = kernel.Lattice(np.zeros((1, 2, 2, 2)), 0.0, 0.0, 1.0)
+    fields = kernel.DirectionFields(np.zeros((1, 2, 2, 2)), 0.0, 0.0, 1.0)
 
     def run(p: np.ndarray, v: np.ndarray, k: int) -> None:
         crowd = kernel.Crowd(
@@ -108,7 +109,7 @@ def circle(n: int = 250, steps: int = 300) -> dict:
             np.zeros(n, dtype=np.int64), goal, np.full(n, ms) / 1.5, np.full(n, r),
             np.zeros(n, dtype=np.bool_),
         )  # fmt: skip
-        kernel.step(crowd, lattice, walls, kernel.StepParams(dt, k, nd, mn, th, tho, 0.1, 1e9))
+        kernel.step(crowd, fields, walls, kernel.StepParams(dt, k, nd, mn, th, tho, 0.1, 1e9))
 
     run(pos.copy(), vel.copy(), 2)  # compile / load
     t0 = time.perf_counter()
@@ -148,7 +149,7 @@ def main() -> None:
     if args.one:
         print(json.dumps(one_case(float(args.one[0]), int(args.one[1]), int(args.one[2]))))
         return
-    result: dict = {"benchmark": "simulate", "machine": machine(), "seed_factory": {}}
+    result: dict = {"benchmark": "simulate", "machine": machine(), "star_factory": {}}
     for cell in (1.0, 0.5):
         runs = []
         for seed in range(args.repeats):
@@ -160,7 +161,7 @@ def main() -> None:
                 cwd=ROOT,
             )
             runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
-        result["seed_factory"][f"{cell:g} m"] = {
+        result["star_factory"][f"{cell:g} m"] = {
             "workers": 100,
             "simulated_s": args.duration,
             "run_s_median": statistics.median(r["run_s"] for r in runs),
@@ -170,7 +171,7 @@ def main() -> None:
             "wall_penetrations": sum(r["wall_penetrations"] for r in runs),
             "cycles_mean": statistics.mean(r["cycles_mean"] for r in runs),
         }
-        print(cell, json.dumps(result["seed_factory"][f"{cell:g} m"]))
+        print(cell, json.dumps(result["star_factory"][f"{cell:g} m"]))
     peer = {}
     for dt, duration in ((0.05, args.duration), (0.01, args.jupedsim_short)):
         out = subprocess.run(
@@ -182,7 +183,7 @@ def main() -> None:
         )
         peer[f"dt {dt:g}"] = json.loads(out.stdout.strip().splitlines()[-1])
         print("jupedsim", json.dumps(peer[f"dt {dt:g}"]))
-    ours_per_hour = result["seed_factory"]["1 m"]["run_s_median"] / args.duration * 3600
+    ours_per_hour = result["star_factory"]["1 m"]["run_s_median"] / args.duration * 3600
     for v in peer.values():
         v["ratio_to_heatfleet"] = v["wall_s_per_simulated_hour"] / ours_per_hour
     result["jupedsim"] = peer

@@ -10,7 +10,18 @@ from typer.testing import CliRunner
 from heatfleet.cli import app
 from heatfleet.config import FleetConfig, compose, validate
 from heatfleet.errors import ConfigError
-from heatfleet.followers import FOLLOWER_LABELS, FOLLOWERS, POLICY_LABELS, REPLANNERS, Follower
+from heatfleet.followers import (
+    AGENT,
+    AGENT_LEARNED,
+    BASELINES,
+    FOLLOWER_LABELS,
+    FOLLOWERS,
+    POLICY_LABELS,
+    REFERENCE,
+    REPLANNERS,
+    SHORTEST,
+    Follower,
+)
 from heatfleet.rl.baselines import baselines
 
 
@@ -19,6 +30,8 @@ def test_every_follower_is_the_agent_or_a_baseline() -> None:
     assert FOLLOWERS == get_args(Follower) == ("agent", *baselines(cfg.rl.baselines))
     assert get_args(FleetConfig.model_fields["follower"].annotation) == FOLLOWERS
     assert set(REPLANNERS) < set(FOLLOWERS)
+    assert (AGENT, *BASELINES) == FOLLOWERS and tuple(baselines(cfg.rl.baselines)) == BASELINES
+    assert REFERENCE == SHORTEST == BASELINES[0] and AGENT_LEARNED not in FOLLOWERS
 
 
 def test_every_follower_has_its_labels() -> None:

@@ -135,8 +135,8 @@ def test_big_disk_spans_many_cells() -> None:
     assert set(cells.tolist()) == expected
 
 
-def test_count_disks_matches_the_seed_toy_example() -> None:
-    """Seed Figure 4/5: one human in cells 10, 11, 15 and two in cell 16 (5x5, 0.8 m)."""
+def test_count_disks_matches_the_star_toy_example() -> None:
+    """STAR Figure 4/5: one human in cells 10, 11, 15 and two in cell 16 (5x5, 0.8 m)."""
     g = GridSpec(0, 0, 0.8, 5, 5)
     # One human over the corner shared by cells 10, 11, 15, 16; another inside cell 16 only.
     counts = count_disks(g, [0.8, 1.2], [2.3, 2.8], 0.3).reshape(-1)

@@ -10,7 +10,7 @@ import yaml
 
 from heatfleet.config import compose, validate
 from heatfleet.tasks import STAGES
-from heatfleet.workspace import Workspace, report_folder
+from heatfleet.workspace import Workspace, report_folder, run_name
 from tests.conftest import REPO, tiny_params
 
 WS = Workspace(Path("D"), Path("M"), Path("R"), Path("E"))
@@ -61,6 +61,8 @@ def test_keyed_folders() -> None:
     assert WS.layout("wfc_003") == Path("D/layouts/wfc_003")
     assert WS.sim_run("star_factory", "n100_s02") == Path("D/heatmaps/sim/star_factory/n100_s02")
     assert WS.average_of("real_zara1") == Path("D/average/real_zara1/average.parquet")
+    assert WS.real_scene("zara1") == Path("D/heatmaps/real/zara1")
+    assert run_name(100, 2) == "n100_s02"
     assert WS.costmap("star_factory") == Path("D/costmaps/star_factory")
     assert WS.rl_policy == Path("M/rl/policy.pt")
     assert WS.report("forecaster") == Path("R/forecast")
@@ -118,9 +120,10 @@ def test_the_stages_write_where_the_workspace_says(tmp_path: Path) -> None:
     assert (ws.figures("sim_configs") / f"{cfg.layout.star_factory.id}.png").is_file()
     out = tmp_path / "sim"  # what simulate fills, then renames onto ws.sim_heatmaps
     out.mkdir()
-    jobs = _layout_jobs(cfg, ws, cfg.layout.star_factory.id, out)
+    jobs = _layout_jobs(cfg, ws, cfg.layout.star_factory.id, out, cfg.sim.params())
     assert len(jobs) == len(cfg.sim.worker_counts) * len(cfg.sim.seeds)
-    for layout_dir, profiles, *_, run_dir, _, _ in jobs:
-        assert (layout_dir, profiles) == (str(seed), str(ws.worker_profiles))
-        run = ws.sim_run(cfg.layout.star_factory.id, Path(run_dir).name)
-        assert run.relative_to(ws.sim_heatmaps) == Path(run_dir).relative_to(out)
+    for job in jobs:
+        assert (job.layout_dir, job.profiles_file) == (str(seed), str(ws.worker_profiles))
+        run = ws.sim_run(cfg.layout.star_factory.id, Path(job.out).name)
+        assert run.relative_to(ws.sim_heatmaps) == Path(job.out).relative_to(out)
+        assert Path(job.out).name == run_name(job.n, job.seed)

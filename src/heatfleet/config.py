@@ -59,6 +59,8 @@ class GeneratorConfig(_Strict):
     n: int = Field(ge=2, le=4)
     symmetry: Literal[1, 2, 4, 8]
     heuristic: Literal["entropy", "mrv", "scanline"]
+    """:data:`heatfleet.layout.wfc.Heuristic`, spelt out: config does not import layout (whose
+    WFC loads numba), and tests/layout/test_wfc.py checks that the choices agree."""
     gate_tiles: int = Field(gt=0)
     max_station_cells: int = Field(gt=0)
     max_attempts: int = Field(gt=0, le=100_000)

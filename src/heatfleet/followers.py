@@ -2,7 +2,8 @@
 (a)–(d) of :mod:`heatfleet.rl.baselines`, and what the tables and figures call each.
 
 The config schema (``fleet.follower``, ``fleet.compare``), the CLI's ``--follower`` choices, the
-RL tables and the fleet's tables and figures all take their names from here.
+baselines' names, the RL tables and the fleet's tables and figures all take their names from
+here.
 """
 
 from __future__ import annotations
@@ -15,20 +16,41 @@ Follower = Literal["agent", "shortest", "costmap", "replan", "replan_oracle"]
 FOLLOWERS: tuple[Follower, ...] = get_args(Follower)
 """Every follower, the agent first, then the baselines (a)–(d) in order."""
 
-REPLANNERS: tuple[Follower, ...] = ("replan", "replan_oracle")
+AGENT: Follower = "agent"
+"""The RL path follower (the trained Double DQN)."""
+SHORTEST: Follower = "shortest"
+"""Baseline (a): the shortest path around the obstacles, ignoring workers."""
+COSTMAP: Follower = "costmap"
+"""Baseline (b): the path on the average-heatmap cost map."""
+REPLAN: Follower = "replan"
+"""Baseline (c): replanned every second on the current heatmap."""
+REPLAN_ORACLE: Follower = "replan_oracle"
+"""Baseline (d): replanned every second on the recording read ahead (an oracle forecast)."""
+
+BASELINES: tuple[Follower, ...] = tuple(name for name in FOLLOWERS if name != AGENT)
+"""The planning baselines (a)–(d) in order, as :func:`heatfleet.rl.baselines.baselines` names
+them."""
+
+REPLANNERS: tuple[Follower, ...] = (REPLAN, REPLAN_ORACLE)
 """Followers that compute a Field D* field per robot-second (baselines (c), (d)): about ten
 times the others' simulation time (docs/BENCHMARKS.md)."""
 
-POLICY_LABELS: dict[str, str] = {
-    "agent": "RL agent (Double DQN)",
-    "agent_learned": "RL agent, learned forecast layers",
-    "shortest": "(a) shortest path, obstacles only",
-    "costmap": "(b) average-heatmap cost map",
-    "replan": "(c) replan every second, current heatmap",
-    "replan_oracle": "(d) replan every second, oracle forecast",
-}
-"""Row labels of the RL tables: every follower and ``agent_learned`` (the agent played with a
-learned forecaster's layers)."""
+REFERENCE: Follower = SHORTEST
+"""The follower the RL tables measure the others' time and exposure against (baseline (a))."""
 
-FOLLOWER_LABELS: dict[str, str] = {**POLICY_LABELS, "agent": "RL path follower (Double DQN)"}
+AGENT_LEARNED = "agent_learned"
+"""The RL tables' row of the agent played with a learned forecaster's layers (not a follower:
+the agent with other inputs)."""
+
+POLICY_LABELS: dict[str, str] = {
+    AGENT: "RL agent (Double DQN)",
+    AGENT_LEARNED: "RL agent, learned forecast layers",
+    SHORTEST: "(a) shortest path, obstacles only",
+    COSTMAP: "(b) average-heatmap cost map",
+    REPLAN: "(c) replan every second, current heatmap",
+    REPLAN_ORACLE: "(d) replan every second, oracle forecast",
+}
+"""Row labels of the RL tables: every follower and :data:`AGENT_LEARNED`."""
+
+FOLLOWER_LABELS: dict[str, str] = {**POLICY_LABELS, AGENT: "RL path follower (Double DQN)"}
 """Labels of the fleet's KPI table and bars."""

@@ -24,6 +24,8 @@ from heatfleet.tasks import READS_ONLY, STAGES
 from heatfleet.tasks.runner import execute
 
 CONF_DIR = str(conf_dir())
+"""The ``conf/`` Hydra composes: the checkout's, else the packaged copy, so that the app loads
+(and ``--help`` works) anywhere; a job itself needs a checkout (:func:`main`)."""
 
 
 def job_params(cfg: DictConfig, output_dir: str | Path, root: Path) -> tuple[str, dict[str, Any]]:
@@ -47,8 +49,17 @@ def job_params(cfg: DictConfig, output_dir: str | Path, root: Path) -> tuple[str
 
 @hydra.main(config_path=CONF_DIR, config_name="sweep", version_base="1.3")
 def main(cfg: DictConfig) -> dict[str, Any]:
-    """Run one sweep job; Hydra calls this once per point of the sweep."""
-    root = repo_root()
+    """Run one sweep job; Hydra calls this once per point of the sweep.
+
+    Raises:
+        SystemExit: outside a heatfleet checkout: a job reads ``paths.external`` (and, for the
+            stages of :data:`~heatfleet.tasks.READS_ONLY`, ``data/`` and ``models/``) from the
+            repository and, by default, tracks into its ``mlflow.db``.
+    """
+    try:
+        root = repo_root()
+    except ValueError as exc:  # repo_root's ConfigError: no conf/config.yaml here or above
+        raise SystemExit(f"error: a sweep job runs in a heatfleet checkout: {exc}") from None
     stage, params = job_params(cfg, HydraConfig.get().runtime.output_dir, root)
     return execute(stage, params, root)
 

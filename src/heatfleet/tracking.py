@@ -31,7 +31,9 @@ MAX_PARAM_CHARS = 6000
 """MLflow's limit on the length of one param value."""
 DVC_TAGS = {"dvc_exp": "DVC_EXP_NAME", "dvc_exp_baseline": "DVC_EXP_BASELINE_REV"}
 """Tags from the environment ``dvc exp run`` gives a stage's command (tag: variable)."""
-RUN_TAGS = ("stage", "profile", "git_commit", "seed", *DVC_TAGS)
+STAGE_TAGS = ("stage", "profile", "git_commit", "seed")
+"""The tags of every stage run (:func:`stage_run`), besides the :data:`DVC_TAGS`."""
+RUN_TAGS = (*STAGE_TAGS, *DVC_TAGS)
 """The tags a model run copies from its stage run."""
 MODEL_NAME = "model"
 """The name of a run's logged MLflow model (``runs:/<run id>/model``)."""
@@ -161,13 +163,8 @@ def stage_run(
     import mlflow
 
     _open_experiment(tracking_uri(uri, root), experiment)
-    tags = {
-        "stage": stage,
-        "profile": profile,
-        "git_commit": git_commit(root),
-        "seed": str(seed),
-        **dvc_tags(),
-    }
+    values = (stage, profile, git_commit(root), str(seed))
+    tags = {**dict(zip(STAGE_TAGS, values, strict=True)), **dvc_tags()}
     with mlflow.start_run(run_name=f"{stage}-{profile}", tags=tags) as run:
         flat = {k: _param_value(v) for k, v in flatten(dict(params)).items()}
         items = sorted(flat.items())

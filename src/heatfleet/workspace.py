@@ -36,6 +36,12 @@ def report_folder(stage: str) -> str:
     return REPORT_FOLDERS.get(stage, stage)
 
 
+def run_name(n_workers: int, seed: int) -> str:
+    """A simulated run's folder name, ``n<workers>_s<seed>`` (``n100_s02``), under its layout's
+    folder (:meth:`Workspace.sim_run`, :attr:`Workspace.fleet_heatmaps`)."""
+    return f"n{n_workers:03d}_s{seed:02d}"
+
+
 @dataclass(frozen=True)
 class Workspace:
     """The roots of a pipeline's files and every folder the stages derive from them."""
@@ -106,6 +112,10 @@ class Workspace:
     def real_heatmaps(self) -> Path:
         """``data/heatmaps/real/``: the real scenes, ``<scene>/heatmaps.parquet``."""
         return self.data / "heatmaps" / "real"
+
+    def real_scene(self, scene: str) -> Path:
+        """``data/heatmaps/real/<scene>/``: one real scene's run (``heatmaps.parquet``)."""
+        return self.real_heatmaps / scene
 
     @property
     def fleet_heatmaps(self) -> Path:

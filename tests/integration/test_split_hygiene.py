@@ -22,6 +22,7 @@ from heatfleet.split import Split
 from heatfleet.tasks.average import run_average
 from heatfleet.tasks.costmaps import run_costmaps
 from heatfleet.tasks.rl import load_layouts, split_runs
+from heatfleet.workspace import Workspace
 
 ROOT = Path(__file__).resolve().parents[2]
 GRID = GridSpec(0.0, 0.0, 1.0, 16, 10)
@@ -122,7 +123,7 @@ def test_cost_maps_list_exactly_the_planning_runs(worlds) -> None:
 
 def test_no_rl_evaluation_group_replays_a_planning_run(worlds) -> None:
     cfg, data = worlds["evaluated"]
-    layouts = load_layouts(cfg, data.parent)
+    layouts = load_layouts(Workspace.of(cfg, data.parent))
     infos = find_runs(data / "heatmaps" / "sim")
     sets = split_runs(infos, cfg.split.rule(), cfg.rl, layouts)
     assert sorted(sets.groups) == ["held_out_layouts/n004", "held_out_runs/n004"]

@@ -18,7 +18,7 @@ from heatfleet.layout.objects_xml import (
 from heatfleet.layout.raster import obstacle_mask, rasterize_objects, walkable_mask
 
 STAR_XML = Path(__file__).resolve().parents[2] / "data/external/layouts/seed_factory_objects.xml"
-SEED_BOUNDS = (-50.0, -50.0, 50.0, 50.0)
+STAR_BOUNDS = (-50.0, -50.0, 50.0, 50.0)
 
 
 def _doc(body: str) -> str:
@@ -26,35 +26,35 @@ def _doc(body: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def seed(external: Path):  # type: ignore[no-untyped-def]
+def star(external: Path):  # type: ignore[no-untyped-def]
     return read_objects_xml(STAR_XML)
 
 
-def test_seed_factory_has_what_the_seed_describes(seed) -> None:  # type: ignore[no-untyped-def]
-    kinds = [o.kind for o in seed.objects]
-    assert len(seed.objects) == 38
+def test_star_factory_has_what_star_describes(star) -> None:  # type: ignore[no-untyped-def]
+    kinds = [o.kind for o in star.objects]
+    assert len(star.objects) == 38
     assert kinds.count("wall") == 14 and kinds.count("coffee") == 3 and kinds.count("gate") == 1
-    per_type = [len(seed.stations(k)) for k in range(1, 9)]
+    per_type = [len(star.stations(k)) for k in range(1, 9)]
     assert per_type == [2, 3, 2, 3, 3, 2, 2, 3]  # "between 2 or 3 working stations of each type"
-    coffee3 = next(o for o in seed.objects if o.name == "coffee3")
+    coffee3 = next(o for o in star.objects if o.name == "coffee3")
     assert coffee3.pos == (49.15, 1.79, 0.0)  # "-0.00" read as 0.0
     assert coffee3.scale == (0.5, 1.5, 2.0)  # the "meters" suffix
-    assert [o.label for o in seed.objects[:4]] == ["wall1", "wall2", "wall3", "wall4"]
-    assert seed.objects[-1].label == "gate1" and not seed.objects[-1].is_obstacle
-    assert seed.objects[4].line == 6  # line numbers are kept for messages
+    assert [o.label for o in star.objects[:4]] == ["wall1", "wall2", "wall3", "wall4"]
+    assert star.objects[-1].label == "gate1" and not star.objects[-1].is_obstacle
+    assert star.objects[4].line == 6  # line numbers are kept for messages
 
 
-def test_seed_grid_is_the_100m_square(seed) -> None:  # type: ignore[no-untyped-def]
-    assert seed.heatmap_grid(1.0, SEED_BOUNDS) == GridSpec(-50, -50, 1.0, 100, 100)
-    assert seed.heatmap_grid(0.5, SEED_BOUNDS).n_cells == 40_000
+def test_star_grid_is_the_100m_square(star) -> None:  # type: ignore[no-untyped-def]
+    assert star.heatmap_grid(1.0, STAR_BOUNDS) == GridSpec(-50, -50, 1.0, 100, 100)
+    assert star.heatmap_grid(0.5, STAR_BOUNDS).n_cells == 40_000
     # without bounds the fit follows the walls' centre lines: the inner wall at (11.31, 43.20)
     # reaches y = 50.34, one row above the outer wall
-    assert seed.heatmap_grid(1.0) == GridSpec(-50, -50, 1.0, 100, 101)
+    assert star.heatmap_grid(1.0) == GridSpec(-50, -50, 1.0, 100, 101)
 
 
-def test_seed_rasterisation(seed) -> None:  # type: ignore[no-untyped-def]
-    grid = seed.heatmap_grid(1.0, SEED_BOUNDS)
-    objects = rasterize_objects(seed, grid)
+def test_star_rasterisation(star) -> None:  # type: ignore[no-untyped-def]
+    grid = star.heatmap_grid(1.0, STAR_BOUNDS)
+    objects = rasterize_objects(star, grid)
     by_cell = objects.names_by_cell()
     # the bottom wall (y from -50.5 to -49.5) overlaps row 0 in all 100 columns
     assert all("wall1" in by_cell[grid.flat(i, 0)] for i in range(100))
@@ -66,17 +66,17 @@ def test_seed_rasterisation(seed) -> None:  # type: ignore[no-untyped-def]
     )
     # the gate stands outside the heatmap square (y = 55.29): it lists no cell
     assert not any("gate1" in names for names in by_cell.values())
-    walk = walkable_mask(seed, grid)
+    walk = walkable_mask(star, grid)
     assert walk.shape == (100, 100) and not walk[0].any() and walk[50, 50]
-    assert np.array_equal(walk, ~obstacle_mask(seed, grid))
+    assert np.array_equal(walk, ~obstacle_mask(star, grid))
     # the 10 m gap in the top wall (x -50..-40) is open in the row under it except the side wall
     assert walk[99, 1:9].all() and not walk[99, 12:20].any()
 
 
-def test_round_trip(seed, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    write_objects_xml(tmp_path / "o.xml", seed)
-    back = read_objects_xml(tmp_path / "o.xml", layout_id=seed.layout_id)
-    assert back == seed
+def test_round_trip(star, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    write_objects_xml(tmp_path / "o.xml", star)
+    back = read_objects_xml(tmp_path / "o.xml", layout_id=star.layout_id)
+    assert back == star
     assert format_objects_xml(back) == (tmp_path / "o.xml").read_text()
 
 

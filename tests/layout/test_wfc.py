@@ -177,3 +177,18 @@ def test_bad_parameters_name_themselves(kwargs: dict, message: str) -> None:
         OverlappingWFC(sample, **{"n": 2, **kwargs})
     with pytest.raises(WFCError, match="max_attempts must be >= 1"):
         OverlappingWFC(sample, n=2).run(max_attempts=0)
+
+
+def test_config_and_cli_offer_the_heuristics_of_wfc() -> None:
+    """config and the CLI spell out ``Heuristic`` (importing wfc loads numba): the same choices."""
+    from typing import get_args, get_type_hints
+
+    from heatfleet.cli.layout import wfc as wfc_command
+    from heatfleet.config import GeneratorConfig
+    from heatfleet.layout.wfc import HEURISTICS, Heuristic
+
+    choices = get_args(Heuristic)
+    assert set(choices) == set(HEURISTICS)
+    assert get_args(GeneratorConfig.model_fields["heuristic"].annotation) == choices
+    option = get_type_hints(wfc_command, include_extras=True)["heuristic"]
+    assert get_args(get_args(option)[0]) == choices

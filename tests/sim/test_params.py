@@ -13,7 +13,6 @@ from typer.testing import CliRunner
 from heatfleet.cli import app
 from heatfleet.config import compose, validate
 from heatfleet.sim.params import SimParams
-from heatfleet.tasks.simulate import sim_params
 from tests.conftest import REPO
 
 STAR_XML = REPO / "data/external/layouts/seed_factory_objects.xml"
@@ -28,7 +27,7 @@ def test_conf_sim_sets_every_parameter_to_its_default() -> None:
 
 def test_the_stage_runs_with_the_conf_sim_values() -> None:
     cfg = validate(compose(["sim.dt=0.1", "sim.arrive_tol=0.5", "sim.stuck_after_s=30"]))
-    params = sim_params(cfg)
+    params = cfg.sim.params()  # what the stage (tasks.simulate.run_simulate) runs with
     assert type(params) is SimParams
     assert params == SimParams(dt=0.1, arrive_tol=0.5, stuck_after_s=30.0)
 

@@ -23,6 +23,7 @@ app.add_typer(forecast.app, name="forecast")
 app.add_typer(rl.app, name="rl")
 app.add_typer(fleet.app, name="fleet")
 app.command("wfc")(layout.wfc)
+app.command("wfc-tiled")(layout.wfc_tiled)
 app.command("simulate")(sim.simulate)
 
 

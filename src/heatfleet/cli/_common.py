@@ -68,8 +68,15 @@ def layout_on_grid(
     from heatfleet.layout.objects_xml import read_objects_xml
 
     layout = read_objects_xml(objects_xml)
-    b = floats(bounds, 4, "--bounds") if bounds else None
-    return layout, layout.heatmap_grid(cell, None if b is None else (b[0], b[1], b[2], b[3]))
+    return layout, layout.heatmap_grid(cell, bounds_option(bounds))
+
+
+def bounds_option(text: str | None) -> tuple[float, float, float, float] | None:
+    """A ``--bounds xmin,ymin,xmax,ymax`` option (None when not given)."""
+    if not text:
+        return None
+    b = floats(text, 4, "--bounds")
+    return (b[0], b[1], b[2], b[3])
 
 
 def configured(overrides: list[str] | None) -> HeatfleetConfig:
@@ -95,6 +102,9 @@ FollowerOpt = Annotated[
     Follower | None, typer.Option(help="What moves the robot: the RL agent or a baseline (a)-(d).")
 ]
 
-PolicyOpt = Annotated[Path, typer.Option(help="A trained policy (its spec.json beside it).")]
+PolicyOpt = Annotated[
+    Path | None,
+    typer.Option(help="A trained policy, spec.json beside it (default: --models's rl/policy.pt)."),
+]
 DataOpt = Annotated[Path, typer.Option(help="The pipeline's data folder (layouts, costmaps).")]
 ModelsOpt = Annotated[Path, typer.Option(help="The models folder (a learned forecaster).")]

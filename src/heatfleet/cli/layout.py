@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
-from heatfleet.cli._common import BoundsOpt, CellOpt, ObjectsXmlArg, guard, layout_on_grid
+from heatfleet.cli._common import (
+    BoundsOpt,
+    CellOpt,
+    ObjectsXmlArg,
+    bounds_option,
+    guard,
+    layout_on_grid,
+)
 from heatfleet.errors import InputError
 
 app = typer.Typer(help="Factory layouts (Objects.xml).", no_args_is_help=True)
@@ -25,7 +32,10 @@ def wfc(
     periodic_input: Annotated[bool, typer.Option(help="Wrap the sample.")] = True,
     symmetry: Annotated[int, typer.Option(help="Symmetry variants: 1, 2, 4 or 8.")] = 8,
     ground: Annotated[bool, typer.Option(help="Ground row.")] = False,
-    heuristic: Annotated[str, typer.Option(help="entropy | mrv | scanline")] = "entropy",
+    heuristic: Annotated[
+        Literal["entropy", "mrv", "scanline"],  # wfc.Heuristic (imported below: numba)
+        typer.Option(help="Observation heuristic."),
+    ] = "entropy",
     seed: Annotated[int, typer.Option(help="Seed of the first attempt.")] = 0,
     limit: Annotated[int, typer.Option(help="Most observations (-1: no limit).")] = -1,
     max_attempts: Annotated[int, typer.Option(help="Seeds tried after contradictions.")] = 10,
@@ -41,7 +51,7 @@ def wfc(
     spec = PictureWFC(
         n=n, width=width or size, height=height or size, periodic=periodic,
         periodic_input=periodic_input, symmetry=symmetry, ground=ground,
-        heuristic=heuristic,  # type: ignore[arg-type]  # a str from typer: WFC rejects others
+        heuristic=heuristic,
         seed=seed, max_attempts=max_attempts, limit=limit,
     )  # fmt: skip
     try:
@@ -54,6 +64,55 @@ def wfc(
         f"wrote {out}: {patterns} patterns, seed {result.seed}, "
         f"{result.attempts} attempt(s), {result.steps} observations, {state}"
     )
+
+
+@guard
+def wfc_tiled(  # one argument per option (see cli/_common.py)
+    tileset: Annotated[Path, typer.Argument(help="Tileset XML (mxgmn's simple tiled format).")],
+    out: Annotated[Path, typer.Option(help="Output .png.")],
+    size: Annotated[int, typer.Option(help="Output width and height in tiles.")] = 24,
+    subset: Annotated[str | None, typer.Option(help="The tileset's subset to use.")] = None,
+    periodic: Annotated[bool, typer.Option(help="Wrap the output.")] = False,
+    heuristic: Annotated[
+        Literal["entropy", "mrv", "scanline"], typer.Option(help="Observation heuristic.")
+    ] = "entropy",
+    seed: Annotated[int, typer.Option(help="Seed of the first attempt.")] = 0,
+    max_attempts: Annotated[int, typer.Option(help="Seeds tried after contradictions.")] = 10,
+    limit: Annotated[int, typer.Option(help="Most observations (-1: no limit).")] = -1,
+) -> None:
+    """Wave Function Collapse (simple tiled model) on a tileset."""
+    from heatfleet.layout.tiled import TiledRun, tiled_picture
+    from heatfleet.layout.wfc import WFCContradiction
+
+    if size <= 0:
+        raise InputError("--size", f"must be a positive number of tiles, got {size}")
+    run = TiledRun(size, size, periodic, heuristic, seed, max_attempts, limit)
+    try:
+        tiles, result = tiled_picture(tileset, out, run, subset)
+    except WFCContradiction as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(1) from None
+    state = "complete" if result.complete else "stopped at the step limit (undecided cells grey)"
+    typer.echo(
+        f"wrote {out}: {tiles} orientations, seed {result.seed}, "
+        f"{result.attempts} attempt(s), {result.steps} observations, {state}"
+    )
+
+
+@app.command("stats")
+@guard
+def layout_stats(
+    objects_xml: Annotated[list[Path], typer.Argument(help="Objects.xml files.")],
+    cell: CellOpt = 1.0,
+    bounds: BoundsOpt = None,
+) -> None:
+    """Layout statistics (walkable share, aisle widths, wall fragments, rooms, aisle access,
+    tortuosity), one Markdown table row per layout."""
+    from heatfleet.layout.stats import stats_of_objects_xml, stats_table
+
+    box = bounds_option(bounds)
+    rows = {str(p): stats_of_objects_xml(p, box, cell) for p in objects_xml}
+    typer.echo(stats_table(rows), nl=False)
 
 
 @app.command("show")

@@ -85,6 +85,7 @@ def plan_field(
     typer.echo(f"wrote {out}: field {shape} to {goal}, {reach:.0%} of nodes reachable")
 
 
+# over 8 arguments: one per typer option (see the note in heatfleet.cli._common)
 @app.command("path")
 @guard
 def plan_path(

@@ -16,6 +16,7 @@ from heatfleet.cli._common import (
     configured,
     guard,
 )
+from heatfleet.followers import AGENT, REFERENCE
 
 app = typer.Typer(
     help="The RL path follower: evaluate against the baselines, render an episode.",
@@ -27,7 +28,7 @@ app = typer.Typer(
 @guard
 def rl_evaluate(
     runs: Annotated[list[Path], typer.Argument(help="heatmaps.parquet runs to replay.")],
-    policy: PolicyOpt = Path("models/rl/policy.pt"),
+    policy: PolicyOpt = None,
     data: DataOpt = Path("data"),
     models: ModelsOpt = Path("models"),
     episodes: Annotated[int, typer.Option(min=1, help="Episodes (round robin over runs).")] = 20,
@@ -44,11 +45,12 @@ def rl_evaluate(
     from heatfleet.rl.evaluate import as_rows, compare, markdown, play_all
     from heatfleet.workspace import Workspace
 
-    model, env_cfg = load_policy(policy)
-    env = replay_env(Workspace.from_data(data, models), runs, env_cfg, evaluated=True)
+    ws = Workspace.from_data(data, models)
+    model, env_cfg = load_policy(policy or ws.rl_policy)
+    env = replay_env(ws, runs, env_cfg, evaluated=True)
     policies = replay_policies(model, configured([]).rl.baselines if with_baselines else None)
     res = play_all(env, replay_episodes(env, episodes, seed), policies)
-    reference = "shortest" if with_baselines else "agent"
+    reference = REFERENCE if with_baselines else AGENT
     summary, ratios = compare(res, reference)
     typer.echo(markdown({"replay": summary}, {"replay": ratios}, reference))
     if out is not None:
@@ -57,6 +59,7 @@ def rl_evaluate(
         typer.echo(f"wrote {out}")
 
 
+# over 8 arguments: one per typer option (see the note in heatfleet.cli._common)
 @app.command("render")
 @guard
 def rl_render(
@@ -67,9 +70,9 @@ def rl_render(
     t0: Annotated[
         int | None, typer.Option(help="First second of the run (default: random).")
     ] = None,
-    follower: FollowerOpt = "agent",
+    follower: FollowerOpt = AGENT,
     seconds: Annotated[int, typer.Option(min=1, help="Seconds shown at most.")] = 120,
-    policy: PolicyOpt = Path("models/rl/policy.pt"),
+    policy: PolicyOpt = None,
     data: DataOpt = Path("data"),
     models: ModelsOpt = Path("models"),
     seed: SeedOpt = 0,
@@ -81,9 +84,10 @@ def rl_render(
     from heatfleet.rl.figures import render_episode
     from heatfleet.workspace import Workspace
 
-    name = follower or "agent"
-    model, env_cfg = load_policy(policy)
-    env = replay_env(Workspace.from_data(data, models), [run], env_cfg, evaluated=False)
+    name = follower or AGENT
+    ws = Workspace.from_data(data, models)
+    model, env_cfg = load_policy(policy or ws.rl_policy)
+    env = replay_env(ws, [run], env_cfg, evaluated=False)
     ep = chosen_episode(env, seed, start, goal, t0)
     play = replay_policies(model, configured([]).rl.baselines)[name]
     info = render_episode(env, ep, play, out, seconds, title=f"{name}: {ep.start} -> {ep.goal}")

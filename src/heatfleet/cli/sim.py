@@ -22,6 +22,7 @@ from heatfleet.errors import InputError
 app = typer.Typer(help="Simulation runs: pictures.", no_args_is_help=True)
 
 
+# over 8 arguments: one per typer option (see the note in heatfleet.cli._common)
 @guard
 def simulate(
     objects_xml: ObjectsXmlArg,
@@ -67,9 +68,10 @@ def sim_render(
     seconds: Annotated[int, typer.Option(help="Seconds shown in the GIF.")] = 120,
 ) -> None:
     """Animated GIF of the workers (or heatmaps) and the average heatmap of a run."""
+    from heatfleet.heatmap.parquet import HEATMAPS_FILE
     from heatfleet.sim.render import render_run
 
-    if not (run_dir / "heatmaps.parquet").is_file():
+    if not (run_dir / HEATMAPS_FILE).is_file():
         raise InputError(run_dir, "not a run folder: no heatmaps.parquet")
     for path in render_run(run_dir, objects_xml, out, seconds):
         typer.echo(f"wrote {path}")

@@ -21,8 +21,8 @@ def _access_cells(layout: PlanningLayout) -> NDArray[np.bool_]:
     g = layout.grid
     mask = np.zeros(g.shape, dtype=bool)
     for x, y in layout.access.values():
-        i, j = g.cell_of(x, y)
-        mask[int(j), int(i)] = True
+        i, j = g.cell_at(x, y)
+        mask[j, i] = True
     return mask
 
 

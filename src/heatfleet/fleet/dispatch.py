@@ -116,14 +116,14 @@ def check_fleet(robots: Sequence[Robot], layout: PlanningLayout, charger: Point)
     free_cells = int((~layout.blocked).sum())
     if len(robots) > free_cells:
         raise InputError("fleet", f"{len(robots)} robots but only {free_cells} free cells")
-    ci, cj = (int(v) for v in g.cell_of(*charger))
+    ci, cj = g.cell_at(*charger)
     if not g.contains(ci, cj) or layout.blocked[cj, ci]:
         raise InputError("fleet.charger", f"charger at {charger} is on an obstacle or outside")
     if not any(math.isfinite(layout.distance(p, charger)) for p in layout.access.values()):
         raise InputError("fleet.charger", f"charger at {charger} is reachable from no station")
     seen: dict[tuple[int, int], str] = {}
     for r in robots:
-        i, j = (int(v) for v in g.cell_of(r.x, r.y))
+        i, j = g.cell_at(r.x, r.y)
         if not g.contains(i, j) or layout.blocked[j, i]:
             raise InputError(f"robot {r.robot_id}", f"starts at ({r.x}, {r.y}), on an obstacle")
         if (i, j) in seen:

@@ -14,21 +14,6 @@ from heatfleet.fleet.sim import FleetResult
 if TYPE_CHECKING:
     import pandas as pd
 
-KPI_LABELS = {
-    "released": "tasks released",
-    "completed": "tasks completed",
-    "completion_rate": "completed / released",
-    "on_time_rate": "on time (due in the run)",
-    "mean_lateness_s": "mean lateness (s)",
-    "mean_service_s": "mean release → delivery (s)",
-    "distance_km": "distance driven (km)",
-    "occupied_s_per_task": "occupied s / task",
-    "exposure_per_task": "exposure / task",
-    "held_s": "held up by robots (s)",
-    "sidesteps": "sidesteps",
-    "stranded": "stranded robots",
-}
-
 
 def fleet_kpis(result: FleetResult) -> dict[str, Any]:
     """The KPIs of one fleet simulation.
@@ -44,7 +29,7 @@ def fleet_kpis(result: FleetResult) -> dict[str, Any]:
     ``held_s``: robot-seconds held up by other robots; ``sidesteps`` and ``stranded``.
     """
     released = [r for r in result.records if r.task.release_s < result.end_s]
-    done = [r for r in released if r.done_s is not None]
+    done = [(r, r.done_s) for r in released if r.done_s is not None]  # with the delivery second
     due = [r for r in released if r.task.due_s <= result.end_s]
 
     def on_time(rows: list) -> float:
@@ -63,15 +48,11 @@ def fleet_kpis(result: FleetResult) -> dict[str, Any]:
             str(p): on_time([r for r in due if r.task.priority == p])
             for p in sorted({r.task.priority for r in result.records})
         },
-        "mean_lateness_s": mean(
-            [max(0.0, r.done_s - r.task.due_s) for r in released if r.done_s is not None]
-        ),
-        "mean_service_s": mean(
-            [r.done_s - r.task.release_s for r in released if r.done_s is not None]
-        ),
+        "mean_lateness_s": mean([max(0.0, done_s - r.task.due_s) for r, done_s in done]),
+        "mean_service_s": mean([done_s - r.task.release_s for r, done_s in done]),
         "distance_km": sum(r.path_m for r in result.robots) / 1000.0,
-        "occupied_s_per_task": mean([r.occupied_s for r in done]),
-        "exposure_per_task": mean([r.exposure for r in done]),
+        "occupied_s_per_task": mean([r.occupied_s for r, _ in done]),
+        "exposure_per_task": mean([r.exposure for r, _ in done]),
         "held_s": int(sum(r.held_total_s for r in result.robots)),
         "sidesteps": int(sum(r.sidesteps for r in result.robots)),
         "stranded": int(sum(r.mode == "stranded" for r in result.robots)),

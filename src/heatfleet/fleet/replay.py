@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from heatfleet.config import FleetConfig, HeatfleetConfig, RLConfig, RLEnvConfig
+from heatfleet.config import FleetConfig, FleetTasksConfig, HeatfleetConfig, RLConfig, RLEnvConfig
 from heatfleet.errors import InputError
 from heatfleet.fleet.depot import auto_charger, bays
 from heatfleet.fleet.dispatch import check_fleet
@@ -15,7 +15,7 @@ from heatfleet.fleet.figures import render_fleet
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, task_rows
 from heatfleet.fleet.sim import FleetResult, Site, Window, simulate_fleet
 from heatfleet.fleet.tasks import Task, check_tasks, generate_tasks, read_tasks, working_stations
-from heatfleet.followers import Follower
+from heatfleet.followers import AGENT, Follower
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.io import write_json_atomic
@@ -53,7 +53,7 @@ def follower(name: Follower, rl: RLConfig, policy_file: Path) -> tuple[Policy, R
     Raises:
         InputError: naming the policy file when the agent is asked for and there is none.
     """
-    if name == "agent":
+    if name == AGENT:
         policy, env_cfg = load_policy(policy_file)
         return model_policy(policy), env_cfg
     return baselines(rl.baselines)[name], rl.env
@@ -108,6 +108,27 @@ def play_fleet(
     return simulate_fleet(envs, policy, tasks, cfg, site, window, f"{layout.key} {driver.name}")
 
 
+def drawn_tasks(
+    ws: Workspace, layout_id: str, duration_s: int, cfg: FleetTasksConfig, seed: int
+) -> list[Task]:
+    """The task list ``cfg`` draws with ``seed`` for a recording of ``duration_s`` seconds on
+    layout ``layout_id`` of ``ws`` (between its working stations)."""
+    return generate_tasks(working_stations(ws.layout(layout_id)), cfg, duration_s, seed)
+
+
+def open_recording(info: RecordedRun, ws: Workspace) -> tuple[PlanningLayout, RunFrames]:
+    """The layout of the recorded run ``info``, with its cost map in ``ws``, and the run's
+    frames, once the run is known not to be one that cost map was built from.
+
+    Raises:
+        InputError: naming the file that is missing, or the run when it built its layout's cost
+            map.
+    """
+    layout = load_layout(ws.layouts, ws.costmaps, info.layout_id)
+    check_unplanned([info], {info.layout_id: layout})
+    return layout, load_run(info, layout)
+
+
 def replay_recording(
     run: Path,
     out: Path,
@@ -132,16 +153,13 @@ def replay_recording(
         InputError: naming the file or setting that makes the run unplayable, or the run when
             it built its layout's cost map.
     """
-    meta = HeatmapFile(run).meta
-    layout = load_layout(ws.layouts, ws.costmaps, meta.layout_id)
     info = RecordedRun.read(run)
-    check_unplanned([info], {meta.layout_id: layout})
-    recording = load_run(info, layout)
+    layout, recording = open_recording(info, ws)
     if tasks is not None:
         items = read_tasks(tasks)
     else:
-        stations = working_stations(ws.layout(meta.layout_id))
-        items = generate_tasks(stations, cfg.fleet.tasks, meta.duration_s, cfg.seed)
+        duration = HeatmapFile(run).meta.duration_s
+        items = drawn_tasks(ws, info.layout_id, duration, cfg.fleet.tasks, cfg.seed)
     f = cfg.fleet
     keep = range(f.gif_start_s, f.gif_start_s + f.gif_seconds) if gif else range(0)
     res = play_fleet(layout, recording, items, f, Driver(name, cfg.rl, ws), cfg.seed, keep)
@@ -150,4 +168,4 @@ def replay_recording(
     write_json_atomic(out / "tasks.json", task_rows(res))
     if gif:
         render_fleet(res, layout, recording, res.charger, out / "fleet.gif", name)
-    return {meta.layout_id: {name: kpis}}
+    return {info.layout_id: {name: kpis}}

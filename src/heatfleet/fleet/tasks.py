@@ -23,10 +23,11 @@ import pyarrow.parquet as pq
 
 from heatfleet.config import FleetTasksConfig
 from heatfleet.errors import InputError
+from heatfleet.heatmap.parquet import STATIONS_FILE
+from heatfleet.io import atomic_path
 
 if TYPE_CHECKING:
     import pandas as pd
-from heatfleet.io import atomic_path
 
 COLUMNS = ("task_id", "release_s", "origin", "destination", "priority", "due_s")
 
@@ -50,7 +51,7 @@ def working_stations(layout_dir: str | Path) -> dict[str, int]:
     Raises:
         InputError: naming the file when it is missing.
     """
-    path = Path(layout_dir) / "stations.json"
+    path = Path(layout_dir) / STATIONS_FILE
     if not path.is_file():
         raise InputError(path, "missing: not a layout folder (data/layouts/<id>)")
     return {

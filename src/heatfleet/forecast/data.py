@@ -29,8 +29,6 @@ from heatfleet.heatmap.frame import CellObjects
 from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.split import Split
 
-SPLITS = ("train", "val", "test")
-
 
 @dataclass(frozen=True)
 class SplitRule:
@@ -146,18 +144,18 @@ def _layout_set(
 ) -> LayoutSet:
     """A layout's set: its context features and graph (the cells its training runs ever
     occupied, or, on a layout without training runs, every reachable cell)."""
-    from heatfleet.heatmap.parquet import read_objects
+    from heatfleet.heatmap.parquet import OBJECTS_FILE, WALKABLE_FILE, read_objects
 
-    for name in ("objects.parquet", "walkable.npy"):
+    for name in (OBJECTS_FILE, WALKABLE_FILE):
         if not (folder / name).is_file():
             raise InputError(folder / name, f"missing: layout {key!r} needs it (stage sim_configs)")
     grid = next(iter(windows.values())).grid
-    objects: CellObjects = read_objects(folder / "objects.parquet")
+    objects: CellObjects = read_objects(folder / OBJECTS_FILE)
     seen = "train" in windows
     if seen:
         keep = ~windows["train"].never_occupied().reshape(grid.shape)
     else:
-        keep = reachable_cells(np.load(folder / "walkable.npy"))
+        keep = reachable_cells(np.load(folder / WALKABLE_FILE))
     context = context_features(objects, grid.n_cells, features)
     return LayoutSet(key, grid, seen, context, grid_graph(keep), windows, split_runs)
 

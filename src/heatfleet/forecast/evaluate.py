@@ -24,6 +24,10 @@ Predictor = Callable[[torch.Tensor, int], NDArray[np.floating] | None]
 """``(history [B, Q, C], layout index) -> beliefs [B, P, N]`` or None."""
 GroupOf = Callable[[LayoutSet, int], Sequence[str]]
 """``(layout, n_workers of the window's run) -> group names`` the window counts in."""
+PERSISTENCE = "persistence"
+"""The baseline every learned model is measured against (the last frame, held)."""
+BASELINE_PREDICTORS = (PERSISTENCE, "history_mean", "layout_average")
+"""The baselines' names (:func:`baseline_predictors`), every other predictor being a model."""
 
 
 def model_predictor(model: ForecastModel, layouts: Sequence[LayoutTensors]) -> Predictor:
@@ -50,11 +54,12 @@ def baseline_predictors(layouts: Sequence[LayoutSet], horizon: int) -> dict[str,
         avg = averages[i]
         return None if avg is None else baselines.layout_average(nodes(history, i), horizon, avg)
 
-    return {
-        "persistence": lambda h, i: baselines.persistence(nodes(h, i), horizon),
-        "history_mean": lambda h, i: baselines.history_mean(nodes(h, i), horizon),
-        "layout_average": average,
-    }
+    predictors: tuple[Predictor, ...] = (
+        lambda h, i: baselines.persistence(nodes(h, i), horizon),
+        lambda h, i: baselines.history_mean(nodes(h, i), horizon),
+        average,
+    )
+    return dict(zip(BASELINE_PREDICTORS, predictors, strict=True))
 
 
 def train_occupancy(layout: LayoutSet) -> NDArray[np.float64]:

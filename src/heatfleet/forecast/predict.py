@@ -19,7 +19,7 @@ from heatfleet.forecast.models import LayoutTensors, STGNNForecaster, scores
 from heatfleet.forecast.module import load_checkpoint
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects, HeatmapMeta
-from heatfleet.heatmap.parquet import HeatmapFile, read_objects
+from heatfleet.heatmap.parquet import OBJECTS_FILE, WALKABLE_FILE, HeatmapFile, read_objects
 
 Box = tuple[int, int, int, int]
 """Grid rows ``j0:j1`` and columns ``i0:i1`` as ``(j0, j1, i0, i1)``."""
@@ -183,8 +183,8 @@ def forecast_run(
     f = HeatmapFile(run)
     objects = nodes = None
     if layout_dir is not None:
-        objects = read_objects(layout_dir / "objects.parquet")
-        nodes = reachable_cells(np.load(layout_dir / "walkable.npy"))
+        objects = read_objects(layout_dir / OBJECTS_FILE)
+        nodes = reachable_cells(np.load(layout_dir / WALKABLE_FILE))
     model = Forecaster(checkpoint, f.meta.grid, objects, nodes)
     if not model.q <= t <= f.meta.n_frames:
         raise InputError(run, f"--t must lie in {model.q}..{f.meta.n_frames}, got {t}")

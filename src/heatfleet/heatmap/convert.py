@@ -6,10 +6,14 @@ from pathlib import Path
 
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects, HeatmapMeta
-from heatfleet.heatmap.parquet import HeatmapFile, HeatmapWriter, read_objects, write_objects
+from heatfleet.heatmap.parquet import (
+    OBJECTS_FILE,
+    HeatmapFile,
+    HeatmapWriter,
+    read_objects,
+    write_objects,
+)
 from heatfleet.heatmap.rawlog import list_frames, read_rawlog, write_rawlog
-
-OBJECTS_FILE = "objects.parquet"
 
 
 def objects_path_for(run_path: str | Path) -> Path:

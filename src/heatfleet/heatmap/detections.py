@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from heatfleet.errors import HeatmapFormatError
 from heatfleet.grid import GridSpec, disk_cells
-from heatfleet.heatmap.frame import HeatmapMeta
+from heatfleet.heatmap.frame import REAL_LAYOUT_PREFIX, HeatmapMeta
 from heatfleet.heatmap.parquet import HeatmapWriter
 
 DetectionFormat = Literal["csv", "eth-obsmat", "eth-ucy"]
@@ -274,7 +274,7 @@ def detections_to_heatmaps(
     meta = HeatmapMeta(
         grid=grid,
         run_id=run_id or src.stem,
-        layout_id=layout_id or f"real:{src.parent.name}",
+        layout_id=layout_id or f"{REAL_LAYOUT_PREFIX}{src.parent.name}",
         duration_s=duration,
         n_workers=int(np.unique(det.track).size) if det.track is not None else 0,
         seed=0,

@@ -18,6 +18,10 @@ SCHEMA_VERSION = 1
 OBJECT_KINDS = ("wall", "station", "coffee", "gate", "unknown")
 """Kinds of static objects a cell can list (``unknown``: a name without a known kind)."""
 
+REAL_LAYOUT_PREFIX = "real:"
+"""How a real scene's layout id starts (``real:<scene>``): runs of imported detections, whose
+layout is no factory of heatfleet's."""
+
 
 @dataclass(frozen=True)
 class HeatmapMeta:

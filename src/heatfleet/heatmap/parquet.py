@@ -26,6 +26,24 @@ from heatfleet.io import atomic_path
 if TYPE_CHECKING:
     import pandas as pd
 
+HEATMAPS_FILE = "heatmaps.parquet"
+"""A recorded run's heatmaps, in its run folder."""
+OBJECTS_FILE = "objects.parquet"
+"""A layout's static objects per cell, in its layout folder and beside its runs."""
+
+# The rest of a layout folder (``data/layouts/<id>/``, written by stage ``sim_configs``), named
+# here beside objects.parquet: its readers (the stages, forecast, rl, fleet) all read this module.
+OBJECTS_XML_FILE = "objects.xml"
+"""A layout's Objects.xml (what the simulator builds its world from)."""
+GRID_FILE = "grid.json"
+"""A layout's heatmap grid (:meth:`heatfleet.grid.GridSpec.to_dict`)."""
+WALKABLE_FILE = "walkable.npy"
+"""A layout's walkable mask, ``[ny, nx]`` booleans."""
+STATIONS_FILE = "stations.json"
+"""A layout's stations and coffee machines with their access points."""
+PICTURE_FILE = "picture.png"
+"""A layout's rasterised picture."""
+
 META_KEY = b"heatfleet"
 HEATMAP_SCHEMA = pa.schema([("t", pa.int32()), ("cell", pa.int32()), ("count", pa.uint16())])
 OBJECTS_SCHEMA = pa.schema(

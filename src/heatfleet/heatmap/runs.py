@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.heatmap.parquet import HEATMAPS_FILE, HeatmapFile
 
 
 @dataclass(frozen=True)
@@ -27,4 +27,4 @@ class RecordedRun:
 
 def find_runs(folder: str | Path) -> list[RecordedRun]:
     """Every ``heatmaps.parquet`` under ``folder`` (sorted by path), with its run metadata."""
-    return [RecordedRun.read(path) for path in sorted(Path(folder).rglob("heatmaps.parquet"))]
+    return [RecordedRun.read(path) for path in sorted(Path(folder).rglob(HEATMAPS_FILE))]

@@ -13,6 +13,7 @@ contradiction, is rejected and the next seed is tried, at most ``max_attempts`` 
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -205,20 +206,33 @@ class LayoutGenerator:
         Raises:
             LayoutGenerationError: after ``max_attempts`` rejected seeds, with the reasons.
         """
-        rejections: Counter[str] = Counter()
-        last = ""
-        for k in range(self.params.max_attempts):
-            seed = first_seed + k
-            picture, regions, check = self.attempt(seed)
-            if picture is not None and regions is not None:
-                return Generated(picture, regions, check, seed, k + 1, rejections)
-            rejections[check.reason] += 1
-            last = check.detail
-        reasons = ", ".join(f"{r}: {c}" for r, c in rejections.most_common())
-        raise LayoutGenerationError(
-            f"no layout met the constraints in {self.params.max_attempts} attempts from seed "
-            f"{first_seed} ({reasons}; last: {last})"
-        )
+        return first_accepted(self.attempt, first_seed, self.params.max_attempts)
+
+
+Attempter = Callable[[int], tuple[NDArray[np.int64] | None, Regions | None, Check]]
+"""One try of a generator: a seed in, the typed picture and its regions out when accepted
+(else ``None``), with the check that decided."""
+
+
+def first_accepted(attempt: Attempter, first_seed: int, max_attempts: int) -> Generated:
+    """The first layout ``attempt`` accepts from seeds ``first_seed, first_seed + 1, …``.
+
+    Raises:
+        LayoutGenerationError: after ``max_attempts`` rejected seeds, with the reasons.
+    """
+    rejections: Counter[str] = Counter()
+    last = ""
+    for k in range(max_attempts):
+        picture, regions, check = attempt(first_seed + k)
+        if picture is not None and regions is not None:
+            return Generated(picture, regions, check, first_seed + k, k + 1, rejections)
+        rejections[check.reason] += 1
+        last = check.detail
+    reasons = ", ".join(f"{r}: {c}" for r, c in rejections.most_common())
+    raise LayoutGenerationError(
+        f"no layout met the constraints in {max_attempts} attempts from seed "
+        f"{first_seed} ({reasons}; last: {last})"
+    )
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,9 @@ are drawn from the patterns of the last cells. ``ground`` forces the input's las
 bottom row of a ground sample) onto the bottom row of cells and bans it everywhere else.
 *Fixed cells* (given colours at given pixels) ban every pattern that disagrees with them before
 the first observation.
+
+:func:`solve` works on any wave of cells × patterns with a propagator (:class:`Rules`): the
+simple tiled model (:mod:`heatfleet.layout.tiled`) runs on it too.
 """
 
 from __future__ import annotations
@@ -35,7 +38,9 @@ COMPLETE, STEP_LIMIT, CONTRADICTION = 1, 0, -1
 without patterns."""
 DX = np.array([-1, 0, 1, 0], dtype=np.int64)
 DY = np.array([0, 1, 0, -1], dtype=np.int64)
+"""Offsets of the four directions: left, down a row, right, up a row (row 0 at the top)."""
 OPPOSITE = np.array([2, 3, 0, 1], dtype=np.int64)
+"""The direction opposite each direction."""
 
 
 class WFCError(ValueError):
@@ -76,7 +81,7 @@ class Patterns:
         return int(self.patterns.shape[0])
 
 
-def _symmetries(p: NDArray[np.int64]) -> list[NDArray[np.int64]]:
+def symmetries(p: NDArray[np.int64]) -> list[NDArray[np.int64]]:
     """The 8 variants in the reference order: p, reflect, rotate, reflect, … ."""
     out = [p, p[:, ::-1]]
     r = p
@@ -127,7 +132,7 @@ def _count_patterns(
     for y in range(ymax):
         for x in range(xmax):
             p = sample[np.ix_((y + rows) % sy, (x + rows) % sx)]
-            for variant in _symmetries(p)[:symmetry]:
+            for variant in symmetries(p)[:symmetry]:
                 key = np.ascontiguousarray(variant).tobytes()
                 k = index.get(key)
                 if k is None:
@@ -164,7 +169,7 @@ def _propagator(grids: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np
     return starts, np.concatenate(data).astype(np.int64)
 
 
-class _Rules(NamedTuple):
+class Rules(NamedTuple):
     """What the solver reads: pattern weights, the propagator and the wave's shape."""
 
     weights: NDArray[np.float64]
@@ -201,20 +206,21 @@ class _State(NamedTuple):
 
 
 @numba.njit(cache=True)
-def _wlogw(weights: NDArray[np.float64]) -> NDArray[np.float64]:
+def wlogw(weights: NDArray[np.float64]) -> NDArray[np.float64]:
     """``w log w`` per pattern, with numba's ``log`` (NumPy's may differ in the last bit)."""
     return weights * np.log(weights)
 
 
 @numba.njit(cache=True)
-def _new_state(wave: NDArray[np.bool_], rules: _Rules) -> _State:
+def _new_state(wave: NDArray[np.bool_], rules: Rules) -> _State:
     """The state of an untouched wave of ``wave``'s shape (its bans not yet applied)."""
     n_cells, t_count = wave.shape
     compatible = np.zeros((n_cells, t_count, 4), dtype=np.int32)
+    prop_start = rules.prop_start
     for t in range(t_count):
         for d in range(4):
-            opp = (d + 2) % 4
-            c = rules.prop_start[opp, t + 1] - rules.prop_start[opp, t]
+            opp = OPPOSITE[d]
+            c = prop_start[opp, t + 1] - prop_start[opp, t]
             for i in range(n_cells):
                 compatible[i, t, d] = c
     w, wlogw = rules.weights, rules.wlogw
@@ -231,7 +237,7 @@ def _new_state(wave: NDArray[np.bool_], rules: _Rules) -> _State:
 
 
 @numba.njit(cache=True)
-def _ban(s: _State, rules: _Rules, i: int, t: int) -> None:
+def _ban(s: _State, rules: Rules, i: int, t: int) -> None:
     """Remove pattern ``t`` from cell ``i``, update the cell's sums and push the ban."""
     s.wave[i, t] = False
     for d in range(4):
@@ -248,71 +254,82 @@ def _ban(s: _State, rules: _Rules, i: int, t: int) -> None:
 
 
 @numba.njit(cache=True)
-def _ban_given(s: _State, rules: _Rules) -> int:
+def _ban_given(s: _State, rules: Rules) -> int:
     """Push the bans the wave came with (fixed cells) like any ban; returns a cell left
     without patterns, or -1."""
-    n_cells, t_count = s.wave.shape
+    wave, sums_ones = s.wave, s.sums_ones
+    n_cells, t_count = wave.shape
     for i in range(n_cells):
         for t in range(t_count):
-            if not s.wave[i, t]:
-                s.wave[i, t] = True
+            if not wave[i, t]:
+                wave[i, t] = True
                 _ban(s, rules, i, t)
-                if s.sums_ones[i] == 0:
+                if sums_ones[i] == 0:
                     return i
     return -1
 
 
 @numba.njit(cache=True)
-def _ban_ground(s: _State, rules: _Rules) -> int:
+def _ban_ground(s: _State, rules: Rules) -> int:
     """Force the last pattern onto the bottom row of cells and ban it everywhere else;
     returns a cell left without patterns, or -1."""
     mx, my = rules.mx, rules.my
-    last = s.wave.shape[1] - 1
+    wave, sums_ones = s.wave, s.sums_ones
+    last = wave.shape[1] - 1
     for x in range(mx):
         i = x + (my - 1) * mx
         for t in range(last):
-            if s.wave[i, t]:
+            if wave[i, t]:
                 _ban(s, rules, i, t)
         for y in range(my - 1):
             i = x + y * mx
-            if s.wave[i, last]:
+            if wave[i, last]:
                 _ban(s, rules, i, last)
-    for i in range(s.wave.shape[0]):
-        if s.sums_ones[i] == 0:
+    for i in range(wave.shape[0]):
+        if sums_ones[i] == 0:
             return i
     return -1
 
 
 @numba.njit(cache=True, inline="always")
-def _neighbour(rules: _Rules, i: int, d: int) -> int:
-    """The cell next to ``i`` in direction ``d`` (wrapping when periodic), or -1 off the wave."""
-    x = i % rules.mx + DX[d]
-    y = i // rules.mx + DY[d]
-    if rules.periodic:
-        x = (x + rules.mx) % rules.mx
-        y = (y + rules.my) % rules.my
-    elif x < 0 or y < 0 or x >= rules.mx or y >= rules.my:
+def _neighbour(mx: int, my: int, periodic: bool, i: int, d: int) -> int:
+    """The cell next to ``i`` in direction ``d`` of an ``mx × my`` wave (wrapping when
+    periodic), or -1 off the wave."""
+    x = i % mx + DX[d]
+    y = i // mx + DY[d]
+    if periodic:
+        x = (x + mx) % mx
+        y = (y + my) % my
+    elif x < 0 or y < 0 or x >= mx or y >= my:
         return -1
-    return int(x + y * rules.mx)
+    return int(x + y * mx)
 
 
 @numba.njit(cache=True)
-def _propagate(s: _State, rules: _Rules) -> int:
-    """Propagate the bans on the stack; returns the cell of a contradiction, or -1."""
-    while s.top[0] > 0:
-        s.top[0] -= 1
-        i1 = s.stack[s.top[0], 0]
-        t1 = s.stack[s.top[0], 1]
+def _propagate(s: _State, rules: Rules) -> int:
+    """Propagate the bans on the stack; returns the cell of a contradiction, or -1.
+
+    The arrays are taken out of the records once, before the loop (numba counts a reference
+    each time it takes one out of a tuple), as in the other loops of the solver; :func:`_ban`
+    still takes the records (it would take ten arrays), once per ban.
+    """
+    top, stack, compatible, sums_ones = s.top, s.stack, s.compatible, s.sums_ones
+    prop_start, prop_data = rules.prop_start, rules.prop_data
+    mx, my, periodic = rules.mx, rules.my, rules.periodic
+    while top[0] > 0:
+        top[0] -= 1
+        i1 = stack[top[0], 0]
+        t1 = stack[top[0], 1]
         for d in range(4):
-            i2 = _neighbour(rules, i1, d)
+            i2 = _neighbour(mx, my, periodic, i1, d)
             if i2 < 0:
                 continue
-            for k in range(rules.prop_start[d, t1], rules.prop_start[d, t1 + 1]):
-                t2 = rules.prop_data[k]
-                s.compatible[i2, t2, d] -= 1
-                if s.compatible[i2, t2, d] == 0:
+            for k in range(prop_start[d, t1], prop_start[d, t1 + 1]):
+                t2 = prop_data[k]
+                compatible[i2, t2, d] -= 1
+                if compatible[i2, t2, d] == 0:
                     _ban(s, rules, i2, t2)
-                    if s.sums_ones[i2] == 0:
+                    if sums_ones[i2] == 0:
                         return i2
     return -1
 
@@ -322,19 +339,20 @@ def _observe_next(s: _State, heuristic: int, scan: NDArray[np.int64]) -> int:
     """The cell to observe: the first undecided one (scanline, from ``scan[0]`` on), else the
     undecided one of least entropy or fewest patterns (ties broken by tiny noise); -1 when
     every cell is decided."""
-    n_cells = s.sums_ones.shape[0]
+    sums_ones, entropies = s.sums_ones, s.entropies
+    n_cells = sums_ones.shape[0]
     if heuristic == SCANLINE:
         while scan[0] < n_cells:
-            if s.sums_ones[scan[0]] > 1:
+            if sums_ones[scan[0]] > 1:
                 return int(scan[0])
             scan[0] += 1
         return -1
     node = -1
     best = 1e300
     for i in range(n_cells):
-        r = s.sums_ones[i]
+        r = sums_ones[i]
         if r > 1:
-            e = s.entropies[i] if heuristic == ENTROPY else float(r)
+            e = entropies[i] if heuristic == ENTROPY else float(r)
             if e <= best:
                 noise = 1e-6 * np.random.random()  # noqa: NPY002
                 if e + noise < best:
@@ -344,30 +362,31 @@ def _observe_next(s: _State, heuristic: int, scan: NDArray[np.int64]) -> int:
 
 
 @numba.njit(cache=True)
-def _collapse(s: _State, rules: _Rules, node: int) -> None:
+def _collapse(s: _State, rules: Rules, node: int) -> None:
     """Draw one of the cell's patterns by weight and ban the others."""
-    t_count = s.wave.shape[1]
+    wave, weights = s.wave, rules.weights
+    t_count = wave.shape[1]
     total = 0.0
     for t in range(t_count):
-        if s.wave[node, t]:
-            total += rules.weights[t]
+        if wave[node, t]:
+            total += weights[t]
     threshold = np.random.random() * total  # noqa: NPY002
     chosen = -1
     acc = 0.0
     for t in range(t_count):
-        if s.wave[node, t]:
-            acc += rules.weights[t]
+        if wave[node, t]:
+            acc += weights[t]
             chosen = t
             if acc >= threshold:
                 break
     for t in range(t_count):
-        if s.wave[node, t] and t != chosen:
+        if wave[node, t] and t != chosen:
             _ban(s, rules, node, t)
 
 
 @numba.njit(cache=True)
-def _solve(
-    wave: NDArray[np.bool_], rules: _Rules, heuristic: int, seed: int, limit: int, ground: bool
+def solve(
+    wave: NDArray[np.bool_], rules: Rules, heuristic: int, seed: int, limit: int, ground: bool
 ) -> tuple[int, int, int]:
     """Run WFC on a prepared wave (fixed-cell bans already applied), as mxgmn's ``Model.Run``:
     observe → propagate until every cell is decided.
@@ -525,25 +544,60 @@ class OverlappingWFC:
             raise WFCError(
                 f"fixed cells admit no pattern at wave cell ({i % self.mx}, {i // self.mx})"
             )
-        rules = _Rules(
+        rules = Rules(
             p.weights,
-            _wlogw(p.weights),
+            wlogw(p.weights),
             p.prop_start,
             p.prop_data,
             self.mx,
             self.my,
             self.periodic,
         )
-        heuristic = HEURISTICS[self.heuristic]
-        failures: list[tuple[int, int, int]] = []
-        for k in range(max_attempts):
-            wave = start.copy()
-            status, cell, steps = _solve(wave, rules, heuristic, seed + k, limit, self.ground)
-            if status != CONTRADICTION:
-                complete = status == COMPLETE
-                return WFCResult(self._render(wave), complete, seed + k, k + 1, int(steps))
-            failures.append((seed + k, int(cell) % self.mx, int(cell) // self.mx))
-        raise WFCContradiction(max_attempts, failures)
+        tries = Tries(seed, max_attempts, limit, self.heuristic)
+        wave, attempt = solve_with_retries(start, rules, tries, self.ground)
+        return WFCResult(self._render(wave), attempt.complete, attempt.seed, attempt.attempts,
+                         attempt.steps)  # fmt: skip
+
+
+class Tries(NamedTuple):
+    """How a model tries: the first seed, how many seeds, the most observations an attempt
+    makes (-1: no limit) and the observation heuristic."""
+
+    seed: int
+    max_attempts: int
+    limit: int
+    heuristic: Heuristic
+
+
+class Attempt(NamedTuple):
+    """The attempt that did not contradict: its seed, how many were made, whether it decided
+    every cell and its observations."""
+
+    seed: int
+    attempts: int
+    complete: bool
+    steps: int
+
+
+def solve_with_retries(
+    start: NDArray[np.bool_], rules: Rules, tries: Tries, ground: bool = False
+) -> tuple[NDArray[np.bool_], Attempt]:
+    """:func:`solve` on copies of the wave ``start`` ``[cells, T]`` with seeds ``seed, seed+1,
+    …`` until one does not contradict; returns its wave and how it went.
+
+    Raises:
+        WFCContradiction: when all ``max_attempts`` attempts contradicted (with where).
+    """
+    heuristic = HEURISTICS[tries.heuristic]
+    failures: list[tuple[int, int, int]] = []
+    for k in range(tries.max_attempts):
+        wave = start.copy()
+        seed = tries.seed + k
+        status, cell, steps = solve(wave, rules, heuristic, seed, tries.limit, ground)
+        if status != CONTRADICTION:
+            return wave, Attempt(seed, k + 1, status == COMPLETE, int(steps))
+        failures.append((seed, int(cell) % rules.mx, int(cell) // rules.mx))
+    raise WFCContradiction(tries.max_attempts, failures)
 
 
 def windows(image: NDArray[np.integer], n: int, periodic: bool) -> NDArray[np.int64]:

@@ -29,7 +29,7 @@ def point_goal(
     """
     if not (grid.x0 <= x < grid.x1 and grid.y0 <= y < grid.y1):
         raise PlanningError(f"goal ({x:g}, {y:g}) is off the grid {grid.extent}")
-    ci, cj = (int(v) for v in grid.cell_of(x, y))
+    ci, cj = grid.cell_at(x, y)
     c0 = cost[cj, ci]
     if not math.isfinite(c0):
         raise PlanningError(f"goal ({x:g}, {y:g}) lies in an obstacle cell (i={ci}, j={cj})")

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec
-from heatfleet.lattice import blend, gradient
+from heatfleet.lattice import gradient, value_and_gradient, value_at
 from heatfleet.planning.fields import PlanningError
 
 
@@ -44,6 +44,8 @@ class Path:
 
 def _touching_cells(grid: GridSpec, x: float, y: float) -> list[tuple[int, int]]:
     """Cells whose closed square holds the point (1, 2 or 4 of them), on the grid."""
+    # the unclamped cell coordinates: neither GridSpec.cell_at (one cell) nor lattice.locate
+    # (clamped to the grid) tells which cells a point on or near a cell line touches
     fx = (x - grid.x0) / grid.cell
     fy = (y - grid.y0) / grid.cell
     eps = 1e-9
@@ -77,11 +79,9 @@ def free_value(
     for i, j in _touching_cells(grid, x, y):
         if not math.isfinite(cost[j, i]):
             continue
-        u = min(max((x - grid.x0) / grid.cell - i, 0.0), 1.0)
-        v = min(max((y - grid.y0) / grid.cell - j, 0.0), 1.0)
-        g = blend.py_func(field[j, i], field[j, i + 1], field[j + 1, i], field[j + 1, i + 1], u, v)
+        g = value_at(field, grid, x, y, (i, j))
         if g < best:
-            best = float(g)
+            best = g
     return best
 
 
@@ -188,11 +188,12 @@ def _descend(
     value without crossing an obstacle: along the gradient if that works, else the best of the
     32 headings; None when no step does."""
     value, x, y = here
-    gx, gy = gradient(field, grid, x, y)
-    norm = math.hypot(float(gx), float(gy))
+    with np.errstate(invalid="ignore"):  # NaN at an unreachable corner: headings are tried
+        _, gx, gy = value_and_gradient(field, grid, x, y)
+    norm = math.hypot(gx, gy)
     dirs = list(HEADINGS)
     if math.isfinite(norm) and norm > 1e-12:
-        dirs.insert(0, np.array([-float(gx) / norm, -float(gy) / norm]))
+        dirs.insert(0, np.array([-gx / norm, -gy / norm]))
     for scale in STEP_SCALES:
         best = (value, x, y)
         for d in dirs:

@@ -13,6 +13,7 @@ from torch import Tensor
 
 from heatfleet.config import RLBaselinesConfig, RLEnvConfig, RLTrainConfig
 from heatfleet.errors import InputError
+from heatfleet.followers import AGENT
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.io import read_torch_weights, write_json_atomic, write_torch_atomic
@@ -127,8 +128,9 @@ def replay_env(
 def replay_policies(
     model: MultiInputPolicy, baselines_cfg: RLBaselinesConfig | None = None
 ) -> dict[str, Policy]:
-    """The agent (``agent``) and, given ``baselines_cfg``, the planning baselines (a)–(d)."""
-    return {"agent": model_policy(model), **(baselines(baselines_cfg) if baselines_cfg else {})}
+    """The agent (:data:`~heatfleet.followers.AGENT`) and, given ``baselines_cfg``, the planning
+    baselines (a)–(d)."""
+    return {AGENT: model_policy(model), **(baselines(baselines_cfg) if baselines_cfg else {})}
 
 
 def replay_episodes(env: PathFollowEnv, n: int, seed: int) -> list[Episode]:

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from scipy.ndimage import convolve
 
 from heatfleet.config import RLBaselinesConfig
+from heatfleet.followers import BASELINES
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
 from heatfleet.rl.env import PathFollowEnv
@@ -55,7 +56,8 @@ def _field(env: PathFollowEnv, cost: NDArray[np.float64]) -> NDArray[np.float64]
 
 
 def baselines(cfg: RLBaselinesConfig) -> dict[str, Policy]:
-    """The four baselines by name, in the order (a)–(d)."""
+    """The four baselines by name (:data:`heatfleet.followers.BASELINES`), in the order
+    (a)–(d)."""
     # worker costs of recent frames of the run being replayed: (d) reads H + 1 frames a second,
     # all but one of them already priced the second before
     cache: dict[int, NDArray[np.float64]] = {}
@@ -84,9 +86,10 @@ def baselines(cfg: RLBaselinesConfig) -> dict[str, Policy]:
         extra = np.take_along_axis(ahead, tau[None], axis=0)[0]
         return _field(env, env.layout.cost + extra)
 
-    return {
-        "shortest": field_policy(lambda env: env.layout.field(env.goal, "obstacles")),
-        "costmap": field_policy(lambda env: env.layout.field(env.goal, "costmap")),
-        "replan": field_policy(replan),
-        "replan_oracle": field_policy(replan_oracle),
-    }
+    fields: tuple[FieldFn, ...] = (
+        lambda env: env.layout.field(env.goal, "obstacles"),  # (a)
+        lambda env: env.layout.field(env.goal, "costmap"),  # (b)
+        replan,  # (c)
+        replan_oracle,  # (d)
+    )
+    return {name: field_policy(fn) for name, fn in zip(BASELINES, fields, strict=True)}

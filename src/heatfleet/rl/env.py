@@ -54,7 +54,7 @@ from numpy.typing import NDArray
 
 from heatfleet.config import RLEnvConfig
 from heatfleet.errors import InputError
-from heatfleet.lattice import value_and_gradient
+from heatfleet.lattice import value_and_gradient, value_at
 from heatfleet.rl.beliefs import Beliefs, OracleBeliefs
 from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, STOP, Stride, best_heading, move
 from heatfleet.rl.scenario import Episode, PlanningLayout, Point, RunFrames, sample_episodes
@@ -217,11 +217,13 @@ class PathFollowEnv(gym.Env):
         lay = self.layouts[r.layout_id]
         self._run_index, self.run, self.layout = run, r, lay
         self.goal = goal
+        c = self.cfg
+        self._stride = Stride(c.speed_mps, c.substep_m, goal, c.goal_radius_m)
         self.field = lay.field(self.goal, self.cfg.guidance)
         self.distance = lay.field(self.goal, "obstacles")
         self.x, self.y = start
         self.f, gx, gy = value_and_gradient(self.field, lay.grid, self.x, self.y)
-        self.d = value_and_gradient(self.distance, lay.grid, self.x, self.y)[0]
+        self.d = value_at(self.distance, lay.grid, self.x, self.y)
         if not (math.isfinite(self.f) and math.isfinite(self.d)):
             what = f"station {names[1]!r}" if names else f"goal {goal}"
             where = f"station {names[0]!r}" if names else f"{start}"
@@ -260,9 +262,9 @@ class PathFollowEnv(gym.Env):
             self.g_offset = max(-1.0, min(1.0, off / math.pi))
 
     def stride(self) -> Stride:
-        """One second's move: the robot's speed, its sub-step and the goal it stops at."""
-        c = self.cfg
-        return Stride(c.speed_mps, c.substep_m, self.goal, c.goal_radius_m)
+        """One second's move: the robot's speed, its sub-step and the goal it stops at (the
+        leg's, set by :meth:`start_leg`)."""
+        return self._stride
 
     def action_for_heading(self, k: int) -> int:
         """The action that drives along absolute heading ``k`` (0..35) from this state."""
@@ -286,7 +288,7 @@ class PathFollowEnv(gym.Env):
         self.steps += 1
         f, gx, gy = value_and_gradient(self.field, lay.grid, self.x, self.y)
         progress, self.f = self._scale * (self.f - f), f
-        self.d = value_and_gradient(self.distance, lay.grid, self.x, self.y)[0]
+        self.d = value_at(self.distance, lay.grid, self.x, self.y)
         count, near, clearance = self._workers_around()
         reward = (
             w.progress * progress
@@ -381,5 +383,6 @@ def _render(env: PathFollowEnv) -> NDArray[np.uint8]:
 
 def _centres(field: NDArray[np.float64]) -> NDArray[np.float64]:
     """The bilinear field at cell centres, flat ``[ny*nx]`` (``inf`` where undefined)."""
+    # not lattice.blend at u = v = 0.5, which adds the corners in another order (other bits)
     c = 0.25 * (field[:-1, :-1] + field[1:, :-1] + field[:-1, 1:] + field[1:, 1:])
     return np.where(np.isnan(c), np.inf, c).ravel()

@@ -9,14 +9,15 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from heatfleet.followers import POLICY_LABELS
+from heatfleet.followers import POLICY_LABELS, REFERENCE
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.scenario import Episode
 
 Policy = Callable[[PathFollowEnv, dict], int]
 """A policy: (environment, observation) → action."""
 
-METRICS = ("success", "time_s", "path_m", "occupied_s", "exposure", "min_clearance_m")
+TIME_RATIO = "time_vs_shortest"
+"""The key of a policy's paired time ratio to the reference policy (:func:`compare`)."""
 
 
 @dataclass(frozen=True)
@@ -135,12 +136,12 @@ def as_rows(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
 
 
 def compare(
-    results: Mapping[str, Sequence[EpisodeResult]], reference: str = "shortest"
+    results: Mapping[str, Sequence[EpisodeResult]], reference: str = REFERENCE
 ) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, float]]]:
     """Summaries per policy and each one's time relative to ``reference`` (paired)."""
     summary = {name: summarise(v) for name, v in results.items()}
     ratios = {
-        name: {"time_vs_shortest": paired_ratio(v, results[reference], "time_s")}
+        name: {TIME_RATIO: paired_ratio(v, results[reference], "time_s")}
         for name, v in results.items()
     }
     return summary, ratios
@@ -149,7 +150,7 @@ def compare(
 def markdown(
     summary: dict[str, dict[str, dict[str, float]]],
     ratios: dict[str, dict[str, dict[str, float]]],
-    reference: str = "shortest",
+    reference: str = REFERENCE,
 ) -> str:
     """Markdown tables, one per group: every policy on the same episodes (exposures relative
     to ``reference``'s; n/a where it was not played or had none)."""
@@ -178,7 +179,7 @@ def markdown(
             rel = f"{m['exposure'] / a:.3f}" if a else "n/a"
             lines.append(
                 f"| {POLICY_LABELS.get(name, name)} | {m['success']:.3f} | {m['time_s']:.1f} | "
-                f"{ratios[group][name]['time_vs_shortest']:.3f} | {m['path_m']:.1f} | "
+                f"{ratios[group][name][TIME_RATIO]:.3f} | {m['path_m']:.1f} | "
                 f"{m['occupied_s']:.2f} | {m['exposure']:.2f} | {rel} | "
                 f"{m['min_clearance_m']:.2f} |"
             )

@@ -157,8 +157,7 @@ def best_heading(
     frac = np.arange(1, n + 1) * (dist / n)
     px = x + UNIT[:, 0:1] * frac  # [36, n]
     py = y + UNIT[:, 1:2] * frac
-    fi = np.floor((px - grid.x0) / grid.cell).astype(np.int64)
-    fj = np.floor((py - grid.y0) / grid.cell).astype(np.int64)
+    fi, fj = grid.cell_of(px, py)
     i0, j0 = grid.cell_at(x, y)
     pi = np.concatenate([np.full((N_HEADINGS, 1), i0), fi[:, :-1]], axis=1)
     pj = np.concatenate([np.full((N_HEADINGS, 1), j0), fj[:, :-1]], axis=1)

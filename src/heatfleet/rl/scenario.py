@@ -26,12 +26,19 @@ from heatfleet.errors import HeatmapFormatError, InputError
 from heatfleet.forecast.windows import dense_frames
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects
-from heatfleet.heatmap.parquet import HeatmapFile, read_objects
+from heatfleet.heatmap.parquet import (
+    GRID_FILE,
+    OBJECTS_FILE,
+    STATIONS_FILE,
+    HeatmapFile,
+    read_objects,
+)
 from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.lattice import sample
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
 from heatfleet.rl.motion import close_pinches
+from heatfleet.workspace import run_name
 
 Point = tuple[float, float]
 
@@ -87,15 +94,15 @@ def load_layout(layouts_dir: Path, costmaps_dir: Path, key: str) -> PlanningLayo
             access point lies on a blocked cell.
     """
     folder, cfolder = layouts_dir / key, costmaps_dir / key
-    needed = (folder / "grid.json", folder / "stations.json", cfolder / "cost.npy")
+    needed = (folder / GRID_FILE, folder / STATIONS_FILE, cfolder / "cost.npy")
     for path in (*needed, cfolder / "runs.json"):
         if not path.is_file():
             raise InputError(path, f"missing (layout {key!r}: run `dvc repro costmaps` first)")
-    grid = GridSpec.from_dict(json.loads((folder / "grid.json").read_text()))
+    grid = GridSpec.from_dict(json.loads((folder / GRID_FILE).read_text()))
     cost = np.load(cfolder / "cost.npy").astype(np.float64)
     if cost.shape != grid.shape:
         raise InputError(cfolder / "cost.npy", f"shape {cost.shape}, the grid is {grid.shape}")
-    stations = json.loads((folder / "stations.json").read_text())
+    stations = json.loads((folder / STATIONS_FILE).read_text())
     keep = np.zeros(grid.shape, dtype=bool)
     for st in stations:
         if st.get("access") is not None:
@@ -112,17 +119,16 @@ def load_layout(layouts_dir: Path, costmaps_dir: Path, key: str) -> PlanningLayo
         i, j = grid.cell_of(x, y)
         if not grid.contains(i, j) or blocked[int(j), int(i)]:
             raise InputError(
-                folder / "stations.json",
+                folder / STATIONS_FILE,
                 f"station {st['name']!r}: access point ({x}, {y}) is on an obstacle or outside "
                 "the grid, the robot cannot start or stop there",
                 f"[{k}]",
             )
         access[str(st["name"])] = (x, y)
     if len(access) < 2:
-        raise InputError(folder / "stations.json", "fewer than two working stations to drive")
-    objects = (
-        read_objects(folder / "objects.parquet") if (folder / "objects.parquet").is_file() else None
-    )
+        raise InputError(folder / STATIONS_FILE, "fewer than two working stations to drive")
+    objects_file = folder / OBJECTS_FILE
+    objects = read_objects(objects_file) if objects_file.is_file() else None
     planning = frozenset(json.loads((cfolder / "runs.json").read_text())["runs"])
     return PlanningLayout(key, grid, blocked, cost, access, objects, planning)
 
@@ -172,7 +178,7 @@ def load_run(info: RecordedRun, layout: PlanningLayout, cache: Path | None = Non
         raise HeatmapFormatError(
             info.path, f"its grid {grid} is not the grid of layout {layout.key!r}, {layout.grid}"
         )
-    name = f"{info.layout_id}/n{info.n_workers:03d}_s{info.seed:02d}"
+    name = f"{info.layout_id}/{run_name(info.n_workers, info.seed)}"
     return RunFrames(
         name, info.layout_id, info.n_workers, info.seed, frames.reshape(-1, *grid.shape)
     )

@@ -10,31 +10,23 @@ Obstacle half-planes are hard: a worker may approach a wall at most
 rounding, crowd pressure) is cut to its sliding part or cancelled.
 
 The records are named tuples, which numba passes to compiled code as typed tuples. Each phase
-takes the arrays it needs out of its records once, before its loop over agents: numba counts
-references to an array taken out of a tuple, and doing that per agent made the step a third
-slower (RVO2's Circle benchmark).
+takes the arrays it needs out of its records once, before its loop over agents, and hands the
+arrays (not the records) to the per-agent helpers: numba counts references to an array taken
+out of a tuple, and doing that per agent made the step a third slower (RVO2's Circle
+benchmark).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from heatfleet import lattice
-from heatfleet.lattice import locate
+from heatfleet.lattice import blend, locate
 from heatfleet.sim.orca import Body, agent_line, insert_neighbor, solve
-
-if TYPE_CHECKING:
-    from numba.core.dispatcher import Dispatcher
-
-blend: Dispatcher[Callable[[float, float, float, float, float, float], float]] = lattice.blend
-""":func:`heatfleet.lattice.blend` on floats, as the step calls it (numba's stubs type a call of
-a compiled function through ``Callable[P, R]``, which loses its type variable)."""
 
 MODE_HOLD = 0  # stay at the target point (working, waiting in a queue slot)
 MODE_FIELD = 1  # follow the target's direction field, then the last metre straight
@@ -71,8 +63,8 @@ class Crowd(NamedTuple):
     """``[N]`` set True when a field-following agent comes within ``arrive_tol``."""
 
 
-class Lattice(NamedTuple):
-    """Direction fields on the navigation lattice (cell corners)."""
+class DirectionFields(NamedTuple):
+    """Direction fields on the navigation grid's cell corners, one per target."""
 
     dirs: NDArray[np.float64]
     """``[T, ny+1, nx+1, 2]`` unit descent directions, one field per target."""
@@ -90,6 +82,17 @@ class WallHash(NamedTuple):
     """``[nx*ny + 1]`` offsets into ``idx`` per cell (row-major)."""
     idx: NDArray[np.int64]
     """Segment indices, cell after cell."""
+    x0: float
+    y0: float
+    cell: float
+    nx: int
+    ny: int
+
+
+class _Grid(NamedTuple):
+    """Where a grid's cells lie: scalars only, so the per-agent helpers take it (unlike the
+    records holding arrays)."""
+
     x0: float
     y0: float
     cell: float
@@ -155,37 +158,51 @@ def _seg_dist(
 
 
 @numba.njit(cache=True, inline="always")
-def _wall_cell(walls: WallHash, px: float, py: float) -> int:
-    """Row-major index of the wall-hash cell holding p, or -1 outside the hash."""
-    ci = int((px - walls.x0) / walls.cell)
-    cj = int((py - walls.y0) / walls.cell)
-    if ci < 0 or cj < 0 or ci >= walls.nx or cj >= walls.ny:
-        return -1
-    return cj * walls.nx + ci
+def _wall_grid(walls: WallHash) -> _Grid:
+    """The wall hash's cells."""
+    return _Grid(walls.x0, walls.y0, walls.cell, walls.nx, walls.ny)
 
 
 @numba.njit(cache=True, inline="always")
-def _clearance(px: float, py: float, walls: WallHash) -> float:
-    """Smallest distance from p to the wall segments hashed in its cell."""
+def _wall_cell(px: float, py: float, g: _Grid) -> int:
+    """Row-major index of the wall-hash cell holding p, or -1 outside the hash."""
+    # int() truncates: a point up to a cell below x0 or y0 counts in the first column or row
+    # (floor would put it outside and change its clearance). Safe: the hash covers the whole
+    # navigation grid (build_world), and such points lie off it.
+    ci = int((px - g.x0) / g.cell)
+    cj = int((py - g.y0) / g.cell)
+    if ci < 0 or cj < 0 or ci >= g.nx or cj >= g.ny:
+        return -1
+    return cj * g.nx + ci
+
+
+@numba.njit(cache=True, inline="always")
+def _clearance(
+    px: float,
+    py: float,
+    seg: NDArray[np.float64],
+    start: NDArray[np.int64],
+    idx: NDArray[np.int64],
+    g: _Grid,
+) -> float:
+    """Smallest distance from p to the wall segments hashed in its cell (``seg``, ``start``,
+    ``idx`` and ``g``: the :class:`WallHash`'s)."""
     best = 1e18
-    c = _wall_cell(walls, px, py)
+    c = _wall_cell(px, py, g)
     if c < 0:
         return best
-    seg = walls.seg
-    for k in range(walls.start[c], walls.start[c + 1]):
-        s = walls.idx[k]
+    for k in range(start[c], start[c + 1]):
+        s = idx[k]
         d, _, _ = _seg_dist(px, py, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3])
         best = min(best, d)
     return best
 
 
 @numba.njit(cache=True, inline="always")
-def _direction(x: float, y: float, target: int, lattice: Lattice) -> tuple[float, float]:
-    """Bilinear direction of the target's field at (x, y), normalised (0, 0 if undefined)."""
-    d = lattice.dirs
-    nx, ny = d.shape[2] - 1, d.shape[1] - 1
-    i, j, u, v = locate(x, y, lattice.x0, lattice.y0, lattice.cell, nx, ny)
-    t = target
+def _direction(x: float, y: float, t: int, d: NDArray[np.float64], g: _Grid) -> tuple[float, float]:
+    """Bilinear direction of field ``t`` of ``d`` (:attr:`DirectionFields.dirs`, on the corners
+    of grid ``g``) at (x, y), normalised (0, 0 if undefined)."""
+    i, j, u, v = locate(x, y, g.x0, g.y0, g.cell, g.nx, g.ny)
     dx = blend(d[t, j, i, 0], d[t, j, i + 1, 0], d[t, j + 1, i, 0], d[t, j + 1, i + 1, 0], u, v)
     dy = blend(d[t, j, i, 1], d[t, j, i + 1, 1], d[t, j + 1, i, 1], d[t, j + 1, i + 1, 1], u, v)
     n = math.hypot(dx, dy)
@@ -199,15 +216,15 @@ def _scratch(n: int, max_neighbors: int) -> _Scratch:
     """Buffers for ``n`` agents (room for every obstacle line and the neighbours)."""
     rows = max_neighbors + MAX_OBSTACLE_LINES + 1
     return _Scratch(
-        np.empty((rows, 4)),
-        np.empty((rows, 4)),
-        np.empty(max_neighbors + 1, dtype=np.int64),
-        np.empty(max_neighbors + 1),
-        np.zeros((n, max(max_neighbors, 1)), dtype=np.int64),
-        np.zeros(n, dtype=np.int64),
-        np.empty(2),
-        np.zeros((n, 2)),
-        np.zeros((n, 2)),
+        lines=np.empty((rows, 4)),
+        proj=np.empty((rows, 4)),
+        nb_idx=np.empty(max_neighbors + 1, dtype=np.int64),
+        nb_dist=np.empty(max_neighbors + 1),
+        neighbours=np.zeros((n, max(max_neighbors, 1)), dtype=np.int64),
+        n_neighbours=np.zeros(n, dtype=np.int64),
+        result=np.empty(2),
+        new_vel=np.zeros((n, 2)),
+        pref=np.zeros((n, 2)),
     )
 
 
@@ -231,7 +248,7 @@ def _agent_hash(walls: WallHash, neighbor_dist: float, n: int) -> _AgentHash:
 @numba.njit(cache=True)
 def _hash_agents(crowd: Crowd, h: _AgentHash) -> None:
     """Counting sort of the active agents into the hash cells (CSR in ``h.start``/``h.idx``)."""
-    pos, active, start, cell_of = crowd.pos, crowd.active, h.start, h.cell_of
+    pos, active, start, idx, cell_of = crowd.pos, crowd.active, h.start, h.idx, h.cell_of
     start[:] = 0
     for i in range(pos.shape[0]):
         if not active[i]:
@@ -246,17 +263,19 @@ def _hash_agents(crowd: Crowd, h: _AgentHash) -> None:
     fill = start.copy()
     for i in range(pos.shape[0]):
         if cell_of[i] >= 0:
-            h.idx[fill[cell_of[i]]] = i
+            idx[fill[cell_of[i]]] = i
             fill[cell_of[i]] += 1
 
 
 @numba.njit(cache=True)
 def _preferred_velocities(
-    crowd: Crowd, lattice: Lattice, params: StepParams, pref: NDArray[np.float64]
+    crowd: Crowd, fields: DirectionFields, params: StepParams, pref: NDArray[np.float64]
 ) -> None:
     """Along the target's field, or straight at the goal when holding or within
     ``direct_dist`` (slowing down so as not to overshoot); marks arrivals."""
     pos, goal, speed, active, mode = crowd.pos, crowd.goal, crowd.speed, crowd.active, crowd.mode
+    target, arrived, dirs = crowd.target, crowd.arrived, fields.dirs
+    nav = _Grid(fields.x0, fields.y0, fields.cell, dirs.shape[2] - 1, dirs.shape[1] - 1)
     for i in range(pos.shape[0]):
         pref[i, 0] = 0.0
         pref[i, 1] = 0.0
@@ -266,43 +285,58 @@ def _preferred_velocities(
         ddy = goal[i, 1] - pos[i, 1]
         dist = math.hypot(ddx, ddy)
         if mode[i] == MODE_FIELD and dist < params.arrive_tol:
-            crowd.arrived[i] = True
+            arrived[i] = True
         if mode[i] == MODE_HOLD or dist < params.direct_dist:
             s = min(speed[i], dist)  # arrive gently instead of overshooting
             if dist > 1e-9:
                 pref[i, 0] = ddx / dist * s
                 pref[i, 1] = ddy / dist * s
         else:
-            ux, uy = _direction(pos[i, 0], pos[i, 1], crowd.target[i], lattice)
+            ux, uy = _direction(pos[i, 0], pos[i, 1], target[i], dirs, nav)
             pref[i, 0] = ux * speed[i]
             pref[i, 1] = uy * speed[i]
+
+
+@numba.njit(cache=True, inline="always")
+def obstacle_reach(time_horizon_obst: float, speed: float, radius: float) -> float:
+    """Farthest wall (m) that can constrain an agent of preferred ``speed`` and ``radius``: its
+    fastest velocity (:data:`MAX_SPEED_FACTOR` × ``speed``) over the obstacle horizon, plus
+    its body. A wall hash must hold every segment this close to each of its cells."""
+    return time_horizon_obst * speed * MAX_SPEED_FACTOR + radius
 
 
 @numba.njit(cache=True)
 def _obstacle_reach(crowd: Crowd, time_horizon_obst: float) -> float:
     """Farthest wall distance that can constrain any agent within the obstacle horizon."""
+    speed, radius = crowd.speed, crowd.radius
     reach = 0.0
-    for i in range(crowd.pos.shape[0]):
-        reach = max(reach, time_horizon_obst * crowd.speed[i] * MAX_SPEED_FACTOR + crowd.radius[i])
+    for i in range(speed.shape[0]):
+        reach = max(reach, obstacle_reach(time_horizon_obst, speed[i], radius[i]))
     return reach
 
 
 @numba.njit(cache=True, inline="always")
 def _obstacle_lines(
-    me: Body, walls: WallHash, reach: float, params: StepParams, lines: NDArray[np.float64]
+    me: Body,
+    seg: NDArray[np.float64],
+    start: NDArray[np.int64],
+    idx: NDArray[np.int64],
+    g: _Grid,
+    reach: float,
+    params: StepParams,
+    lines: NDArray[np.float64],
 ) -> int:
-    """Write the hard half-planes of agent ``me`` against the nearby walls; returns their
-    count."""
+    """Write the hard half-planes of agent ``me`` against the nearby walls (``seg``, ``start``,
+    ``idx`` and ``g``: the :class:`WallHash`'s); returns their count."""
     px, py, _, _, r = me
-    c = _wall_cell(walls, px, py)
+    c = _wall_cell(px, py, g)
     if c < 0:
         return 0
     n_lines = 0
-    seg = walls.seg
-    for k in range(walls.start[c], walls.start[c + 1]):
+    for k in range(start[c], start[c + 1]):
         if n_lines >= MAX_OBSTACLE_LINES:
             break
-        s = walls.idx[k]
+        s = idx[k]
         d, qx, qy = _seg_dist(px, py, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3])
         if d > reach or d < 1e-12:
             continue
@@ -363,12 +397,13 @@ def _new_velocities(
         scratch.new_vel,
     )
     neighbours, counts = scratch.neighbours, scratch.n_neighbours
+    seg, start, idx, g = walls.seg, walls.start, walls.idx, _wall_grid(walls)
     inv_h, inv_dt = 1.0 / params.time_horizon, 1.0 / params.dt
     for i in range(pos.shape[0]):
         if not active[i]:
             continue
         me = (pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], radius[i])
-        n_obst = _obstacle_lines(me, walls, reach, params, lines)
+        n_obst = _obstacle_lines(me, seg, start, idx, g, reach, params, lines)
         cnt = counts[i]
         for m in range(cnt):
             j = neighbours[i, m]
@@ -385,6 +420,7 @@ def _guard_and_move(crowd: Crowd, walls: WallHash, new_vel: NDArray[np.float64],
     """Integrate the new velocities, cutting a move that would overlap a wall to its sliding
     part along x, then along y, else cancelling it; returns the number of cut moves."""
     pos, vel, active, radius = crowd.pos, crowd.vel, crowd.active, crowd.radius
+    seg, start, idx, g = walls.seg, walls.start, walls.idx, _wall_grid(walls)
     cut = 0
     for i in range(pos.shape[0]):
         if not active[i]:
@@ -399,7 +435,7 @@ def _guard_and_move(crowd: Crowd, walls: WallHash, new_vel: NDArray[np.float64],
             elif attempt == 2:
                 vx = 0.0  # slide along y
                 vy = new_vel[i, 1]
-            if _clearance(pos[i, 0] + vx * dt, pos[i, 1] + vy * dt, walls) >= r:
+            if _clearance(pos[i, 0] + vx * dt, pos[i, 1] + vy * dt, seg, start, idx, g) >= r:
                 ok = True
                 break
         if not ok:
@@ -415,7 +451,7 @@ def _guard_and_move(crowd: Crowd, walls: WallHash, new_vel: NDArray[np.float64],
 
 
 @numba.njit(cache=True)
-def step(crowd: Crowd, lattice: Lattice, walls: WallHash, params: StepParams) -> int:
+def step(crowd: Crowd, fields: DirectionFields, walls: WallHash, params: StepParams) -> int:
     """Advance the crowd ``params.n_steps`` steps of ``params.dt`` seconds (in place).
 
     Returns:
@@ -428,7 +464,7 @@ def step(crowd: Crowd, lattice: Lattice, walls: WallHash, params: StepParams) ->
     cut = 0
     for _ in range(params.n_steps):
         _hash_agents(crowd, h)
-        _preferred_velocities(crowd, lattice, params, scratch.pref)
+        _preferred_velocities(crowd, fields, params, scratch.pref)
         _find_neighbours(crowd, h, params, scratch)
         _new_velocities(crowd, walls, params, scratch, reach)
         cut += _guard_and_move(crowd, walls, scratch.new_vel, params.dt)
@@ -438,9 +474,10 @@ def step(crowd: Crowd, lattice: Lattice, walls: WallHash, params: StepParams) ->
 @numba.njit(cache=True)
 def clearances(pts: NDArray[np.float64], walls: WallHash) -> NDArray[np.float64]:
     """Distance from every point ``[M, 2]`` to the nearest hashed wall segment ``[M]``."""
+    seg, start, idx, g = walls.seg, walls.start, walls.idx, _wall_grid(walls)
     out = np.empty(pts.shape[0])
     for k in range(pts.shape[0]):
-        out[k] = _clearance(pts[k, 0], pts[k, 1], walls)
+        out[k] = _clearance(pts[k, 0], pts[k, 1], seg, start, idx, g)
     return out
 
 

@@ -289,7 +289,7 @@ def _velocities(
     max_neighbors: int,
     horizon: float,
     dt: float,
-) -> NDArray[np.float64]:
+) -> NDArray[np.float64]:  # orca_velocities' arguments, RVO2's parameters one by one
     """Compiled body of :func:`orca_velocities` (the same arguments)."""
     n = pos.shape[0]
     out = np.empty((n, 2))

@@ -44,13 +44,12 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class Recording:
-    """Where and what one run records: its folder ``run_dir`` (whose name is the run id
-    unless ``run_id`` is given), the heatmaps' ``grid``, and whether the trajectories too."""
+    """Where and what one run records: its folder ``run_dir`` (whose name is the run id), the
+    heatmaps' ``grid``, and whether the trajectories too."""
 
     run_dir: Path
     grid: GridSpec
     trajectories: bool = False
-    run_id: str | None = None
 
 
 def simulate_run(spec: RunSpec, out: Recording, progress: bool = False) -> dict[str, Any]:
@@ -61,7 +60,7 @@ def simulate_run(spec: RunSpec, out: Recording, progress: bool = False) -> dict[
         The run's validity and behaviour metrics (:meth:`RunStats.summary`) with its ids.
     """
     run_dir = out.run_dir
-    rid = out.run_id or run_dir.name
+    rid = run_dir.name
     world, profiles = spec.world, spec.profiles
     sim = Simulation(world, profiles, spec.n_workers, spec.seed, spec.params)  # validates first
     meta = HeatmapMeta(

@@ -83,6 +83,37 @@ class RunStats:
         }
 
 
+def _check(world: World, profiles: WorkerProfiles, n_workers: int, params: SimParams) -> None:
+    """Refuse a run that cannot work.
+
+    Raises:
+        ConfigError: for no workers, a station type or coffee machine the profiles need and the
+            layout lacks, or an obstacle horizon and top speed whose walls lie beyond the
+            world's wall hash.
+    """
+    if n_workers <= 0:
+        raise ConfigError(f"n_workers must be > 0, got {n_workers}")
+    missing = sorted(t for t in profiles.station_types() if not world.of_type(t))
+    if missing:
+        raise ConfigError(
+            f"layout {world.layout.layout_id} has no working station of type(s) {missing}, "
+            "which the worker profiles need"
+        )
+    if profiles.coffee_probability > 0 and not world.coffees:
+        raise ConfigError(
+            f"layout {world.layout.layout_id} has no coffee machine, but "
+            f"coffee_probability is {profiles.coffee_probability}"
+        )
+    tho, top = params.time_horizon_obst, profiles.speed.max
+    reach = kernel.obstacle_reach.py_func(tho, top, profiles.radius_m)
+    if reach > world.wall_reach:
+        raise ConfigError(
+            f"sim.time_horizon_obst {tho:g} s at the top speed {top:g} m/s heeds walls up to "
+            f"{reach:.2f} m away, but the world's wall hash holds those within "
+            f"{world.wall_reach:.2f} m: lower time_horizon_obst or speed.max"
+        )
+
+
 class Simulation:
     """One run: a world, profiles, a number of workers and a seed."""
 
@@ -94,22 +125,10 @@ class Simulation:
         seed: int,
         params: SimParams | None = None,
     ) -> None:
-        if n_workers <= 0:
-            raise ConfigError(f"n_workers must be > 0, got {n_workers}")
-        missing = sorted(t for t in profiles.station_types() if not world.of_type(t))
-        if missing:
-            raise ConfigError(
-                f"layout {world.layout.layout_id} has no working station of type(s) {missing}, "
-                "which the worker profiles need"
-            )
-        if profiles.coffee_probability > 0 and not world.coffees:
-            raise ConfigError(
-                f"layout {world.layout.layout_id} has no coffee machine, but "
-                f"coffee_probability is {profiles.coffee_probability}"
-            )
+        self.params = params or SimParams()
+        _check(world, profiles, n_workers, self.params)
         self.world = world
         self.profiles = profiles
-        self.params = params or SimParams()
         self.n = n_workers
         self.rng = np.random.default_rng(seed)
         rng = self.rng
@@ -145,8 +164,9 @@ class Simulation:
     # --- decisions -------------------------------------------------------------------------
     def _choose(self, w: int, candidates: list[int]) -> int:
         x, y = self.pos[w]
-        order = sorted(candidates, key=lambda k: (self.world.path_distance(k, x, y), k))
-        order = [k for k in order if np.isfinite(self.world.path_distance(k, x, y))]
+        dist = {k: self.world.path_distance(k, x, y) for k in candidates}
+        order = sorted(candidates, key=lambda k: (dist[k], k))
+        order = [k for k in order if np.isfinite(dist[k])]
         if not order:
             raise RuntimeError(f"worker {w} at ({x:.1f}, {y:.1f}) cannot reach any of {candidates}")
         free = [k for k in order if self.places[k].occupant < 0 and not self.places[k].queue]

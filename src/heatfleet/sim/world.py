@@ -16,16 +16,20 @@ from numpy.typing import NDArray
 
 from heatfleet.errors import LayoutFormatError
 from heatfleet.grid import GridSpec, dilate_by_disk
-from heatfleet.lattice import blend, locate
+from heatfleet.lattice import locate, value_at
 from heatfleet.layout.access import access_points
 from heatfleet.layout.objects_xml import FactoryLayout, SceneObject
 from heatfleet.layout.raster import obstacle_mask
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
-from heatfleet.sim.kernel import Lattice, WallHash
+from heatfleet.sim.kernel import DirectionFields, WallHash, obstacle_reach
 
 SEGMENT_MAX_M = 2.0
 HASH_CELL_M = 2.0
+WALL_HORIZON_S = 2.0
+"""The longest ORCA obstacle horizon (``sim.time_horizon_obst``) a world's wall hash serves."""
+WALL_SPEED_MPS = 2.0
+"""The fastest preferred walking speed (a profile's ``speed.max``) a world's wall hash serves."""
 QUEUE_SPACING_M = 0.8
 QUEUE_SLOTS = 8
 
@@ -51,12 +55,15 @@ class World:
     targets: list[Target]
     fields: NDArray[np.float64]
     """``[T, ny+1, nx+1]`` Field D* values to each target's access point (m)."""
-    directions: Lattice
-    """Unit descent directions ``[T, ny+1, nx+1, 2]`` on the navigation lattice."""
+    directions: DirectionFields
+    """Unit descent directions ``[T, ny+1, nx+1, 2]`` on the navigation grid's corners."""
     walls: WallHash
     """The obstacle boxes' edges as segments, hashed."""
     gate: SceneObject
     radius: float
+    wall_reach: float
+    """Every segment this close (m) to a hash cell is hashed in it: the kernel's
+    :func:`~heatfleet.sim.kernel.obstacle_reach` of a run must not exceed it."""
 
     def of_type(self, station_type: int) -> list[int]:
         """Indices of the targets that are stations of a type."""
@@ -77,10 +84,10 @@ class World:
         distance to it."""
         f = self.fields[target]
         g = self.nav
-        i, j, u, v = locate.py_func(x, y, g.x0, g.y0, g.cell, g.nx, g.ny)
-        block = f[j : j + 2, i : i + 2]
-        if np.isfinite(block).all():
-            return float(blend.py_func(block[0, 0], block[0, 1], block[1, 0], block[1, 1], u, v))
+        d = value_at(f, g, x, y)
+        if math.isfinite(d):
+            return d
+        i, j, _, _ = locate.py_func(x, y, g.x0, g.y0, g.cell, g.nx, g.ny)
         j0, j1 = max(j - 2, 0), min(j + 4, g.ny + 1)
         i0, i1 = max(i - 2, 0), min(i + 4, g.nx + 1)
         jj, ii = np.mgrid[j0:j1, i0:i1]
@@ -109,10 +116,10 @@ def _hash_segments(
     """CSR of the segments whose bounding box, grown by ``reach``, touches each hash cell."""
     cells: list[list[int]] = [[] for _ in range(grid.n_cells)]
     for s, (ax, ay, bx, by) in enumerate(seg):
-        i0, j0 = grid.cell_of(min(ax, bx) - reach, min(ay, by) - reach)
-        i1, j1 = grid.cell_of(max(ax, bx) + reach, max(ay, by) + reach)
-        for j in range(max(int(j0), 0), min(int(j1), grid.ny - 1) + 1):
-            for i in range(max(int(i0), 0), min(int(i1), grid.nx - 1) + 1):
+        i0, j0 = grid.cell_at(min(ax, bx) - reach, min(ay, by) - reach)
+        i1, j1 = grid.cell_at(max(ax, bx) + reach, max(ay, by) + reach)
+        for j in range(max(j0, 0), min(j1, grid.ny - 1) + 1):
+            for i in range(max(i0, 0), min(i1, grid.nx - 1) + 1):
                 cells[j * grid.nx + i].append(s)
     start = np.zeros(grid.n_cells + 1, dtype=np.int64)
     start[1:] = np.cumsum([len(c) for c in cells])
@@ -137,7 +144,7 @@ def queue_slots(
     for _ in range(count):
         for d in heads:
             p = placed[-1] + QUEUE_SPACING_M * d
-            i, j = nav.cell_of(p[0], p[1])
+            i, j = nav.cell_at(p[0], p[1])
             if not (nav.contains(i, j) and np.isfinite(cost[j, i])):
                 continue
             if min(float(np.hypot(*(p - q))) for q in placed) < 0.7 * QUEUE_SPACING_M:
@@ -154,6 +161,7 @@ def descent_directions(field: NDArray[np.float64], cell: float) -> NDArray[np.fl
     gradients of the free cells around it (cells with an unreachable corner are skipped)."""
     g00, g10, g01, g11 = field[:-1, :-1], field[:-1, 1:], field[1:, :-1], field[1:, 1:]
     ok = np.isfinite(g00) & np.isfinite(g10) & np.isfinite(g01) & np.isfinite(g11)
+    # lattice.blend_gradient at u = v = 0.5 is this in another order of operations (other bits)
     with np.errstate(invalid="ignore"):
         gx = np.where(ok, (g10 + g11 - g00 - g01) / (2 * cell), 0.0)
         gy = np.where(ok, (g01 + g11 - g00 - g10) / (2 * cell), 0.0)
@@ -224,9 +232,10 @@ def build_world(
     dirs = np.stack([descent_directions(x, nav.cell) for x in f])
     seg = _segments(layout)
     hash_grid = GridSpec.covering(nav.x0, nav.y0, nav.x1, nav.y1, HASH_CELL_M)
-    reach = 2.0 * 1.5 * 2.0 + radius + HASH_CELL_M  # obstacle horizon × top speed + margins
+    # the farthest wall a worker may heed, plus a hash cell of margin
+    reach = obstacle_reach.py_func(WALL_HORIZON_S, WALL_SPEED_MPS, radius) + HASH_CELL_M
     start, idx = _hash_segments(seg, hash_grid, reach)
     h = hash_grid
     walls = WallHash(seg, start, idx, h.x0, h.y0, h.cell, h.nx, h.ny)
-    directions = Lattice(dirs, nav.x0, nav.y0, nav.cell)
-    return World(layout, nav, targets, f, directions, walls, gates[0], radius)
+    directions = DirectionFields(dirs, nav.x0, nav.y0, nav.cell)
+    return World(layout, nav, targets, f, directions, walls, gates[0], radius, reach)

@@ -54,7 +54,7 @@ def run_average(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
                 acc.add(p)
             avg = acc.result()
             key = layout_key(layout_id)
-            write_average(out / key / "average.parquet", avg)
+            write_average(out / ws.average_of(key).relative_to(ws.average), avg)
             plot_heatmap(
                 avg.occupancy,
                 avg.grid,

@@ -24,6 +24,7 @@ from tqdm import tqdm
 from heatfleet.config import HeatfleetConfig
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.average import read_average
+from heatfleet.heatmap.parquet import GRID_FILE, STATIONS_FILE, WALKABLE_FILE
 from heatfleet.io import atomic_dir
 from heatfleet.planning.costmap import cost_levels, cost_map, group_fields, station_groups
 from heatfleet.planning.paths import extract_path
@@ -56,13 +57,13 @@ class LayoutCost:
     run_ids: list[str]
 
 
-def price_layout(cfg: HeatfleetConfig, root: Path, folder: Path) -> LayoutCost:
+def price_layout(cfg: HeatfleetConfig, ws: Workspace, folder: Path) -> LayoutCost:
     """The cost map of ``data/layouts/<folder>`` from its average heatmap (obstacle-only when it
     has none) and the Field D* field to each station group."""
     c = cfg.costmap
-    grid = GridSpec.from_dict(json.loads((folder / "grid.json").read_text()))
-    walkable = np.load(folder / "walkable.npy")
-    avg_path = Workspace.of(cfg, root).average_of(layout_key(folder.name))
+    grid = GridSpec.from_dict(json.loads((folder / GRID_FILE).read_text()))
+    walkable = np.load(folder / WALKABLE_FILE)
+    avg_path = ws.average_of(layout_key(folder.name))
     run_ids: list[str] = []
     occupancy = np.zeros(grid.shape)
     if avg_path.is_file():
@@ -70,7 +71,7 @@ def price_layout(cfg: HeatfleetConfig, root: Path, folder: Path) -> LayoutCost:
         if avg.grid == grid:
             occupancy, run_ids = avg.occupancy, sorted(avg.runs)
     cost = cost_map(grid, occupancy, ~walkable, c.thresholds, c.level_costs, c.robot_radius_m)
-    groups = station_groups(json.loads((folder / "stations.json").read_text()))
+    groups = station_groups(json.loads((folder / STATIONS_FILE).read_text()))
     return LayoutCost(
         folder.name,
         grid,
@@ -138,7 +139,7 @@ def run_costmaps(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     metrics: dict[str, Any] = {}
     with atomic_dir(ws.costmaps) as out, atomic_dir(ws.figures("costmaps")) as fig:
         for k, folder in enumerate(tqdm(folders, desc="costmaps", unit="layout")):
-            lc = price_layout(cfg, root, folder)
+            lc = price_layout(cfg, ws, folder)
             metrics[folder.name] = write_layout_cost(lc, out / folder.name)
             if k < cfg.costmap.figures:
                 draw_layout_cost(lc, cfg.costmap.thresholds, fig)

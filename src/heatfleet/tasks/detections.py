@@ -11,7 +11,8 @@ from tqdm import tqdm
 from heatfleet.config import HeatfleetConfig
 from heatfleet.heatmap.average import average_heatmaps
 from heatfleet.heatmap.detections import Detections, detections_to_heatmaps, read_detections
-from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.heatmap.frame import REAL_LAYOUT_PREFIX
+from heatfleet.heatmap.parquet import HEATMAPS_FILE, HeatmapFile
 from heatfleet.io import atomic_dir
 from heatfleet.viz import animate_heatmaps, plot_heatmap
 from heatfleet.workspace import Workspace
@@ -55,18 +56,18 @@ def run_detections(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
 def _scene(
     cfg: HeatfleetConfig, ws: Workspace, name: str, data_dir: Path, fig_dir: Path
 ) -> dict[str, Any]:
-    """One scene: its heatmap run under ``data_dir/<name>``, its pictures in ``fig_dir``, its
-    figures."""
+    """One scene: its heatmap run in ``data_dir`` (the folder that becomes
+    ``ws.real_heatmaps``), its pictures in ``fig_dir``, its figures."""
     d = cfg.detections
     scene = d.scenes[name]
     det = _cut(
         read_detections(ws.external / scene.file, scene.format, scene.frame_period_s),
         d.max_seconds,
     )
-    run = data_dir / name / "heatmaps.parquet"
+    run = data_dir / ws.real_scene(name).relative_to(ws.real_heatmaps) / HEATMAPS_FILE
     meta = detections_to_heatmaps(
         det, run, cell=d.cell_m, radius=cfg.heatmap.human_radius_m, max_gap_s=d.max_gap_s,
-        run_id=name, layout_id=f"real:{name}",
+        run_id=name, layout_id=f"{REAL_LAYOUT_PREFIX}{name}",
     )  # fmt: skip
     avg = average_heatmaps([run])
     plot_heatmap(avg.occupancy, meta.grid, fig_dir / f"{name}_occupancy.png",

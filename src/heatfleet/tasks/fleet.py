@@ -22,8 +22,8 @@ from heatfleet.config import HeatfleetConfig
 from heatfleet.errors import InputError
 from heatfleet.fleet.figures import plot_kpis, render_fleet
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
-from heatfleet.fleet.replay import Driver, play_fleet
-from heatfleet.fleet.tasks import generate_tasks, read_tasks, working_stations, write_tasks
+from heatfleet.fleet.replay import Driver, drawn_tasks, open_recording, play_fleet
+from heatfleet.fleet.tasks import read_tasks, write_tasks
 from heatfleet.followers import FOLLOWER_LABELS, REPLANNERS, Follower
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.heatmap.runs import RecordedRun, find_runs
@@ -39,13 +39,13 @@ HEADLINE = ("on_time_rate", "exposure_per_task")
 """The KPIs of every layout and follower that ``metrics.json`` shows (all: ``detail.json``)."""
 
 
-def fleet_run_infos(cfg: HeatfleetConfig, root: Path) -> dict[str, RecordedRun]:
-    """The recorded run of every fleet layout (``fleet.run``'s workers and seed).
+def fleet_run_infos(cfg: HeatfleetConfig, ws: Workspace) -> dict[str, RecordedRun]:
+    """The recorded run in ``ws`` of every fleet layout (``fleet.run``'s workers and seed).
 
     Raises:
         InputError: naming the folder when a layout has no such run.
     """
-    folder = Workspace.of(cfg, root).fleet_heatmaps
+    folder = ws.fleet_heatmaps
     r = cfg.fleet.run
     found = {
         i.layout_id: i
@@ -63,7 +63,7 @@ def fleet_run_infos(cfg: HeatfleetConfig, root: Path) -> dict[str, RecordedRun]:
 
 def _job(
     cfg: HeatfleetConfig,
-    root: Path,
+    ws: Workspace,
     info: RecordedRun,
     tasks_file: Path,
     name: Follower,
@@ -71,9 +71,7 @@ def _job(
 ) -> tuple[dict[str, Any], list[dict[str, Any]], Any]:
     """One fleet simulation in a worker process: KPIs, task records, the result (when its
     snapshots are kept, for the animation)."""
-    ws = Workspace.of(cfg, root)
-    layout = load_layout(ws.layouts, ws.costmaps, info.layout_id)
-    run = load_run(info, layout)
+    layout, run = open_recording(info, ws)
     with torch_threads(1):
         res = play_fleet(
             layout, run, read_tasks(tasks_file), cfg.fleet, Driver(name, cfg.rl, ws), cfg.seed,
@@ -86,16 +84,14 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Every follower on every fleet layout; the KPIs, tables and pictures."""
     f = cfg.fleet
     ws = Workspace.of(cfg, root)
-    infos = fleet_run_infos(cfg, root)
+    infos = fleet_run_infos(cfg, ws)
     layouts = {k: load_layout(ws.layouts, ws.costmaps, k) for k in infos}
     check_unplanned(list(infos.values()), layouts)
     reports = ws.report("fleet")
     with atomic_dir(ws.fleet_tasks) as out:
         for k, info in infos.items():
             duration = HeatmapFile(info.path).meta.duration_s
-            stations = working_stations(ws.layout(k))
-            tasks = generate_tasks(stations, f.tasks, duration, cfg.seed)
-            write_tasks(out / f"{k}.csv", tasks)
+            write_tasks(out / f"{k}.csv", drawn_tasks(ws, k, duration, f.tasks, cfg.seed))
     first = f.layouts[0]
     shown_s = range(f.gif_start_s, f.gif_start_s + f.gif_seconds)
     jobs = sorted(
@@ -106,9 +102,7 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         ],
         key=lambda job: job[1] not in REPLANNERS,  # the long jobs first, the short fill in
     )
-    calls = [
-        (cfg, root, infos[k], ws.fleet_tasks / f"{k}.csv", name, keep) for k, name, keep in jobs
-    ]
+    calls = [(cfg, ws, infos[k], ws.fleet_tasks / f"{k}.csv", name, keep) for k, name, keep in jobs]
     outputs = in_parallel(_job, calls, f.n_jobs, "loky", "fleet", "simulation")
     kpis: dict[str, dict[str, Any]] = {k: dict.fromkeys(f.compare) for k in f.layouts}
     records: dict[str, dict[str, Any]] = {k: dict.fromkeys(f.compare) for k in f.layouts}

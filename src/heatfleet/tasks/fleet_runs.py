@@ -11,9 +11,8 @@ from pathlib import Path
 from typing import Any
 
 from heatfleet.config import HeatfleetConfig
-from heatfleet.errors import ConfigError
 from heatfleet.io import atomic_dir
-from heatfleet.tasks.simulate import run_jobs, sim_params
+from heatfleet.tasks.simulate import known_layouts, run_jobs, sim_job
 from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
@@ -26,17 +25,13 @@ def run_fleet_runs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
         ConfigError: naming ``fleet.layouts`` when a layout is not in ``data/layouts``.
     """
     f, ws = cfg.fleet, Workspace.of(cfg, root)
-    available = sorted(p.name for p in ws.layouts.iterdir() if p.is_dir())
-    missing = [k for k in f.layouts if k not in available]
-    if missing:
-        raise ConfigError(f"fleet.layouts names {missing}, not among data/layouts ({available})")
-    name = f"n{f.run.workers:03d}_s{f.run.seed:02d}"
+    layouts = known_layouts(ws, f.layouts, "fleet.layouts")
+    params = cfg.sim.params()
     with atomic_dir(ws.fleet_heatmaps) as out:
         jobs = [
-            (str(ws.layout(k)), str(ws.worker_profiles), f.run.workers, f.run.seed,
-             f.run.duration_s, str(out / k / name), sim_params(cfg), False)
-            for k in f.layouts
-        ]  # fmt: skip
+            sim_job(ws, k, f.run.workers, f.run.seed, f.run.duration_s, out, params)
+            for k in layouts
+        ]
         results = run_jobs(jobs, cfg.sim, "fleet runs")
     logger.info("fleet_runs: %d runs of %d s", len(results), f.run.duration_s)
     keys = ("wall_penetrations", "overlap_p99_m", "stuck_events", "cycles_mean")

@@ -13,7 +13,7 @@ import json
 import logging
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +25,8 @@ from heatfleet.errors import ConfigError, HeatmapFormatError, InputError
 from heatfleet.forecast import figures, tables
 from heatfleet.forecast.data import LayoutSet, SplitRule, build_layout_sets
 from heatfleet.forecast.evaluate import (
+    BASELINE_PREDICTORS,
+    PERSISTENCE,
     Predictor,
     baseline_predictors,
     evaluate_predictors,
@@ -36,7 +38,8 @@ from heatfleet.forecast.models import STGNNForecaster, scores
 from heatfleet.forecast.module import save_checkpoint
 from heatfleet.forecast.train import Fitted, fit, log_forecaster_model
 from heatfleet.forecast.windows import Windows, dense_frames
-from heatfleet.heatmap.parquet import HeatmapFile, read_objects
+from heatfleet.heatmap.frame import REAL_LAYOUT_PREFIX
+from heatfleet.heatmap.parquet import HEATMAPS_FILE, OBJECTS_FILE, HeatmapFile, read_objects
 from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.io import atomic_dir, write_text_atomic
 from heatfleet.tracking import log_run_metrics, model_run
@@ -49,8 +52,10 @@ SUMMARY_SECONDS = (1, 5, 10, 20, 40)
 HEADLINE = ("ba_0.10", "f2_0.15", "mse")
 """The summary figures of every predictor in ``metrics.json`` (all of them: ``detail.json``)."""
 TARGET_BA_010 = 0.88
+"""The acceptance target of the STGNN's balanced accuracy at threshold 0.10 on the STAR factory
+with 100 workers (:func:`targets`)."""
 TARGET_F2_015 = 0.75
-"""The issue's targets for the STGNN on the STAR factory with 100 workers."""
+"""The acceptance target of the STGNN's F2 score at threshold 0.15, on the same group."""
 
 
 def split_rule(cfg: HeatfleetConfig) -> SplitRule:
@@ -60,13 +65,14 @@ def split_rule(cfg: HeatfleetConfig) -> SplitRule:
 
 
 def real_layout_sets(
-    f: ForecastConfig, real_dir: Path, cell_m: float, n_features: int
+    f: ForecastConfig, ws: Workspace, cell_m: float, n_features: int
 ) -> list[LayoutSet]:
-    """The real scenes as test-only layouts on the training cell size (occupancy coarsened
-    exactly), with no contextual features (nothing is known of their static objects)."""
+    """The real scenes of ``ws`` as test-only layouts on the training cell size (occupancy
+    coarsened exactly), with no contextual features (nothing is known of their static
+    objects)."""
     out = []
     for scene in f.real_scenes:
-        path = real_dir / scene / "heatmaps.parquet"
+        path = ws.real_scene(scene) / HEATMAPS_FILE
         if not path.is_file():
             raise InputError(path, f"real scene {scene!r} (forecast.real_scenes) has no heatmaps")
         meta = HeatmapFile(path).meta
@@ -89,12 +95,12 @@ def real_layout_sets(
     return out
 
 
-def group_of_factory(graph_layout: str):
-    """Groups a window counts in: the graph layout (also by worker count), held-out layouts,
-    real scenes (also each scene)."""
+def grouping(graph_layout: str) -> Callable[[LayoutSet, int], list[str]]:
+    """The groups a window counts in (:data:`~heatfleet.forecast.evaluate.GroupOf`): the graph
+    layout (also by worker count), held-out layouts, real scenes (also each scene)."""
 
     def group_of(ls: LayoutSet, n_workers: int) -> list[str]:
-        if ls.key.startswith("real:"):
+        if ls.key.startswith(REAL_LAYOUT_PREFIX):
             return ["real", ls.key]
         if not ls.seen:
             return ["held_out"]
@@ -115,7 +121,7 @@ def fitted_predictor(fm: Fitted, layouts: Sequence[LayoutSet], graph_layout: str
 
     def predict(history: Any, i: int) -> Any:
         ls = layouts[i]
-        if ls.key == graph_layout or (not ls.seen and not ls.key.startswith("real:")):
+        if ls.key == graph_layout or (not ls.seen and not ls.key.startswith(REAL_LAYOUT_PREFIX)):
             return inner(history, i)
         return None
 
@@ -147,9 +153,10 @@ def beats_persistence(m: dict[str, Any], persistence: dict[str, Any], from_s: in
 
 
 def targets(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) -> dict[str, Any]:
-    """The issue's acceptance figures, measured: the STGNN's balanced accuracy and F2 on the
-    graph layout with the most workers, and per learned model the share of evaluated groups in
-    which it beats persistence from 5 s on (per group: :func:`beats_persistence_by_group`)."""
+    """The acceptance figures, measured: the STGNN's balanced accuracy and F2 on the graph
+    layout with the most workers (against :data:`TARGET_BA_010`, :data:`TARGET_F2_015`), and per
+    learned model the share of evaluated groups in which it beats persistence from 5 s on (per
+    group: :func:`beats_persistence_by_group`)."""
     out: dict[str, Any] = {}
     group = headline_group(results, f.graph_layout)
     if group.startswith(f"{f.graph_layout}/n"):
@@ -182,12 +189,12 @@ def beats_persistence_by_group(
     5 s on (:func:`beats_persistence`)."""
     beats: dict[str, dict[str, bool]] = {}
     for group, by in results.items():
-        if "persistence" not in by:
+        if PERSISTENCE not in by:
             continue
         for name, m in by.items():
-            if name in ("persistence", "history_mean", "layout_average"):
+            if name in BASELINE_PREDICTORS:
                 continue
-            beats.setdefault(name, {})[group] = beats_persistence(m, by["persistence"])
+            beats.setdefault(name, {})[group] = beats_persistence(m, by[PERSISTENCE])
     return beats
 
 
@@ -265,10 +272,11 @@ def draw(
     fitted: dict[str, Fitted],
     layouts: Sequence[LayoutSet],
     f: ForecastConfig,
-    objects_dir: Path,
+    ws: Workspace,
     fig: Path,
 ) -> None:
-    """STAR's Figures 22–25 and MSE over the horizon per group."""
+    """STAR's Figures 22–25 and MSE over the horizon per group (the static objects drawn from
+    the graph layout's folder in ``ws``)."""
     graph_ls = next((ls for ls in layouts if ls.key == f.graph_layout), None)
     if graph_ls is not None:
         draw_edge_weights(fitted, graph_ls, fig)
@@ -279,7 +287,7 @@ def draw(
         return
     assert graph_ls is not None  # groups of the graph layout exist, so it does
     draw_balanced_accuracy(results[groups[0]], main, groups[0], fig)
-    draw_forecast(fitted[main], graph_ls, objects_dir, fig)
+    draw_forecast(fitted[main], graph_ls, ws.layout(graph_ls.key) / OBJECTS_FILE, fig)
 
 
 def draw_edge_weights(fitted: dict[str, Fitted], graph_ls: LayoutSet, fig: Path) -> None:
@@ -304,7 +312,7 @@ def draw_horizons(results: dict[str, dict[str, dict[str, Any]]], fig: Path) -> N
             fig / f"mse_{slug}.png",
             "MSE",
             f"{group}: MSE over the horizon",
-            dashed=("persistence", "history_mean", "layout_average"),
+            dashed=BASELINE_PREDICTORS,
         )
 
 
@@ -315,19 +323,20 @@ def draw_balanced_accuracy(by: dict[str, dict[str, Any]], main: str, group: str,
         f"{main} > {th}": by[main]["by_threshold"][th]["balanced_accuracy"]
         for th in ("0.00", "0.05", "0.10", "0.15", "0.25", "0.60")
     }
-    series["persistence"] = by["persistence"]["by_threshold"]["0.10"]["balanced_accuracy"]
+    series[PERSISTENCE] = by[PERSISTENCE]["by_threshold"]["0.10"]["balanced_accuracy"]
     figures.plot_over_horizon(
         series,
         fig / "fig23_balanced_accuracy.png",
         "balanced accuracy",
         f"{group}: {main} balanced accuracy over the horizon",
-        dashed=("persistence",),
+        dashed=(PERSISTENCE,),
     )
 
 
-def draw_forecast(fm: Fitted, ls: LayoutSet, objects_dir: Path, fig: Path) -> None:
+def draw_forecast(fm: Fitted, ls: LayoutSet, objects_file: Path, fig: Path) -> None:
     """Figures 24–25: ``fm``'s beliefs on the middle test window of the run of ``ls`` with the
-    most workers, beside what happened, and as occupancy grids."""
+    most workers, beside what happened, and as occupancy grids over the layout's static objects
+    (``objects_file``)."""
     from torch import from_numpy
 
     w = ls.windows["test"]
@@ -337,7 +346,7 @@ def draw_forecast(fm: Fitted, ls: LayoutSet, objects_dir: Path, fig: Path) -> No
     hist, targ = w.batch(rows[len(rows) // 2 : len(rows) // 2 + 1])
     belief = scores(fm.model(from_numpy((hist > 0).astype(np.float32)), ls.tensors()))
     belief = belief.detach().numpy()[0]
-    objects = read_objects(objects_dir / ls.key / "objects.parquet")
+    objects = read_objects(objects_file)
     title = f"{fm.name} on {ls.key}, {runs[r].n_workers} workers, test run seed {runs[r].seed}"
     figures.plot_predicted_heatmaps(
         belief, (targ[0] > 0).astype(float), ls.grid, objects, fig / "fig24_predicted.png", title
@@ -390,26 +399,26 @@ class Evaluation:
 def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Train ``forecast.train``, evaluate everything, write models/forecaster/ and
     reports/forecast/ (see the module docstring); log the models to their MLflow runs."""
+    ws = Workspace.of(cfg, root)
     with tempfile.TemporaryDirectory(prefix="heatfleet-frames-") as cache:
-        data = load_data(cfg, root, cache)
+        data = load_data(cfg, ws, cache)
         trained = train_models(cfg, data)
         ev = evaluate_models(cfg.forecast, data, trained)
-        _save_checkpoints(cfg, root, data, trained)
-        _write_reports(cfg, root, data, trained, ev)
-    _log_models(cfg, root, data, trained, ev)
+        _save_checkpoints(cfg.forecast, ws, data, trained)
+        _write_reports(cfg, ws, data, trained, ev)
+    _log_models(cfg.forecast, ws, data, trained, ev)
     return _metrics(cfg.forecast, data, trained, ev)
 
 
-def load_data(cfg: HeatfleetConfig, root: Path, cache: str) -> ForecastData:
-    """The simulated runs' layouts in the split's roles (windows cached under ``cache``), the
-    real scenes and the evaluated layouts.
+def load_data(cfg: HeatfleetConfig, ws: Workspace, cache: str) -> ForecastData:
+    """The simulated runs' layouts of ``ws`` in the split's roles (windows cached under
+    ``cache``), the real scenes and the evaluated layouts.
 
     Raises:
         InputError: when there is no simulated run.
         ConfigError: when no run has a role in the split.
     """
     f = cfg.forecast
-    ws = Workspace.of(cfg, root)
     runs = find_runs(ws.sim_heatmaps)
     if not runs:
         raise InputError(ws.sim_heatmaps, "no simulated runs (stage simulate)")
@@ -421,11 +430,7 @@ def load_data(cfg: HeatfleetConfig, root: Path, cache: str) -> ForecastData:
     if not layouts:
         raise ConfigError("split, forecast.workers: no simulated run has a train, val or test role")
     cell_m = layouts[0].grid.cell
-    real = (
-        real_layout_sets(f, ws.real_heatmaps, cell_m, len(f.features))
-        if "real" in f.evaluate
-        else []
-    )
+    real = real_layout_sets(f, ws, cell_m, len(f.features)) if "real" in f.evaluate else []
     tested = [
         ls
         for ls in layouts
@@ -458,7 +463,7 @@ def evaluate_models(f: ForecastConfig, data: ForecastData, trained: Trained) -> 
     for name, fm in trained.fitted.items():
         predictors[name] = fitted_predictor(fm, data.evaluated, f.graph_layout)
     results = evaluate_predictors(
-        predictors, data.evaluated, group_of_factory(f.graph_layout), batch_size=f.batch_size
+        predictors, data.evaluated, grouping(f.graph_layout), batch_size=f.batch_size
     )
     logger.info("forecaster: %d predictors evaluated in %d groups", len(predictors), len(results))
     return Evaluation(results, summarise(results), targets(results, f))
@@ -480,25 +485,22 @@ def checkpoint_info(f: ForecastConfig, data: ForecastData, fm: Fitted) -> dict[s
 
 
 def _save_checkpoints(
-    cfg: HeatfleetConfig, root: Path, data: ForecastData, trained: Trained
+    f: ForecastConfig, ws: Workspace, data: ForecastData, trained: Trained
 ) -> None:
     """``models/forecaster/<name>.pt`` for every fitted model."""
-    with atomic_dir(Workspace.of(cfg, root).forecaster_models) as out:
+    with atomic_dir(ws.forecaster_models) as out:
         for name, fm in trained.fitted.items():
-            save_checkpoint(
-                out / f"{name}.pt", fm.model, fm.spec, checkpoint_info(cfg.forecast, data, fm)
-            )
+            save_checkpoint(out / f"{name}.pt", fm.model, fm.spec, checkpoint_info(f, data, fm))
 
 
 def _write_reports(
-    cfg: HeatfleetConfig, root: Path, data: ForecastData, trained: Trained, ev: Evaluation
+    cfg: HeatfleetConfig, ws: Workspace, data: ForecastData, trained: Trained, ev: Evaluation
 ) -> None:
     """``reports/forecast``: the figures (:func:`draw`), ``evaluation.json`` and ``tables.md``."""
     f = cfg.forecast
-    ws = Workspace.of(cfg, root)
     reports = ws.report("forecaster")
     with atomic_dir(ws.figures("forecaster")) as fig:
-        draw(ev.results, trained.fitted, data.layouts, f, ws.layouts, fig)
+        draw(ev.results, trained.fitted, data.layouts, f, ws, fig)
     write_text_atomic(
         reports / "evaluation.json", json.dumps(ev.results, indent=1, sort_keys=True) + "\n"
     )
@@ -506,13 +508,12 @@ def _write_reports(
 
 
 def _log_models(
-    cfg: HeatfleetConfig, root: Path, data: ForecastData, trained: Trained, ev: Evaluation
+    f: ForecastConfig, ws: Workspace, data: ForecastData, trained: Trained, ev: Evaluation
 ) -> None:
     """Each saved checkpoint as an MLflow model of its run, on the graph layout
     (:func:`~heatfleet.forecast.train.log_forecaster_model`), and the run's summary figures."""
-    served = data.served(cfg.forecast.graph_layout)
-    ws = Workspace.of(cfg, root)
-    objects = ws.layout(served.key) / "objects.parquet"
+    served = data.served(f.graph_layout)
+    objects = ws.layout(served.key) / OBJECTS_FILE
     for name, fm in trained.fitted.items():
         run_id = trained.run_ids[name]
         start = time.perf_counter()

@@ -6,7 +6,7 @@ Inputs: layouts (``data/layouts``), cost maps (``data/costmaps``), simulated run
 (``data/heatmaps/sim``) and, when ``rl.env.forecast`` is ``learned``, a forecaster checkpoint
 (``models/forecaster``). Outputs: ``models/rl/policy.pt`` (the Q-network; see
 :func:`heatfleet.rl.agent.load_policy`) and ``models/rl/spec.json``;
-``reports/rl/`` ``metrics.json`` (headline figures and the issue's targets),
+``reports/rl/`` ``metrics.json`` (headline figures and the acceptance targets of :func:`targets`),
 ``evaluation.json`` (every episode), ``table.md`` and ``figures/`` (learning curves, the
 policies' bars, a GIF of one held-out episode). The policy is also logged as an MLflow model of
 the training's run (observations in, actions out).
@@ -25,6 +25,7 @@ import numpy as np
 
 from heatfleet.config import HeatfleetConfig, RLConfig
 from heatfleet.errors import ConfigError, InputError
+from heatfleet.followers import AGENT, AGENT_LEARNED, COSTMAP, SHORTEST
 from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
 from heatfleet.rl.agent import build_policy, q_net_state, save_policy
@@ -33,6 +34,7 @@ from heatfleet.rl.beliefs import make_beliefs
 from heatfleet.rl.curriculum import CurriculumLog
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import (
+    TIME_RATIO,
     EpisodeResult,
     Policy,
     as_rows,
@@ -61,17 +63,19 @@ from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
+# The acceptance targets of the agent on held-out episodes with 100 workers (:func:`targets`)
 TARGET_SUCCESS = 0.98
+"""The least share of episodes the agent finishes."""
 TARGET_EXPOSURE_VS_A = 0.5
+"""The most exposure the agent may have, as a share of baseline (a)'s."""
 TARGET_TIME_VS_A = 1.15
-"""The issue's targets on held-out episodes with 100 workers."""
+"""The most time the agent may take, as a ratio to baseline (a)'s (paired over episodes)."""
 HEADLINE = ("success", "exposure", "time_s")
 """The figures of every policy that ``metrics.json`` shows (all of them: ``detail.json``)."""
 
 
-def load_layouts(cfg: HeatfleetConfig, root: Path) -> dict[str, PlanningLayout]:
-    """Every layout that has a cost map, by id."""
-    ws = Workspace.of(cfg, root)
+def load_layouts(ws: Workspace) -> dict[str, PlanningLayout]:
+    """Every layout of ``ws`` that has a cost map, by id."""
     if not ws.costmaps.is_dir():
         raise InputError(ws.costmaps, "missing: run `dvc repro costmaps` first")
     keys = sorted(p.name for p in ws.costmaps.iterdir() if p.is_dir())
@@ -163,10 +167,12 @@ def headline_group(summary: dict[str, Any]) -> str:
 def targets(
     summary: dict[str, dict[str, float]], ratios: dict[str, dict[str, float]]
 ) -> dict[str, Any]:
-    """The issue's targets on one evaluation group, with the shortfall where one is missed."""
-    agent, a, b = summary["agent"], summary["shortest"], summary["costmap"]
+    """The acceptance targets (:data:`TARGET_SUCCESS`, :data:`TARGET_EXPOSURE_VS_A`, less
+    exposure than baseline (b), :data:`TARGET_TIME_VS_A`) on one evaluation group, with the
+    shortfall where one is missed."""
+    agent, a, b = summary[AGENT], summary[SHORTEST], summary[COSTMAP]
     exp_a = agent["exposure"] / a["exposure"] if a["exposure"] else math.nan
-    time_a = ratios["agent"]["time_vs_shortest"]
+    time_a = ratios[AGENT][TIME_RATIO]
     out = {
         "success": {
             "value": agent["success"],
@@ -215,34 +221,39 @@ class PlayJob:
     learned: bool
 
 
-@dataclass
+Shown = tuple[PathFollowEnv, Episode, str]
+"""The episode the GIF shows: its environment, the episode, its group."""
+
+
+@dataclass(frozen=True)
 class Evaluation:
-    """Every group's summary, paired time ratios and episode records, and the episode the GIF
-    shows (its environment, the episode, its group)."""
+    """Every group's summary, paired time ratios and episode records (the episodes and every
+    policy's results), and the episode the GIF shows."""
 
     summary: dict[str, dict[str, dict[str, float]]]
     ratios: dict[str, dict[str, dict[str, float]]]
     episodes: dict[str, Any]
-    shown: tuple[PathFollowEnv, Episode, str] | None
+    shown: Shown
 
 
 def run_rl(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     """Train the agent, evaluate it beside the baselines, write the policy and the reports."""
+    ws = Workspace.of(cfg, root)
     with torch_threads(cfg.rl.train.threads):  # training and evaluation alike, then restored
-        setup = prepare(cfg, root)
-        model, log, run_id = _train(cfg, root, setup)
+        setup = prepare(cfg, ws)
+        model, log, run_id = _train(cfg, ws, setup)
         q_net = q_net_state(model)
         agent = build_policy(cfg.rl.env, cfg.rl.train, q_net)
-        ev = evaluate(cfg, root, setup, q_net)
-        _write_reports(cfg, root, log, ev, model_policy(agent))
-        _save(cfg, root, model, log, setup)
-        _log_model(cfg, root, run_id)
+        ev = evaluate(cfg, ws, setup, q_net)
+        _write_reports(cfg.rl, ws, log, ev, model_policy(agent))
+        _save(cfg, ws, model, log, setup)
+        _log_model(cfg.rl, ws, run_id)
     return _metrics(cfg.rl, log, ev, run_id)
 
 
-def prepare(cfg: HeatfleetConfig, root: Path) -> Setup:
-    """Load the layouts, split the runs (:func:`split_runs`), check that no evaluated run built
-    a cost map, and find every layout's start-goal pairs.
+def prepare(cfg: HeatfleetConfig, ws: Workspace) -> Setup:
+    """Load the layouts of ``ws``, split its runs (:func:`split_runs`), check that no evaluated
+    run built a cost map, and find every layout's start-goal pairs.
 
     Raises:
         ConfigError: when ``rl.env``'s path lengths leave a layout without a pair (and see
@@ -250,8 +261,8 @@ def prepare(cfg: HeatfleetConfig, root: Path) -> Setup:
         InputError: when an evaluated run built its layout's cost map.
     """
     r = cfg.rl
-    layouts = load_layouts(cfg, root)
-    infos = find_runs(Workspace.of(cfg, root).sim_heatmaps)
+    layouts = load_layouts(ws)
+    infos = find_runs(ws.sim_heatmaps)
     sets = split_runs(infos, cfg.split.rule(), r, layouts)
     check_unplanned([i for g in sets.groups.values() for i in g], layouts)
     pairs = {
@@ -270,12 +281,11 @@ def prepare(cfg: HeatfleetConfig, root: Path) -> Setup:
     return Setup(layouts, sets, pairs)
 
 
-def _train(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[Any, CurriculumLog, str]:
+def _train(cfg: HeatfleetConfig, ws: Workspace, setup: Setup) -> tuple[Any, CurriculumLog, str]:
     """The curriculum's training under an MLflow model run: the model, its log, the run id."""
     r = cfg.rl
-    forecaster_dir = Workspace.of(cfg, root).forecaster_models
     train_pool, val_pool = (
-        _pool(cfg, infos, setup.layouts, forecaster_dir)
+        _pool(cfg, infos, setup.layouts, ws.forecaster_models)
         for infos in (setup.runs.train, setup.runs.val)
     )
     params = {**r.train.model_dump(), "forecast": r.env.forecast, "stages": r.curriculum.workers}
@@ -302,87 +312,92 @@ def _group_env(
     return PathFollowEnv(setup.layouts, runs, setup.pairs, env_cfg, beliefs)
 
 
-def play_jobs(cfg: HeatfleetConfig, root: Path, setup: Setup) -> tuple[list[PlayJob], Evaluation]:
+def play_jobs(
+    cfg: HeatfleetConfig, ws: Workspace, setup: Setup
+) -> tuple[list[PlayJob], dict[str, list[dict[str, Any]]], Shown]:
     """The evaluation's jobs (per group: the agent with learned layers when
     ``rl.evaluate.learned_forecast`` asks for it, then every other policy), each group's
-    episodes sampled once for all, and an empty :class:`Evaluation` holding the GIF's case
-    (the first episode of the last held-out-layout group, else of the first group)."""
+    episodes sampled once for all (with their records, by group) and the GIF's case (the first
+    episode of the last held-out-layout group, else of the first group)."""
     r = cfg.rl
-    forecaster_dir = Workspace.of(cfg, root).forecaster_models
     learned_row = r.evaluate.learned_forecast and r.env.forecast == "oracle"
-    names = ("agent", *baselines(r.baselines))
+    names = (AGENT, *baselines(r.baselines))
     first: list[PlayJob] = []
     rest: list[PlayJob] = []
-    ev = Evaluation({}, {}, {}, None)
+    records: dict[str, list[dict[str, Any]]] = {}
+    shown: Shown | None = None
     for gi, (group, infos) in enumerate(setup.runs.groups.items()):
         runs = _load(infos, setup.layouts)
-        env = _group_env(r, setup, runs, forecaster_dir, learned=False)
+        env = _group_env(r, setup, runs, ws.forecaster_models, learned=False)
         history = env.history_s
         if learned_row:
-            history = max(history, _group_env(r, setup, runs, forecaster_dir, True).history_s)
+            history = max(history, _group_env(r, setup, runs, ws.forecaster_models, True).history_s)
         rng = np.random.default_rng([cfg.seed, 11, gi])
         eps = sample_episodes(rng, runs, setup.pairs, r.evaluate.episodes, env.episode_frames,
                               None, history)  # fmt: skip
-        ev.episodes[group] = {
-            "episodes": [
-                {"run": runs[e.run].name, "t0": e.t0, "start": e.start, "goal": e.goal} for e in eps
-            ]
-        }
+        records[group] = [
+            {"run": runs[e.run].name, "t0": e.t0, "start": e.start, "goal": e.goal} for e in eps
+        ]
         if learned_row:
-            first.append(PlayJob(group, infos, eps, ("agent",), learned=True))
+            first.append(PlayJob(group, infos, eps, (AGENT,), learned=True))
         rest.append(PlayJob(group, infos, eps, names, learned=False))
-        if ev.shown is None or group.startswith("held_out_layouts"):
-            ev.shown = (env, eps[0], group)
-    return [*first, *rest], ev
+        if shown is None or group.startswith("held_out_layouts"):
+            shown = (env, eps[0], group)
+    assert shown is not None  # split_runs leaves at least one evaluation group
+    return [*first, *rest], records, shown
 
 
 def _play_job(
-    cfg: HeatfleetConfig, root: Path, setup: Setup, job: PlayJob, q_net: dict[str, Any]
+    cfg: HeatfleetConfig, ws: Workspace, setup: Setup, job: PlayJob, q_net: dict[str, Any]
 ) -> dict[str, list[EpisodeResult]]:
     """One job in a worker process (one torch thread: the jobs share the cores): load the
     group's runs, play its policies on its episodes."""
     r = cfg.rl
     with torch_threads(1):
         runs = _load(job.infos, setup.layouts)
-        env = _group_env(r, setup, runs, Workspace.of(cfg, root).forecaster_models, job.learned)
-        every = {"agent": model_policy(build_policy(r.env, r.train, q_net)),
+        env = _group_env(r, setup, runs, ws.forecaster_models, job.learned)
+        every = {AGENT: model_policy(build_policy(r.env, r.train, q_net)),
                  **baselines(r.baselines)}  # fmt: skip
         desc = f"{job.group}{' learned' if job.learned else ''}"
         return play_all(env, job.episodes, {n: every[n] for n in job.policies}, desc=desc)
 
 
-def evaluate(cfg: HeatfleetConfig, root: Path, setup: Setup, q_net: dict[str, Any]) -> Evaluation:
+def evaluate(
+    cfg: HeatfleetConfig, ws: Workspace, setup: Setup, q_net: dict[str, Any]
+) -> Evaluation:
     """Every policy on every evaluation group's episodes (the same episodes for all), jobs in
-    ``rl.evaluate.n_jobs`` processes; the agent with learned layers is row ``agent_learned``."""
-    jobs, ev = play_jobs(cfg, root, setup)
+    ``rl.evaluate.n_jobs`` processes; the agent with learned layers is row
+    :data:`~heatfleet.followers.AGENT_LEARNED`."""
+    jobs, records, shown = play_jobs(cfg, ws, setup)
     outputs = in_parallel(
-        _play_job, [(cfg, root, setup, job, q_net) for job in jobs], cfg.rl.evaluate.n_jobs,
+        _play_job, [(cfg, ws, setup, job, q_net) for job in jobs], cfg.rl.evaluate.n_jobs,
         "loky", "rl evaluation", "job",
     )  # fmt: skip
     results: dict[str, dict[str, list[EpisodeResult]]] = {g: {} for g in setup.runs.groups}
     learned: dict[str, list[EpisodeResult]] = {}
     for job, res in zip(jobs, outputs, strict=True):
         if job.learned:
-            learned[job.group] = res["agent"]
+            learned[job.group] = res[AGENT]
         else:
             results[job.group] = res
+    summary: dict[str, dict[str, dict[str, float]]] = {}
+    ratios: dict[str, dict[str, dict[str, float]]] = {}
+    episodes: dict[str, Any] = {}
     for group, res in results.items():
         if group in learned:
-            res["agent_learned"] = learned[group]
-        ev.summary[group], ev.ratios[group] = compare(res)
-        ev.episodes[group]["results"] = {name: as_rows(v) for name, v in res.items()}
-    return ev
+            res[AGENT_LEARNED] = learned[group]
+        summary[group], ratios[group] = compare(res)
+        results_rows = {name: as_rows(v) for name, v in res.items()}
+        episodes[group] = {"episodes": records[group], "results": results_rows}
+    return Evaluation(summary, ratios, episodes, shown)
 
 
 def _write_reports(
-    cfg: HeatfleetConfig, root: Path, log: CurriculumLog, ev: Evaluation, agent: Policy
+    r: RLConfig, ws: Workspace, log: CurriculumLog, ev: Evaluation, agent: Policy
 ) -> None:
     """``reports/rl``: the figures (learning curves, policy bars, the GIF of the agent on the
     shown episode), ``evaluation.json`` and ``table.md``."""
-    r = cfg.rl
-    ws = Workspace.of(cfg, root)
     reports = ws.report("rl")
-    assert ev.shown is not None
     env, ep, group = ev.shown
     with atomic_dir(ws.figures("rl")) as fig:
         plot_learning_curves(log, fig / "learning_curves.png")
@@ -401,10 +416,11 @@ def _write_reports(
     write_text_atomic(reports / "table.md", markdown(ev.summary, ev.ratios))
 
 
-def _save(cfg: HeatfleetConfig, root: Path, model: Any, log: CurriculumLog, setup: Setup) -> None:
+def _save(
+    cfg: HeatfleetConfig, ws: Workspace, model: Any, log: CurriculumLog, setup: Setup
+) -> None:
     """``models/rl``: the policy and its spec."""
     r = cfg.rl
-    ws = Workspace.of(cfg, root)
     with atomic_dir(ws.rl_models) as out:
         save_policy(
             out / ws.rl_policy.name,
@@ -420,11 +436,11 @@ def _save(cfg: HeatfleetConfig, root: Path, model: Any, log: CurriculumLog, setu
         )
 
 
-def _log_model(cfg: HeatfleetConfig, root: Path, run_id: str) -> None:
+def _log_model(r: RLConfig, ws: Workspace, run_id: str) -> None:
     """The saved policy as an MLflow model of the training run
     (:func:`~heatfleet.rl.train.log_policy_model`)."""
     start = time.perf_counter()
-    log_policy_model(run_id, Workspace.of(cfg, root).rl_policy, cfg.rl.env)
+    log_policy_model(run_id, ws.rl_policy, r.env)
     logger.info("rl: policy logged as an MLflow model in %.2f s", time.perf_counter() - start)
 
 

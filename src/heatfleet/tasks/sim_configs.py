@@ -19,7 +19,15 @@ from tqdm import tqdm
 from heatfleet.config import HeatfleetConfig
 from heatfleet.errors import LayoutFormatError
 from heatfleet.grid import GridSpec
-from heatfleet.heatmap.parquet import write_objects
+from heatfleet.heatmap.parquet import (
+    GRID_FILE,
+    OBJECTS_FILE,
+    OBJECTS_XML_FILE,
+    PICTURE_FILE,
+    STATIONS_FILE,
+    WALKABLE_FILE,
+    write_objects,
+)
 from heatfleet.io import atomic_dir
 from heatfleet.layout.access import access_points
 from heatfleet.layout.constraints import Constraints, check_layout
@@ -49,12 +57,12 @@ def _write_layout(
     stations: list[dict[str, Any]],
 ) -> None:
     out.mkdir(parents=True)
-    (out / "objects.xml").write_text(format_objects_xml(layout), encoding="utf-8")
-    write_objects(out / "objects.parquet", rasterize_objects(layout, grid), layout.layout_id)
-    np.save(out / "walkable.npy", walkable_mask(layout, grid))
-    (out / "grid.json").write_text(json.dumps(grid.to_dict(), indent=2, sort_keys=True) + "\n")
-    write_picture(out / "picture.png", picture, pal)
-    (out / "stations.json").write_text(json.dumps(stations, indent=2) + "\n")
+    (out / OBJECTS_XML_FILE).write_text(format_objects_xml(layout), encoding="utf-8")
+    write_objects(out / OBJECTS_FILE, rasterize_objects(layout, grid), layout.layout_id)
+    np.save(out / WALKABLE_FILE, walkable_mask(layout, grid))
+    (out / GRID_FILE).write_text(json.dumps(grid.to_dict(), indent=2, sort_keys=True) + "\n")
+    write_picture(out / PICTURE_FILE, picture, pal)
+    (out / STATIONS_FILE).write_text(json.dumps(stations, indent=2) + "\n")
 
 
 def _entry(
@@ -71,11 +79,11 @@ def _entry(
 
 
 def star_factory_config(
-    cfg: HeatfleetConfig, root: Path
+    cfg: HeatfleetConfig, ws: Workspace
 ) -> tuple[FactoryLayout, GridSpec, np.ndarray, list[dict[str, Any]]]:
     """The STAR factory: its layout, grid, rasterised picture and stations with access points."""
     s = cfg.layout.star_factory
-    layout = read_objects_xml(Workspace.of(cfg, root).external / s.objects_xml, layout_id=s.id)
+    layout = read_objects_xml(ws.external / s.objects_xml, layout_id=s.id)
     b = s.bounds
     grid = layout.heatmap_grid(s.cell_m, (b[0], b[1], b[2], b[3]) if b else None)
     access = access_points(layout, grid, cfg.layout.constraints.worker_radius_m)
@@ -131,7 +139,7 @@ def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     pictures = sorted(ws.pictures.glob("*.png"))
     totals = {"wall": 0, "station": 0, "coffee": 0, "gate": 0}
     with atomic_dir(ws.layouts) as out, atomic_dir(ws.figures("sim_configs")) as fig:
-        layout, grid, picture, stations = star_factory_config(cfg, root)
+        layout, grid, picture, stations = star_factory_config(cfg, ws)
         _write_layout(out / layout.layout_id, layout, grid, picture, pal, stations)
         plot_layout(layout, grid, rasterize_objects(layout, grid), fig / f"{layout.layout_id}.png")
         for k, path in enumerate(tqdm(pictures, desc="sim_configs", unit="layout")):

@@ -11,14 +11,16 @@ from __future__ import annotations
 import json
 import logging
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
 from heatfleet.config import HeatfleetConfig, SimConfig
 from heatfleet.errors import ConfigError
 from heatfleet.grid import GridSpec
+from heatfleet.heatmap.parquet import GRID_FILE, OBJECTS_FILE, OBJECTS_XML_FILE
 from heatfleet.io import atomic_dir
 from heatfleet.layout.objects_xml import read_objects_xml
 from heatfleet.sim.params import SimParams
@@ -26,14 +28,31 @@ from heatfleet.sim.profiles import read_profiles
 from heatfleet.sim.run import Recording, RunSpec, simulate_run
 from heatfleet.sim.world import build_world
 from heatfleet.tasks import in_parallel
-from heatfleet.workspace import Workspace
+from heatfleet.workspace import Workspace, run_name
 
 logger = logging.getLogger(__name__)
 
 
-def sim_params(cfg: HeatfleetConfig) -> SimParams:
-    """``sim`` as simulation parameters."""
-    return cfg.sim.params()
+class SimJob(NamedTuple):
+    """One :func:`run_one` job, its arguments by name (a tuple, so that the process pools pickle
+    it and :func:`~heatfleet.tasks.in_parallel` spreads it into :func:`run_one`'s)."""
+
+    layout_dir: str
+    """The layout folder (``data/layouts/<layout>``) whose world is simulated."""
+    profiles_file: str
+    """The worker-behaviour profiles (``data/workers/profiles.yaml``)."""
+    n: int
+    """Workers."""
+    seed: int
+    """The run's seed."""
+    duration: int
+    """Simulated seconds."""
+    out: str
+    """The run folder to write (its name is the run id)."""
+    params: SimParams
+    """The simulation parameters (``sim``)."""
+    trajectories: bool
+    """Whether the run also records the workers' trajectories."""
 
 
 def run_one(
@@ -48,15 +67,15 @@ def run_one(
 ) -> dict[str, Any]:
     """One job: build the layout's world and simulate one run (picklable for process pools)."""
     folder = Path(layout_dir)
-    layout = read_objects_xml(folder / "objects.xml", layout_id=folder.name)
-    grid = GridSpec.from_dict(json.loads((folder / "grid.json").read_text()))
+    layout = read_objects_xml(folder / OBJECTS_XML_FILE, layout_id=folder.name)
+    grid = GridSpec.from_dict(json.loads((folder / GRID_FILE).read_text()))
     profiles = read_profiles(profiles_file)
     world = build_world(layout, radius=profiles.radius_m)
     spec = RunSpec(world, profiles, n, seed, duration, params)
     return simulate_run(spec, Recording(Path(out), grid, trajectories))
 
 
-def run_jobs(jobs: list[tuple[Any, ...]], s: SimConfig, desc: str) -> list[dict[str, Any]]:
+def run_jobs(jobs: list[SimJob], s: SimConfig, desc: str) -> list[dict[str, Any]]:
     """:func:`run_one` on every job, in parallel on ``sim.backend`` with ``sim.n_jobs``."""
     if s.backend == "ray":
         from ray.util.joblib import register_ray
@@ -71,13 +90,14 @@ def run_simulate(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     Returns:
         Metrics: per run, and the worst validity figures over all runs.
     """
-    names = simulated_layouts(cfg, root)
     ws = Workspace.of(cfg, root)
+    names = known_layouts(ws, cfg.sim.layouts, "sim.layouts")
+    params = cfg.sim.params()
     with atomic_dir(ws.sim_heatmaps) as out:
-        jobs = [job for name in names for job in _layout_jobs(cfg, ws, name, out)]
+        jobs = [job for name in names for job in _layout_jobs(cfg, ws, name, out, params)]
         results = run_jobs(jobs, cfg.sim, "simulate")
     runs = {f"{r['layout']}/{r['run_id']}": r for r in results}
-    first_run = ws.sim_run(names[0], Path(jobs[0][5]).name) if jobs else None
+    first_run = ws.sim_run(names[0], Path(jobs[0].out).name) if jobs else None
     _pictures(cfg, ws, names[0], first_run)
     logger.info(
         "simulate: %d runs on %d layouts into %s", len(results), len(names), ws.sim_heatmaps
@@ -85,41 +105,53 @@ def run_simulate(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     return {"runs": len(results), "all": worst(results), "detail": {"by_run": runs}}
 
 
-def simulated_layouts(cfg: HeatfleetConfig, root: Path) -> list[str]:
-    """The layouts ``sim.layouts`` names (``all``: every one in ``data/layouts``).
+def known_layouts(ws: Workspace, names: Sequence[str] | Literal["all"], key: str) -> list[str]:
+    """The layouts the setting ``key`` names (``names``; ``all``: every one in ``data/layouts``).
 
     Raises:
-        ConfigError: naming ``sim.layouts`` when it names a layout not in ``data/layouts``.
+        ConfigError: naming ``key`` when it names a layout not in ``data/layouts``.
     """
-    available = sorted(p.name for p in Workspace.of(cfg, root).layouts.iterdir() if p.is_dir())
-    names = available if cfg.sim.layouts == "all" else list(cfg.sim.layouts)
-    missing = [n for n in names if n not in available]
+    available = sorted(p.name for p in ws.layouts.iterdir() if p.is_dir())
+    chosen = available if names == "all" else list(names)
+    missing = [n for n in chosen if n not in available]
     if missing:
-        raise ConfigError(
-            f"sim.layouts names {missing}, not among data/layouts ({', '.join(available)})"
-        )
-    return names
+        raise ConfigError(f"{key} names {missing}, not among data/layouts ({', '.join(available)})")
+    return chosen
+
+
+def sim_job(
+    ws: Workspace, layout: str, n: int, seed: int, duration: int, out: Path, params: SimParams
+) -> SimJob:
+    """The job of run ``n<n>_s<seed>`` of ``layout`` into ``out/<layout>/``, without
+    trajectories."""
+    return SimJob(
+        layout_dir=str(ws.layout(layout)),
+        profiles_file=str(ws.worker_profiles),
+        n=n,
+        seed=seed,
+        duration=duration,
+        out=str(out / layout / run_name(n, seed)),
+        params=params,
+        trajectories=False,
+    )
 
 
 def _layout_jobs(
-    cfg: HeatfleetConfig, ws: Workspace, name: str, out: Path
-) -> list[tuple[Any, ...]]:
+    cfg: HeatfleetConfig, ws: Workspace, name: str, out: Path, params: SimParams
+) -> list[SimJob]:
     """The :func:`run_one` jobs of one layout (every worker count and seed) into
     ``out/<name>/``, which gets the layout's ``objects.parquet``."""
     s = cfg.sim
     (out / name).mkdir()
-    shutil.copyfile(ws.layout(name) / "objects.parquet", out / name / "objects.parquet")
+    shutil.copyfile(ws.layout(name) / OBJECTS_FILE, out / name / OBJECTS_FILE)
     jobs = []
     first = True
     for n in s.worker_counts:
         for seed in s.seeds:
-            run = f"n{n:03d}_s{seed:02d}"
+            job = sim_job(ws, name, n, seed, s.duration_s, out, params)
             traj = s.trajectories == "all" or (s.trajectories == "first" and first)
             first = False
-            jobs.append(
-                (str(ws.layout(name)), str(ws.worker_profiles), n, seed,
-                 s.duration_s, str(out / name / run), sim_params(cfg), traj)
-            )  # fmt: skip
+            jobs.append(job._replace(trajectories=traj))
     return jobs
 
 
@@ -141,4 +173,6 @@ def _pictures(cfg: HeatfleetConfig, ws: Workspace, layout: str, run_dir: Path | 
     if run_dir is None:
         return
     with atomic_dir(ws.figures("simulate")) as fig:
-        render_run(run_dir, ws.layout(layout) / "objects.xml", fig, seconds=cfg.sim.render_seconds)
+        render_run(
+            run_dir, ws.layout(layout) / OBJECTS_XML_FILE, fig, seconds=cfg.sim.render_seconds
+        )
