@@ -5,18 +5,23 @@ BIN := $(VENV)/bin
 
 .PHONY: install browser repro tiny test lint resolve bench clean
 
-# pip byte-compiles one file after another; compileall does it on every core (half the time
-# here). Compiled they must be: with PYTHONDONTWRITEBYTECODE set (as on this machine) every stage
-# and test process would otherwise compile mlflow, torch and dvc again at import (~4 s each).
+# Python writes the bytecode of what it imports under make (PYTHONDONTWRITEBYTECODE, set on this
+# machine, is emptied for every command below): each module compiles once, when first imported.
+# The install imports every heatfleet module, mlflow's tracking store and dvc once, so a stage
+# run outside make (`dvc repro` with the variable set) finds them compiled too. (Compiling all
+# of site-packages took 46 s here, mostly for parts of torch and ray nothing imports; with no
+# bytecode at all every stage process compiled mlflow, torch and dvc again, ~4 s each.)
+export PYTHONDONTWRITEBYTECODE :=
+WARM := import importlib, pkgutil, heatfleet; \
+  [importlib.import_module(m.name) for m in pkgutil.walk_packages(heatfleet.__path__, 'heatfleet.')]; \
+  import mlflow.store.tracking.sqlalchemy_store, dvc.cli, dvc.repo
+
 $(BIN)/heatfleet: pyproject.toml constraints.txt requirements-peers.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/pip install -q --no-compile -c constraints.txt -e '.[dev]'
 	$(BIN)/pip install -q --no-compile --no-deps -r requirements-peers.txt
-	@# a few files are for other Pythons (torch's py312_intrinsics.py) and do not compile; pip
-	@# skips them the same way, so compileall's status is not the install's
-	$(BIN)/python -m compileall -q -j 0 \
-	  $$($(BIN)/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])") >/dev/null || true
+	$(BIN)/python -c "$(WARM)"
 	touch $@
 
 install: $(BIN)/heatfleet  ## create .venv and install heatfleet with the pinned dependencies

@@ -57,13 +57,28 @@ def tiny_params(tmp: Path) -> dict:
     return compose_under(["profile=tiny"], REPO, tmp)
 
 
+TESTS_NICENESS = 5
+"""How much the test processes lower their priority below the tiny DAG's run."""
+
+
 def _is_worker(config: pytest.Config) -> bool:
     return hasattr(config, "workerinput")
 
 
+ONE_THREAD = ("OMP_NUM_THREADS", "MKL_NUM_THREADS")
+"""Thread pools the tests' processes keep to one thread: two pytest workers and the tiny DAG
+share the machine's cores, and torch's default of a thread per core made them wait on each
+other (the forecasters' learning tests ran 5x slower beside the DAG than alone)."""
+
+
 def pytest_configure(config: pytest.Config) -> None:
-    """The controller (or the only process) names the folder of the tiny DAG's run."""
-    if not _is_worker(config) and tiny_run.FOLDER_ENV not in os.environ:
+    """The controller (or the only process) keeps the thread pools of every process it starts
+    to one thread and names the folder of the tiny DAG's run."""
+    if _is_worker(config):
+        return
+    for name in ONE_THREAD:
+        os.environ.setdefault(name, "1")
+    if tiny_run.FOLDER_ENV not in os.environ:
         os.environ[tiny_run.FOLDER_ENV] = tempfile.mkdtemp(prefix="heatfleet-tiny-")
         config.stash[_OWN_FOLDER] = True
 
@@ -74,12 +89,16 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 
 
 def pytest_collection_finish(session: pytest.Session) -> None:
-    """The first worker (or the only process) starts the tiny DAG's run if a test needs it."""
+    """The first worker (or the only process) starts the tiny DAG's run if a test needs it;
+    then every test process yields the CPU to it (``nice``): the run is the longest chain of
+    work, the other tests fill what it leaves."""
     config = session.config
     first = not _is_worker(config) or config.workerinput["workerid"] == "gw0"
     needed = any(tiny_run.FIXTURE in getattr(i, "fixturenames", ()) for i in session.items)
     if first and needed:
         config.stash[_RUN] = tiny_run.start()
+    if needed:
+        os.nice(TESTS_NICENESS)
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
