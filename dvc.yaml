@@ -15,11 +15,13 @@ stages:
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/constraints.py
+      - src/heatfleet/layout/factory_tiles.py
       - src/heatfleet/layout/generate.py
       - src/heatfleet/layout/objects_xml.py
       - src/heatfleet/layout/picture.py
       - src/heatfleet/layout/regions.py
       - src/heatfleet/layout/samples.py
+      - src/heatfleet/layout/tiled.py
       - src/heatfleet/layout/wfc.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
@@ -35,6 +37,7 @@ stages:
     params:
       - layout.palette
       - layout.samples
+      - layout.tiled.tileset
     outs:
       - data/samples
       - reports/samples/samples.png
@@ -47,6 +50,7 @@ stages:
     deps:
       - pipeline/layouts.py
       - data/samples
+      - ${paths.external}/${layout.star_factory.objects_xml}
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
@@ -55,13 +59,26 @@ stages:
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/io.py
+      - src/heatfleet/lattice.py
       - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/access.py
       - src/heatfleet/layout/constraints.py
+      - src/heatfleet/layout/factory_tiles.py
+      - src/heatfleet/layout/from_picture.py
       - src/heatfleet/layout/generate.py
+      - src/heatfleet/layout/generate_tiled.py
       - src/heatfleet/layout/objects_xml.py
       - src/heatfleet/layout/picture.py
+      - src/heatfleet/layout/raster.py
       - src/heatfleet/layout/regions.py
+      - src/heatfleet/layout/stats.py
+      - src/heatfleet/layout/tiled.py
       - src/heatfleet/layout/wfc.py
+      - src/heatfleet/planning/__init__.py
+      - src/heatfleet/planning/costmap.py
+      - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/goals.py
+      - src/heatfleet/planning/paths.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py
@@ -76,9 +93,13 @@ stages:
     params:
       - seed
       - layout
+      - paths
     outs:
       - data/pictures
       - reports/layouts/gallery.png
+      - reports/layouts/stats.md
+      - reports/layouts/detail.json:
+          cache: false
     metrics:
       - reports/layouts/metrics.json:
           cache: false

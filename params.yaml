@@ -12,8 +12,21 @@ layout:
     bounds: [-50.0, -50.0, 50.0, 50.0]
   samples: [hall, bays, cells]
   count: 8
+  model: overlapping
+  min_aisle_m: 2.0
+  door_max_m: 2.5
+  min_room_m2: 16.0
   generator: {width_cells: 100, height_cells: 100, cell_m: 1.0, tile_cells: 2, n: 3, symmetry: 8, heuristic: entropy,
     gate_tiles: 5, max_station_cells: 6, max_attempts: 200}
+  tiled:
+    tileset: factory
+    tiles_x: 16
+    tiles_y: 16
+    gate_tiles: 1
+    main_aisles: true
+    station_rows: [hall]
+    heuristic: entropy
+    max_attempts: 400
   constraints:
     stations_per_type: [2, 3]
     coffee_machines: [1, 4]

@@ -75,15 +75,42 @@ class ConstraintsConfig(_Strict):
     worker_radius_m: float = Field(gt=0)
 
 
+class TiledConfig(_Strict):
+    """Layouts by the simple tiled model (see
+    :class:`heatfleet.layout.generate_tiled.TiledParams`); the cell size is
+    ``layout.generator.cell_m``."""
+
+    tileset: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    tiles_x: int = Field(ge=4)
+    tiles_y: int = Field(ge=4)
+    gate_tiles: int = Field(gt=0)
+    main_aisles: bool
+    station_rows: list[str]
+    """The subsets whose layouts get fixed station rows along the cross aisle."""
+    heuristic: Literal["entropy", "mrv", "scanline"]
+    max_attempts: int = Field(gt=0, le=100_000)
+
+
 class LayoutConfig(_Strict):
-    """Layouts: the palette, the STAR factory and the WFC generator."""
+    """Layouts: the palette, the STAR factory, the WFC model and its generator, the
+    constraints and the structure an accepted layout needs."""
 
     palette: dict[str, str]
     star_factory: StarFactoryConfig
     samples: list[str] = Field(min_length=1)
     count: int = Field(ge=0)
+    model: Literal["overlapping", "tiled"]
     generator: GeneratorConfig
+    tiled: TiledConfig
     constraints: ConstraintsConfig
+    min_aisle_m: float = Field(gt=0)
+    """Stations must lie on aisles at least this wide that lead to the gate (tiled layouts;
+    the statistics of every layout)."""
+    door_max_m: float = Field(gt=0)
+    """The widest opening a room's door may be (rooms of the statistics; tiled layouts need a
+    door for every room)."""
+    min_room_m2: float = Field(gt=0)
+    """The smallest walled area counted as a room."""
 
 
 class HeatmapConfig(_Strict):

@@ -186,6 +186,22 @@ def animate_heatmaps(
     return len(images)
 
 
+def same_canvas(
+    pictures: list[tuple[str, NDArray[np.uint8]]], fill: int = 235
+) -> list[tuple[str, NDArray[np.uint8]]]:
+    """The RGB pictures ``[H, W, 3]`` centred on canvases of the largest size (``fill`` grey
+    around them), so that a gallery draws them at one scale."""
+    h = max(p.shape[0] for _, p in pictures)
+    w = max(p.shape[1] for _, p in pictures)
+    out = []
+    for title, p in pictures:
+        canvas = np.full((h, w, 3), fill, dtype=np.uint8)
+        y, x = (h - p.shape[0]) // 2, (w - p.shape[1]) // 2
+        canvas[y : y + p.shape[0], x : x + p.shape[1]] = p
+        out.append((title, canvas))
+    return out
+
+
 def plot_pictures(
     pictures: list[tuple[str, NDArray[np.uint8]]], out: str | Path, columns: int = 4
 ) -> None:

@@ -101,10 +101,10 @@ class TileDesign:
 ALL = ("hall", "bays", "cells")
 TILES: tuple[TileDesign, ...] = (
     TileDesign("floor", ("......",) * 6, "X", 6.0, ALL),
-    TileDesign("stations", ("ssssss",) * 2 + ("......",) * 4, "T", 0.12, ALL),
+    TileDesign("stations", ("ssssss",) * 2 + ("......",) * 4, "T", 0.5, ALL),
     TileDesign("coffee", ("....cc",) * 2 + ("......",) * 4, "L", 0.08, ALL),
     TileDesign("outer", ("oooooo",) + ("......",) * 5, "T", 3.0, ALL),
-    TileDesign("outer_stations", ("oooooo", "ssssss", "ssssss") + ("......",) * 3, "T", 0.2, ALL),
+    TileDesign("outer_stations", ("oooooo", "ssssss", "ssssss") + ("......",) * 3, "T", 0.6, ALL),
     TileDesign("outer_corner", tuple("." * 5 + "o" for _ in range(5)), "L", 1.0, ALL),
     TileDesign("gate", ("gggggg",) + ("......",) * 5, "T", 1.0, ALL),
     TileDesign("bay_start", ("oooooo",) + ("..bb..",) * 5, "T", 0.6, ("bays",)),

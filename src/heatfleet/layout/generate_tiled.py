@@ -43,6 +43,8 @@ class TiledParams:
         cell_m: cell size (m); a tile is the tileset's tile size in cells.
         gate_tiles: gate width in tiles.
         main_aisles: fix plain floor from the gate to the bottom wall and across the middle.
+        station_rows: fix rows of stations along both sides of the cross aisle (facing it;
+            with ``main_aisles``).
         min_aisle_m: every station's access point must lie on an aisle at least this wide
             that connects to the gate (:func:`heatfleet.layout.stats.aisle_area`).
         door_max_m, min_room_m2: rooms as :func:`heatfleet.layout.stats.find_rooms` finds
@@ -56,6 +58,7 @@ class TiledParams:
     cell_m: float = 1.0
     gate_tiles: int = 1
     main_aisles: bool = True
+    station_rows: bool = False
     min_aisle_m: float = 2.0
     door_max_m: float = 2.5
     min_room_m2: float = 16.0
@@ -143,13 +146,41 @@ class TiledLayoutGenerator:
                         bool(self.gates[t]) == is_gate or not want
                     )
         if p.main_aisles:
-            middle = ty // 2
-            for x in range(gate_at, gate_at + p.gate_tiles):
-                mask[1 : ty - 1, x] = False
-                mask[1 : ty - 1, x, self.floor] = True
-            mask[middle, 1 : tx - 1] = False
-            mask[middle, 1 : tx - 1, self.floor] = True
+            self._fix_aisles(mask, gate_at)
         return mask
+
+    def _fix_aisles(self, mask: NDArray[np.bool_], gate_at: int) -> None:
+        """Fix the main aisles (and the station rows along the cross aisle) in ``mask``."""
+        p = self.params
+        tx, ty = p.tiles_x, p.tiles_y
+        middle = ty // 2
+        aisle = range(gate_at, gate_at + p.gate_tiles)
+        if p.station_rows:
+            above, below = self.facing_rows()
+            for y, t in ((middle - 1, above), (middle + 1, below)):
+                for x in set(range(1, tx - 1)) - set(aisle):
+                    mask[y, x] = False
+                    mask[y, x, t] = True
+        for x in aisle:
+            mask[1 : ty - 1, x] = False
+            mask[1 : ty - 1, x, self.floor] = True
+        mask[middle, 1 : tx - 1] = False
+        mask[middle, 1 : tx - 1, self.floor] = True
+
+    def facing_rows(self) -> tuple[int, int]:
+        """The station-row orientations whose stations lie along the tile's bottom and top
+        edge (the rows above and below an aisle, facing it)."""
+        s = self.tileset.tile_size
+
+        def row(at: slice) -> int:
+            rest = np.ones((s, s), dtype=bool)
+            rest[at] = False
+            for t, c in enumerate(self.chars):
+                if (c[at] == "s").all() and (c[rest] == ".").all():
+                    return t
+            raise InputError(self.tileset.source, "the tileset needs a plain station-row tile")
+
+        return row(slice(s - 2, s)), row(slice(0, 2))
 
     def picture(self, result: TiledResult) -> NDArray[np.int64]:
         """The class picture ``[tiles_y * s, tiles_x * s]`` of a complete result."""
@@ -170,8 +201,9 @@ class TiledLayoutGenerator:
     def trimmed(
         self, result: TiledResult, rng: np.random.Generator
     ) -> tuple[NDArray[np.int64], list[Rect]]:
-        """The result's picture and its stations, with seeded random stations and coffee
-        machines beyond the constraints' maxima turned to floor (an empty slot in a row)."""
+        """The result's picture and its stations, with the stations and coffee machines beyond
+        the constraints' maxima turned to floor: those of the smallest groups (touching ones)
+        first, so that rows stay and lone stations go; ties in a seeded random order."""
         picture = self.picture(result)
         stations = _drop_extra(
             picture, self.stations(result), self.constraints.stations_per_type[1] * 8, rng
@@ -230,13 +262,35 @@ class TiledLayoutGenerator:
 def _drop_extra(
     picture: NDArray[np.int64], rects: list[Rect], keep: int, rng: np.random.Generator
 ) -> list[Rect]:
-    """Turn all but ``keep`` seeded random ``rects`` of ``picture`` to floor (in place);
-    returns the kept ones in their order."""
-    drop = set(rng.permutation(len(rects))[: max(len(rects) - keep, 0)].tolist())
+    """Turn all but ``keep`` of ``rects`` to floor in ``picture`` (in place), the members of
+    the smallest groups of touching rectangles first (ties: seeded random); returns the kept
+    ones in their order."""
+    size = _group_sizes(rects)
+    noise = rng.permutation(len(rects))
+    order = sorted(range(len(rects)), key=lambda i: (size[i], noise[i]))
+    drop = set(order[: max(len(rects) - keep, 0)])
     for i in drop:
         rr, cc = rects[i].cells()
         picture[rr, cc] = FLOOR
     return [r for i, r in enumerate(rects) if i not in drop]
+
+
+def _group_sizes(rects: list[Rect]) -> list[int]:
+    """For every rectangle, how many rectangles its group of touching ones holds."""
+    group = list(range(len(rects)))
+
+    def root(i: int) -> int:
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    for i, a in enumerate(rects):
+        for j in range(i):
+            if _touching(a, rects[j]):
+                group[root(i)] = root(j)
+    roots = [root(i) for i in range(len(rects))]
+    return [roots.count(r) for r in roots]
 
 
 def _touching(a: Rect, b: Rect) -> bool:

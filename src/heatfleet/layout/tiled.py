@@ -147,6 +147,17 @@ class Tileset:
         blocks = pics[np.asarray(tiles, dtype=np.int64)]  # [H, W, s, s, 3]
         return np.ascontiguousarray(blocks.transpose(0, 2, 1, 3, 4).reshape(h * s, w * s, 3))
 
+    def sheet(self, gap: int = 1) -> NDArray[np.uint8]:
+        """Every tile's first orientation side by side, ``gap`` white pixels apart, on rows of
+        at most 8 tiles (RGB ``[rows * (s + gap), 8 * (s + gap), 3]``)."""
+        s = self.tile_size + gap
+        rows = -(-len(self.first) // 8)
+        out = np.full((rows * s, min(len(self.first), 8) * s, 3), 255, dtype=np.uint8)
+        for k, t in enumerate(self.first):
+            y, x = (k // 8) * s, (k % 8) * s
+            out[y : y + self.tile_size, x : x + self.tile_size] = self.pictures[t]
+        return out
+
     def tile_names(self, tiles: NDArray[np.integer]) -> list[list[str | None]]:
         """Orientation names of indices ``[H, W]`` row by row (``None`` where undecided)."""
         return [[self.names[t] if t >= 0 else None for t in row.tolist()] for row in tiles]
