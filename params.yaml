@@ -12,7 +12,7 @@ layout:
     bounds: [-50.0, -50.0, 50.0, 50.0]
   samples: [hall, bays, cells]
   count: 8
-  model: overlapping
+  model: tiled
   min_aisle_m: 2.0
   door_max_m: 2.5
   min_room_m2: 16.0

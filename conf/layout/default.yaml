@@ -19,7 +19,7 @@ samples: [hall, bays, cells]
 count: 8
 # overlapping: WFC on the samples (mxgmn's first model); tiled: the simple tiled model on the
 # factory tileset (heatfleet.layout.factory_tiles), see docs/layouts.md for the comparison.
-model: overlapping
+model: tiled
 
 # Structure every layout is measured on (reports/layouts/stats.md) and tiled layouts must have.
 min_aisle_m: 2.0     # stations on aisles at least this wide that lead to the gate
