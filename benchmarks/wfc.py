@@ -42,6 +42,19 @@ REFERENCE = {
 }
 
 
+def timed_runs(model: OverlappingWFC | SimpleTiledWFC, repeats: int) -> dict:
+    """Median seconds of ``model.run`` over ``repeats`` seeds after a warm-up (numba's cache
+    load), and the attempts they took."""
+    model.run(seed=0, max_attempts=50)
+    times, attempts = [], []
+    for seed in range(repeats):
+        start = time.perf_counter()
+        r = model.run(seed=seed * 1000, max_attempts=50)
+        times.append(time.perf_counter() - start)
+        attempts.append(r.attempts)
+    return {"run_median_s": statistics.median(times), "attempts_mean": statistics.mean(attempts)}
+
+
 def reference(repeats: int) -> dict:
     """The overlapping model on mxgmn's Flowers and Skyline at 48×48."""
     out = {}
@@ -49,20 +62,8 @@ def reference(repeats: int) -> dict:
         indices, _ = read_indexed(WFC_SAMPLES / f"{name}.png")
         build = median_time(5, lambda: OverlappingWFC(indices, **params))  # noqa: B023
         model = OverlappingWFC(indices, **params)
-        model.run(seed=0, max_attempts=50)  # warm-up (numba cache load)
-        times, attempts = [], []
-        for seed in range(repeats):
-            start = time.perf_counter()
-            r = model.run(seed=seed * 1000, max_attempts=50)
-            times.append(time.perf_counter() - start)
-            attempts.append(r.attempts)
-        out[name] = {
-            "size": "48x48",
-            "patterns": model.patterns.count,
-            "build_s": build,
-            "run_median_s": statistics.median(times),
-            "attempts_mean": statistics.mean(attempts),
-        }
+        out[name] = {"size": "48x48", "patterns": model.patterns.count, "build_s": build,
+                     **timed_runs(model, repeats)}  # fmt: skip
         print(name, json.dumps(out[name]))
     return out
 
@@ -71,15 +72,7 @@ def tiled_reference(repeats: int) -> dict:
     """The simple tiled model on mxgmn's Rooms at 30×30 (its samples.xml entry)."""
     ts = read_tileset(WFC_TILESETS / "Rooms.xml")
     model = SimpleTiledWFC(ts, 30, 30)
-    model.run(seed=0)  # warm-up
-    times, attempts = [], []
-    for seed in range(repeats):
-        start = time.perf_counter()
-        r = model.run(seed=seed * 1000, max_attempts=50)
-        times.append(time.perf_counter() - start)
-        attempts.append(r.attempts)
-    out = {"size": "30x30", "orientations": ts.count, "run_median_s": statistics.median(times),
-           "attempts_mean": statistics.mean(attempts)}  # fmt: skip
+    out = {"size": "30x30", "orientations": ts.count, **timed_runs(model, repeats)}
     print("Rooms (tiled)", json.dumps(out))
     return out
 
