@@ -118,6 +118,7 @@ stages:
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/access.py
@@ -192,6 +193,7 @@ stages:
       - src/heatfleet/heatmap/average.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/access.py
@@ -242,6 +244,7 @@ stages:
       - src/heatfleet/heatmap/detections.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/objects_xml.py
@@ -282,6 +285,7 @@ stages:
       - src/heatfleet/heatmap/average.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/heatmap/runs.py
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
@@ -324,6 +328,7 @@ stages:
       - src/heatfleet/heatmap/average.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/heatmap/runs.py
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
@@ -387,6 +392,7 @@ stages:
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/heatmap/runs.py
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
@@ -441,6 +447,7 @@ stages:
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/heatmap/runs.py
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
@@ -492,6 +499,7 @@ stages:
       - src/heatfleet/heatmap/average.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/access.py
@@ -555,6 +563,7 @@ stages:
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
       - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/heatmap/runs.py
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py

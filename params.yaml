@@ -95,6 +95,15 @@ sim:
   queue_join_dist: 3.0
   step_up_dist: 1.0
   stuck_after_s: 60.0
+  temporary_obstacles:
+    rate_per_h: 24.0
+    kind: pallet
+    size_m: [1.2, 0.8]
+    dwell_s: [120, 600]
+    max_standing: 4
+    passage_m: 1.2
+    aisle_band_m: 2.0
+    keep_clear_m: 1.0
   render_seconds: 120
 costmap:
   thresholds: [0.01, 0.03, 0.06, 0.12]

@@ -102,6 +102,7 @@ def circle(n: int = 250, steps: int = 300) -> dict:
         -260.0, -260.0, 20.0, 26, 26,
     )  # fmt: skip
     fields = kernel.DirectionFields(np.zeros((1, 2, 2, 2)), 0.0, 0.0, 1.0)
+    no_detours = np.zeros((0, 3))
 
     def run(p: np.ndarray, v: np.ndarray, k: int) -> None:
         crowd = kernel.Crowd(
@@ -109,7 +110,9 @@ def circle(n: int = 250, steps: int = 300) -> dict:
             np.zeros(n, dtype=np.int64), goal, np.full(n, ms) / 1.5, np.full(n, r),
             np.zeros(n, dtype=np.bool_),
         )  # fmt: skip
-        kernel.step(crowd, fields, walls, kernel.StepParams(dt, k, nd, mn, th, tho, 0.1, 1e9))
+        kernel.step(
+            crowd, fields, walls, kernel.StepParams(dt, k, nd, mn, th, tho, 0.1, 1e9), no_detours
+        )
 
     run(pos.copy(), vel.copy(), 2)  # compile / load
     t0 = time.perf_counter()

@@ -119,4 +119,3 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     """The controller removes the run's folder once every worker has finished."""
     if config.stash.get(_OWN_FOLDER, False):
         shutil.rmtree(os.environ.pop(tiny_run.FOLDER_ENV), ignore_errors=True)
-

@@ -17,4 +17,13 @@ direct_dist: 1.0        # closer than this a worker walks straight to its target
 queue_join_dist: 3.0    # this close to a taken target a worker joins its queue
 step_up_dist: 1.0       # this close to its freed target a queue's head starts working
 stuck_after_s: 60.0     # a walker without progress this long is a stuck event
+temporary_obstacles:    # carts or pallets left in aisles for a while (STAR §1.1)
+  rate_per_h: 24.0      # mean arrivals per hour (Poisson; 0: none)
+  kind: pallet          # cart | pallet
+  size_m: [1.2, 0.8]    # footprint, length x width
+  dwell_s: [120, 600]   # seconds one stands, uniform in [min, max]
+  max_standing: 4       # at most this many at once (more arrivals are dropped)
+  passage_m: 1.2        # free floor kept all around one: workers pass
+  aisle_band_m: 2.0     # stand in aisles: at most this beyond half diagonal + passage from walls
+  keep_clear_m: 1.0     # floor kept free around access points and the gate
 render_seconds: 120     # length of the GIF of the first run

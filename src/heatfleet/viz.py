@@ -140,6 +140,22 @@ def draw_heatmap(
     ax.set_aspect("equal")
 
 
+TEMPORARY_COLOUR = (0.15, 0.1, 0.05, 0.9)
+"""How temporary objects (carts, pallets) are drawn."""
+
+
+def draw_temporary(ax: plt.Axes, cells: NDArray[np.bool_], grid: GridSpec) -> None:
+    """Draw the cells ``[ny, nx]`` (or flat ``[ny*nx]``) temporary objects stand on, dark, with
+    a legend entry when any stands."""
+    mask = np.asarray(cells, dtype=bool).reshape(grid.shape)
+    if not mask.any():
+        return
+    rgba = np.zeros((*grid.shape, 4))
+    rgba[mask] = TEMPORARY_COLOUR
+    ax.imshow(rgba, extent=grid.extent, origin="lower", interpolation="nearest")
+    ax.plot([], [], "s", color=TEMPORARY_COLOUR, label="cart / pallet (temporary)")
+
+
 def grab(fig: plt.Figure) -> Image.Image:
     """The figure's current canvas as a 64-colour GIF frame."""
     assert isinstance(fig.canvas, FigureCanvasAgg)  # the backend is Agg

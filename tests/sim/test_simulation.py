@@ -108,7 +108,7 @@ def test_runs_are_byte_identical(star_world, tmp_path: Path) -> None:  # type: i
         digests.append(
             {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(run.iterdir())}
         )
-    assert digests[0] == digests[1] and len(digests[0]) == 3
+    assert digests[0] == digests[1] and len(digests[0]) == 4  # temporary.parquet too
     first = tmp_path / "copy0" / "r0"
     other = simulate_run(
         RunSpec(star_world, prof, 40, 8, 300), Recording(tmp_path / "other" / "r0", grid)

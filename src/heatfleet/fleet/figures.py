@@ -11,7 +11,14 @@ import numpy as np
 
 from heatfleet.fleet.sim import FleetResult
 from heatfleet.rl.scenario import PlanningLayout, Point, RunFrames
-from heatfleet.viz import draw_heatmap, grab, save_figure, save_gif
+from heatfleet.viz import (
+    TEMPORARY_COLOUR,
+    draw_heatmap,
+    draw_temporary,
+    grab,
+    save_figure,
+    save_gif,
+)
 
 MODE_COLOURS = {
     "parked": "tab:gray",
@@ -41,6 +48,9 @@ def render_fleet(
     for snap in result.snapshots:
         ax.clear()
         draw_heatmap(ax, run.frames[snap.t].astype(np.float64), g, layout.objects, 2.0, None)
+        closure = run.closure(snap.t)
+        if closure is not None:
+            draw_temporary(ax, closure.cells, g)
         ax.plot([charger[0]], [charger[1]], "P", color="gold", ms=12, mec="k", label="charger")
         for rid, x, y, mode, goal in snap.robots:
             colour = MODE_COLOURS[mode]
@@ -52,6 +62,10 @@ def render_fleet(
             plt.Line2D([], [], marker="o", ls="", color=c, mec="k", label=m)
             for m, c in MODE_COLOURS.items()
         ]
+        if closure is not None:
+            handles.append(
+                plt.Line2D([], [], marker="s", ls="", color=TEMPORARY_COLOUR, label="pallet")
+            )
         ax.legend(handles=handles, fontsize=7, loc="upper right", framealpha=0.8)
         ax.set_xlim(g.x0, g.x1)
         ax.set_ylim(g.y0, g.y1)

@@ -154,12 +154,12 @@ def simulate_fleet(
     records = {t.task_id: TaskRecord(t) for t in tasks}
     pending = sorted(tasks, key=lambda t: (t.release_s, t.task_id))
     result = FleetResult(window.start_s, window.end_s, site.charger, list(records.values()), robots)
-    blocked = envs[0].layout.blocked
     rng = np.random.default_rng(window.seed)
     seconds = range(window.start_s, window.end_s)
     for t in tqdm(seconds, desc=desc, unit="s", leave=False, mininterval=2):
         _tend(robots, t, cfg.robots)
         pending = _dispatch(robots, pending, records, t, site.charger, cfg.robots)
+        blocked = envs[0].obstacles_at(t)  # the layout's and the temporary objects standing
         _drive(robots, blocked, policy, cfg.yield_s, cfg.robots.handling_s, rng)
         if t + 1 in window.keep:
             result.snapshots.append(_snapshot(t + 1, robots))
@@ -271,7 +271,7 @@ def _drive(
             r.mode = "stranded"
             continue
         i, j = occupied[r.robot_id]
-        mask[j, i] = blocked[j, i]  # its own cell (no other robot shares it)
+        mask[j, i] = env.blocked[j, i]  # its own cell (no other robot shares it)
         env.motion_blocked = mask
         action = policy(env, env.observation())
         sidestep = r.held_s >= yield_s
@@ -280,8 +280,7 @@ def _drive(
             r.sidesteps += 1
             r.held_s = 0
         x0, y0 = r.xy
-        _, _, reached, _, info = env.step(action)
-        env.motion_blocked = blocked
+        _, _, reached, _, info = env.step(action)  # which renews env.motion_blocked
         moved = math.hypot(env.x - x0, env.y - y0)
         r.battery_s -= 1.0
         r.min_battery_s = min(r.min_battery_s, r.battery_s)

@@ -12,8 +12,10 @@ from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec
 
-SCHEMA_VERSION = 1
-"""Version of the heatmap Parquet schema and metadata written by this code."""
+SCHEMA_VERSION = 2
+"""Version of the heatmap Parquet schema and metadata written by this code (1: no temporary
+objects; 2: the metadata's ``temporary_objects`` says whether the run's ``temporary.parquet``
+lists them)."""
 
 OBJECT_KINDS = ("wall", "station", "coffee", "gate", "unknown")
 """Kinds of static objects a cell can list (``unknown``: a name without a known kind)."""
@@ -40,6 +42,9 @@ class HeatmapMeta:
     frame_rate_hz: float = 1.0
     human_radius_m: float = 0.3
     source: Mapping[str, Any] = field(default_factory=dict)
+    temporary_objects: bool = False
+    """Whether the run recorded temporary objects (carts, pallets): its ``temporary.parquet``
+    lists them (perhaps none); without it, none stood."""
     schema_version: int = SCHEMA_VERSION
 
     def __post_init__(self) -> None:
@@ -83,6 +88,7 @@ class HeatmapMeta:
             "frame_rate_hz": self.frame_rate_hz,
             "human_radius_m": self.human_radius_m,
             "source": dict(self.source),
+            "temporary_objects": self.temporary_objects,
         }
 
     @classmethod
@@ -107,6 +113,7 @@ class HeatmapMeta:
             frame_rate_hz=float(data.get("frame_rate_hz", 1.0)),
             human_radius_m=float(data.get("human_radius_m", 0.3)),
             source=dict(data.get("source", {})),
+            temporary_objects=bool(data.get("temporary_objects", False)),
             schema_version=version,
         )
 

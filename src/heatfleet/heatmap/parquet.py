@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from heatfleet.errors import HeatmapFormatError
 from heatfleet.heatmap.frame import CellObject, CellObjects, HeatmapMeta
+from heatfleet.heatmap.temporary import TemporaryObject, TemporaryObjects
 from heatfleet.io import atomic_path
 
 if TYPE_CHECKING:
@@ -30,6 +31,9 @@ HEATMAPS_FILE = "heatmaps.parquet"
 """A recorded run's heatmaps, in its run folder."""
 OBJECTS_FILE = "objects.parquet"
 """A layout's static objects per cell, in its layout folder and beside its runs."""
+TEMPORARY_FILE = "temporary.parquet"
+"""A run's temporary objects (carts, pallets) with the seconds they stood, beside its
+``heatmaps.parquet`` (schema version 2)."""
 
 # The rest of a layout folder (``data/layouts/<id>/``, written by stage ``sim_configs``), named
 # here beside objects.parquet: its readers (the stages, forecast, rl, fleet) all read this module.
@@ -52,6 +56,15 @@ OBJECTS_SCHEMA = pa.schema(
         ("object", pa.string()),
         ("kind", pa.string()),
         ("station_type", pa.int8()),
+    ]
+)
+TEMPORARY_SCHEMA = pa.schema(
+    [
+        ("object", pa.string()),
+        ("kind", pa.string()),
+        ("t_from", pa.int32()),
+        ("t_to", pa.int32()),
+        ("cell", pa.int32()),
     ]
 )
 ROW_GROUP_ROWS = 1 << 20
@@ -216,6 +229,24 @@ class HeatmapFile:
     def num_rows(self) -> int:
         """Number of stored (non-zero) cell entries."""
         return int(self._pf.metadata.num_rows)
+
+    def temporary(self) -> TemporaryObjects:
+        """The run's temporary objects, from the ``temporary.parquet`` beside the file (none
+        when the metadata says the run recorded none, as every schema-1 file).
+
+        Raises:
+            HeatmapFormatError: naming the missing file when the metadata says the run recorded
+                temporary objects, or naming ``temporary.parquet`` when it is not readable or
+                lies on another grid.
+        """
+        side = self.path.with_name(TEMPORARY_FILE)
+        if not self.meta.temporary_objects:
+            return TemporaryObjects(self.meta.grid.n_cells)
+        if not side.is_file():
+            raise HeatmapFormatError(
+                side, f"missing: {self.path.name} says its run recorded temporary objects here"
+            )
+        return read_temporary(side, self.meta.grid.n_cells)
 
     def to_frame(self, t0: int | None = None, t1: int | None = None) -> pd.DataFrame:
         """The stored rows with ``t0 <= t < t1`` as a DataFrame, validated like every read.
@@ -435,5 +466,55 @@ def read_objects(path: str | Path) -> CellObjects:
             )
         )
         return CellObjects(int(meta["n_cells"]), rows)
+    except (KeyError, ValueError, TypeError) as exc:
+        raise HeatmapFormatError(path, str(exc)) from exc
+
+
+def write_temporary(path: str | Path, objects: TemporaryObjects, run_id: str = "") -> None:
+    """Write a run's temporary objects to ``temporary.parquet``, one row per object and cell
+    (sorted by appearance, name, cell), atomically."""
+    rows = [(o, c) for o in objects.objects for c in o.cells]
+    table = pa.Table.from_pydict(
+        {
+            "object": [o.name for o, _ in rows],
+            "kind": [o.kind for o, _ in rows],
+            "t_from": [o.t_from for o, _ in rows],
+            "t_to": [o.t_to for o, _ in rows],
+            "cell": [c for _, c in rows],
+        },
+        schema=TEMPORARY_SCHEMA,
+    )
+    meta = {"schema_version": 2, "n_cells": objects.n_cells, "run_id": run_id}
+    write_table(path, table, meta)
+
+
+def read_temporary(path: str | Path, n_cells: int | None = None) -> TemporaryObjects:
+    """Read ``temporary.parquet`` back into :class:`TemporaryObjects` (``n_cells``: the run's
+    grid, checked against the file's).
+
+    Raises:
+        HeatmapFormatError: naming the file when it is unreadable, an object's rows disagree
+            on its kind or seconds, or a value is out of range.
+    """
+    table, meta = read_table(path, TEMPORARY_SCHEMA.names)
+    try:
+        cells_total = int(meta["n_cells"])
+        if n_cells is not None and cells_total != n_cells:
+            raise ValueError(f"n_cells {cells_total}, the run's grid has {n_cells}")
+        cols = table.to_pydict()
+        spans: dict[str, tuple[str, int, int]] = {}
+        cells: dict[str, list[int]] = {}
+        for name, kind, a, b, c in zip(
+            cols["object"], cols["kind"], cols["t_from"], cols["t_to"], cols["cell"], strict=True
+        ):
+            span = (str(kind), int(a), int(b))
+            if spans.setdefault(str(name), span) != span:
+                raise ValueError(f"object {name!r}: rows disagree on its kind or seconds")
+            cells.setdefault(str(name), []).append(int(c))
+        objects = tuple(
+            TemporaryObject(n, k, a, b, tuple(sorted(set(cells[n]))))
+            for n, (k, a, b) in spans.items()
+        )
+        return TemporaryObjects(cells_total, objects)
     except (KeyError, ValueError, TypeError) as exc:
         raise HeatmapFormatError(path, str(exc)) from exc

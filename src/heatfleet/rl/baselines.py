@@ -11,6 +11,10 @@ field value, so it moves exactly as the agent can.
     cell (half of it in the eight cells around), from the current heatmap.
 (d) ``replan_oracle``: as (c) but each cell's workers are read ``τ`` seconds ahead in the
     recording, ``τ`` the robot's straight-line arrival time there (at most ``horizon_s``).
+
+Every baseline treats the cells of a temporary object as obstacles while it stands: (a) and
+(b) follow their field around the objects standing (:meth:`PathFollowEnv.guidance`), (c) and
+(d) replan around them.
 """
 
 from __future__ import annotations
@@ -37,8 +41,7 @@ _RING = np.array([[0.5, 0.5, 0.5], [0.5, 1.0, 0.5], [0.5, 0.5, 0.5]])
 def greedy_action(env: PathFollowEnv, field: NDArray[np.float64]) -> int:
     """The action whose 1-s move ends lowest on ``field`` (stop when none improves on
     staying); see :func:`heatfleet.rl.motion.best_heading`."""
-    lay = env.layout
-    k = best_heading(lay.grid, lay.blocked, field, env.x, env.y, env.stride())
+    k = best_heading(env.layout.grid, env.blocked, field, env.x, env.y, env.stride())
     return STOP if k is None else env.action_for_heading(k)
 
 
@@ -52,6 +55,11 @@ def _worker_cost(counts: NDArray[np.floating], occupied_cost: float) -> NDArray[
 
 
 def _field(env: PathFollowEnv, cost: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The field to the goal on ``cost`` around this second's temporary objects (the goal's
+    cell open)."""
+    if env.closure is not None:
+        cells = env.closure.opened(env.layout.grid, [env.goal]).cells
+        cost = np.where(cells, np.inf, cost)
     return distance_field(cost, point_goal(env.layout.grid, cost, *env.goal))
 
 
@@ -87,8 +95,8 @@ def baselines(cfg: RLBaselinesConfig) -> dict[str, Policy]:
         return _field(env, env.layout.cost + extra)
 
     fields: tuple[FieldFn, ...] = (
-        lambda env: env.layout.field(env.goal, "obstacles"),  # (a)
-        lambda env: env.layout.field(env.goal, "costmap"),  # (b)
+        lambda env: env.guidance("obstacles"),  # (a)
+        lambda env: env.guidance("costmap"),  # (b)
         replan,  # (c)
         replan_oracle,  # (d)
     )

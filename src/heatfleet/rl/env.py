@@ -9,6 +9,12 @@ progress sums to its shortest distance in metres whatever the route (potential-b
 it steers learning towards the planned route without changing which policy is best). The time
 limit and the remaining distance are measured on the obstacle-only field.
 
+Temporary objects. While a cart or pallet of the replayed run stands, its cells are obstacles:
+the observation shows them, moves may not enter them and the guidance field goes around them
+(:meth:`PathFollowEnv.guidance`); a second's progress is paid on the field of the second it
+started in, so a field that changes under the robot costs it nothing. The time limit and the
+remaining distance stay those of the empty layout.
+
 Frame of reference. At every step the observation window and the 36 headings are expressed
 relative to the guidance heading ``g`` (of the 36 headings, the one whose 1-s move ends
 lowest on the guidance field, as the planning baselines choose: see
@@ -99,9 +105,13 @@ class PathFollowEnv(gym.Env):
         workers: sample only runs with this many workers (None: any; see :meth:`set_workers`).
 
     Attributes:
-        motion_blocked: ``[ny, nx]`` cells the robot may not drive into during a step: the
-            layout's obstacles, set by :meth:`start_leg`; the fleet adds the other robots'
-            cells before each step.
+        closure: the cells the run's temporary objects close this second (the robot's own
+            cell open; None when none stands).
+        blocked: ``[ny, nx]`` the layout's obstacles and the cells of :attr:`closure`: what
+            the observation shows, the guidance heading and the baselines avoid.
+        motion_blocked: ``[ny, nx]`` cells the robot may not drive into during the next step:
+            :attr:`blocked`, renewed every second; the fleet adds the other robots' cells
+            before each step.
 
     Raises:
         InputError: when the observation window does not fit the map, a run's layout is unknown
@@ -222,7 +232,7 @@ class PathFollowEnv(gym.Env):
         self.field = lay.field(self.goal, self.cfg.guidance)
         self.distance = lay.field(self.goal, "obstacles")
         self.x, self.y = start
-        self.f, gx, gy = value_and_gradient(self.field, lay.grid, self.x, self.y)
+        self.f = value_at(self.field, lay.grid, self.x, self.y)
         self.d = value_at(self.distance, lay.grid, self.x, self.y)
         if not (math.isfinite(self.f) and math.isfinite(self.d)):
             what = f"station {names[1]!r}" if names else f"goal {goal}"
@@ -234,10 +244,6 @@ class PathFollowEnv(gym.Env):
             self.cfg.max_episode_s,
             math.ceil(self.cfg.time_factor * self.d / self.cfg.speed_mps) + self.cfg.slack_s,
         )
-        # the relative field on cell centres, obstacles 1 (for the window's second layer)
-        self._field_c = _centres(self.field)
-        self._blocked_flat = lay.blocked.ravel()
-        self.motion_blocked = lay.blocked
         self.steps, self.t, self.bumped = 0, t, False
         self.totals = {
             "occupied_s": 0,
@@ -246,14 +252,47 @@ class PathFollowEnv(gym.Env):
             "min_clearance_m": self._radius_m,
         }
         self.trace = [(self.t, self.x, self.y)]
-        self._guide(gx, gy)
+        self._field_c = _centres(self.field)
+        self._at_second()
         return {"shortest_m": self.shortest_m, "limit_s": self.limit}
+
+    def obstacles_at(self, t: int) -> NDArray[np.bool_]:
+        """``[ny, nx]`` the cells blocked during second ``t`` of the current run: the layout's
+        obstacles and the temporary objects standing then."""
+        return self.layout.blocked_with(self.run.closure(t))
+
+    def guidance(self, kind: str) -> NDArray[np.float64]:
+        """The distance field of ``kind`` (``obstacles`` | ``costmap``) to the goal around the
+        temporary objects of this second (:attr:`closure`), or, when the robot is shut in
+        by them, the one of the empty layout."""
+        lay = self.layout
+        if self.closure is not None:
+            f = lay.field(self.goal, kind, self.closure)
+            if math.isfinite(value_at(f, lay.grid, self.x, self.y)):
+                return f
+        return lay.field(self.goal, kind)
+
+    def _at_second(self) -> None:
+        """The current second's obstacles and guidance: :attr:`closure` (the temporary objects
+        standing, the robot's own cell open), :attr:`blocked` (and a fresh
+        :attr:`motion_blocked`), the guidance field and its value and heading at the robot."""
+        lay = self.layout
+        closure = self.run.closure(self.t)
+        self.closure = None if closure is None else closure.opened(lay.grid, [(self.x, self.y)])
+        self.blocked = lay.blocked_with(self.closure)
+        self._blocked_flat = self.blocked.ravel()
+        self.motion_blocked = self.blocked
+        field = self.guidance(self.cfg.guidance)
+        if field is not self.field:
+            self.field, self._field_c = field, _centres(field)
+        self.f, gx, gy = value_and_gradient(self.field, lay.grid, self.x, self.y)
+        self._guide(gx, gy)
 
     def _guide(self, gx: float, gy: float) -> None:
         """The guidance heading ``g`` (:func:`best_heading` on the guidance field, else the last
         one) and the offset of the steepest descent from it."""
         lay = self.layout
-        best = best_heading(lay.grid, lay.blocked, self.field, self.x, self.y, self.stride())
+        best = best_heading(lay.grid, self.blocked, self.field, self.x, self.y, self.stride())
         descent = math.isfinite(gx) and math.isfinite(gy) and math.hypot(gx, gy) > 1e-12
         self.g = best if best is not None else getattr(self, "g", 0)
         self.g_offset = 0.0
@@ -286,8 +325,8 @@ class PathFollowEnv(gym.Env):
             self.x, self.y, reached, bumped = m.x, m.y, m.reached, m.bumped
         self.t += 1
         self.steps += 1
-        f, gx, gy = value_and_gradient(self.field, lay.grid, self.x, self.y)
-        progress, self.f = self._scale * (self.f - f), f
+        progress = self._scale * (self.f - value_at(self.field, lay.grid, self.x, self.y))
+        self._at_second()  # the guidance of the new second: progress was paid on the old one
         self.d = value_at(self.distance, lay.grid, self.x, self.y)
         count, near, clearance = self._workers_around()
         reward = (
@@ -301,7 +340,6 @@ class PathFollowEnv(gym.Env):
         )
         self.bumped = bumped
         self.trace.append((self.t, self.x, self.y))
-        self._guide(gx, gy)
         truncated = not reached and self.steps >= self.limit
         tot = self.totals
         tot["occupied_s"] += int(count > 0)
@@ -378,7 +416,9 @@ def _render(env: PathFollowEnv) -> NDArray[np.uint8]:
     if env.beliefs is not None:
         belief = env.beliefs.at(env._run_index, env.t)[-1].reshape(g.shape)
     trail = [(x, y) for _, x, y in env.trace]
-    return rgb_frame(g, env.layout.blocked, env.run.frames[env.t], belief, trail, env.goal)
+    closed = None if env.closure is None else env.closure.cells
+    frame = env.run.frames[env.t]
+    return rgb_frame(g, env.layout.blocked, frame, belief, trail, env.goal, temporary=closed)
 
 
 def _centres(field: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec
 
-FREE, BLOCKED = (245, 245, 245), (60, 60, 60)
+FREE, BLOCKED, TEMPORARY = (245, 245, 245), (60, 60, 60), (140, 90, 40)
 WORKER, FORECAST = (220, 40, 40), (150, 180, 235)
 TRAIL, ROBOT, GOAL = (90, 90, 200), (20, 20, 160), (30, 160, 60)
 
@@ -23,14 +23,18 @@ def rgb_frame(
     trail: Sequence[tuple[float, float]],
     goal: tuple[float, float],
     scale: int = 4,
+    temporary: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.uint8]:
     """``[ny * scale, nx * scale, 3]`` uint8, north up: free cells light, ``blocked [ny, nx]``
-    dark, cells with a forecast belief of at least 0.1 (``belief [ny, nx]``) blue, cells with
+    dark, the cells of standing temporary objects (``temporary [ny, nx]``) brown, cells with a
+    forecast belief of at least 0.1 (``belief [ny, nx]``) blue, cells with
     workers (``counts [ny, nx]``) red, the trail's cells (metres) and the robot (its last point)
     dark blue, the goal's cell green."""
     img = np.empty((*grid.shape, 3), dtype=np.uint8)
     img[:] = FREE
     img[blocked] = BLOCKED
+    if temporary is not None:
+        img[temporary] = TEMPORARY
     if belief is not None:
         img[(belief >= 0.1) & ~blocked] = FORECAST
     img[counts > 0] = WORKER

@@ -8,7 +8,9 @@ access points (starts and goals) and, cached per goal, its Field D* distance fie
 cost map (the field the robot follows by default, ``rl.env.guidance``) and obstacle-only
 (distances, episode lengths, baseline (a)). A :class:`RunFrames` is one recorded run loaded
 into memory (workers replayed, they never react to the robot); a run with no workers is all
-zeros.
+zeros. A run's temporary objects (carts, pallets) close cells while they stand: its
+:meth:`RunFrames.closure` of a second, with which :meth:`PlanningLayout.field` plans around them
+(those fields cached too, at most :data:`CLOSED_FIELDS` of them).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from heatfleet.heatmap.parquet import (
     read_objects,
 )
 from heatfleet.heatmap.runs import RecordedRun
+from heatfleet.heatmap.temporary import Timeline
 from heatfleet.lattice import sample
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
@@ -41,6 +44,33 @@ from heatfleet.rl.motion import close_pinches
 from heatfleet.workspace import run_name
 
 Point = tuple[float, float]
+
+CLOSED_FIELDS = 256
+"""Distance fields around temporary objects a layout keeps (the oldest go first)."""
+
+
+@dataclass(frozen=True)
+class Closure:
+    """The cells temporary objects close at one second.
+
+    Attributes:
+        key: what closes them: the standing objects' names, then the cells let open.
+        cells: ``[ny, nx]`` True where a temporary object stands.
+    """
+
+    key: tuple[str, ...]
+    cells: NDArray[np.bool_]
+
+    def opened(self, grid: GridSpec, points: Sequence[Point]) -> Closure:
+        """This closure with the cells of ``points`` open (a robot standing in one, a goal)."""
+        cells, key = self.cells, self.key
+        for x, y in points:
+            i, j = grid.cell_at(x, y)
+            if grid.contains(i, j) and cells[j, i]:
+                cells = cells.copy()
+                cells[j, i] = False
+                key = (*key, f"open:{i},{j}")
+        return self if cells is self.cells else Closure(key, cells)
 
 
 @dataclass
@@ -66,20 +96,44 @@ class PlanningLayout:
     objects: CellObjects | None = None
     planning_runs: frozenset[str] = frozenset()
     _fields: dict[tuple[str, Point], NDArray[np.float64]] = field(default_factory=dict, repr=False)
+    _closed: dict[tuple[str, Point, tuple[str, ...]], NDArray[np.float64]] = field(
+        default_factory=dict, repr=False
+    )
 
-    def field(self, goal: Point, kind: str = "obstacles") -> NDArray[np.float64]:
+    def field(
+        self, goal: Point, kind: str = "obstacles", closure: Closure | None = None
+    ) -> NDArray[np.float64]:
         """A Field D* distance field to ``goal``, ``[ny+1, nx+1]``, cached: ``obstacles``
-        (metres, every free cell costs 1) or ``costmap`` (on :attr:`cost`)."""
-        key = (kind, goal)
-        if key not in self._fields:
-            if kind == "obstacles":
-                cost = np.where(self.blocked, np.inf, 1.0)
-            elif kind == "costmap":
-                cost = self.cost
-            else:
-                raise ValueError(f"unknown field kind {kind!r} (obstacles | costmap)")
-            self._fields[key] = distance_field(cost, point_goal(self.grid, cost, *goal))
-        return self._fields[key]
+        (metres, every free cell costs 1) or ``costmap`` (on :attr:`cost`), around the cells
+        ``closure`` closes (the goal's own cell kept open)."""
+        if closure is None:
+            key = (kind, goal)
+            if key not in self._fields:
+                self._fields[key] = self._field(goal, kind, None)
+            return self._fields[key]
+        closure = closure.opened(self.grid, [goal])
+        ckey = (kind, goal, closure.key)
+        if ckey not in self._closed:
+            if len(self._closed) >= CLOSED_FIELDS:
+                del self._closed[next(iter(self._closed))]
+            self._closed[ckey] = self._field(goal, kind, closure)
+        return self._closed[ckey]
+
+    def _field(self, goal: Point, kind: str, closure: Closure | None) -> NDArray[np.float64]:
+        if kind == "obstacles":
+            cost = np.where(self.blocked, np.inf, 1.0)
+        elif kind == "costmap":
+            cost = self.cost
+        else:
+            raise ValueError(f"unknown field kind {kind!r} (obstacles | costmap)")
+        if closure is not None:
+            cost = np.where(closure.cells, np.inf, cost)
+        return distance_field(cost, point_goal(self.grid, cost, *goal))
+
+    def blocked_with(self, closure: Closure | None) -> NDArray[np.bool_]:
+        """``[ny, nx]`` the cells the robot may not enter: :attr:`blocked` and those
+        ``closure`` closes."""
+        return self.blocked if closure is None else self.blocked | closure.cells
 
     def distance(self, start: Point, goal: Point) -> float:
         """Obstacle-only path length (m) from ``start`` to ``goal``; ``inf`` if unreachable."""
@@ -154,20 +208,35 @@ def check_unplanned(infos: Sequence[RecordedRun], layouts: dict[str, PlanningLay
 class RunFrames:
     """A recorded heatmap run in memory (:func:`load_run` of a
     :class:`~heatfleet.heatmap.runs.RecordedRun`): frames ``[T, ny, nx]`` of worker counts
-    (uint8), one per second."""
+    (uint8), one per second, and which temporary objects stand when (None: none ever)."""
 
     name: str
     layout_id: str
     n_workers: int
     seed: int
     frames: NDArray[np.uint8]
+    temporary: Timeline | None = None
+    _closures: dict[int, Closure] = field(default_factory=dict, repr=False, compare=False)
+
+    def closure(self, t: int) -> Closure | None:
+        """The cells temporary objects close during second ``t`` (None when none stands)."""
+        if self.temporary is None:
+            return None
+        state = int(self.temporary.state[t]) if 0 <= t < self.temporary.state.size else 0
+        if state == 0:
+            return None
+        if state not in self._closures:
+            cells = self.temporary.masks[state].reshape(self.frames.shape[1:])
+            self._closures[state] = Closure(self.temporary.keys[state], cells)
+        return self._closures[state]
 
 
 def load_run(info: RecordedRun, layout: PlanningLayout, cache: Path | None = None) -> RunFrames:
     """Read a run of ``layout`` (memory-mapped from ``cache`` when given).
 
     Raises:
-        HeatmapFormatError: naming the run when it records another layout or grid.
+        HeatmapFormatError: naming the run when it records another layout or grid, or its
+            temporary objects cannot be read.
     """
     if info.layout_id != layout.key:
         raise HeatmapFormatError(
@@ -179,9 +248,10 @@ def load_run(info: RecordedRun, layout: PlanningLayout, cache: Path | None = Non
             info.path, f"its grid {grid} is not the grid of layout {layout.key!r}, {layout.grid}"
         )
     name = f"{info.layout_id}/{run_name(info.n_workers, info.seed)}"
-    return RunFrames(
-        name, info.layout_id, info.n_workers, info.seed, frames.reshape(-1, *grid.shape)
-    )
+    frames = frames.reshape(-1, *grid.shape)
+    temporary = HeatmapFile(info.path).temporary()
+    timeline = temporary.timeline(frames.shape[0]) if len(temporary) else None
+    return RunFrames(name, info.layout_id, info.n_workers, info.seed, frames, timeline)
 
 
 def empty_run(layout: PlanningLayout, n_frames: int) -> RunFrames:

@@ -37,6 +37,8 @@ MAX_SPEED_FACTOR = 1.5
 """ORCA's speed disk: a worker may walk up to 1.5 × its preferred speed to get out of the way."""
 GUARD_SLACK_M = 1e-9
 """A move is allowed when the body keeps this much less than its radius from every wall."""
+DETOUR_LOOKAHEAD_M = 2.0
+"""A walker turns past a temporary obstacle's detour disk this far ahead of it."""
 
 
 class Crowd(NamedTuple):
@@ -267,12 +269,42 @@ def _hash_agents(crowd: Crowd, h: _AgentHash) -> None:
             fill[cell_of[i]] += 1
 
 
+@numba.njit(cache=True, inline="always")
+def _detour(
+    px: float, py: float, ux: float, uy: float, detours: NDArray[np.float64]
+) -> tuple[float, float]:
+    """The heading ``(ux, uy)`` turned past the first detour disk it runs into within
+    :data:`DETOUR_LOOKAHEAD_M`: along the tangent on the side the walker already is (right
+    when head-on), or along the disk's edge from inside it. Detour disks ``[K, 3]`` are
+    ``(cx, cy, R)``: a temporary obstacle's circumscribed circle grown by a body and a margin
+    (its box stays a wall for ORCA and the guard; the direction fields do not know it)."""
+    for k in range(detours.shape[0]):
+        ox = detours[k, 0] - px
+        oy = detours[k, 1] - py
+        big_r = detours[k, 2]
+        dist = math.hypot(ox, oy)
+        side = ux * oy - uy * ox  # > 0: the disk lies to the left of the heading
+        if ox * ux + oy * uy <= 0.0 or dist > big_r + DETOUR_LOOKAHEAD_M or abs(side) >= big_r:
+            continue
+        turn = math.asin(big_r / dist) if dist > big_r else 0.5 * math.pi
+        if side >= 0.0:
+            turn = -turn
+        th = math.atan2(oy, ox) + turn
+        return math.cos(th), math.sin(th)
+    return ux, uy
+
+
 @numba.njit(cache=True)
 def _preferred_velocities(
-    crowd: Crowd, fields: DirectionFields, params: StepParams, pref: NDArray[np.float64]
+    crowd: Crowd,
+    fields: DirectionFields,
+    params: StepParams,
+    pref: NDArray[np.float64],
+    detours: NDArray[np.float64],
 ) -> None:
-    """Along the target's field, or straight at the goal when holding or within
-    ``direct_dist`` (slowing down so as not to overshoot); marks arrivals."""
+    """Along the target's field (turned past temporary obstacles, :func:`_detour`), or
+    straight at the goal when holding or within ``direct_dist`` (slowing down so as not to
+    overshoot); marks arrivals."""
     pos, goal, speed, active, mode = crowd.pos, crowd.goal, crowd.speed, crowd.active, crowd.mode
     target, arrived, dirs = crowd.target, crowd.arrived, fields.dirs
     nav = _Grid(fields.x0, fields.y0, fields.cell, dirs.shape[2] - 1, dirs.shape[1] - 1)
@@ -293,6 +325,8 @@ def _preferred_velocities(
                 pref[i, 1] = ddy / dist * s
         else:
             ux, uy = _direction(pos[i, 0], pos[i, 1], target[i], dirs, nav)
+            if detours.shape[0] and (ux != 0.0 or uy != 0.0):
+                ux, uy = _detour(pos[i, 0], pos[i, 1], ux, uy, detours)
             pref[i, 0] = ux * speed[i]
             pref[i, 1] = uy * speed[i]
 
@@ -451,8 +485,16 @@ def _guard_and_move(crowd: Crowd, walls: WallHash, new_vel: NDArray[np.float64],
 
 
 @numba.njit(cache=True)
-def step(crowd: Crowd, fields: DirectionFields, walls: WallHash, params: StepParams) -> int:
-    """Advance the crowd ``params.n_steps`` steps of ``params.dt`` seconds (in place).
+def step(
+    crowd: Crowd,
+    fields: DirectionFields,
+    walls: WallHash,
+    params: StepParams,
+    detours: NDArray[np.float64],
+) -> int:
+    """Advance the crowd ``params.n_steps`` steps of ``params.dt`` seconds (in place);
+    ``detours`` ``[K, 3]``: the temporary obstacles' detour disks (:func:`_detour`; ``K = 0``
+    when none stands).
 
     Returns:
         The number of moves the wall guard cut (0 in a healthy run).
@@ -464,7 +506,7 @@ def step(crowd: Crowd, fields: DirectionFields, walls: WallHash, params: StepPar
     cut = 0
     for _ in range(params.n_steps):
         _hash_agents(crowd, h)
-        _preferred_velocities(crowd, fields, params, scratch.pref)
+        _preferred_velocities(crowd, fields, params, scratch.pref, detours)
         _find_neighbours(crowd, h, params, scratch)
         _new_velocities(crowd, walls, params, scratch, reach)
         cut += _guard_and_move(crowd, walls, scratch.new_vel, params.dt)

@@ -7,7 +7,43 @@ field is a key of ``conf/sim/default.yaml``, whose values are these defaults.
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+
+class TemporaryObstacleParams(BaseModel):
+    """Carts or pallets the simulator leaves in aisles for a while (STAR §1.1), workers walking
+    around them (metres and seconds)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    rate_per_h: float = Field(default=24.0, ge=0)
+    """Mean arrivals per hour (a Poisson process; 0: none)."""
+    kind: Literal["cart", "pallet"] = "pallet"
+    """What is left standing."""
+    size_m: list[float] = Field(default_factory=lambda: [1.2, 0.8], min_length=2, max_length=2)
+    """Footprint, length × width."""
+    dwell_s: list[int] = Field(default_factory=lambda: [120, 600], min_length=2, max_length=2)
+    """Seconds one stands, drawn uniformly in ``[min, max]``."""
+    max_standing: int = Field(default=4, ge=1)
+    """At most this many stand at once (an arrival beyond is dropped)."""
+    passage_m: float = Field(default=1.2, gt=0)
+    """Free floor kept all around one (walls, stations, other obstacles): workers pass."""
+    aisle_band_m: float = Field(default=2.0, gt=0)
+    """A spot's distance to the nearest wall or station exceeds the obstacle's half diagonal
+    plus ``passage_m`` by at most this: obstacles stand in aisles, not in open halls."""
+    keep_clear_m: float = Field(default=1.0, ge=0)
+    """Floor kept free around access points, the heads of their queues and the gate."""
+
+    @model_validator(mode="after")
+    def _ordered(self) -> TemporaryObstacleParams:
+        if min(self.size_m) <= 0:
+            raise ValueError(f"size_m must be positive, got {self.size_m}")
+        lo, hi = self.dwell_s
+        if not 1 <= lo <= hi:
+            raise ValueError(f"dwell_s must be [min, max] with 1 <= min <= max, got {self.dwell_s}")
+        return self
 
 
 class SimParams(BaseModel):
@@ -35,6 +71,8 @@ class SimParams(BaseModel):
     """A queue's head this close to its freed target starts working there."""
     stuck_after_s: float = Field(default=60.0, gt=0)
     """A walker making no progress this long counts as a stuck event."""
+    temporary_obstacles: TemporaryObstacleParams = Field(default_factory=TemporaryObstacleParams)
+    """Objects that come and go."""
 
     @field_validator("dt")
     @classmethod

@@ -2,6 +2,7 @@
 given what is simulated (:class:`RunSpec`) and where and what is recorded (:class:`Recording`).
 
 ``<run_dir>/heatmaps.parquet`` (1 Hz heatmaps), ``usage.parquet`` (the equipment-usage log),
+``temporary.parquet`` when the run has temporary obstacles (``sim.temporary_obstacles``),
 optionally ``trajectories.parquet``; nothing is left behind when the run fails.
 """
 
@@ -12,9 +13,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from heatfleet.grid import GridSpec
+from heatfleet.grid import GridSpec, box_cells
 from heatfleet.heatmap.frame import HeatmapMeta
+from heatfleet.heatmap.parquet import HEATMAPS_FILE, TEMPORARY_FILE, write_temporary
+from heatfleet.heatmap.temporary import TemporaryObject, TemporaryObjects
 from heatfleet.io import atomic_dir
+from heatfleet.sim.obstacles import PlacedObstacle
 from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
 from heatfleet.sim.recorders import (
@@ -72,10 +76,11 @@ def simulate_run(spec: RunSpec, out: Recording, progress: bool = False) -> dict[
         seed=spec.seed,
         human_radius_m=profiles.radius_m,
         source={"simulator": "heatfleet.sim", "dt": sim.params.dt},
+        temporary_objects=sim.params.temporary_obstacles.rate_per_h > 0,
     )
     with atomic_dir(run_dir) as tmp:
         recs: list[Recorder] = [
-            HeatmapRecorder(tmp / "heatmaps.parquet", meta, profiles.radius_m),
+            HeatmapRecorder(tmp / HEATMAPS_FILE, meta, profiles.radius_m),
             UsageRecorder(tmp / "usage.parquet"),
         ]
         if out.trajectories:
@@ -89,6 +94,9 @@ def simulate_run(spec: RunSpec, out: Recording, progress: bool = False) -> dict[
             shutil.rmtree(tmp, ignore_errors=True)
             raise
         rec.close()
+        if meta.temporary_objects:
+            objects = recorded_objects(sim.obstacles.placed(spec.duration_s), out.grid)
+            write_temporary(tmp / TEMPORARY_FILE, objects, rid)
     return {
         "run_id": rid,
         "layout": world.layout.layout_id,
@@ -96,3 +104,14 @@ def simulate_run(spec: RunSpec, out: Recording, progress: bool = False) -> dict[
         "seed": spec.seed,
         **stats.summary(world),
     }
+
+
+def recorded_objects(placed: list[PlacedObstacle], grid: GridSpec) -> TemporaryObjects:
+    """The obstacles that stood, as the heatmaps list them: the cells of ``grid`` each one's
+    footprint overlaps (one off the grid is left out)."""
+    rows = []
+    for o in placed:
+        cells = box_cells(grid, o.x, o.y, o.length, o.width, o.yaw_deg)
+        if cells.size:
+            rows.append(TemporaryObject(o.name, o.kind, o.t_from, o.t_to, tuple(cells.tolist())))
+    return TemporaryObjects(grid.n_cells, tuple(rows))

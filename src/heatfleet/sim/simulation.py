@@ -22,6 +22,7 @@ from tqdm import tqdm
 
 from heatfleet.errors import ConfigError
 from heatfleet.sim import kernel
+from heatfleet.sim.obstacles import TemporaryObstacles
 from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
 from heatfleet.sim.recorders import Recorder
@@ -52,6 +53,8 @@ class RunStats:
     busy_s: Counter[str] = field(default_factory=Counter)
     queue_s: Counter[str] = field(default_factory=Counter)
     speeds: list[float] = field(default_factory=list)
+    temporary_placed: int = 0
+    temporary_dropped: int = 0
 
     def summary(self, world: World) -> dict[str, Any]:
         """JSON-friendly metrics (``overlap`` depths in metres, utilisation in [0, 1])."""
@@ -79,6 +82,8 @@ class RunStats:
             "speed_p10": float(np.percentile(speeds, 10)),
             "speed_p50": float(np.percentile(speeds, 50)),
             "speed_p90": float(np.percentile(speeds, 90)),
+            "temporary_obstacles": self.temporary_placed,
+            "temporary_dropped": self.temporary_dropped,
             "stations": per_type,
         }
 
@@ -160,6 +165,7 @@ class Simulation:
         self.best_t = np.zeros(n_workers)
         self.places = [_Place() for _ in world.targets]
         self.spawned = 0
+        self.obstacles = TemporaryObstacles(world, self.params.temporary_obstacles, seed)
 
     # --- decisions -------------------------------------------------------------------------
     def _choose(self, w: int, candidates: list[int]) -> int:
@@ -283,13 +289,15 @@ class Simulation:
             self._next(w, t)
 
     def _clearance(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
-        return kernel.clearances(np.ascontiguousarray(pts, dtype=np.float64), self.world.walls)
+        walls = self.obstacles.walls  # the temporary obstacles' edges too
+        return kernel.clearances(np.ascontiguousarray(pts, dtype=np.float64), walls)
 
     def run(self, duration_s: int, recorder: Recorder, progress: bool = False) -> RunStats:
         """Simulate ``duration_s`` seconds, calling ``recorder`` each second (frame at the
-        start of the second) and at every visit."""
+        start of the second, after the arrivals and the temporary obstacles' changes) and at
+        every visit; the obstacles that stood are :meth:`TemporaryObstacles.placed` after."""
         p = self.params
-        wd = self.world
+        wd, obst = self.world, self.obstacles
         stats = RunStats(duration_s, self.n)
         crowd = kernel.Crowd(
             self.pos,
@@ -316,11 +324,14 @@ class Simulation:
             range(duration_s), desc="simulate", unit="s", disable=not progress, leave=False
         ):
             self._spawn(t)
+            obst.update(t, self.pos, self.active)
             recorder.frame(t, self.pos, self.active, self.state)
             self._check(t, stats)
-            stats.guard_cuts += kernel.step(crowd, wd.directions, wd.walls, params)
+            stats.guard_cuts += kernel.step(crowd, wd.directions, obst.walls, params, obst.detours)
             self._events(t + 1.0, recorder, stats)
         stats.cycles = self.cycles.copy()
+        stats.temporary_placed = len(obst.placed(duration_s))
+        stats.temporary_dropped = obst.dropped
         return stats
 
     def _events(self, t: float, recorder: Recorder, stats: RunStats) -> None:

@@ -95,25 +95,29 @@ class World:
         return float(np.min(f[j0:j1, i0:i1] + d))
 
 
-def _segments(layout: FactoryLayout) -> NDArray[np.float64]:
+def box_segments(corners: NDArray[np.float64]) -> list[tuple[float, float, float, float]]:
+    """A box's edges (corners ``[4, 2]`` in order) as segments ``(ax, ay, bx, by)`` of at most
+    :data:`SEGMENT_MAX_M`."""
     out = []
-    for o in layout.objects:
-        if not o.is_obstacle:
-            continue
-        c = o.corners()
-        for a, b in zip(c, np.roll(c, -1, axis=0), strict=True):
-            k = max(1, math.ceil(float(np.hypot(*(b - a))) / SEGMENT_MAX_M))
-            for s in range(k):
-                p = a + (b - a) * s / k
-                q = a + (b - a) * (s + 1) / k
-                out.append((p[0], p[1], q[0], q[1]))
+    for a, b in zip(corners, np.roll(corners, -1, axis=0), strict=True):
+        k = max(1, math.ceil(float(np.hypot(*(b - a))) / SEGMENT_MAX_M))
+        for s in range(k):
+            p = a + (b - a) * s / k
+            q = a + (b - a) * (s + 1) / k
+            out.append((float(p[0]), float(p[1]), float(q[0]), float(q[1])))
+    return out
+
+
+def _segments(layout: FactoryLayout) -> NDArray[np.float64]:
+    out = [seg for o in layout.objects if o.is_obstacle for seg in box_segments(o.corners())]
     return np.asarray(out, dtype=np.float64).reshape(-1, 4)
 
 
-def _hash_segments(
+def hash_segments(
     seg: NDArray[np.float64], grid: GridSpec, reach: float
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """CSR of the segments whose bounding box, grown by ``reach``, touches each hash cell."""
+    """CSR of the segments ``[S, 4]`` whose bounding box, grown by ``reach``, touches each cell
+    of ``grid``: offsets ``[n_cells + 1]`` and segment indices, cell after cell."""
     cells: list[list[int]] = [[] for _ in range(grid.n_cells)]
     for s, (ax, ay, bx, by) in enumerate(seg):
         i0, j0 = grid.cell_at(min(ax, bx) - reach, min(ay, by) - reach)
@@ -234,7 +238,7 @@ def build_world(
     hash_grid = GridSpec.covering(nav.x0, nav.y0, nav.x1, nav.y1, HASH_CELL_M)
     # the farthest wall a worker may heed, plus a hash cell of margin
     reach = obstacle_reach.py_func(WALL_HORIZON_S, WALL_SPEED_MPS, radius) + HASH_CELL_M
-    start, idx = _hash_segments(seg, hash_grid, reach)
+    start, idx = hash_segments(seg, hash_grid, reach)
     h = hash_grid
     walls = WallHash(seg, start, idx, h.x0, h.y0, h.cell, h.nx, h.ny)
     directions = DirectionFields(dirs, nav.x0, nav.y0, nav.cell)

@@ -156,13 +156,15 @@ def _layout_jobs(
 
 
 def worst(results: list[dict[str, Any]]) -> dict[str, Any]:
-    """The worst validity figures over all runs (sums, maxima, the mean cycle count)."""
+    """The worst validity figures over all runs (sums, maxima, the mean cycle count) and the
+    temporary obstacles that stood in them."""
     return {
         "wall_penetrations": int(sum(r["wall_penetrations"] for r in results)),
         "overlap_p99_m": float(max(r["overlap_p99_m"] for r in results)),
         "overlap_max_m": float(max(r["overlap_max_m"] for r in results)),
         "stuck_events": int(sum(r["stuck_events"] for r in results)),
         "cycles_mean": float(np.mean([r["cycles_mean"] for r in results])),
+        "temporary_obstacles": int(sum(r["temporary_obstacles"] for r in results)),
     }
 
 
