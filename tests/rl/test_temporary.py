@@ -68,13 +68,14 @@ def test_the_robot_sees_a_pallet_and_may_not_enter_it() -> None:
         cells = {(math.floor(x), math.floor(y)) for _, x, y in env.trace}
         assert r.success, policy
         assert (15, 10) not in cells and (15, 3) in cells, policy  # round through row 3
+        assert r.detour_s >= 8, policy  # the pallet stood in its way until it was past it
 
 
 def test_an_open_door_is_taken_and_a_pallet_that_leaves_frees_it() -> None:
     layout = _corridor()
     free = play(_env(layout, _pallet_run(layout, 200, [(2, 2)], 0, 1)), Episode(0, 0, "W", "E"),
                 POLICIES["shortest"])  # fmt: skip
-    assert free.success
+    assert free.success and free.detour_s == 0  # a pallet off the way is no detour
     # the pallet shuts the door for the first 8 s only: the field opens again and the robot,
     # which set off the long way round, turns back to the door once it is free
     env = _env(layout, _pallet_run(layout, 200, [(15, 10)], 0, 8))

@@ -44,7 +44,9 @@ default that avoidance must beat.) An episode ends at the goal (terminated) or a
 Every step's ``info`` carries the episode's running totals: ``occupied_s`` (seconds in a cell
 with a worker), ``exposure`` (worker-seconds shared with the robot's cell), ``path_m`` and
 ``min_clearance_m`` (distance to the nearest occupied cell centre, capped at the window's half
-width: a proxy, the heatmap knows cells, not bodies), plus ``is_success``.
+width: a proxy, the heatmap knows cells, not bodies), ``detour_s`` (seconds a standing
+temporary object lengthened the way to the goal by more than half a cell), plus
+``is_success``.
 """
 
 from __future__ import annotations
@@ -250,6 +252,7 @@ class PathFollowEnv(gym.Env):
             "exposure": 0,
             "path_m": 0.0,
             "min_clearance_m": self._radius_m,
+            "detour_s": 0,
         }
         self.trace = [(self.t, self.x, self.y)]
         self._field_c = _centres(self.field)
@@ -286,6 +289,10 @@ class PathFollowEnv(gym.Env):
         if field is not self.field:
             self.field, self._field_c = field, _centres(field)
         self.f, gx, gy = value_and_gradient(self.field, lay.grid, self.x, self.y)
+        empty = lay.field(self.goal, self.cfg.guidance)
+        self.detoured = field is not empty and (
+            self.f > value_at(empty, lay.grid, self.x, self.y) + 0.5 * lay.grid.cell
+        )
         self._guide(gx, gy)
 
     def _guide(self, gx: float, gy: float) -> None:
@@ -346,6 +353,7 @@ class PathFollowEnv(gym.Env):
         tot["exposure"] += count
         tot["path_m"] += math.hypot(self.x - x0, self.y - y0)
         tot["min_clearance_m"] = min(tot["min_clearance_m"], clearance)
+        tot["detour_s"] += int(self.detoured)
         info = {"count": count, "near": near, "bumped": bumped, "is_success": reached, **tot}
         return self.observation(), float(reward), reached, truncated, info
 

@@ -32,6 +32,8 @@ class EpisodeResult:
     exposure: int
     min_clearance_m: float
     shortest_m: float
+    detour_s: int = 0
+    """Seconds a temporary object stood in the way (:class:`PathFollowEnv`'s totals)."""
 
 
 def play(env: PathFollowEnv, episode: Episode, policy: Policy) -> EpisodeResult:
@@ -80,6 +82,7 @@ def _result(env: PathFollowEnv, info0: dict, info: dict, terminated: bool) -> Ep
         int(info["exposure"]),
         float(info["min_clearance_m"]),
         float(info0["shortest_m"]),
+        int(info["detour_s"]),
     )
 
 
@@ -109,12 +112,13 @@ def play_all(
 
 def summarise(results: Sequence[EpisodeResult]) -> dict[str, float]:
     """Success rate; mean time, path length and relative time of successful episodes; mean
-    occupied seconds, exposure and minimum clearance over all episodes."""
+    occupied seconds, exposure, minimum clearance and detour seconds (a temporary object in
+    the way) over all episodes."""
     ok = [r for r in results if r.success]
     out: dict[str, float] = {"episodes": len(results), "success": len(ok) / max(len(results), 1)}
     for key in ("time_s", "path_m"):
         out[key] = float(np.mean([getattr(r, key) for r in ok])) if ok else float("nan")
-    for key in ("occupied_s", "exposure", "min_clearance_m"):
+    for key in ("occupied_s", "exposure", "min_clearance_m", "detour_s"):
         out[key] = float(np.mean([getattr(r, key) for r in results]))
     return out
 
@@ -160,7 +164,8 @@ def markdown(
         "Same episodes for every policy (held out: never seen in training). Time and path: "
         "means over successful episodes; time vs (a): paired over episodes both finished; "
         "occupied: seconds in a cell with a worker; exposure: worker-seconds shared with "
-        "the robot's cell; clearance: distance to the nearest occupied cell centre (a proxy).",
+        "the robot's cell; clearance: distance to the nearest occupied cell centre (a proxy); "
+        "detour: seconds a temporary object (cart, pallet) stood in the robot's way.",
         "",
     ]
     for group, rows in summary.items():
@@ -170,9 +175,9 @@ def markdown(
             "",
             (
                 "| policy | success | time (s) | time vs (a) | path (m) | occupied (s) "
-                "| exposure | exposure vs (a) | min clearance (m) |"
+                "| exposure | exposure vs (a) | min clearance (m) | detour (s) |"
             ),
-            "|---|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         a = rows[reference]["exposure"] if reference in rows else 0.0
         for name, m in rows.items():
@@ -181,7 +186,7 @@ def markdown(
                 f"| {POLICY_LABELS.get(name, name)} | {m['success']:.3f} | {m['time_s']:.1f} | "
                 f"{ratios[group][name][TIME_RATIO]:.3f} | {m['path_m']:.1f} | "
                 f"{m['occupied_s']:.2f} | {m['exposure']:.2f} | {rel} | "
-                f"{m['min_clearance_m']:.2f} |"
+                f"{m['min_clearance_m']:.2f} | {m['detour_s']:.1f} |"
             )
         lines.append("")
     return "\n".join(lines)
