@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,13 +16,19 @@ from heatfleet.errors import HeatmapFormatError
 from heatfleet.heatmap.frame import CellObjects, HeatmapMeta
 from heatfleet.heatmap.parquet import (
     HEATMAP_SCHEMA,
+    TEMPORARY_FILE,
+    TEMPORARY_SCHEMA,
     HeatmapFile,
     HeatmapWriter,
     read_heatmaps,
     read_objects,
+    read_temporary,
     write_heatmaps,
     write_objects,
+    write_table,
+    write_temporary,
 )
+from heatfleet.heatmap.temporary import TemporaryObject, TemporaryObjects
 from tests.conftest import random_run
 
 
@@ -217,3 +224,111 @@ def test_a_run_as_a_dataframe(tmp_path: Path) -> None:
     assert frames[int(row.t), int(row.j), int(row.i)] == row["count"]
     assert row.cell == row.j * 7 + row.i and row.x == meta.grid.x0 + (row.i + 0.5) * meta.grid.cell
     assert df.attrs["meta"]["n_workers"] == meta.n_workers
+
+
+TEMPORARY = TemporaryObjects(
+    35,
+    (
+        TemporaryObject("pallet1", "pallet", 4, 9, (3, 2, 10)),
+        TemporaryObject("cart1", "cart", 0, 2, (7,)),
+    ),
+)
+
+
+def test_temporary_objects_round_trip(tmp_path: Path) -> None:
+    path = tmp_path / TEMPORARY_FILE
+    write_temporary(path, TEMPORARY, "r0")
+    table = pq.read_table(path)
+    assert table.schema.remove_metadata() == TEMPORARY_SCHEMA
+    assert json.loads(table.schema.metadata[b"heatfleet"]) == {
+        "schema_version": 2,
+        "n_cells": 35,
+        "run_id": "r0",
+    }
+    assert table.to_pydict()["object"] == ["cart1", "pallet1", "pallet1", "pallet1"]
+    got = read_temporary(path, 35)
+    assert got.objects[1].cells == (2, 3, 10)  # read back sorted
+    assert [(o.name, o.kind, o.t_from, o.t_to) for o in got.objects] == [
+        ("cart1", "cart", 0, 2),
+        ("pallet1", "pallet", 4, 9),
+    ]
+
+
+def _write_schema1_run(path: Path) -> None:
+    """A heatmaps.parquet as schema version 1 wrote it: no ``temporary_objects`` key."""
+    meta, _ = random_run(n_frames=3)
+    md = meta.to_dict()
+    del md["temporary_objects"]
+    md["schema_version"] = 1
+    table = pa.table(
+        {
+            "t": pa.array([0, 2], pa.int32()),
+            "cell": pa.array([4, 1], pa.int32()),
+            "count": pa.array([1, 2], pa.uint16()),
+        }
+    ).replace_schema_metadata({b"heatfleet": json.dumps(md).encode()})
+    pq.write_table(table, path)
+
+
+def test_a_schema1_run_has_no_temporary_objects(tmp_path: Path) -> None:
+    path = tmp_path / "heatmaps.parquet"
+    _write_schema1_run(path)
+    write_temporary(tmp_path / TEMPORARY_FILE, TEMPORARY)  # a stray file is not read
+    hf = HeatmapFile(path)
+    assert hf.meta.schema_version == 1 and not hf.meta.temporary_objects
+    assert hf.temporary() == TemporaryObjects(35)
+    assert hf.to_dense()[2].reshape(-1)[1] == 2
+
+
+def test_a_run_missing_its_temporary_file_is_reported(tmp_path: Path) -> None:
+    meta, frames = random_run(n_frames=3)
+    path = tmp_path / "heatmaps.parquet"
+    write_heatmaps(path, replace(meta, temporary_objects=True), frames)
+    with pytest.raises(HeatmapFormatError) as info:
+        HeatmapFile(path).temporary()
+    assert str(info.value) == (
+        f"{tmp_path / TEMPORARY_FILE}: missing: heatmaps.parquet says its run recorded "
+        "temporary objects here"
+    )
+    write_temporary(tmp_path / TEMPORARY_FILE, TemporaryObjects(35))
+    assert len(HeatmapFile(path).temporary()) == 0  # recorded, none stood
+
+
+def _write_temporary_rows(path: Path, rows: list[tuple[str, str, int, int, int]]) -> None:
+    names = TEMPORARY_SCHEMA.names
+    table = pa.Table.from_pydict(
+        {k: [r[i] for r in rows] for i, k in enumerate(names)}, schema=TEMPORARY_SCHEMA
+    )
+    write_table(path, table, {"schema_version": 2, "n_cells": 35, "run_id": "r"})
+
+
+@pytest.mark.parametrize(
+    ("rows", "message"),
+    [
+        ([("c", "cart", 0, 2, 1), ("c", "pallet", 0, 2, 2)], "'c': rows disagree"),
+        ([("c", "cart", 0, 2, 1), ("c", "cart", 0, 3, 2)], "'c': rows disagree"),
+        ([("c", "cart", 0, 2, 1), ("c", "cart", 1, 2, 2)], "'c': rows disagree"),
+        ([("c", "crate", 0, 2, 1)], "kind 'crate'"),
+        ([("c", "cart", 2, 2, 1)], r"stands \[2, 2\)"),
+        ([("c", "cart", 0, 2, 35)], "outside 0..34"),
+    ],
+)
+def test_bad_temporary_rows_are_reported(
+    tmp_path: Path, rows: list[tuple[str, str, int, int, int]], message: str
+) -> None:
+    path = tmp_path / TEMPORARY_FILE
+    _write_temporary_rows(path, rows)
+    with pytest.raises(HeatmapFormatError, match=message) as info:
+        read_temporary(path, 35)
+    assert str(info.value).startswith(f"{path}: ")
+
+
+def test_temporary_objects_on_another_grid_are_reported(tmp_path: Path) -> None:
+    meta, frames = random_run(n_frames=3)
+    path = tmp_path / "heatmaps.parquet"
+    write_heatmaps(path, replace(meta, temporary_objects=True), frames)
+    write_temporary(tmp_path / TEMPORARY_FILE, TemporaryObjects(36))
+    with pytest.raises(
+        HeatmapFormatError, match=r"temporary\.parquet: n_cells 36, the run's grid has 35"
+    ):
+        HeatmapFile(path).temporary()

@@ -113,9 +113,17 @@ class HeatmapMeta:
             frame_rate_hz=float(data.get("frame_rate_hz", 1.0)),
             human_radius_m=float(data.get("human_radius_m", 0.3)),
             source=dict(data.get("source", {})),
-            temporary_objects=bool(data.get("temporary_objects", False)),
+            temporary_objects=_temporary_flag(data, version),
             schema_version=version,
         )
+
+
+def _temporary_flag(data: Mapping[str, Any], version: int) -> bool:
+    """The metadata's ``temporary_objects`` (schema 2 on; False before)."""
+    flag = data.get("temporary_objects", False) if version >= 2 else False
+    if not isinstance(flag, bool):
+        raise ValueError(f"temporary_objects must be true or false, got {flag!r}")
+    return flag
 
 
 @dataclass(frozen=True)

@@ -497,6 +497,8 @@ def read_temporary(path: str | Path, n_cells: int | None = None) -> TemporaryObj
             on its kind or seconds, or a value is out of range.
     """
     table, meta = read_table(path, TEMPORARY_SCHEMA.names)
+    if "n_cells" not in meta:
+        raise HeatmapFormatError(path, "its 'heatfleet' metadata lacks n_cells (the grid's cells)")
     try:
         cells_total = int(meta["n_cells"])
         if n_cells is not None and cells_total != n_cells:

@@ -1,11 +1,15 @@
 """STAR's raw heatmap log (STAR D5.8 Figure 5): one text file per frame.
 
 Line ``k+1`` of a frame file describes cell ``k`` as ``<count>[ <object name>…]``, cells from the
-bottom-left to the top-right (flat index order), LF line endings, a final newline. A raw-log
-*folder* holds one file per frame named ``heatmap_<t>.txt`` (``t``: whole seconds since the run
-started, zero-padded to six digits when written) and a ``meta.json`` with the run metadata (grid,
-ids, duration) and the kinds of the named objects; STAR's own logs lack ``meta.json``, so
-readers also take the metadata from the caller.
+bottom-left to the top-right (flat index order), LF line endings, a final newline. The names are
+the cell's static objects and, after them, the temporary objects (carts, pallets) standing during
+the frame's second. A raw-log *folder* holds one file per frame named ``heatmap_<t>.txt`` (``t``:
+whole seconds since the run started, zero-padded to six digits when written) and a ``meta.json``
+with the run metadata (grid, ids, duration) and the kinds of the named objects, static and
+temporary; STAR's own logs lack ``meta.json``, so readers also take the metadata from the caller.
+
+Reading a folder sorts the names (:func:`read_rawlog`): one listed in the same cells in every
+frame is static; one listed in some frames only is a temporary object standing in those seconds.
 """
 
 from __future__ import annotations
@@ -13,14 +17,17 @@ from __future__ import annotations
 import itertools
 import json
 import re
-from collections.abc import Iterator, Sequence
+from collections import Counter
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.errors import HeatmapFormatError
-from heatfleet.heatmap.frame import CellObjects, Frame, HeatmapMeta
+from heatfleet.heatmap.frame import OBJECT_KINDS, SCHEMA_VERSION, CellObjects, Frame, HeatmapMeta
+from heatfleet.heatmap.temporary import TEMPORARY_KINDS, TemporaryObject, TemporaryObjects
 from heatfleet.io import atomic_dir
 
 FRAME_NAME = re.compile(r"^heatmap_(\d+)\.txt$")
@@ -33,19 +40,26 @@ def frame_file_name(t: int) -> str:
     return f"heatmap_{int(t):06d}.txt"
 
 
-def format_frame(counts: NDArray[np.integer], objects: CellObjects | None = None) -> str:
+def format_frame(
+    counts: NDArray[np.integer],
+    objects: CellObjects | None = None,
+    temporary: Mapping[int, Sequence[str]] | None = None,
+) -> str:
     """Text of one frame: a line ``<count>[ <name>…]`` per cell, flat index order.
 
     Args:
         counts: counts per cell, ``[ny, nx]`` or flat ``[n_cells]``.
         objects: static objects listed after the count, if any.
+        temporary: ``{cell: [name, …]}`` of the temporary objects standing during the frame
+            (:meth:`TemporaryObjects.names_by_cell`), listed after the static objects.
     """
     flat = np.asarray(counts).reshape(-1)
     lines = [str(int(v)) for v in flat]
-    if objects is not None:
-        if objects.n_cells != flat.size:
-            raise ValueError(f"objects cover {objects.n_cells} cells, the frame {flat.size}")
-        for cell, names in objects.names_by_cell().items():
+    if objects is not None and objects.n_cells != flat.size:
+        raise ValueError(f"objects cover {objects.n_cells} cells, the frame {flat.size}")
+    static = {} if objects is None else objects.names_by_cell()
+    for names_by_cell in (static, temporary or {}):
+        for cell, names in names_by_cell.items():
             lines[cell] = " ".join([lines[cell], *names])
     return "\n".join(lines) + "\n"
 
@@ -157,7 +171,8 @@ def list_frames(folder: str | Path) -> list[tuple[int, Path]]:
 
 
 def read_meta(folder: str | Path) -> tuple[HeatmapMeta, dict[str, tuple[str, int]]]:
-    """Read ``meta.json`` of a raw-log folder: run metadata and ``{name: (kind, type)}``."""
+    """Read ``meta.json`` of a raw-log folder: run metadata and ``{name: (kind, type)}`` of its
+    static and temporary objects."""
     path = Path(folder) / META_FILE
     if not path.is_file():
         raise HeatmapFormatError(
@@ -170,57 +185,246 @@ def read_meta(folder: str | Path) -> tuple[HeatmapMeta, dict[str, tuple[str, int
             str(o["name"]): (str(o.get("kind", "unknown")), int(o.get("station_type", 0)))
             for o in data.get("objects", [])
         }
+        known = (*OBJECT_KINDS, *TEMPORARY_KINDS)
+        for name, (kind, _) in kinds.items():
+            if kind not in known:
+                raise ValueError(f"object {name!r} has kind {kind!r}; expected one of {known}")
     except (json.JSONDecodeError, KeyError, ValueError, TypeError) as exc:
         raise HeatmapFormatError(path, f"bad run metadata: {exc}") from exc
     return meta, kinds
 
 
-def read_rawlog(
-    folder: str | Path, meta: HeatmapMeta | None = None
-) -> tuple[HeatmapMeta, Iterator[Frame]]:
-    """Open a raw-log folder: its metadata and a lazy iterator over its frames in time order.
-
-    Args:
-        folder: the folder of ``heatmap_<t>.txt`` files.
-        meta: run metadata to use instead of the folder's ``meta.json`` (STAR's logs have
-            none); object kinds are then unknown.
-
-    The iterator checks that every frame lists the same static objects (heatfleet keeps them
-    once per layout) and that frame times are run frame times.
-    """
-    kinds: dict[str, tuple[str, int]] = {}
-    if meta is None:
-        meta, kinds = read_meta(folder)
-    frames = list_frames(folder)
-    for t, p in frames:
+def _frame_files(folder: str | Path, meta: HeatmapMeta) -> list[tuple[int, Path]]:
+    """The folder's frame files, each checked to lie at a frame time of the run."""
+    files = list_frames(folder)
+    for t, p in files:
         if t % meta.period_s or t >= meta.duration_s:
             raise HeatmapFormatError(
                 p,
                 f"t={t} is not a frame time of a {meta.duration_s} s run "
                 f"at {meta.frame_rate_hz} Hz",
             )
+    return files
 
-    def generate() -> Iterator[Frame]:
-        reference: dict[int, list[str]] | None = None
-        objects: CellObjects | None = None
-        for t, p in frames:
-            counts, names = read_frame_file(p, meta.grid.n_cells)
-            if reference is None:
-                reference = names
-                objects = CellObjects.from_names(meta.grid.n_cells, names, kinds)
-            elif names != reference:
-                cell = min(
-                    k for k in names.keys() | reference.keys() if names.get(k) != reference.get(k)
-                )
+
+@dataclass
+class _Stand:
+    """Consecutive frame files, ``first … last`` (indices into the folder's frames), that list
+    one object in the same cells."""
+
+    cells: tuple[int, ...]
+    first: int
+    last: int
+
+
+def _cells_by_name(names: Mapping[int, Sequence[str]]) -> dict[str, tuple[int, ...]]:
+    """``{name: cells}`` (sorted) from a frame's ``{cell: [name, …]}`` (in cell order)."""
+    out: dict[str, list[int]] = {}
+    for cell, listed in names.items():
+        for name in listed:
+            cells = out.setdefault(name, [])
+            if not cells or cells[-1] != cell:
+                cells.append(cell)
+    return {name: tuple(cells) for name, cells in out.items()}
+
+
+def _scan_stands(
+    files: Sequence[tuple[int, Path]], n_cells: int
+) -> tuple[dict[str, list[_Stand]], dict[int, list[str]]]:
+    """Read every frame (checking it whole): the stands of every object name and the first
+    frame's ``{cell: [name, …]}``.
+
+    Raises:
+        HeatmapFormatError: naming the frame file and object whose cells differ from the
+            previous frame's while it stands.
+    """
+    stands: dict[str, list[_Stand]] = {}
+    first: dict[int, list[str]] = {}
+    for index, (_, path) in enumerate(files):
+        _, names = read_frame_file(path, n_cells)
+        if index == 0:
+            first = names
+        for name, cells in _cells_by_name(names).items():
+            runs = stands.setdefault(name, [])
+            if not runs or runs[-1].last != index - 1:
+                runs.append(_Stand(cells, index, index))
+                continue
+            if cells != runs[-1].cells:
+                cell = min(set(cells) ^ set(runs[-1].cells))
                 raise HeatmapFormatError(
-                    p,
-                    f"objects of cell {cell} differ from the first frame's; static objects must "
-                    "be the same in every frame",
+                    path,
+                    f"object {name!r} changes cells while it stands (cell {cell} differs from "
+                    f"{files[index - 1][1].name}); an object keeps its cells until it goes",
                     cell + 1,
                 )
-            yield Frame(t=t, counts=counts.reshape(meta.grid.shape), objects=objects)
+            runs[-1].last = index
+    return stands, first
 
-    return meta, generate()
+
+def _temporary_kind(name: str, kinds: Mapping[str, tuple[str, int]]) -> str | None:
+    """A temporary object's kind: its kind in ``meta.json`` when that is a temporary one, else
+    the kind its name starts with (``cart…``, ``pallet…``, any case), else None."""
+    kind = kinds.get(name, ("unknown", 0))[0]
+    if kind in TEMPORARY_KINDS:
+        return kind
+    return next((k for k in TEMPORARY_KINDS if name.lower().startswith(k)), None)
+
+
+def _temporary(
+    name: str,
+    runs: Sequence[_Stand],
+    files: Sequence[tuple[int, Path]],
+    meta: HeatmapMeta,
+    kinds: Mapping[str, tuple[str, int]],
+) -> list[TemporaryObject]:
+    """The temporary objects of one name, a stand each: ``name``, then ``name#2``, ``name#3`` …
+    for the times it reappears; each stands from its first frame's second up to its last
+    frame's second plus the frame period (at most the run's end).
+
+    Raises:
+        HeatmapFormatError: naming the first frame file listing it when its kind is no
+            temporary kind.
+    """
+    kind = _temporary_kind(name, kinds)
+    if kind is None:
+        seconds = ", ".join(f"{files[r.first][0]}..{files[r.last][0]}" for r in runs)
+        raise HeatmapFormatError(
+            files[runs[0].first][1],
+            f"object {name!r} appears in frames t={seconds} only but is not a known temporary "
+            f"kind ({', '.join(TEMPORARY_KINDS)})",
+            runs[0].cells[0] + 1,
+        )
+    return [
+        TemporaryObject(
+            name if k == 1 else f"{name}#{k}",
+            kind,
+            files[r.first][0],
+            min(files[r.last][0] + meta.period_s, meta.duration_s),
+            r.cells,
+        )
+        for k, r in enumerate(runs, start=1)
+    ]
+
+
+def _sort_objects(
+    files: Sequence[tuple[int, Path]], meta: HeatmapMeta, kinds: Mapping[str, tuple[str, int]]
+) -> tuple[CellObjects, TemporaryObjects]:
+    """Read the folder's frames once and sort the names they list: static objects (in the same
+    cells in every frame, and not of a temporary kind in ``meta.json``) and temporary ones."""
+    stands, first = _scan_stands(files, meta.grid.n_cells)
+    static = {
+        name
+        for name, runs in stands.items()
+        if len(runs) == 1
+        and (runs[0].first, runs[0].last) == (0, len(files) - 1)
+        and kinds.get(name, ("unknown", 0))[0] not in TEMPORARY_KINDS
+    }
+    kept = {c: [n for n in names if n in static] for c, names in first.items()}
+    objects = CellObjects.from_names(meta.grid.n_cells, {c: n for c, n in kept.items() if n}, kinds)
+    temporary = [
+        o
+        for name, runs in stands.items()
+        if name not in static
+        for o in _temporary(name, runs, files, meta, kinds)
+    ]
+    repeated = [name for name, k in Counter(o.name for o in temporary).items() if k > 1]
+    if repeated:
+        raise HeatmapFormatError(
+            files[0][1].parent,
+            f"two temporary objects would be named {repeated[0]!r}: one listed so, one the "
+            "reappearance (name#k) of another object; rename one",
+        )
+    return objects, TemporaryObjects(meta.grid.n_cells, tuple(temporary))
+
+
+@dataclass(frozen=True)
+class RawLog:
+    """A raw-log folder whose frames were read once, checked, and their objects sorted into
+    static and temporary ones; iterate it for its frames (read again, in time order)."""
+
+    meta: HeatmapMeta
+    """The run metadata; ``temporary_objects`` is set when the frames list temporary objects."""
+    files: tuple[tuple[int, Path], ...]
+    """``(t, path)`` of every frame file, by time."""
+    objects: CellObjects
+    """The static objects (each listed in the same cells in every frame)."""
+    temporary: TemporaryObjects
+    """The temporary objects (each listed in some frames only, or of a temporary kind)."""
+
+    def __iter__(self) -> Iterator[Frame]:
+        """The frames in time order, each with the static objects."""
+        for t, path in self.files:
+            counts, _ = read_frame_file(path, self.meta.grid.n_cells)
+            yield Frame(t=t, counts=counts.reshape(self.meta.grid.shape), objects=self.objects)
+
+
+def read_rawlog(folder: str | Path, meta: HeatmapMeta | None = None) -> tuple[HeatmapMeta, RawLog]:
+    """Open a raw-log folder: its metadata and the :class:`RawLog` that iterates its frames.
+
+    Every frame is read and checked here, before any is returned, to sort the names they list:
+    a name listed in the same cells in every frame is a static object (unless ``meta.json``
+    gives it a temporary kind); any other is a temporary object standing from the first second
+    of the frames listing it up to their last plus the frame period. A name that vanishes and
+    reappears becomes one temporary object per stand: ``name``, ``name#2``, …
+
+    Args:
+        folder: the folder of ``heatmap_<t>.txt`` files.
+        meta: run metadata to use instead of the folder's ``meta.json`` (STAR's logs have
+            none); object kinds are then unknown, and a temporary object's kind comes from
+            how its name starts (``cart…``, ``pallet…``).
+
+    Raises:
+        HeatmapFormatError: naming the file for a malformed frame, a frame time outside the
+            run, an object whose cells change while it stands, or one listed in some frames
+            only that is no cart or pallet.
+    """
+    kinds: dict[str, tuple[str, int]] = {}
+    if meta is None:
+        meta, kinds = read_meta(folder)
+    files = _frame_files(folder, meta)
+    objects, temporary = _sort_objects(files, meta, kinds)
+    if len(temporary) and not meta.temporary_objects:
+        meta = replace(meta, temporary_objects=True, schema_version=SCHEMA_VERSION)
+    return meta, RawLog(meta, tuple(files), objects, temporary)
+
+
+def _meta_json(meta: HeatmapMeta, objects: CellObjects | None, temporary: TemporaryObjects) -> str:
+    """Text of a raw-log folder's ``meta.json``: the run metadata and every object's kind."""
+    kinds = {} if objects is None else objects.kinds()
+    clash = sorted(kinds.keys() & temporary.kinds().keys())
+    if clash:
+        raise ValueError(f"temporary object {clash[0]!r} has the name of a static object")
+    kinds.update({name: (kind, 0) for name, kind in temporary.kinds().items()})
+    data = meta.to_dict()
+    if objects is not None or len(temporary):
+        data["objects"] = [
+            {"name": name, "kind": kind, "station_type": st}
+            for name, (kind, st) in sorted(kinds.items())
+        ]
+    return json.dumps(data, indent=2, sort_keys=True) + "\n"
+
+
+def _frames_to_write(
+    meta: HeatmapMeta,
+    frames: Iterator[tuple[int, NDArray[np.integer]]],
+    include_zero_frames: bool,
+) -> Iterator[tuple[int, NDArray[np.integer]]]:
+    """``frames`` with the frame times they skip filled in by zero frames, when
+    ``include_zero_frames`` (then every frame must be a frame time of the run, in order)."""
+    nxt = next(frames, None)
+    zero = np.zeros(meta.grid.n_cells, dtype=np.uint16)
+    times = [int(t) for t in meta.frame_times()] if include_zero_frames else []
+    for t in times:
+        if nxt is not None and int(nxt[0]) == t:
+            yield t, nxt[1]
+            nxt = next(frames, None)
+        else:
+            yield t, zero
+    while nxt is not None:
+        if include_zero_frames:
+            raise ValueError(f"frame t={nxt[0]} is not a frame time of the run, or out of order")
+        yield int(nxt[0]), nxt[1]
+        nxt = next(frames, None)
 
 
 def write_rawlog(
@@ -229,6 +433,7 @@ def write_rawlog(
     frames: Sequence[tuple[int, NDArray[np.integer]]] | Iterator[tuple[int, NDArray[np.integer]]],
     objects: CellObjects | None = None,
     include_zero_frames: bool = True,
+    temporary: TemporaryObjects | None = None,
 ) -> int:
     """Write a raw-log folder (frames + ``meta.json``) atomically; returns the files written.
 
@@ -238,34 +443,19 @@ def write_rawlog(
         frames: ``(t, counts [ny, nx])`` in time order; frame times missing from it are written
             as all-zero frames when ``include_zero_frames`` (STAR logs every second).
         objects: static objects listed on every frame's lines.
+        temporary: temporary objects, listed after the static ones on the lines of the frames
+            at the seconds they stand; their kinds go to ``meta.json`` with the static ones'.
     """
+    temporary = TemporaryObjects(meta.grid.n_cells) if temporary is None else temporary
+    if temporary.n_cells != meta.grid.n_cells:
+        raise ValueError(
+            f"temporary objects cover {temporary.n_cells} cells, the grid {meta.grid.n_cells}"
+        )
     n = 0
     with atomic_dir(folder) as tmp:
-        data = meta.to_dict()
-        if objects is not None:
-            data["objects"] = [
-                {"name": name, "kind": kind, "station_type": st}
-                for name, (kind, st) in sorted(objects.kinds().items())
-            ]
-        (tmp / META_FILE).write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
-        given = iter(frames)
-        nxt = next(given, None)
-        zero = np.zeros(meta.grid.n_cells, dtype=np.uint16)
-        times = [int(t) for t in meta.frame_times()] if include_zero_frames else []
-        for t in times:
-            if nxt is not None and int(nxt[0]) == t:
-                counts = nxt[1]
-                nxt = next(given, None)
-            else:
-                counts = zero
-            (tmp / frame_file_name(t)).write_bytes(format_frame(counts, objects).encode())
+        (tmp / META_FILE).write_text(_meta_json(meta, objects, temporary))
+        for t, counts in _frames_to_write(meta, iter(frames), include_zero_frames):
+            text = format_frame(counts, objects, temporary.names_by_cell(t))
+            (tmp / frame_file_name(t)).write_bytes(text.encode())
             n += 1
-        while nxt is not None:
-            if include_zero_frames:
-                raise ValueError(
-                    f"frame t={nxt[0]} is not a frame time of the run, or out of order"
-                )
-            (tmp / frame_file_name(int(nxt[0]))).write_bytes(format_frame(nxt[1], objects).encode())
-            n += 1
-            nxt = next(given, None)
     return n

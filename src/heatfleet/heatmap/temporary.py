@@ -28,7 +28,10 @@ class TemporaryObject:
     t_from: int
     t_to: int
     cells: tuple[int, ...]
-    """Flat indices of the cells its footprint overlaps, sorted."""
+    """Flat indices of the cells its footprint overlaps (kept sorted, each once)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cells", tuple(sorted({int(c) for c in self.cells})))
 
     def stands_at(self, t: int) -> bool:
         """Whether the object stands during second ``t``."""
