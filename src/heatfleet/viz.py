@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import matplotlib
@@ -13,7 +13,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import ListedColormap
-from matplotlib.patches import Polygon
+from matplotlib.image import AxesImage
+from matplotlib.patches import Patch, Polygon
 from numpy.typing import NDArray
 from PIL import Image
 from tqdm import tqdm
@@ -140,20 +141,37 @@ def draw_heatmap(
     ax.set_aspect("equal")
 
 
-TEMPORARY_COLOUR = (0.15, 0.1, 0.05, 0.9)
-"""How temporary objects (carts, pallets) are drawn."""
+TEMPORARY_COLOUR = (0.08, 0.08, 0.08, 1.0)
+"""How temporary objects (carts, pallets) are drawn: opaque, darker than the walls."""
+TEMPORARY_LABEL = "cart / pallet (temporary)"
+"""Their legend entry."""
+HEATMAP_FIGSIZE = (6.0, 5.4)
+"""Inches of a heatmap GIF's frames (:func:`animate_heatmaps`)."""
 
 
-def draw_temporary(ax: plt.Axes, cells: NDArray[np.bool_], grid: GridSpec) -> None:
-    """Draw the cells ``[ny, nx]`` (or flat ``[ny*nx]``) temporary objects stand on, dark, with
-    a legend entry when any stands."""
-    mask = np.asarray(cells, dtype=bool).reshape(grid.shape)
-    if not mask.any():
-        return
+def temporary_rgba(cells: NDArray[np.bool_], grid: GridSpec) -> NDArray[np.float64]:
+    """RGBA ``[ny, nx, 4]``: the ``cells`` (``[ny, nx]`` or flat) temporary objects stand on
+    in :data:`TEMPORARY_COLOUR`, every other cell transparent."""
     rgba = np.zeros((*grid.shape, 4))
-    rgba[mask] = TEMPORARY_COLOUR
-    ax.imshow(rgba, extent=grid.extent, origin="lower", interpolation="nearest")
-    ax.plot([], [], "s", color=TEMPORARY_COLOUR, label="cart / pallet (temporary)")
+    rgba[np.asarray(cells, dtype=bool).reshape(grid.shape)] = TEMPORARY_COLOUR
+    return rgba
+
+
+def draw_temporary(ax: plt.Axes, cells: NDArray[np.bool_], grid: GridSpec) -> AxesImage:
+    """Draw the cells temporary objects stand on (:func:`temporary_rgba`) above the layout and
+    the heatmap (``zorder`` 2), below markers drawn later; the axes' limits stay."""
+    return ax.imshow(
+        temporary_rgba(cells, grid),
+        extent=grid.extent,
+        origin="lower",
+        interpolation="nearest",
+        zorder=2,
+    )
+
+
+def temporary_handle() -> Patch:
+    """The legend entry of temporary objects."""
+    return Patch(facecolor=TEMPORARY_COLOUR, edgecolor=TEMPORARY_COLOUR, label=TEMPORARY_LABEL)
 
 
 def grab(fig: plt.Figure) -> Image.Image:
@@ -186,13 +204,17 @@ def animate_heatmaps(
     vmax: float = 3.0,
     total: int | None = None,
     title: str = "",
+    overlay: Callable[[plt.Axes, int], None] | None = None,
 ) -> int:
-    """Write a GIF of ``(t, counts [ny, nx])`` frames; returns the number of frames drawn."""
+    """Write a GIF of ``(t, counts [ny, nx])`` frames (``overlay(ax, t)`` drawn over each);
+    returns the number of frames drawn."""
     images: list[Image.Image] = []
-    fig, ax = plt.subplots(figsize=(6, 5.4))
+    fig, ax = plt.subplots(figsize=HEATMAP_FIGSIZE)
     for t, counts in tqdm(frames, total=total, desc="render", unit="frame", leave=False):
         ax.clear()
         draw_heatmap(ax, np.asarray(counts, dtype=np.float64), grid, objects, vmax, None)
+        if overlay is not None:
+            overlay(ax, t)
         ax.set_title(f"{title}  t = {t} s".strip())
         images.append(grab(fig))
     plt.close(fig)

@@ -8,16 +8,17 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.artist import Artist
 
 from heatfleet.fleet.sim import FleetResult
 from heatfleet.rl.scenario import PlanningLayout, Point, RunFrames
 from heatfleet.viz import (
-    TEMPORARY_COLOUR,
     draw_heatmap,
     draw_temporary,
     grab,
     save_figure,
     save_gif,
+    temporary_handle,
 )
 
 MODE_COLOURS = {
@@ -58,14 +59,12 @@ def render_fleet(
                 ax.plot([x, goal[0]], [y, goal[1]], ":", color=colour, lw=1)
             ax.plot([x], [y], "o", color=colour, ms=8, mec="k")
             ax.annotate(rid, (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7)
-        handles = [
+        handles: list[Artist] = [
             plt.Line2D([], [], marker="o", ls="", color=c, mec="k", label=m)
             for m, c in MODE_COLOURS.items()
         ]
         if closure is not None:
-            handles.append(
-                plt.Line2D([], [], marker="s", ls="", color=TEMPORARY_COLOUR, label="pallet")
-            )
+            handles.append(temporary_handle())
         ax.legend(handles=handles, fontsize=7, loc="upper right", framealpha=0.8)
         ax.set_xlim(g.x0, g.x1)
         ax.set_ylim(g.y0, g.y1)

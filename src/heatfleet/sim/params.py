@@ -16,9 +16,9 @@ class TemporaryObstacleParams(BaseModel):
     """Carts or pallets the simulator leaves in aisles for a while (STAR §1.1), workers walking
     around them (metres and seconds)."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
 
-    rate_per_h: float = Field(default=24.0, ge=0)
+    rate_per_h: float = Field(default=24.0, ge=0, le=3600)
     """Mean arrivals per hour (a Poisson process; 0: none)."""
     kind: Literal["cart", "pallet"] = "pallet"
     """What is left standing."""

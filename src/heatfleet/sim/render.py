@@ -1,26 +1,38 @@
 """Pictures of a simulation run: workers over the layout (GIF, like STAR Figure 8) and the
-average heatmap (PNG, like Figure 11)."""
+average heatmap (PNG, like Figure 11). Both GIFs show the temporary objects (carts, pallets) of
+the seconds they stood in: their cells on the heatmap grid, filled dark."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pyarrow.parquet as pq
+from matplotlib.axes import Axes
+from matplotlib.colors import to_rgba
+from matplotlib.figure import Figure
+from matplotlib.image import AxesImage
 from matplotlib.patches import Polygon
+from numpy.typing import NDArray
 
+from heatfleet.grid import GridSpec
 from heatfleet.heatmap.average import average_heatmaps
 from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.heatmap.temporary import TemporaryObjects
 from heatfleet.layout.objects_xml import FactoryLayout, read_objects_xml
 from heatfleet.sim.simulation import STATES
 from heatfleet.viz import (
     KIND_COLOURS,
     _station_colour,
     animate_heatmaps,
+    draw_temporary,
     grab,
     plot_heatmap,
     save_gif,
+    temporary_handle,
+    temporary_rgba,
 )
 
 STATE_COLOURS = {
@@ -31,7 +43,33 @@ STATE_COLOURS = {
 }
 
 
-def _draw_layout(ax: plt.Axes, layout: FactoryLayout) -> None:
+@dataclass(frozen=True)
+class TemporaryCover:
+    """A run's temporary objects drawn over its pictures: the cells of ``grid`` (the heatmaps'
+    grid) that the objects standing in a second overlap."""
+
+    objects: TemporaryObjects
+    grid: GridSpec
+
+    def cells(self, second: int) -> NDArray[np.bool_]:
+        """Flat ``[ny*nx]`` the cells of the objects standing during ``second``."""
+        mask = np.zeros(self.grid.n_cells, dtype=bool)
+        for o in self.objects.standing(second):
+            mask[list(o.cells)] = True
+        return mask
+
+    def draw(self, ax: Axes, second: int) -> AxesImage:
+        """Draw the cells standing during ``second`` on ``ax``
+        (:func:`~heatfleet.viz.draw_temporary`)."""
+        return draw_temporary(ax, self.cells(second), self.grid)
+
+    def overlay(self, ax: Axes, second: int) -> None:
+        """:meth:`draw` with the legend entry (a heatmap GIF's overlay)."""
+        self.draw(ax, second)
+        ax.legend(handles=[temporary_handle()], loc="lower left", fontsize=7)
+
+
+def _draw_layout(ax: Axes, layout: FactoryLayout) -> None:
     for o in layout.objects:
         colour = _station_colour(o.station_type) if o.kind == "station" else KIND_COLOURS[o.kind]
         ax.add_patch(
@@ -39,32 +77,50 @@ def _draw_layout(ax: plt.Axes, layout: FactoryLayout) -> None:
         )
 
 
-def animate_workers(
-    traj_file: Path, layout: FactoryLayout, out: Path, seconds: int, fps: float = 8.0
-) -> int:
-    """GIF of the first ``seconds`` of a trajectories file; workers coloured by state."""
-    table = pq.read_table(traj_file, filters=[("t", "<", seconds)])
-    t = table.column("t").to_numpy()
-    x, y = table.column("x").to_numpy(), table.column("y").to_numpy()
-    state = table.column("state").to_numpy()
+def workers_axes(layout: FactoryLayout) -> tuple[Figure, Axes]:
+    """A workers' GIF frame: the layout in world coordinates, 2 m around its objects (the
+    pixels of a world point are those of every frame of :func:`animate_workers`)."""
     pts = np.concatenate([o.corners() for o in layout.objects])
     fig, ax = plt.subplots(figsize=(6.4, 6.4))
     _draw_layout(ax, layout)
     ax.set_xlim(pts[:, 0].min() - 2, pts[:, 0].max() + 2)
     ax.set_ylim(pts[:, 1].min() - 2, pts[:, 1].max() + 2)
     ax.set_aspect("equal")
-    dots = ax.scatter([], [], s=9)
+    return fig, ax
+
+
+def animate_workers(
+    traj_file: Path,
+    layout: FactoryLayout,
+    out: Path,
+    seconds: int,
+    fps: float = 8.0,
+    cover: TemporaryCover | None = None,
+) -> int:
+    """GIF of the first ``seconds`` of a trajectories file (``t, x, y, state`` rows); workers
+    coloured by state, the ``cover``'s temporary objects standing each second; returns the
+    number of frames."""
+    table = pq.read_table(traj_file, filters=[("t", "<", seconds)])
+    t = table.column("t").to_numpy()
+    x, y = table.column("x").to_numpy(), table.column("y").to_numpy()
+    state = table.column("state").to_numpy()
+    fig, ax = workers_axes(layout)
+    covered = cover.draw(ax, 0) if cover is not None else None
+    dots = ax.scatter([], [], s=9, zorder=3)
     for name, colour in STATE_COLOURS.items():
         if name != "outside":
             ax.scatter([], [], s=9, color=colour, label=name)
-    ax.legend(loc="lower left", fontsize=7)
+    extra = [temporary_handle()] if cover is not None else []
+    ax.legend(handles=[*ax.get_legend_handles_labels()[0], *extra], loc="lower left", fontsize=7)
     title = ax.set_title("")
     images = []
-    palette = np.array([plt.matplotlib.colors.to_rgba(STATE_COLOURS[s]) for s in STATES])
+    palette = np.array([to_rgba(STATE_COLOURS[s]) for s in STATES])
     for second in range(int(t.max()) + 1 if t.size else 0):
         m = t == second
         dots.set_offsets(np.c_[x[m], y[m]])
         dots.set_facecolor(palette[state[m]])
+        if cover is not None and covered is not None:
+            covered.set_data(temporary_rgba(cover.cells(second), cover.grid))
         title.set_text(f"{layout.layout_id}: {int(m.sum())} workers, t = {second} s")
         images.append(grab(fig))
     plt.close(fig)
@@ -75,16 +131,21 @@ def animate_workers(
 
 
 def render_run(run_dir: Path, objects_xml: Path, out_dir: Path, seconds: int = 120) -> list[Path]:
-    """The run's GIF (workers if trajectories were recorded, else heatmaps) and average PNG."""
+    """The run's GIF (workers if trajectories were recorded, else heatmaps; with the temporary
+    objects the run recorded) and average PNG."""
     layout = read_objects_xml(objects_xml, layout_id=run_dir.parent.name)
     written = []
     gif = out_dir / f"{layout.layout_id}_{run_dir.name}.gif"
+    f = HeatmapFile(run_dir / "heatmaps.parquet")
+    objects = f.temporary()
+    cover = TemporaryCover(objects, f.meta.grid) if len(objects) else None
     if (run_dir / "trajectories.parquet").is_file():
-        animate_workers(run_dir / "trajectories.parquet", layout, gif, seconds)
+        animate_workers(run_dir / "trajectories.parquet", layout, gif, seconds, cover=cover)
     else:
-        f = HeatmapFile(run_dir / "heatmaps.parquet")
         n = min(seconds, f.meta.n_frames)
-        animate_heatmaps(f.iter_frames(0, n), f.meta.grid, gif, total=n, title=layout.layout_id)
+        overlay = cover.overlay if cover is not None else None
+        frames = f.iter_frames(0, n)
+        animate_heatmaps(frames, f.meta.grid, gif, total=n, title=layout.layout_id, overlay=overlay)
     written.append(gif)
     avg = average_heatmaps([run_dir / "heatmaps.parquet"])
     png = out_dir / f"{layout.layout_id}_{run_dir.name}_average.png"
