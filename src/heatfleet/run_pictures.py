@@ -10,7 +10,7 @@ from heatfleet.errors import InputError
 from heatfleet.heatmap.average import average_heatmaps
 from heatfleet.heatmap.convert import run_objects
 from heatfleet.heatmap.parquet import HeatmapFile
-from heatfleet.viz import animate_heatmaps, plot_heatmap
+from heatfleet.viz import animate_heatmaps, plot_heatmap, temporary_overlay
 
 
 def animate_run(
@@ -21,15 +21,25 @@ def animate_run(
     fps: float = 5.0,
 ) -> int:
     """A GIF of a run's heatmaps (its ``heatmaps.parquet``) from ``t0`` (default: the start) to
-    ``t1`` (exclusive; default: the end) over its layout's objects; returns the frames drawn."""
+    ``t1`` (exclusive; default: the end) over its layout's objects and the temporary objects
+    standing each second; returns the frames drawn."""
     f = HeatmapFile(run)
     lo = 0 if t0 is None else t0
     hi = f.meta.duration_s if t1 is None else t1
     frames = f.iter_frames(lo, hi)
     total = len(range(lo, hi, f.meta.period_s))
     objects = run_objects(run)
+    temporary = f.temporary()
+    timeline = temporary.timeline(f.meta.n_frames) if len(temporary) else None
     return animate_heatmaps(
-        frames, f.meta.grid, out, objects, fps=fps, total=total, title=f.meta.run_id
+        frames,
+        f.meta.grid,
+        out,
+        objects,
+        fps=fps,
+        total=total,
+        title=f.meta.run_id,
+        overlay=temporary_overlay(timeline, f.meta.grid),
     )
 
 

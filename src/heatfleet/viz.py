@@ -21,6 +21,7 @@ from tqdm import tqdm
 
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.frame import CellObjects
+from heatfleet.heatmap.temporary import Timeline
 from heatfleet.io import atomic_path
 from heatfleet.layout.objects_xml import FactoryLayout
 
@@ -172,6 +173,23 @@ def draw_temporary(ax: plt.Axes, cells: NDArray[np.bool_], grid: GridSpec) -> Ax
 def temporary_handle() -> Patch:
     """The legend entry of temporary objects."""
     return Patch(facecolor=TEMPORARY_COLOUR, edgecolor=TEMPORARY_COLOUR, label=TEMPORARY_LABEL)
+
+
+def temporary_overlay(
+    timeline: Timeline | None, grid: GridSpec
+) -> Callable[[plt.Axes, int], None] | None:
+    """An :func:`animate_heatmaps` overlay drawing the temporary objects standing each second
+    (:func:`draw_temporary`, with the legend entry); None without a ``timeline``."""
+    if timeline is None:
+        return None
+
+    def draw(ax: plt.Axes, t: int) -> None:
+        cells = timeline.mask_at(t)
+        if cells.any():
+            draw_temporary(ax, cells, grid)
+            ax.legend(handles=[temporary_handle()], loc="lower left", fontsize=7)
+
+    return draw
 
 
 def grab(fig: plt.Figure) -> Image.Image:

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec, box_corners
+from heatfleet.lattice import sample
 from heatfleet.sim import kernel
 from heatfleet.sim.params import TemporaryObstacleParams
 from heatfleet.sim.world import World, box_segments, hash_segments
@@ -85,10 +86,9 @@ def candidate_spots(world: World, p: TemporaryObstacleParams) -> NDArray[np.floa
     gate_r = 0.5 * math.hypot(gate.scale[0], gate.scale[1])
     gate_d = np.hypot(pts[:, 0] - gate.pos[0], pts[:, 1] - gate.pos[1])
     pts = pts[gate_d >= gate_r + half + p.keep_clear_m]
-    if len(pts):  # reachable floor only (every target's field is finite on the walkable part)
-        ok = np.isfinite([world.path_distance(0, float(x), float(y)) for x, y in pts])
-        pts = pts[ok]
-    return pts
+    # reachable floor only: a target's field is finite there (all four corners of a spot this
+    # far from every wall are free, so the bilinear value is finite exactly when reachable)
+    return pts[np.isfinite(sample(world.fields[0], world.nav, pts[:, 0], pts[:, 1]))]
 
 
 class TemporaryObstacles:

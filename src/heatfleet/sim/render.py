@@ -4,7 +4,6 @@ the seconds they stood in: their cells on the heatmap grid, filled dark."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -13,14 +12,12 @@ import pyarrow.parquet as pq
 from matplotlib.axes import Axes
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
-from matplotlib.image import AxesImage
 from matplotlib.patches import Polygon
-from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.average import average_heatmaps
 from heatfleet.heatmap.parquet import HeatmapFile
-from heatfleet.heatmap.temporary import TemporaryObjects
+from heatfleet.heatmap.temporary import Timeline
 from heatfleet.layout.objects_xml import FactoryLayout, read_objects_xml
 from heatfleet.sim.simulation import STATES
 from heatfleet.viz import (
@@ -32,6 +29,7 @@ from heatfleet.viz import (
     plot_heatmap,
     save_gif,
     temporary_handle,
+    temporary_overlay,
     temporary_rgba,
 )
 
@@ -41,32 +39,6 @@ STATE_COLOURS = {
     "working": "#2ca02c",
     "outside": "#999999",
 }
-
-
-@dataclass(frozen=True)
-class TemporaryCover:
-    """A run's temporary objects drawn over its pictures: the cells of ``grid`` (the heatmaps'
-    grid) that the objects standing in a second overlap."""
-
-    objects: TemporaryObjects
-    grid: GridSpec
-
-    def cells(self, second: int) -> NDArray[np.bool_]:
-        """Flat ``[ny*nx]`` the cells of the objects standing during ``second``."""
-        mask = np.zeros(self.grid.n_cells, dtype=bool)
-        for o in self.objects.standing(second):
-            mask[list(o.cells)] = True
-        return mask
-
-    def draw(self, ax: Axes, second: int) -> AxesImage:
-        """Draw the cells standing during ``second`` on ``ax``
-        (:func:`~heatfleet.viz.draw_temporary`)."""
-        return draw_temporary(ax, self.cells(second), self.grid)
-
-    def overlay(self, ax: Axes, second: int) -> None:
-        """:meth:`draw` with the legend entry (a heatmap GIF's overlay)."""
-        self.draw(ax, second)
-        ax.legend(handles=[temporary_handle()], loc="lower left", fontsize=7)
 
 
 def _draw_layout(ax: Axes, layout: FactoryLayout) -> None:
@@ -95,22 +67,26 @@ def animate_workers(
     out: Path,
     seconds: int,
     fps: float = 8.0,
-    cover: TemporaryCover | None = None,
+    temporary: tuple[Timeline, GridSpec] | None = None,
 ) -> int:
     """GIF of the first ``seconds`` of a trajectories file (``t, x, y, state`` rows); workers
-    coloured by state, the ``cover``'s temporary objects standing each second; returns the
-    number of frames."""
+    coloured by state, and the ``temporary`` objects (their timeline and the heatmap grid their
+    cells lie on) standing each second; returns the number of frames."""
     table = pq.read_table(traj_file, filters=[("t", "<", seconds)])
     t = table.column("t").to_numpy()
     x, y = table.column("x").to_numpy(), table.column("y").to_numpy()
     state = table.column("state").to_numpy()
     fig, ax = workers_axes(layout)
-    covered = cover.draw(ax, 0) if cover is not None else None
+    cover = (
+        draw_temporary(ax, np.zeros(temporary[1].n_cells, bool), temporary[1])
+        if temporary
+        else None
+    )
     dots = ax.scatter([], [], s=9, zorder=3)
     for name, colour in STATE_COLOURS.items():
         if name != "outside":
             ax.scatter([], [], s=9, color=colour, label=name)
-    extra = [temporary_handle()] if cover is not None else []
+    extra = [temporary_handle()] if temporary is not None else []
     ax.legend(handles=[*ax.get_legend_handles_labels()[0], *extra], loc="lower left", fontsize=7)
     title = ax.set_title("")
     images = []
@@ -119,8 +95,8 @@ def animate_workers(
         m = t == second
         dots.set_offsets(np.c_[x[m], y[m]])
         dots.set_facecolor(palette[state[m]])
-        if cover is not None and covered is not None:
-            covered.set_data(temporary_rgba(cover.cells(second), cover.grid))
+        if temporary is not None and cover is not None:
+            cover.set_data(temporary_rgba(temporary[0].mask_at(second), temporary[1]))
         title.set_text(f"{layout.layout_id}: {int(m.sum())} workers, t = {second} s")
         images.append(grab(fig))
     plt.close(fig)
@@ -138,12 +114,13 @@ def render_run(run_dir: Path, objects_xml: Path, out_dir: Path, seconds: int = 1
     gif = out_dir / f"{layout.layout_id}_{run_dir.name}.gif"
     f = HeatmapFile(run_dir / "heatmaps.parquet")
     objects = f.temporary()
-    cover = TemporaryCover(objects, f.meta.grid) if len(objects) else None
+    timeline = objects.timeline(f.meta.n_frames) if len(objects) else None
     if (run_dir / "trajectories.parquet").is_file():
-        animate_workers(run_dir / "trajectories.parquet", layout, gif, seconds, cover=cover)
+        temporary = None if timeline is None else (timeline, f.meta.grid)
+        animate_workers(run_dir / "trajectories.parquet", layout, gif, seconds, temporary=temporary)
     else:
         n = min(seconds, f.meta.n_frames)
-        overlay = cover.overlay if cover is not None else None
+        overlay = temporary_overlay(timeline, f.meta.grid)
         frames = f.iter_frames(0, n)
         animate_heatmaps(frames, f.meta.grid, gif, total=n, title=layout.layout_id, overlay=overlay)
     written.append(gif)
