@@ -1,9 +1,10 @@
 """Benchmark: the crowd simulation and its ORCA kernel.
 
 1. The STAR factory (``star_factory`` in the JSON), 100 workers, 2 simulated hours, 1 Hz
-   heatmaps at 1 m and at 0.5 m: wall time of the run (world built beforehand and timed apart),
-   peak memory (each case in its own process, ``ru_maxrss``), Parquet size. Median of
-   ``--repeats`` runs (different seeds).
+   heatmaps at 1 m and at 0.5 m with the default temporary obstacles (pallets), and at 1 m
+   without them: wall time of the run (world built beforehand and timed apart), peak memory
+   (each case in its own process, ``ru_maxrss``), Parquet size. Median of ``--repeats`` runs
+   (different seeds).
 2. JuPedSim (``benchmarks/jupedsim_peer.py``, the same geometry, journeys and waiting) at dt
    0.05 s for the whole duration and at its default 0.01 s for ``--jupedsim-short`` seconds,
    as wall seconds per simulated hour and the ratio to heatfleet.
@@ -33,11 +34,13 @@ ROOT = Path(__file__).resolve().parents[1]
 STAR_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
 
 
-def one_case(cell: float, seed: int, duration: int) -> dict:
-    """One run in this process (called in a child process by :func:`main`)."""
+def one_case(cell: float, seed: int, duration: int, pallets: bool) -> dict:
+    """One run in this process (called in a child process by :func:`main`); ``pallets``: with
+    the default temporary obstacles, else none."""
     import yaml
 
     from heatfleet.layout.objects_xml import read_objects_xml
+    from heatfleet.sim.params import SimParams, TemporaryObstacleParams
     from heatfleet.sim.profiles import parse_profiles
     from heatfleet.sim.run import Recording, RunSpec, simulate_run
     from heatfleet.sim.world import build_world
@@ -48,11 +51,16 @@ def one_case(cell: float, seed: int, duration: int) -> dict:
     world_s = time.perf_counter() - start
     grid = layout.heatmap_grid(cell, (-50.0, -50.0, 50.0, 50.0))
     profiles = parse_profiles(yaml.safe_load((ROOT / "conf/workers/star.yaml").read_text()))
+    params = (
+        SimParams()
+        if pallets
+        else SimParams(temporary_obstacles=TemporaryObstacleParams(rate_per_h=0.0))
+    )
     with tempfile.TemporaryDirectory() as tmp:
-        warm_up = RunSpec(world, profiles, 100, seed + 1000, 60)  # numba's compilation
+        warm_up = RunSpec(world, profiles, 100, seed + 1000, 60, params)  # numba's compilation
         simulate_run(warm_up, Recording(Path(tmp) / "warm", grid))
         start = time.perf_counter()
-        spec = RunSpec(world, profiles, 100, seed, duration)
+        spec = RunSpec(world, profiles, 100, seed, duration, params)
         m = simulate_run(spec, Recording(Path(tmp) / "run", grid))
         run_s = time.perf_counter() - start
         size = (Path(tmp) / "run" / "heatmaps.parquet").stat().st_size
@@ -63,6 +71,7 @@ def one_case(cell: float, seed: int, duration: int) -> dict:
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "wall_penetrations": m["wall_penetrations"],
         "cycles_mean": m["cycles_mean"],
+        "temporary_obstacles": m["temporary_obstacles"],
     }
 
 
@@ -146,25 +155,30 @@ def main() -> None:
         default=1200,
         help="simulated seconds of the JuPedSim run at its default dt 0.01 (extrapolated per hour)",
     )
-    ap.add_argument("--one", nargs=3, metavar=("CELL", "SEED", "DURATION"), help=argparse.SUPPRESS)
+    ap.add_argument(
+        "--one", nargs=4, metavar=("CELL", "SEED", "DURATION", "PALLETS"), help=argparse.SUPPRESS
+    )
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "benchmarks" / "simulate.json")
     args = ap.parse_args()
     if args.one:
-        print(json.dumps(one_case(float(args.one[0]), int(args.one[1]), int(args.one[2]))))
+        cell, seed, duration, pallets = args.one
+        print(json.dumps(one_case(float(cell), int(seed), int(duration), pallets == "1")))
         return
     result: dict = {"benchmark": "simulate", "machine": machine(), "star_factory": {}}
-    for cell in (1.0, 0.5):
+    for cell, pallets in ((1.0, True), (0.5, True), (1.0, False)):
         runs = []
         for seed in range(args.repeats):
+            one = [str(cell), str(seed), str(args.duration), str(int(pallets))]
             out = subprocess.run(
-                [sys.executable, __file__, "--one", str(cell), str(seed), str(args.duration)],
+                [sys.executable, __file__, "--one", *one],
                 capture_output=True,
                 text=True,
                 check=True,
                 cwd=ROOT,
             )
             runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
-        result["star_factory"][f"{cell:g} m"] = {
+        case = f"{cell:g} m" + ("" if pallets else ", no pallets")
+        result["star_factory"][case] = {
             "workers": 100,
             "simulated_s": args.duration,
             "run_s_median": statistics.median(r["run_s"] for r in runs),
@@ -173,8 +187,9 @@ def main() -> None:
             "peak_rss_mb_max": max(r["peak_rss_mb"] for r in runs),
             "wall_penetrations": sum(r["wall_penetrations"] for r in runs),
             "cycles_mean": statistics.mean(r["cycles_mean"] for r in runs),
+            "temporary_obstacles_mean": statistics.mean(r["temporary_obstacles"] for r in runs),
         }
-        print(cell, json.dumps(result["star_factory"][f"{cell:g} m"]))
+        print(case, json.dumps(result["star_factory"][case]))
     peer = {}
     for dt, duration in ((0.05, args.duration), (0.01, args.jupedsim_short)):
         out = subprocess.run(
