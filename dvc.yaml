@@ -12,6 +12,7 @@ stages:
       - src/heatfleet/grid.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/constraints.py
@@ -58,6 +59,7 @@ stages:
       - src/heatfleet/grid.py
       - src/heatfleet/heatmap/__init__.py
       - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/temporary.py
       - src/heatfleet/io.py
       - src/heatfleet/lattice.py
       - src/heatfleet/layout/__init__.py

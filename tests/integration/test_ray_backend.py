@@ -64,4 +64,5 @@ def test_ray_and_loky_give_the_same_runs(external: Path, tmp_path: Path) -> None
             if backend == "ray":
                 ray.shutdown()
         outputs[backend] = _digests(out)
-    assert outputs["loky"] == outputs["ray"] and len(outputs["loky"]) == 6
+    # two runs of heatmaps, temporary objects, usage and trajectories each
+    assert outputs["loky"] == outputs["ray"] and len(outputs["loky"]) == 8
