@@ -57,9 +57,8 @@ def tiny_params(tmp: Path) -> dict:
     return compose_under(["profile=tiny"], REPO, tmp)
 
 
-TESTS_NICENESS = 19
-"""How much the test processes lower their priority below the tiny DAG's run: the most, so they
-run on the CPU the DAG leaves idle (it is the longest chain; mostly one process at a time)."""
+TESTS_NICENESS = 5
+"""How much the test processes lower their priority below the tiny DAG's run."""
 
 
 def _is_worker(config: pytest.Config) -> bool:
