@@ -385,6 +385,7 @@ stages:
       - src/heatfleet/forecast/graph.py
       - src/heatfleet/forecast/metrics.py
       - src/heatfleet/forecast/models.py
+      - src/heatfleet/forecast/skill.py
       - src/heatfleet/forecast/module.py
       - src/heatfleet/forecast/tables.py
       - src/heatfleet/forecast/train.py

@@ -12,8 +12,8 @@ def result(ba: float, f2: float, mse: list[float]) -> dict:
     return {
         "mse": mse,
         "by_threshold": {
-            "0.10": {"mean_balanced_accuracy": ba},
-            "0.15": {"mean_f2": f2},
+            "0.10": {"mean_balanced_accuracy": ba, "balanced_accuracy": [ba] * len(mse)},
+            "0.15": {"mean_f2": f2, "f2": [f2] * len(mse)},
         },
     }
 
@@ -35,6 +35,21 @@ def test_targets_met_and_missed() -> None:
     out = targets(bad, F)
     assert not out["stgnn_ba_0.10"]["met"] and not out["stgnn_f2_0.15"]["met"]
     assert out["beats_persistence_from_5s"] == {"stgnn": 0.0}
+    assert out["stgnn_skill_vs_prior"] == {}  # no prior evaluated in the group
+
+
+def test_skill_over_the_prior_targets_per_horizon() -> None:
+    mse = [0.01] * 9 + [0.02] * 30 + [0.03]  # 40 horizons
+    res = {
+        "star_factory/n100": {
+            "stgnn": result(0.9, 0.8, mse),
+            "layout_average": result(0.8, 0.6, [0.04] * 40),
+            "persistence": result(0.7, 0.5, [0.05] * 40),
+        }
+    }
+    s = targets(res, F)["stgnn_skill_vs_prior"]
+    assert {k: round(v["value"], 3) for k, v in s.items()} == {"1s": 0.75, "10s": 0.5, "40s": 0.25}
+    assert all(v["met"] for v in s.values())
 
 
 def test_share_of_groups_beating_persistence() -> None:

@@ -22,7 +22,7 @@ import numpy as np
 
 from heatfleet.config import ForecastConfig, HeatfleetConfig
 from heatfleet.errors import ConfigError, HeatmapFormatError, InputError
-from heatfleet.forecast import figures, tables
+from heatfleet.forecast import figures, skill, tables
 from heatfleet.forecast.data import LayoutSet, SplitRule, build_layout_sets
 from heatfleet.forecast.evaluate import (
     BASELINE_PREDICTORS,
@@ -154,7 +154,8 @@ def beats_persistence(m: dict[str, Any], persistence: dict[str, Any], from_s: in
 
 def targets(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) -> dict[str, Any]:
     """The acceptance figures, measured: the STGNN's balanced accuracy and F2 on the graph
-    layout with the most workers (against :data:`TARGET_BA_010`, :data:`TARGET_F2_015`), and per
+    layout with the most workers (against :data:`TARGET_BA_010`, :data:`TARGET_F2_015`) and its
+    MSE skill over the occupancy prior there (:func:`heatfleet.forecast.skill.targets`), and per
     learned model the share of evaluated groups in which it beats persistence from 5 s on (per
     group: :func:`beats_persistence_by_group`)."""
     out: dict[str, Any] = {}
@@ -175,6 +176,8 @@ def targets(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) ->
                 "target": TARGET_F2_015,
                 "met": f2 >= TARGET_F2_015,
             }
+            by_ref = skill.skills({group: results[group]}).get(group, {})
+            out["stgnn_skill_vs_prior"] = skill.targets(by_ref, "stgnn")
     beats = beats_persistence_by_group(results)
     out["beats_persistence_from_5s"] = {
         name: round(float(np.mean(list(by.values()))), 4) for name, by in beats.items()
@@ -200,12 +203,15 @@ def beats_persistence_by_group(
 
 def write_tables(
     results: dict[str, dict[str, dict[str, Any]]],
+    skills: dict[str, Any],
     f: ForecastConfig,
     test_seeds: Sequence[int],
     out: Path,
 ) -> None:
-    """``tables.md``: STAR's Tables 1–6 beside ours, then transfer and zero-shot tables."""
+    """``tables.md``: the skill over the occupancy prior and persistence, STAR's Tables 1–6
+    beside ours, then transfer and zero-shot tables."""
     g = f.graph_layout
+    headline = headline_group(results, g)
 
     def get(group: str, name: str) -> dict[str, Any] | None:
         return results.get(group, {}).get(name)
@@ -217,6 +223,11 @@ def write_tables(
         f"different simulator). Ours: test runs (seeds {list(test_seeds)}) of layout `{g}`, "
         "never seen in training; metrics exclude cells never occupied in training (STAR "
         f"§4.3.3). Horizon {f.p} s.\n",
+        "## Skill over the occupancy prior and persistence\n",
+        "MSE skill 1 − MSE/MSE_ref per horizon (0: no better than the reference), and the mean "
+        "gains of BA@0.10 and F2@0.15 over the horizon. `layout_average` is the occupancy "
+        "prior (the layout's training average; held-out layouts have none).\n",
+        *(skill.table(skills[grp], grp) for grp in (headline, "held_out") if grp in skills),
         "## Table 1: CNN, all horizons, per threshold\n",
         tables.table1({w: get(f"{g}/n{w:03d}", "cnn") for w in (50, 100)}),
         f"\n## Table 2: CNN per horizon, 50 workers (threshold {tables.TABLE23_THRESHOLD})\n",
@@ -316,6 +327,21 @@ def draw_horizons(results: dict[str, dict[str, dict[str, Any]]], fig: Path) -> N
         )
 
 
+def draw_skill(skills: dict[str, Any], groups: Sequence[str], fig: Path) -> None:
+    """MSE skill over each reference across the horizon, per group of ``groups`` evaluated
+    (``skill_<reference>_<group>.png``)."""
+    for group in groups:
+        for ref, by in skills.get(group, {}).items():
+            slug = group.replace("/", "_").replace(":", "_")
+            figures.plot_over_horizon(
+                {name: s["mse"] for name, s in sorted(by.items())},
+                fig / f"skill_{ref}_{slug}.png",
+                f"MSE skill over {ref} (1 − MSE/MSE_ref)",
+                f"{group}: skill over {ref}",
+                dashed=BASELINE_PREDICTORS,
+            )
+
+
 def draw_balanced_accuracy(by: dict[str, dict[str, Any]], main: str, group: str, fig: Path) -> None:
     """Figure 23: ``main``'s balanced accuracy over the horizon per threshold on ``group``,
     beside persistence's."""
@@ -388,12 +414,14 @@ class Trained:
 
 @dataclass(frozen=True)
 class Evaluation:
-    """Metrics per group and predictor (``evaluation.json``), their summary (:func:`summarise`)
-    and the targets (:func:`targets`)."""
+    """Metrics per group and predictor (``evaluation.json``), their summary (:func:`summarise`),
+    the targets (:func:`targets`) and the skills over the references."""
 
     results: dict[str, dict[str, dict[str, Any]]]
     summary: dict[str, Any]
     targets: dict[str, Any]
+    skills: dict[str, Any]
+    """``{group: {reference: {predictor: skill}}}`` (:func:`heatfleet.forecast.skill.skills`)."""
 
 
 def run_forecaster(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
@@ -466,7 +494,7 @@ def evaluate_models(f: ForecastConfig, data: ForecastData, trained: Trained) -> 
         predictors, data.evaluated, grouping(f.graph_layout), batch_size=f.batch_size
     )
     logger.info("forecaster: %d predictors evaluated in %d groups", len(predictors), len(results))
-    return Evaluation(results, summarise(results), targets(results, f))
+    return Evaluation(results, summarise(results), targets(results, f), skill.skills(results))
 
 
 def checkpoint_info(f: ForecastConfig, data: ForecastData, fm: Fitted) -> dict[str, Any]:
@@ -501,10 +529,11 @@ def _write_reports(
     reports = ws.report("forecaster")
     with atomic_dir(ws.figures("forecaster")) as fig:
         draw(ev.results, trained.fitted, data.layouts, f, ws, fig)
+        draw_skill(ev.skills, [headline_group(ev.summary, f.graph_layout), "held_out"], fig)
     write_text_atomic(
         reports / "evaluation.json", json.dumps(ev.results, indent=1, sort_keys=True) + "\n"
     )
-    write_tables(ev.results, f, cfg.split.test_seeds, reports / "tables.md")
+    write_tables(ev.results, ev.skills, f, cfg.split.test_seeds, reports / "tables.md")
 
 
 def _log_models(
@@ -547,7 +576,9 @@ def _metrics(
             name: {k: m[k] for k in HEADLINE} for name, m in ev.summary.get(headline, {}).items()
         },
         "targets": ev.targets,
+        "skill": skill.headline(ev.skills.get(headline, {})),
         "detail": {
+            "skill": ev.skills,
             "beats_persistence_from_5s": beats_persistence_by_group(ev.results),
             "layouts": {
                 ls.key: {"seen": ls.seen, "nodes": ls.graph.n_nodes}
