@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import os
 import shutil
 import subprocess
@@ -100,17 +99,6 @@ def pytest_collection_finish(session: pytest.Session) -> None:
         config.stash[_RUN] = tiny_run.start()
     if needed:
         os.nice(TESTS_NICENESS)
-        _lower_session_group(TESTS_NICENESS)
-
-
-def _lower_session_group(niceness: int) -> None:
-    """Lower the scheduling group of the test session too: with Linux's autogroups a process's
-    niceness counts only against its own session, and the tiny DAG runs in a session of its
-    own (``start_new_session``), which would otherwise get no more CPU than the tests."""
-    group = Path("/proc/self/autogroup")
-    if group.is_file():
-        with contextlib.suppress(OSError):
-            group.write_text(str(niceness))
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
