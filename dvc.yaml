@@ -378,14 +378,19 @@ stages:
       - src/heatfleet/followers.py
       - src/heatfleet/forecast/__init__.py
       - src/heatfleet/forecast/baselines.py
+      - src/heatfleet/forecast/calibration.py
       - src/heatfleet/forecast/data.py
       - src/heatfleet/forecast/evaluate.py
       - src/heatfleet/forecast/features.py
       - src/heatfleet/forecast/figures.py
       - src/heatfleet/forecast/graph.py
+      - src/heatfleet/forecast/groups.py
       - src/heatfleet/forecast/metrics.py
       - src/heatfleet/forecast/models.py
+      - src/heatfleet/forecast/places.py
       - src/heatfleet/forecast/skill.py
+      - src/heatfleet/forecast/report.py
+      - src/heatfleet/forecast/results.py
       - src/heatfleet/forecast/module.py
       - src/heatfleet/forecast/tables.py
       - src/heatfleet/forecast/train.py
@@ -400,6 +405,21 @@ stages:
       - src/heatfleet/io.py
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/lattice.py
+      - src/heatfleet/layout/access.py
+      - src/heatfleet/layout/constraints.py
+      - src/heatfleet/layout/from_picture.py
+      - src/heatfleet/layout/generate.py
+      - src/heatfleet/layout/picture.py
+      - src/heatfleet/layout/raster.py
+      - src/heatfleet/layout/regions.py
+      - src/heatfleet/layout/stats.py
+      - src/heatfleet/layout/wfc.py
+      - src/heatfleet/planning/__init__.py
+      - src/heatfleet/planning/costmap.py
+      - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/goals.py
+      - src/heatfleet/planning/paths.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
       - src/heatfleet/sim/profiles.py

@@ -112,23 +112,38 @@ costmap:
   figures: 3
 forecast:
   q: 5
-  p: 40
+  p: 60
+  summary_s: 40
   features: [wall, coffee, workbench]
   target: occupancy
   workers: null
   graph_layout: star_factory
   stride: {train: 5, val: 120, test: 30}
   batch_size: 32
-  train: [cnn, stgnn, stgnn_unweighted, stgnn_transfer]
+  train: [cnn_rollout, cnn, stgnn, stgnn_unweighted, stgnn_transfer]
   models:
-    cnn: {kind: cnn, q: 3, dropout: 0.2, lr: 0.001, weight_decay: 0.0, epochs: 6, layouts: seen, every: 2,
-      crop: 32}
+    cnn_rollout:
+      kind: cnn
+      scheme: rollout
+      q: 3
+      dropout: 0.2
+      lr: 0.001
+      weight_decay: 0.0
+      epochs: 6
+      schedule: cosine
+      patience: 2
+      layouts: seen
+      every: 2
+      crop: 32
+      evaluate: [graph, real]
+    cnn: {kind: cnn, scheme: direct, q: 3, dropout: 0.2, lr: 0.001, weight_decay: 0.0, epochs: 6, schedule: cosine,
+      patience: 2, layouts: seen, every: 2, crop: 32}
     stgnn: {kind: stgnn, edge_mode: learnable, q: 5, hidden: 32, lr: 0.01, weight_decay: 0.05, epochs: 5,
-      layouts: graph, every: 1, crop: null}
+      schedule: cosine, patience: 2, layouts: graph, every: 1, crop: null}
     stgnn_unweighted: {kind: stgnn, edge_mode: none, q: 5, hidden: 32, lr: 0.01, weight_decay: 0.05, epochs: 5,
-      layouts: graph, every: 1, crop: null}
+      schedule: cosine, patience: 2, layouts: graph, every: 1, crop: null}
     stgnn_transfer: {kind: stgnn, edge_mode: transferable, q: 5, hidden: 32, lr: 0.01, weight_decay: 0.05,
-      epochs: 3, layouts: seen, every: 8, crop: null}
+      epochs: 3, schedule: cosine, patience: 2, layouts: seen, every: 8, crop: null}
   accelerator: cpu
   devices: 1
   real_scenes: [eth, hotel, zara1]

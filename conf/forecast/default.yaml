@@ -1,6 +1,7 @@
 # Heatmap forecasters (workflow step 7, STAR §4): q past seconds -> p future seconds.
 q: 5                       # history length (s) of the dataset; each model reads its last `q`
-p: 40                      # horizon (s), as STAR's STGNN
+p: 60                      # horizon (s): STAR's CNN tables go to 60 s
+summary_s: 40              # means (summaries, tables, targets) over the first 40 s: STAR's STGNN horizon
 features: [wall, coffee, workbench]   # contextual per-cell features (STAR §4.3.7)
 target: occupancy          # occupancy (count > 0, as STAR) | counts
 workers: null              # keep only runs with these worker counts (null: all)
@@ -10,15 +11,34 @@ stride:                    # window stride (s) per split
   val: 120
   test: 30
 batch_size: 32
-train: [cnn, stgnn, stgnn_unweighted, stgnn_transfer]   # the models the stage trains
+train: [cnn_rollout, cnn, stgnn, stgnn_unweighted, stgnn_transfer]   # the models the stage trains
+# Every model keeps the weights of its epoch with the lowest validation loss; `patience` stops
+# training after that many epochs without a better one; `schedule: cosine` anneals the rate.
 models:
-  cnn:                     # STAR §4.2: 3-s window; STAR trains 100 epochs at 1e-4 (full profile)
+  cnn_rollout:             # STAR §4.2's scheme: a one-step CNN on a 3-s window, rolled out on its own beliefs
     kind: cnn
+    scheme: rollout
+    q: 3
+    dropout: 0.2
+    lr: 1.0e-3
+    weight_decay: 0.0
+    epochs: 6
+    schedule: cosine
+    patience: 2
+    layouts: seen
+    every: 2
+    crop: 32
+    evaluate: [graph, real]  # 60 network passes per window: held-out layouts would cost ~10 min here
+  cnn:                     # the same network with one multi-horizon head (STAR trains 100 epochs at 1e-4)
+    kind: cnn
+    scheme: direct
     q: 3
     dropout: 0.2
     lr: 1.0e-3             # 6 epochs on CPU need the larger step
     weight_decay: 0.0
     epochs: 6
+    schedule: cosine
+    patience: 2
     layouts: seen          # every layout with training runs
     every: 2               # every 2nd training window per epoch
     crop: 32               # train on random 32x32 windows (fully convolutional: predicts whole grids)
@@ -30,6 +50,8 @@ models:
     lr: 0.01
     weight_decay: 0.05      # STAR's L2, decoupled (AdamW)
     epochs: 5
+    schedule: cosine
+    patience: 2
     layouts: graph         # its weights belong to graph_layout's graph
     every: 1
     crop: null
@@ -41,6 +63,8 @@ models:
     lr: 0.01
     weight_decay: 0.05      # STAR's L2, decoupled (AdamW)
     epochs: 5
+    schedule: cosine
+    patience: 2
     layouts: graph
     every: 1
     crop: null
@@ -52,6 +76,8 @@ models:
     lr: 0.01
     weight_decay: 0.05      # STAR's L2, decoupled (AdamW)
     epochs: 3
+    schedule: cosine
+    patience: 2
     layouts: seen
     every: 8
     crop: null

@@ -15,12 +15,15 @@ detections:
 split:
   test_layouts: [wfc_000]
 forecast:
+  p: 20                    # CI: a short horizon keeps the rolled-out CNN's 20 passes per window cheap
+  summary_s: 20
   stride:
     train: 10
     val: 40
     test: 20
   batch_size: 16
   models:
+    cnn_rollout: {epochs: 1}
     cnn: {epochs: 1, lr: 1.0e-3}
     stgnn: {epochs: 1, hidden: 8}
     stgnn_unweighted: {epochs: 1, hidden: 8}

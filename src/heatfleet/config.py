@@ -181,6 +181,15 @@ class ForecastModelConfig(_Strict):
     layouts: Literal["graph", "seen"]
     every: int = Field(default=1, ge=1)
     crop: int | None = Field(default=None, ge=4)
+    scheme: Literal["direct", "rollout"] = "direct"
+    """A CNN's: one multi-horizon head, or STAR's one-step model rolled out over the horizon."""
+    schedule: Literal["constant", "cosine"] = "constant"
+    """Learning rate over training: constant, or cosine-annealed per step to 1 % at the end."""
+    patience: int | None = Field(default=None, ge=1)
+    """Stop after this many epochs without a better validation loss (None: run every epoch);
+    the weights kept are always the epoch with the best validation loss."""
+    evaluate: list[Literal["graph", "held_out", "real"]] | None = None
+    """The test sets of ``forecast.evaluate`` this model is evaluated on (None: all)."""
 
 
 class ForecastStridesConfig(_Strict):
@@ -196,6 +205,9 @@ class ForecastConfig(_Strict):
 
     q: int = Field(ge=1)
     p: int = Field(ge=1)
+    summary_s: int = Field(default=40, ge=1)
+    """The means of the summaries, tables and targets cover the first ``summary_s`` seconds
+    (STAR's STGNN predicts 40 s; its CNN's Tables 2–3 go to 60)."""
     features: list[Literal["wall", "coffee", "workbench"]]
     target: Literal["occupancy", "counts"]
     workers: list[int] | None = None
@@ -215,6 +227,8 @@ class ForecastConfig(_Strict):
         unknown = [m for m in self.train if m not in self.models]
         if unknown:
             raise ValueError(f"forecast.train names {unknown}, not in forecast.models")
+        if self.summary_s > self.p:
+            raise ValueError(f"forecast.summary_s ({self.summary_s}) must be <= p ({self.p})")
         for name, m in self.models.items():
             if m.kind == "stgnn" and m.edge_mode is None:
                 raise ValueError(f"forecast.models.{name}.edge_mode is required for an stgnn")

@@ -144,6 +144,37 @@ def test_evaluation_groups_and_a_perfect_persistence(tmp_path: Path) -> None:
     assert res["held_out"]["persistence"]["by_threshold"]["0.10"]["mean_recall"] == 1.0
 
 
+def test_cell_subgroups_measure_only_their_cells(tmp_path: Path) -> None:
+    world = make_world(tmp_path)
+    sets = build_layout_sets(
+        find_runs(world / "sim"), rule_of(("b",)), world / "layouts", [], 3, 4, {}
+    )
+    seen = []
+
+    def cells_of(ls, group, last):  # type: ignore[no-untyped-def]
+        seen.append((ls.key, group, last.shape))
+        if group != "seen":
+            return {}
+        first = np.zeros((last.shape[0], ls.graph.n_nodes), dtype=bool)
+        first[:, 0] = True  # the first node cell of every window
+        none = np.zeros_like(first)  # a subgroup without a cell has no metrics
+        return {"first": first, "busy": last[:, ls.graph.cells], "none": none}
+
+    group_of = lambda ls, n: ["seen" if ls.seen else "held_out"]  # noqa: E731
+    res = evaluate_predictors(baseline_predictors(sets, 4), sets, group_of, cells_of=cells_of)
+    assert sorted(res) == ["held_out", "seen", "seen/at_busy", "seen/at_first"]
+    assert all(shape[1] == GRID.n_cells for _, _, shape in seen)
+    # persistence holds the last frame: on the cells occupied then, its belief is 1 everywhere
+    busy = res["seen/at_busy"]["persistence"]["by_threshold"]["0.10"]
+    assert busy["mean_precision"] < 1.0 and busy["mean_recall"] == 1.0
+    # one cell per window: the MSE there is that of the first node's series alone
+    nodes = sets[0].graph.cells
+    w = sets[0].windows["test"]
+    hist, targ = w.batch(np.arange(len(w)))
+    first = (hist[:, -1:, nodes[0]] > 0).astype(float) - (targ[:, :, nodes[0]] > 0)
+    assert res["seen/at_first"]["persistence"]["mse"] == pytest.approx((first**2).mean(axis=0))
+
+
 def test_a_graph_layout_without_training_runs_is_a_config_error(tmp_path: Path) -> None:
     from heatfleet.config import compose, validate
     from heatfleet.errors import ConfigError

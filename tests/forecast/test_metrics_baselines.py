@@ -128,3 +128,24 @@ def test_accumulator_counts_equal_direct_confusion_at_ties_and_unsorted_threshol
     for k, th in enumerate(thresholds):
         for h in range(3):
             assert tuple(acc.counts[k, h]) == confusion(pred[:, h], target[:, h], th)
+
+
+def test_kept_cells_count_as_if_only_they_were_given_and_means_cover_mean_s() -> None:
+    rng = np.random.default_rng(11)
+    pred = rng.random((5, 6, 30))
+    target = rng.random((5, 6, 30)) < 0.3
+    keep = rng.random((5, 30)) < 0.4
+    masked = MetricAccumulator(6, (0.1, 0.5), mean_s=4)
+    masked.add(pred, target, keep)
+    each = MetricAccumulator(6, (0.1, 0.5), mean_s=4)
+    for w in range(5):  # the kept cells of each window on their own
+        each.add(pred[w : w + 1][:, :, keep[w]], target[w : w + 1][:, :, keep[w]])
+    a, b = masked.result(), each.result()
+    assert a["mse"] == pytest.approx(b["mse"]) and np.array_equal(masked.counts, each.counts)
+    assert a["mean_s"] == 4 and a["mean_mse"] == pytest.approx(np.mean(a["mse"][:4]))
+    recall = a["by_threshold"]["0.10"]["recall"]
+    assert a["by_threshold"]["0.10"]["mean_recall"] == pytest.approx(np.mean(recall[:4]))
+    with pytest.raises(ValueError, match="keep must be"):
+        masked.add(pred, target, keep[:, :10])
+    with pytest.raises(ValueError, match="mean_s"):
+        MetricAccumulator(6, mean_s=7)

@@ -115,6 +115,50 @@ def test_cnn_runs_on_any_grid() -> None:
     assert torch.equal(scores(torch.tensor([-0.5, 0.3, 1.7])), torch.tensor([0.0, 0.3, 1.0]))
 
 
+def test_rollout_cnn_feeds_back_its_own_beliefs() -> None:
+    torch.manual_seed(0)
+    lt = layout(np.ones((7, 9), dtype=bool), n_features=2)
+    model = CNNForecaster(3, 4, 2, 0.0, "rollout").eval()
+    history = (torch.rand(2, 5, 63) < 0.3).float()
+    with torch.no_grad():
+        out = model(history, lt)
+        assert out.shape == (2, 4, 63) and model.fit_horizon == 1
+        window, steps = history[:, -3:], []
+        for _ in range(4):  # one network pass per second, on its own clamped beliefs
+            raw = model.forward_fit(window, lt)
+            steps.append(raw)
+            window = torch.cat([window[:, 1:], scores(raw)], dim=1)
+        assert torch.allclose(out, torch.cat(steps, dim=1), atol=1e-6)
+        direct = CNNForecaster(3, 4, 2, 0.0, "direct").eval()
+        assert direct.fit_horizon == 4 and direct.reach == direct.step_reach
+    with pytest.raises(ValueError, match="scheme"):
+        CNNForecaster(3, 4, 2, 0.0, "sideways")  # type: ignore[arg-type]
+
+
+def test_rollout_cnn_reach_grows_with_the_horizon() -> None:
+    torch.manual_seed(1)
+    model = CNNForecaster(2, 2, 0, 0.0, "rollout").eval()
+    ny = nx = 2 * model.reach + 4
+    history = (torch.rand(1, 2, ny * nx) < 0.3).float()
+    whole = model(history, layout(np.ones((ny, nx), dtype=bool), 0)).reshape(2, ny, nx)
+    box = slice(model.reach, model.reach + 4)
+
+    def interior(margin: int) -> torch.Tensor:
+        lo, hi = model.reach - margin, model.reach + 4 + margin
+        crop = history.reshape(1, 2, ny, nx)[..., lo:hi, lo:hi].reshape(1, 2, -1)
+        lt = layout(np.ones((hi - lo, hi - lo), dtype=bool), 0)
+        out = model(crop, lt).reshape(2, hi - lo, hi - lo)
+        return out[:, margin : margin + 4, margin : margin + 4]
+
+    with torch.no_grad():
+        assert model.reach == 2 * model.step_reach
+        assert torch.allclose(interior(model.reach), whole[:, box, box], atol=1e-6)
+        # one step's reach is not enough for the second second
+        short = interior(model.step_reach)
+        assert torch.allclose(short[0], whole[0, box, box], atol=1e-6)
+        assert not torch.allclose(short[1], whole[1, box, box], atol=1e-6)
+
+
 def walker_batch(
     n: int, q: int, p: int, rng: np.random.Generator
 ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -128,13 +172,18 @@ def walker_batch(
     return x[:, :q], x[:, q:]
 
 
-@pytest.mark.parametrize(("kind", "factor"), [("cnn", 0.25), ("stgnn", 0.4)])
-def test_models_learn_motion_that_persistence_misses(kind: str, factor: float) -> None:
+@pytest.mark.parametrize(
+    ("kind", "scheme", "factor"),
+    [("cnn", "direct", 0.25), ("cnn", "rollout", 0.25), ("stgnn", None, 0.4)],
+)
+def test_models_learn_motion_that_persistence_misses(
+    kind: str, scheme: str | None, factor: float
+) -> None:
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     q, p = 3, 2
     lt = layout(np.ones((3, 8), dtype=bool), n_features=0)
-    spec = {"kind": kind, "q": q, "p": p, "n_features": 0, "dropout": 0.0}
+    spec = {"kind": kind, "q": q, "p": p, "n_features": 0, "dropout": 0.0, "scheme": scheme}
     # unweighted: the GCN is isotropic, the direction of motion comes from the GRU over time
     spec.update(hidden=16, edge_mode="none")
     module = ForecastModule(spec, [lt], lr=0.01, weight_decay=0.0)

@@ -52,4 +52,4 @@ def test_targets_headline_and_table() -> None:
     assert skill.targets(by_ref, "cnn") == {}
     assert skill.headline(by_ref) == {"stgnn": {"vs_layout_average_1s": 0.75}}
     text = skill.table(by_ref, "g")
-    assert "| stgnn | 0.750 | – | – | – | – | 0.057 | 0.113 |" in text
+    assert "| stgnn | 0.750 | – | – | – | – | – | 0.057 | 0.113 |" in text

@@ -24,13 +24,17 @@ def fake_metrics(seed: int, p: int = 40) -> dict:
 
 def test_tables_show_the_seeds_figures_beside_ours() -> None:
     m = fake_metrics(0)
-    t1 = tables.table1({50: m, 100: None})
-    assert "0.566 / " in t1 and "| 100 | 0.2 | 0.576 / – |" in t1
+    t1 = tables.table1({50: {"rollout": m, "direct": None}, 100: {"rollout": None}})
+    assert "(STAR / rollout / direct)" in t1 and "0.566 / " in t1
+    assert "| 100 | 0.2 | 0.576 / – / – |" in t1
     # STAR's Table 1 RMSE is that of the thresholded prediction: sqrt(1 - accuracy)
     acc = np.asarray(m["by_threshold"]["0.20"]["accuracy"])
-    assert f"{np.mean(np.sqrt(1 - acc)):.3f}" in t1.splitlines()[2]
-    t3 = tables.table23(m, 100)
-    assert f"| 1 | 0.123 / {m['rmse'][0]:.3f} |" in t3 and "| 60 | 0.865 / – |" in t3
+    assert f"0.566 / {np.mean(np.sqrt(1 - acc)):.3f} / – |" in t1.splitlines()[2]
+    t3 = tables.table23({"rollout": m, "direct": fake_metrics(1, 60)}, 100)
+    direct = fake_metrics(1, 60)
+    assert f"| 1 | 0.123 / {m['rmse'][0]:.3f} / {direct['rmse'][0]:.3f} |" in t3
+    assert f"| 60 | 0.865 / – / {direct['rmse'][59]:.3f} |" in t3  # past the 40-s horizon
+    assert f"| 5 | – / {m['rmse'][4]:.3f} / " in t3  # a row STAR does not report
     t4 = tables.table4(m, None)
     assert "| learnable | 0.10 | 0.858 / " in t4 and "| unweighted | MSE | 0.4501 / – |" in t4
     t5 = tables.table5({("wall",): m, tables.feature_key(["wall", "coffee"]): m})

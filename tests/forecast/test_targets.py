@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 from heatfleet.config import compose, validate
-from heatfleet.tasks.forecaster import beats_persistence_by_group, headline_group, targets
+from heatfleet.forecast.results import beats_persistence_by_group, headline_group, targets
 
 F = validate(compose()).forecast  # graph layout: seed
 
 
-def result(ba: float, f2: float, mse: list[float]) -> dict:
+def result(
+    ba: float, f2: float, mse: list[float], recall: float = 0.9, precision: float = 0.7
+) -> dict:
     return {
         "mse": mse,
         "by_threshold": {
             "0.10": {"mean_balanced_accuracy": ba, "balanced_accuracy": [ba] * len(mse)},
             "0.15": {"mean_f2": f2, "f2": [f2] * len(mse)},
+            "0.50": {"recall": [recall] + [0.0] * (len(mse) - 1), "precision": [precision] * 2},
         },
     }
 
@@ -36,6 +39,28 @@ def test_targets_met_and_missed() -> None:
     assert not out["stgnn_ba_0.10"]["met"] and not out["stgnn_f2_0.15"]["met"]
     assert out["beats_persistence_from_5s"] == {"stgnn": 0.0}
     assert out["stgnn_skill_vs_prior"] == {}  # no prior evaluated in the group
+
+
+def test_one_second_quality_and_beating_both_references() -> None:
+    prior = result(0.8, 0.6, [0.9] * 6)
+    res = {
+        "star_factory/n100": {
+            "stgnn": result(0.9, 0.8, [0.55] * 6, recall=0.86, precision=0.6),
+            "cnn": result(0.9, 0.8, [0.3, 0.1, 0.1, 0.1, 0.1, 0.1]),  # worse only before 5 s
+            "cnn_calibrated": result(0.9, 0.8, [0.9] * 6),  # a calibrated twin is no model
+            "layout_average": prior,
+            "persistence": PERSISTENCE,
+        },
+        "star_factory/n100/at_door": {"stgnn": result(0.9, 0.8, [0.1] * 6)},
+    }
+    out = targets(res, F)
+    assert out["stgnn_1s_at_0.50"]["recall"] == {"value": 0.86, "target": 0.85, "met": True}
+    assert not out["stgnn_1s_at_0.50"]["precision"]["met"]
+    beat = out["beat_references_from_5s"]
+    assert beat["cnn"] == {"layout_average": True, "persistence": True}
+    assert beat["stgnn"] == {"layout_average": True, "persistence": False} and not beat["all"]
+    assert "cnn_calibrated" not in beat and "cnn_calibrated" not in out["beats_persistence_from_5s"]
+    assert headline_group(res, "star_factory") == "star_factory/n100"  # not a cell subgroup
 
 
 def test_skill_over_the_prior_targets_per_horizon() -> None:

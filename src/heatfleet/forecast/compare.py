@@ -96,7 +96,7 @@ def compare_tables(jobs: list[Job]) -> str:
     for w in (50, 100):
         parts += [
             f"\n## Table {2 if w == 50 else 3}: CNN trained and tested with {w} workers\n",
-            tables.table23(cnn_by_workers.get(w), w),
+            tables.table23({"cnn": cnn_by_workers.get(w)}, w),
         ]
     parts += ["\n## Every job\n", "\n".join(rows)]
     return "\n".join(parts) + "\n"

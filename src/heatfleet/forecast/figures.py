@@ -134,3 +134,31 @@ def save_forecast(
     png = out.with_suffix(".png")
     plot_predicted_heatmaps(beliefs.reshape(p, -1), truth.reshape(p, -1), grid, objects, png, title)
     return png
+
+
+def plot_reliability(
+    curves: Mapping[str, Mapping[str, Sequence[float]]], out: str | Path, title: str
+) -> None:
+    """Reliability diagram: the observed frequency against the mean belief of each belief bin,
+    one line per horizon, over the dashed diagonal of perfect calibration, and below it the
+    cells per bin (log scale).
+
+    Args:
+        curves: ``{seconds ahead: {"mean_belief": [K], "frequency": [K], "count": [K]}}``, as
+            :func:`heatfleet.forecast.calibration.kept_curves` keeps them.
+        out: the PNG to write.
+        title: the figure's title.
+    """
+    fig, (top, bottom) = plt.subplots(
+        2, 1, figsize=(6, 7), sharex=True, height_ratios=(3, 1), layout="constrained"
+    )
+    top.plot([0, 1], [0, 1], color="k", ls="--", lw=1, label="calibrated")
+    for s, c in curves.items():
+        (line,) = top.plot(c["mean_belief"], c["frequency"], marker="o", ms=3, label=f"t+{s} s")
+        bottom.plot(c["mean_belief"], c["count"], marker="o", ms=3, color=line.get_color())
+    top.set(xlim=(-0.02, 1.02), ylim=(-0.02, 1.02), ylabel="observed frequency", title=title)
+    top.grid(alpha=0.3)
+    top.legend(fontsize=8)
+    bottom.set(yscale="log", xlabel="mean belief", ylabel="cells")
+    bottom.grid(alpha=0.3)
+    save_figure(fig, out)

@@ -61,10 +61,16 @@ class MetricAccumulator:
     Args:
         horizon: P.
         thresholds: classification thresholds.
+        mean_s: the ``mean_*`` figures average the first ``mean_s`` horizons (default all P).
     """
 
-    def __init__(self, horizon: int, thresholds: Sequence[float] = SEED_THRESHOLDS) -> None:
+    def __init__(
+        self, horizon: int, thresholds: Sequence[float] = SEED_THRESHOLDS, mean_s: int | None = None
+    ) -> None:
+        if mean_s is not None and not 1 <= mean_s <= horizon:
+            raise ValueError(f"mean_s must lie in 1..{horizon}, got {mean_s}")
         self.horizon = horizon
+        self.mean_s = horizon if mean_s is None else mean_s
         self.thresholds = tuple(float(t) for t in thresholds)
         self.sse = np.zeros(horizon)
         self.n = np.zeros(horizon, dtype=np.int64)
@@ -73,8 +79,14 @@ class MetricAccumulator:
         self._order = np.argsort(self.thresholds, kind="stable")
         self._sorted = np.asarray(self.thresholds)[self._order]
 
-    def add(self, pred: NDArray[np.floating], target: NDArray[np.floating]) -> None:
-        """Add scores and counts (or occupancy) ``[N, P, C]`` of the kept cells.
+    def add(
+        self,
+        pred: NDArray[np.floating],
+        target: NDArray[np.floating],
+        keep: NDArray[np.bool_] | None = None,
+    ) -> None:
+        """Add scores and counts (or occupancy) ``[N, P, C]`` of the kept cells (``keep
+        [N, C]``: the cells each window counts, at every horizon; default all).
 
         One pass for all thresholds: each score's bin is the number of thresholds below it,
         so "score > threshold k" is "bin > k", and the confusion counts of every threshold are
@@ -87,6 +99,12 @@ class MetricAccumulator:
                 f"pred and target must both be [N, {self.horizon}, C], "
                 f"got {pred.shape} and {occ.shape}"
             )
+        if keep is not None:
+            if keep.shape != (pred.shape[0], pred.shape[2]):
+                raise ValueError(f"keep must be [N, C] = {pred.shape[::2]}, got {keep.shape}")
+            rows, cells = np.nonzero(keep)  # the kept (window, cell) pairs, as [P, K] slices
+            pred = pred[rows, :, cells].T[None]
+            occ = occ[rows, :, cells].T[None]
         self.sse += ((pred - occ) ** 2).sum(axis=(0, 2))
         self.n += pred.shape[0] * pred.shape[2]
         k = len(self._sorted)
@@ -113,11 +131,13 @@ class MetricAccumulator:
         if not self.n.all():
             raise ValueError("no windows were added")
         mse = self.sse / self.n
+        m = self.mean_s
         out: dict[str, object] = {
             "mse": mse.tolist(),
             "rmse": np.sqrt(mse).tolist(),
-            "mean_mse": float(mse.mean()),
-            "mean_rmse": float(np.sqrt(mse).mean()),
+            "mean_s": m,
+            "mean_mse": float(mse[:m].mean()),
+            "mean_rmse": float(np.sqrt(mse[:m]).mean()),
         }
         by: dict[str, dict[str, object]] = {}
         for k, th in enumerate(self.thresholds):
@@ -128,8 +148,9 @@ class MetricAccumulator:
             for name in per[0]:
                 values = np.array([m[name] for m in per])
                 entry[name] = values.tolist()
+                head = values[:m]
                 entry[f"mean_{name}"] = (
-                    float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
+                    float(np.nanmean(head)) if np.isfinite(head).any() else float("nan")
                 )
             by[f"{th:.2f}"] = entry
         out["by_threshold"] = by

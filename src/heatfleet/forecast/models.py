@@ -77,19 +77,31 @@ def scores(raw: Tensor) -> Tensor:
     return raw.clamp(0.0, 1.0)
 
 
+CNNScheme = Literal["direct", "rollout"]
+"""``direct``: one multi-horizon head predicts all P seconds at once; ``rollout``: STAR's
+scheme, a one-step model ("the next second") rolled out over the horizon, each step reading
+its own previous beliefs as the newest frames of its window."""
+
+
 class CNNForecaster(nn.Module):
     """STAR's CNN (§4.2.2) as a fully convolutional map from the grid to P horizons.
 
     Three convolutions of 128, 64 and 32 channels with kernels 5, 2 and 1, each followed by ReLU
     and a 3×3 max-pooling of stride 1 (the grid keeps its size: every cell gets a prediction),
-    dropout, then a 1×1 multi-horizon head that predicts all P seconds at once. Input channels
-    are the last Q occupancy frames and the F contextual features. It has no per-layout
-    parameters, so it runs on any grid.
+    dropout, then a 1×1 head. Input channels are the last Q occupancy frames and the F
+    contextual features. With ``scheme="direct"`` the head predicts all P seconds at once; with
+    ``"rollout"`` it predicts the next second and :meth:`forward` feeds that belief (clamped to
+    [0, 1]) back as the newest frame, P times. It has no per-layout parameters, so it runs on
+    any grid.
     """
 
-    def __init__(self, q: int, p: int, n_features: int, dropout: float = 0.2) -> None:
+    def __init__(
+        self, q: int, p: int, n_features: int, dropout: float = 0.2, scheme: CNNScheme = "direct"
+    ) -> None:
         super().__init__()
-        self.q, self.p, self.n_features = q, p, n_features
+        if scheme not in ("direct", "rollout"):
+            raise ValueError(f"CNN scheme must be direct or rollout, got {scheme!r}")
+        self.q, self.p, self.n_features, self.scheme = q, p, n_features, scheme
         layers: list[nn.Module] = []
         c_in = q + n_features
         for c_out, k in ((128, 5), (64, 2), (32, 1)):
@@ -101,14 +113,13 @@ class CNNForecaster(nn.Module):
                 nn.MaxPool2d(3, stride=1, padding=1),
             ]
             c_in = c_out
-        layers += [nn.Dropout(dropout), nn.Conv2d(c_in, p, 1)]
+        layers += [nn.Dropout(dropout), nn.Conv2d(c_in, p if scheme == "direct" else 1, 1)]
         self.net = nn.Sequential(*layers)
 
     @property
-    def reach(self) -> int:
-        """Cells a prediction reads on each side (its receptive field's radius): each
-        convolution's farthest tap plus each pooling's, so a crop with this margin predicts
-        its interior as the whole grid does."""
+    def step_reach(self) -> int:
+        """Cells one application of the network reads on each side (its receptive field's
+        radius): each convolution's farthest tap plus each pooling's."""
         out = 0
         for layer in self.net:
             if isinstance(layer, nn.Conv2d):
@@ -118,19 +129,48 @@ class CNNForecaster(nn.Module):
                 out += int(layer.padding)  # type: ignore[arg-type]  # __init__ pads its pools by an int
         return out
 
+    @property
+    def reach(self) -> int:
+        """Cells a forecast reads on each side, so a crop with this margin predicts its
+        interior as the whole grid does: one step's reach, P times for a rollout (each step
+        reads the beliefs of the one before)."""
+        return self.step_reach * (self.p if self.scheme == "rollout" else 1)
+
+    @property
+    def fit_horizon(self) -> int:
+        """Horizons the training loss covers: all P (direct) or the next second (rollout)."""
+        return self.p if self.scheme == "direct" else 1
+
+    def forward_fit(self, history: Tensor, layout: LayoutTensors) -> Tensor:
+        """Raw scores ``[B, fit_horizon, N]`` of the node cells that training fits (one
+        application of the network: no rollout)."""
+        return self._once(history, layout)[:, :, layout.cells]
+
     def forward_nodes(self, history: Tensor, layout: LayoutTensors) -> Tensor:
         """Raw scores ``[B, P, N]`` of the layout's node cells."""
         return self(history, layout)[:, :, layout.cells]
 
     def forward(self, history: Tensor, layout: LayoutTensors) -> Tensor:
         """Raw scores ``[B, P, C]`` from occupancy ``history [B, Q', C]`` (Q' >= Q)."""
+        if self.scheme == "direct":
+            return self._once(history, layout)
+        window = history[:, -self.q :]
+        steps = []
+        for _ in range(self.p):
+            raw = self._once(window, layout)  # [B, 1, C]
+            steps.append(raw)
+            window = torch.cat([window[:, 1:], scores(raw)], dim=1)
+        return torch.cat(steps, dim=1)
+
+    def _once(self, history: Tensor, layout: LayoutTensors) -> Tensor:
+        """The network once: ``[B, P or 1, C]`` from the last Q frames of ``[B, Q', C]``."""
         b, _, c = history.shape
         ny, nx = layout.shape
         x = history[:, -self.q :].reshape(b, self.q, ny, nx)
         if self.n_features:
             ctx = layout.context.T.reshape(1, self.n_features, ny, nx).expand(b, -1, -1, -1)
             x = torch.cat([x, ctx], dim=1)
-        return self.net(x).reshape(b, self.p, c)
+        return self.net(x).reshape(b, -1, c)
 
 
 class EdgeWeights(nn.Module):
@@ -282,6 +322,15 @@ class STGNNForecaster(nn.Module):
     plus one for the degrees their normalisation divides by (the GRU and attention are per
     node)."""
 
+    @property
+    def fit_horizon(self) -> int:
+        """Horizons the training loss covers: all P."""
+        return self.p
+
+    def forward_fit(self, history: Tensor, layout: LayoutTensors) -> Tensor:
+        """Raw scores ``[B, P, N]`` that training fits (:meth:`forward_nodes`)."""
+        return self.forward_nodes(history, layout)
+
     def forward_nodes(self, history: Tensor, layout: LayoutTensors) -> Tensor:
         """Raw scores ``[B, P, N]`` of the graph's nodes from ``history [B, Q', C]``."""
         b = history.shape[0]
@@ -319,11 +368,18 @@ def build_model(spec: dict[str, Any]) -> ForecastModel:
     """A model from its spec (the ``hparams`` a checkpoint stores).
 
     ``spec`` keys: ``kind`` (``cnn`` | ``stgnn``), ``q``, ``p``, ``n_features``; for the CNN
-    ``dropout``; for the STGNN ``hidden``, ``edge_mode``, ``n_nodes`` and ``n_edges``.
+    ``dropout`` and ``scheme`` (:data:`CNNScheme`, default ``direct``); for the STGNN
+    ``hidden``, ``edge_mode``, ``n_nodes`` and ``n_edges``.
     """
     kind = spec.get("kind")
     if kind == "cnn":
-        return CNNForecaster(spec["q"], spec["p"], spec["n_features"], spec.get("dropout", 0.2))
+        return CNNForecaster(
+            spec["q"],
+            spec["p"],
+            spec["n_features"],
+            spec.get("dropout", 0.2),
+            spec.get("scheme", "direct"),
+        )
     if kind == "stgnn":
         return STGNNForecaster(
             spec["q"],

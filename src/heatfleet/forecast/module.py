@@ -21,6 +21,10 @@ from heatfleet.forecast.models import ForecastModel, LayoutTensors, build_model
 from heatfleet.io import read_torch_weights, write_torch_atomic
 
 CHECKPOINT_FORMAT = "heatfleet-forecaster/1"
+SCHEDULES = ("constant", "cosine")
+"""Learning-rate schedules of :class:`ForecastModule`."""
+COSINE_FLOOR = 0.01
+"""The cosine schedule's last rate, as a share of the first."""
 
 
 class NonFiniteLossError(FloatingPointError):
@@ -39,6 +43,7 @@ class ForecastModule(L.LightningModule):
             instead of the whole grid; it is fully convolutional, so it still predicts whole
             grids, and each step costs a fraction (None: whole grids).
         seed: seed of the crop positions.
+        schedule: the learning rate over training (:data:`SCHEDULES`).
     """
 
     def __init__(
@@ -49,8 +54,12 @@ class ForecastModule(L.LightningModule):
         weight_decay: float,
         crop: int | None = None,
         seed: int = 0,
+        schedule: str = "constant",
     ) -> None:
         super().__init__()
+        if schedule not in SCHEDULES:
+            raise ValueError(f"schedule must be one of {SCHEDULES}, got {schedule!r}")
+        self.schedule = schedule
         self.spec = dict(spec)
         self.model: ForecastModel = build_model(self.spec)
         self.layouts = layouts
@@ -66,12 +75,14 @@ class ForecastModule(L.LightningModule):
         return self._on_device[i]
 
     def loss(self, batch: dict[str, Any]) -> Tensor:
-        """Mean squared error over the batch's node cells and all P horizons."""
+        """Mean squared error over the batch's node cells and the horizons the model fits (all
+        P, or the next second for a rolled-out CNN: STAR's one-step training)."""
         lt = self.layout(batch["layout"])
         if self.crop is not None and self.training:
             return self._crop_loss(batch, lt)
-        raw = self.model.forward_nodes(batch["history"], lt)
-        return torch.mean((raw - batch["target"][:, :, lt.cells]) ** 2)
+        raw = self.model.forward_fit(batch["history"], lt)
+        target = batch["target"][:, : self.model.fit_horizon, lt.cells]
+        return torch.mean((raw - target) ** 2)
 
     def _crop_loss(self, batch: dict[str, Any], lt: LayoutTensors) -> Tensor:
         assert self.crop is not None
@@ -91,9 +102,11 @@ class ForecastModule(L.LightningModule):
             lt.key, (cy, cx), cut(lt.context.T).T, keep.nonzero()[:, 0], lt.edge_index[:, :0],
             lt.direction[:0],
         )  # fmt: skip
-        raw = self.model(cut(batch["history"]), window)
-        err = (raw - cut(batch["target"])) ** 2
-        return (err * keep).sum() / (keep.sum().clamp(min=1) * err.shape[0] * err.shape[1])
+        if not window.cells.numel():  # no node in the crop: nothing to fit (a zero loss)
+            return self.model.forward_fit(cut(batch["history"]), window).sum() * 0.0
+        raw = self.model.forward_fit(cut(batch["history"]), window)
+        target = cut(batch["target"][:, : self.model.fit_horizon])[:, :, window.cells]
+        return torch.mean((raw - target) ** 2)
 
     def training_step(self, batch: dict[str, Any], batch_idx: int) -> Tensor:
         loss = self.loss(batch)
@@ -109,10 +122,17 @@ class ForecastModule(L.LightningModule):
     def validation_step(self, batch: dict[str, Any], batch_idx: int) -> None:
         self.log("val_loss", self.loss(batch), on_epoch=True, batch_size=len(batch["history"]))
 
-    def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.AdamW(
-            self.model.parameters(), lr=self.lr, weight_decay=self.weight_decay
+    def configure_optimizers(self) -> Any:
+        """AdamW; with the ``cosine`` schedule its rate falls per step along a half cosine to
+        :data:`COSINE_FLOOR` of ``lr`` at the last step of the last epoch."""
+        opt = torch.optim.AdamW(self.model.parameters(), lr=self.lr, weight_decay=self.weight_decay)
+        if self.schedule == "constant":
+            return opt
+        steps = max(int(self.trainer.estimated_stepping_batches), 1)
+        cosine = torch.optim.lr_scheduler.CosineAnnealingLR(
+            opt, T_max=steps, eta_min=self.lr * COSINE_FLOOR
         )
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": cosine, "interval": "step"}}
 
 
 def save_checkpoint(

@@ -20,7 +20,7 @@ PRIOR = "layout_average"
 """The occupancy prior: the layout's average occupancy over its training runs."""
 REFERENCES = (PRIOR, PERSISTENCE)
 """What skill is measured against."""
-SKILL_SECONDS = (1, 5, 10, 20, 40)
+SKILL_SECONDS = (1, 5, 10, 20, 40, 60)
 """Horizons the tables and the headline list."""
 TARGET_SKILL_PRIOR = {1: 0.6, 10: 0.4, 40: 0.2}
 """The STGNN's acceptance targets of MSE skill over the prior, by horizon (seconds)."""

@@ -86,51 +86,66 @@ def _binarised_rmse(m: Metrics, th: float) -> float:
     return float(np.nanmean(np.sqrt(1.0 - acc)))
 
 
-def table1(ours: Mapping[int, Metrics | None]) -> str:
-    """CNN over all horizons per threshold, by worker count (STAR Table 1)."""
+def table1(ours: Mapping[int, Mapping[str, Metrics | None]]) -> str:
+    """The CNN over all horizons per threshold, by worker count (STAR Table 1); ``ours``:
+    ``{workers: {column label (a CNN scheme): metrics}}``, means over every horizon."""
+    labels = list(next(iter(ours.values()), {}))
     lines = [
-        "| workers | threshold | avg RMSE (STAR / ours) | avg accuracy | avg recall "
-        "| avg precision |",
+        f"| workers | threshold | avg RMSE (STAR / {' / '.join(labels)}) | avg accuracy "
+        "| avg recall | avg precision |",
         "|---|---|---|---|---|---|",
     ]
     for w, rows in STAR_TABLE1.items():
-        m = ours.get(w)
         for th, star in rows.items():
-            mine = (
-                (None,) * 4
-                if m is None
-                else (
-                    _binarised_rmse(m, th),
-                    _th(m, th)["mean_accuracy"],
-                    _th(m, th)["mean_recall"],
-                    _th(m, th)["mean_precision"],
-                )
+            columns = [_table1_figures(ours.get(w, {}).get(label), th) for label in labels]
+            cells = " | ".join(
+                " / ".join(fmt(v) for v in (s, *(c[k] for c in columns)))
+                for k, s in enumerate(star)
             )
-            cells = " | ".join(f"{fmt(s)} / {fmt(o)}" for s, o in zip(star, mine, strict=True))
             lines.append(f"| {w} | {th:.1f} | {cells} |")
     return "\n".join(lines)
 
 
-def table23(ours: Metrics | None, workers: int) -> str:
-    """CNN at single horizons (STAR Tables 2 and 3); our horizon stops at P."""
+def _table1_figures(m: Metrics | None, th: float) -> tuple[float | None, ...]:
+    """Table 1's binarised RMSE, accuracy, recall and precision, means over all horizons."""
+    if m is None:
+        return (None,) * 4
+    t = _th(m, th)
+    return (
+        _binarised_rmse(m, th),
+        *(_mean_over(t[k]) for k in ("accuracy", "recall", "precision")),
+    )
+
+
+TABLE23_SECONDS = (1, 5, 10, 15, 20, 30, 40, 60)
+"""The rows of Tables 2–3: STAR's 1, 15, 30 and 60 s and the horizons between."""
+
+
+def table23(ours: Mapping[str, Metrics | None], workers: int) -> str:
+    """The CNN at single horizons (STAR Tables 2 and 3); ``ours``: ``{column label: metrics}``
+    (a row past a model's horizon shows –)."""
+    labels = list(ours)
     lines = [
-        "| second | RMSE (STAR / ours) | accuracy | recall | precision |",
+        f"| second | RMSE (STAR / {' / '.join(labels)}) | accuracy | recall | precision |",
         "|---|---|---|---|---|",
     ]
-    for s, star in STAR_TABLE23[workers].items():
-        if ours is None or s > len(ours["mse"]):
-            mine: tuple[float | None, ...] = (None,) * 4
-        else:
-            t = _th(ours, TABLE23_THRESHOLD)
-            mine = (
-                ours["rmse"][s - 1],
-                t["accuracy"][s - 1],
-                t["recall"][s - 1],
-                t["precision"][s - 1],
-            )
-        cells = " | ".join(f"{fmt(a)} / {fmt(b)}" for a, b in zip(star, mine, strict=True))
+    for s in TABLE23_SECONDS:
+        star = STAR_TABLE23[workers].get(s, (None,) * 4)
+        columns = [_table23_figures(ours[label], s) for label in labels]
+        cells = " | ".join(
+            " / ".join(fmt(v) for v in (a, *(c[k] for c in columns))) for k, a in enumerate(star)
+        )
         lines.append(f"| {s} | {cells} |")
     return "\n".join(lines)
+
+
+def _table23_figures(m: Metrics | None, s: int) -> tuple[float | None, ...]:
+    """RMSE, accuracy, recall and precision at second ``s`` (threshold
+    :data:`TABLE23_THRESHOLD`)."""
+    if m is None or s > len(m["mse"]):
+        return (None,) * 4
+    t = _th(m, TABLE23_THRESHOLD)
+    return (m["rmse"][s - 1], t["accuracy"][s - 1], t["recall"][s - 1], t["precision"][s - 1])
 
 
 def table4(learnable: Metrics | None, unweighted: Metrics | None) -> str:

@@ -43,6 +43,31 @@ class EpochTimer(L.Callback):
         self.epoch_s.append(time.perf_counter() - self._start)
 
 
+class BestWeights(L.Callback):
+    """Keeps a copy of the weights of the epoch with the lowest validation loss (``val_loss``)
+    and the loss of every validated epoch; :meth:`restore` puts the best back into the model.
+    Without validation data it keeps nothing and the last epoch's weights stay."""
+
+    def __init__(self) -> None:
+        self.val_loss: list[float] = []
+        self.best_epoch: int | None = None
+        self._best: dict[str, Any] | None = None
+
+    def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        if trainer.sanity_checking or "val_loss" not in trainer.callback_metrics:
+            return
+        loss = float(trainer.callback_metrics["val_loss"])
+        self.val_loss.append(loss)
+        if self._best is None or loss < min(self.val_loss[:-1]):
+            self.best_epoch = trainer.current_epoch
+            self._best = {k: v.detach().clone() for k, v in pl_module.state_dict().items()}
+
+    def restore(self, pl_module: L.LightningModule) -> None:
+        """Load the best epoch's weights into ``pl_module`` (no-op without validation)."""
+        if self._best is not None:
+            pl_module.load_state_dict(self._best)
+
+
 @dataclass
 class Fitted:
     """A trained model and what describes it."""
@@ -53,6 +78,10 @@ class Fitted:
     layouts: list[str]
     epoch_s: list[float] = field(default_factory=list)
     train_windows: int = 0
+    val_loss: list[float] = field(default_factory=list)
+    """The validation loss after each epoch (empty without validation runs)."""
+    best_epoch: int | None = None
+    """The epoch (from 0) whose weights the model has: the lowest validation loss."""
 
     @property
     def per_edge(self) -> bool:
@@ -89,7 +118,7 @@ def model_spec(mcfg: ForecastModelConfig, fcfg: ForecastConfig, first: LayoutSet
     if mcfg.q > fcfg.q:
         raise ConfigError(f"a model's q ({mcfg.q}) must be <= forecast.q ({fcfg.q})")
     if mcfg.kind == "cnn":
-        spec["dropout"] = mcfg.dropout
+        spec.update(dropout=mcfg.dropout, scheme=mcfg.scheme)
     else:
         spec.update(hidden=mcfg.hidden, edge_mode=mcfg.edge_mode)
         if mcfg.edge_mode == "learnable":
@@ -104,18 +133,24 @@ def fit(
     seed: int,
     logger: Logger | None = None,
 ) -> Fitted:
-    """Train ``forecast.models[name]`` on its training layouts (validation on their val runs)."""
+    """Train ``forecast.models[name]`` on its training layouts, validated after every epoch on
+    their val runs: the model keeps the best epoch's weights (:class:`BestWeights`) and, with
+    ``patience``, training stops once that many epochs bring no better validation loss."""
     mcfg = fcfg.models[name]
     chosen = training_layouts(name, mcfg, fcfg, layouts)
     L.seed_everything(seed, workers=True, verbose=False)
     spec = model_spec(mcfg, fcfg, chosen[0])
     tensors = [ls.tensors() for ls in chosen]
-    module = ForecastModule(spec, tensors, mcfg.lr, mcfg.weight_decay, mcfg.crop, seed)
+    module = ForecastModule(
+        spec, tensors, mcfg.lr, mcfg.weight_decay, mcfg.crop, seed, mcfg.schedule
+    )
     if spec.get("edge_mode") == "learnable":
         assert isinstance(module.model, STGNNForecaster)  # edge modes are the STGNN's
         module.model.edges.bind(tensors[0])
     data = ForecastDataModule(chosen, fcfg.batch_size, seed, fcfg.target, mcfg.every)
-    timer = EpochTimer()
+    timer, best = EpochTimer(), BestWeights()
+    train = data.train_dataloader()
+    val = data.val_dataloader() if data.has("val") else None
     trainer = L.Trainer(
         max_epochs=mcfg.epochs,
         accelerator=fcfg.accelerator,
@@ -123,15 +158,26 @@ def fit(
         logger=logger if logger is not None else False,
         enable_checkpointing=False,
         enable_model_summary=False,
-        callbacks=[timer],
+        callbacks=[timer, best, *_stopping(mcfg.patience, val is not None)],
         log_every_n_steps=5,
     )
-    train = data.train_dataloader()
-    val = data.val_dataloader() if data.has("val") else None
     trainer.fit(module, train_dataloaders=train, val_dataloaders=val)
+    best.restore(module)
     model = module.model.cpu().eval()
     assert isinstance(train.dataset, Sized)  # a WindowDataset
-    return Fitted(name, model, spec, [ls.key for ls in chosen], timer.epoch_s, len(train.dataset))
+    return Fitted(
+        name, model, spec, [ls.key for ls in chosen], timer.epoch_s, len(train.dataset),
+        best.val_loss, best.best_epoch,
+    )  # fmt: skip
+
+
+def _stopping(patience: int | None, validated: bool) -> list[L.Callback]:
+    """Lightning's early stopping on ``val_loss`` when asked for and there is validation."""
+    if patience is None or not validated:
+        return []
+    from lightning.pytorch.callbacks import EarlyStopping
+
+    return [EarlyStopping("val_loss", patience=patience, mode="min")]
 
 
 def log_forecaster_model(
