@@ -149,3 +149,17 @@ def test_kept_cells_count_as_if_only_they_were_given_and_means_cover_mean_s() ->
         masked.add(pred, target, keep[:, :10])
     with pytest.raises(ValueError, match="mean_s"):
         MetricAccumulator(6, mean_s=7)
+
+
+def test_float32_scores_count_as_their_float64_values_at_every_threshold() -> None:
+    rng = np.random.default_rng(3)
+    thresholds = (0.0, 0.05, 0.1, 0.15, 0.3, 0.7)
+    edge = np.array(thresholds, dtype=np.float32)  # scores on (float32-rounded) thresholds
+    pred = np.concatenate([rng.random(200, dtype=np.float32), edge, np.nextafter(edge, 1)])
+    pred = np.tile(pred, (2, 1)).reshape(2, 1, -1)
+    target = rng.random(pred.shape) < 0.3
+    single, double = MetricAccumulator(1, thresholds), MetricAccumulator(1, thresholds)
+    single.add(pred, target)
+    double.add(pred.astype(np.float64), target)
+    assert np.array_equal(single.counts, double.counts)
+    assert single.result()["mse"] == pytest.approx(double.result()["mse"], rel=1e-6)

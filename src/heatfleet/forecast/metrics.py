@@ -92,7 +92,9 @@ class MetricAccumulator:
         so "score > threshold k" is "bin > k", and the confusion counts of every threshold are
         cumulative sums of two histograms per horizon (occupied cells, all cells).
         """
-        pred = np.asarray(pred, dtype=np.float64)
+        pred = np.asarray(pred)
+        if pred.dtype != np.float32:
+            pred = pred.astype(np.float64)
         occ = np.asarray(target) > 0
         if pred.shape != occ.shape or pred.ndim != 3 or pred.shape[1] != self.horizon:
             raise ValueError(
@@ -105,11 +107,12 @@ class MetricAccumulator:
             rows, cells = np.nonzero(keep)  # the kept (window, cell) pairs, as [P, K] slices
             pred = pred[rows, :, cells].T[None]
             occ = occ[rows, :, cells].T[None]
-        self.sse += ((pred - occ) ** 2).sum(axis=(0, 2))
+        diff = pred - occ
+        self.sse += np.einsum("nhc,nhc->h", diff, diff, dtype=np.float64)
         self.n += pred.shape[0] * pred.shape[2]
         k = len(self._sorted)
         size = (k + 1) * self.horizon
-        key = np.searchsorted(self._sorted, pred, side="left")
+        key = np.searchsorted(_below(self._sorted, pred.dtype), pred, side="left")
         key += (k + 1) * np.arange(self.horizon)[None, :, None]
         hist_all = np.bincount(key.ravel(), minlength=size).reshape(self.horizon, k + 1)
         hist_pos = np.bincount(key[occ], minlength=size).reshape(self.horizon, k + 1)
@@ -155,6 +158,14 @@ class MetricAccumulator:
             by[f"{th:.2f}"] = entry
         out["by_threshold"] = by
         return out
+
+
+def _below(thresholds: NDArray[np.float64], dtype: np.dtype) -> NDArray[np.floating]:
+    """``thresholds`` in ``dtype``, each rounded down, so that for scores of that dtype
+    ``score > rounded`` holds exactly when ``score > threshold`` (float32 scores are binned
+    without a float64 copy)."""
+    t = thresholds.astype(dtype)
+    return np.where(t.astype(np.float64) > thresholds, np.nextafter(t, dtype.type(-1)), t)
 
 
 def evaluate(
