@@ -95,17 +95,29 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
     assert metrics["costmaps"]["detail"]["by_layout"]["wfc_000"]["runs"] == 2
     assert metrics["average"]["runs_left_out"] == 3
     fc = metrics["forecaster"]["detail"]
-    assert set(fc["training"]) == {"cnn", "stgnn", "stgnn_unweighted", "stgnn_transfer"}
+    assert set(fc["training"]) == {
+        "cnn_rollout",
+        "cnn",
+        "stgnn",
+        "stgnn_unweighted",
+        "stgnn_transfer",
+    }
+    assert all(t["best_epoch"] is not None for t in fc["training"].values())  # validated
     assert fc["layouts"]["wfc_000"] == {"seen": False, "nodes": fc["layouts"]["wfc_000"]["nodes"]}
     assert {"star_factory", "star_factory/n030", "held_out", "real", "real:zara1"} <= set(
         fc["summary"]
     )
     assert "stgnn" not in fc["summary"]["real"]  # per-edge weights do not exist on real scenes
     assert "stgnn" in fc["summary"]["held_out"]  # … but run with their mean on held-out layouts
+    assert "cnn_rollout" not in fc["summary"]["held_out"]  # rolled out on the graph and real only
+    assert {"star_factory/n030/at_station", "held_out/at_quiet", "real/at_crowded"} <= set(
+        fc["summary"]
+    )  # cell subgroups by place and density
+    assert fc["summary"]["star_factory/n030"]["stgnn_calibrated"]["ece"] is not None
     for name in ("fig22_edge_weights_stgnn", "fig23_balanced_accuracy", "fig24_predicted"):
         assert (out / f"reports/forecast/figures/{name}.png").stat().st_size > 10_000
     assert "Table 4" in (out / "reports/forecast/tables.md").read_text()
-    assert sum(name.endswith(".pt") for name in runs[0]) == 5  # 4 forecasters, the RL policy
+    assert sum(name.endswith(".pt") for name in runs[0]) == 6  # 5 forecasters, the RL policy
     rl = metrics["rl"]
     stages = rl["detail"]["stages"]
     assert (stages[0]["workers"], stages[0]["reason"]) == (0, "start")
