@@ -26,6 +26,7 @@ stages:
       - src/heatfleet/layout/wfc.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -83,6 +84,7 @@ stages:
       - src/heatfleet/planning/paths.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -134,6 +136,7 @@ stages:
       - src/heatfleet/layout/wfc.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -164,6 +167,7 @@ stages:
       - src/heatfleet/io.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -252,6 +256,7 @@ stages:
       - src/heatfleet/layout/objects_xml.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -294,6 +299,7 @@ stages:
       - src/heatfleet/layout/objects_xml.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -343,6 +349,7 @@ stages:
       - src/heatfleet/planning
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -384,6 +391,7 @@ stages:
       - src/heatfleet/forecast/features.py
       - src/heatfleet/forecast/figures.py
       - src/heatfleet/forecast/graph.py
+      - src/heatfleet/forecast/inference.py
       - src/heatfleet/forecast/groups.py
       - src/heatfleet/forecast/metrics.py
       - src/heatfleet/forecast/models.py
@@ -422,6 +430,7 @@ stages:
       - src/heatfleet/planning/paths.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -461,6 +470,8 @@ stages:
       - src/heatfleet/forecast/__init__.py
       - src/heatfleet/forecast/features.py
       - src/heatfleet/forecast/graph.py
+      - src/heatfleet/forecast/inference.py
+      - src/heatfleet/forecast/calibration.py
       - src/heatfleet/forecast/models.py
       - src/heatfleet/forecast/module.py
       - src/heatfleet/forecast/predict.py
@@ -482,6 +493,7 @@ stages:
       - src/heatfleet/rl
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -577,6 +589,8 @@ stages:
       - src/heatfleet/forecast/__init__.py
       - src/heatfleet/forecast/features.py
       - src/heatfleet/forecast/graph.py
+      - src/heatfleet/forecast/inference.py
+      - src/heatfleet/forecast/calibration.py
       - src/heatfleet/forecast/models.py
       - src/heatfleet/forecast/module.py
       - src/heatfleet/forecast/predict.py
@@ -610,6 +624,7 @@ stages:
       - src/heatfleet/rl/train.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py
@@ -663,6 +678,7 @@ stages:
       - src/heatfleet/report.py
       - src/heatfleet/sim/__init__.py
       - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
       - src/heatfleet/sim/profiles.py
       - src/heatfleet/split.py
       - src/heatfleet/tasks/__init__.py

@@ -85,6 +85,34 @@ sim:
   trajectories: first
   backend: loky
   n_jobs: 2
+  randomize:
+    speed_scale: [0.85, 1.15]
+    work_time_scale: [0.8, 1.25]
+    coffee_probability: [0.05, 0.2]
+    coffee_time_scale: [0.75, 1.5]
+    arrival_window_s: [120.0, 300.0]
+    arrival_process: [uniform, poisson]
+    time_horizon: [1.5, 3.0]
+    neighbor_dist: [2.5, 4.0]
+    max_neighbors: [6, 10]
+    queue_join_dist: [2.0, 4.0]
+    step_up_dist: [0.75, 1.25]
+  out_of_range:
+    layouts: [star_factory]
+    worker_counts: [50, 100]
+    seeds: [4]
+    ranges:
+      speed_scale: [0.6, 0.75]
+      work_time_scale: [1.5, 2.0]
+      coffee_probability: [0.3, 0.4]
+      coffee_time_scale: [2.0, 3.0]
+      arrival_window_s: [30.0, 90.0]
+      arrival_process: null
+      time_horizon: [3.5, 5.0]
+      neighbor_dist: [5.0, 6.0]
+      max_neighbors: [12, 16]
+      queue_join_dist: [5.0, 6.0]
+      step_up_dist: [1.5, 2.0]
   dt: 0.2
   neighbor_dist: 3.0
   max_neighbors: 8
@@ -148,7 +176,7 @@ forecast:
   devices: 1
   real_scenes: [eth, hotel, zara1]
   real_stride: 5
-  evaluate: [graph, held_out, real]
+  evaluate: [graph, held_out, real, out_of_range]
 rl:
   env:
     speed_mps: 1.0

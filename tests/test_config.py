@@ -30,7 +30,7 @@ def test_profiles_differ_where_they_should() -> None:
     tiny = compose(["profile=tiny"], REPO)
     full = compose(["profile=full"], REPO)
     assert tiny["detections"]["use"] == ["zara1"] and tiny["detections"]["max_seconds"] == 120
-    assert full["layout"]["star_factory"]["cell_m"] == 0.5 and full["layout"]["count"] >= 200
+    assert full["layout"]["star_factory"]["cell_m"] == 1.0 and full["layout"]["count"] >= 200
     assert tiny["layout"]["count"] == 2
 
 

@@ -85,5 +85,6 @@ accelerator: cpu           # cpu | gpu | auto (Lightning)
 devices: 1
 real_scenes: [eth, hotel, zara1]   # zero-shot evaluation on data/heatmaps/real/<scene>
 real_stride: 5
-# test sets: graph (graph_layout's test runs), held_out (test_layouts), real (real_scenes, zero-shot)
-evaluate: [graph, held_out, real]
+# test sets: graph (graph_layout's test runs), held_out (test_layouts), real (real_scenes, zero-shot),
+# out_of_range (sim.out_of_range's runs: behaviour outside every training run's ranges)
+evaluate: [graph, held_out, real, out_of_range]

@@ -7,6 +7,8 @@ sim:
   layouts: [star_factory, wfc_000]
   worker_counts: [30]
   duration_s: 240
+  out_of_range:
+    worker_counts: [30]
   render_seconds: 30
 detections:
   use: [zara1]

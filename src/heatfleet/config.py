@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, cast
+from typing import TYPE_CHECKING, Annotated, Any, Literal, cast
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -21,6 +21,7 @@ from heatfleet.followers import Follower
 from heatfleet.io import read_yaml_mapping
 from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
+from heatfleet.sim.randomize import BehaviourRanges, OutOfRangeRanges, check_outside
 from heatfleet.split import Split
 
 if TYPE_CHECKING:
@@ -148,9 +149,22 @@ class CostmapConfig(_Strict):
     figures: int = Field(ge=0)
 
 
+class OutOfRangeConfig(_Strict):
+    """Evaluation runs whose behaviour lies outside the training ranges (``sim.out_of_range``):
+    layouts × worker counts × seeds, each run drawing its behaviour from ``ranges``. Their
+    seeds must have no role in the split (checked by the ``simulate`` stage), so that no stage
+    trains, selects or tests on them."""
+
+    layouts: Literal["all"] | list[str] = "all"
+    worker_counts: list[Annotated[int, Field(gt=0)]] = Field(min_length=1)
+    seeds: list[Annotated[int, Field(ge=0)]] = Field(min_length=1)
+    ranges: OutOfRangeRanges = Field(default_factory=OutOfRangeRanges)
+
+
 class SimConfig(SimParams):
     """Crowd simulation runs: which runs (layouts × worker counts × seeds), how they are run and
-    shown, and the simulation's numerical parameters (the keys of :class:`SimParams`)."""
+    shown, the simulation's numerical parameters (the keys of :class:`SimParams`), and the
+    behaviour varied per run (:mod:`heatfleet.sim.randomize`)."""
 
     layouts: Literal["all"] | list[str]
     worker_counts: list[int] = Field(min_length=1)
@@ -160,6 +174,22 @@ class SimConfig(SimParams):
     backend: Literal["loky", "ray"]
     n_jobs: int = Field(ge=1)
     render_seconds: int = Field(ge=1)
+    randomize: BehaviourRanges | None = None
+    """The ranges each run draws its behaviour from (None: off, every run as the profiles and
+    parameters say)."""
+    out_of_range: OutOfRangeConfig | None = None
+    """Extra runs with behaviour outside ``randomize``'s ranges (None: none)."""
+
+    @model_validator(mode="after")
+    def _out_of_range(self) -> SimConfig:
+        if self.out_of_range is not None:
+            if self.randomize is None:
+                raise ValueError(
+                    "out_of_range needs randomize (its runs lie outside randomize's ranges), "
+                    "but randomize is null"
+                )
+            check_outside(self.randomize, self.out_of_range.ranges)
+        return self
 
     def params(self) -> SimParams:
         """The numerical parameters alone, as :class:`heatfleet.sim.simulation.Simulation`
@@ -188,7 +218,7 @@ class ForecastModelConfig(_Strict):
     patience: int | None = Field(default=None, ge=1)
     """Stop after this many epochs without a better validation loss (None: run every epoch);
     the weights kept are always the epoch with the best validation loss."""
-    evaluate: list[Literal["graph", "held_out", "real"]] | None = None
+    evaluate: list[Literal["graph", "held_out", "real", "out_of_range"]] | None = None
     """The test sets of ``forecast.evaluate`` this model is evaluated on (None: all)."""
 
 
@@ -220,7 +250,7 @@ class ForecastConfig(_Strict):
     devices: int = Field(ge=1)
     real_scenes: list[str]
     real_stride: int = Field(ge=1)
-    evaluate: list[Literal["graph", "held_out", "real"]] = Field(min_length=1)
+    evaluate: list[Literal["graph", "held_out", "real", "out_of_range"]] = Field(min_length=1)
 
     @model_validator(mode="after")
     def _known_models(self) -> ForecastConfig:

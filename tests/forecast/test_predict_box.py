@@ -80,3 +80,31 @@ def test_a_box_outside_the_grid_is_refused(tmp_path: Path) -> None:
     fc, _ = forecaster(tmp_path, "cnn")
     with pytest.raises(ValueError, match="not inside the grid"):
         fc.predict_box(np.zeros((3, NY, NX)), (0, NY + 1, 0, 5))
+
+
+@pytest.mark.parametrize("name", list(SPECS))
+def test_a_calibrated_checkpoint_maps_the_node_cells_beliefs(tmp_path: Path, name: str) -> None:
+    from heatfleet.errors import InputError
+    from heatfleet.forecast.calibration import CalibrationMap
+
+    raw, nodes = forecaster(tmp_path, name)
+    beliefs = [[0.0, 0.5, 1.0]] * 4
+    cmap = CalibrationMap(beliefs, [[0.01, 0.2, 0.3]] * 4)  # a strong, known squeeze
+    info = {**raw.info, "calibration": cmap.to_dict()}
+    save_checkpoint(tmp_path / "cal.pt", raw.model, raw.spec, info)
+    objects = None
+    fc = Forecaster(tmp_path / "cal.pt", GRID, objects, nodes)
+    plain = Forecaster(tmp_path / "cal.pt", GRID, objects, nodes, calibrated=False)
+    history = np.random.default_rng(3).integers(0, 3, (5, NY, NX))
+    before, after = plain.predict(history), fc.predict(history)
+    want = cmap.apply(before.reshape(4, -1)).reshape(before.shape)
+    predicted = nodes if name.startswith("stgnn") else np.ones_like(nodes)  # a CNN: every cell
+    np.testing.assert_allclose(after[:, predicted], want[:, predicted], atol=1e-7)
+    assert not after[:, ~predicted].any()  # an STGNN predicts nothing off its nodes
+    assert after[:, predicted].min() >= 0.01 and after.max() <= 0.3
+    box = (10, 21, 12, 27)
+    np.testing.assert_allclose(fc.predict_box(history, box), after[:, 10:21, 12:27], atol=1e-6)
+    bad = {**info, "calibration": {**cmap.to_dict(), "calibrated": [[0.3, 0.2, 0.1]] * 4}}
+    save_checkpoint(tmp_path / "bad.pt", raw.model, raw.spec, bad)
+    with pytest.raises(InputError, match="bad.pt.*non-decreasing"):
+        Forecaster(tmp_path / "bad.pt", GRID)

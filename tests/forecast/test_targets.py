@@ -13,6 +13,7 @@ def result(
 ) -> dict:
     return {
         "mse": mse,
+        "mean_mse": sum(mse) / len(mse),
         "by_threshold": {
             "0.10": {"mean_balanced_accuracy": ba, "balanced_accuracy": [ba] * len(mse)},
             "0.15": {"mean_f2": f2, "f2": [f2] * len(mse)},
@@ -108,3 +109,20 @@ def test_a_missing_group_or_model_sets_no_target() -> None:
         {"star_factory/n100": {"cnn": result(0.9, 0.9, [0.1] * 6)}}, F
     )
     assert headline_group({"held_out": {}}, "star_factory") == "held_out"
+
+
+def test_out_of_range_learned_models_against_the_history_mean() -> None:
+    res = {
+        "out_of_range": {
+            "history_mean": result(0.80, 0.6, [0.3] * 6),
+            "stgnn": result(0.85, 0.7, [0.2] * 6),  # better on both
+            "cnn": result(0.75, 0.7, [0.2] * 6),  # lower MSE, worse BA
+            "stgnn_calibrated": result(0.99, 0.9, [0.1] * 6),  # a twin: not a model
+        }
+    }
+    out = targets(res, F)["out_of_range_vs_history_mean"]
+    assert out == {
+        "cnn": {"mse": True, "ba_0.10": False},
+        "stgnn": {"mse": True, "ba_0.10": True},
+        "any": True,
+    }

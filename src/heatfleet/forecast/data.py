@@ -66,6 +66,9 @@ class LayoutSet:
         graph: the node set and edges (see the module docstring).
         windows: windows per split (absent when the split has no run of this layout).
         runs: run infos per split.
+        out_of_range: its test runs are ``sim.out_of_range``'s, whose behaviour lies outside
+            the training ranges (its ``train`` windows, when present, are the seen layout's,
+            for the occupancy prior only).
     """
 
     key: str
@@ -75,6 +78,7 @@ class LayoutSet:
     graph: GridGraph
     windows: dict[str, Windows] = field(default_factory=dict)
     runs: dict[str, list[RecordedRun]] = field(default_factory=dict)
+    out_of_range: bool = False
 
     def tensors(self) -> LayoutTensors:
         """The layout as model input."""

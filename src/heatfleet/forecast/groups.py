@@ -15,14 +15,20 @@ from heatfleet.forecast.places import density_masks, place_masks
 from heatfleet.heatmap.frame import REAL_LAYOUT_PREFIX
 from heatfleet.heatmap.parquet import OBJECTS_FILE, WALKABLE_FILE, read_objects
 
+OUT_OF_RANGE = "out_of_range"
+"""The test set and group of the runs whose behaviour lies outside the training ranges."""
+
 
 def grouping(graph_layout: str) -> Callable[[LayoutSet, int], list[str]]:
     """The groups a window counts in (:data:`~heatfleet.forecast.evaluate.GroupOf`): the graph
-    layout (also by worker count), held-out layouts, real scenes (also each scene)."""
+    layout (also by worker count), held-out layouts, real scenes (also each scene), runs of
+    out-of-range behaviour (also by worker count)."""
 
     def group_of(ls: LayoutSet, n_workers: int) -> list[str]:
         if ls.key.startswith(REAL_LAYOUT_PREFIX):
             return ["real", ls.key]
+        if ls.out_of_range:
+            return [OUT_OF_RANGE, f"{OUT_OF_RANGE}/n{n_workers:03d}"]
         if not ls.seen:
             return ["held_out"]
         return [graph_layout, f"{graph_layout}/n{n_workers:03d}"]
@@ -32,9 +38,11 @@ def grouping(graph_layout: str) -> Callable[[LayoutSet, int], list[str]]:
 
 def test_set(ls: LayoutSet, graph_layout: str) -> str | None:
     """The test set of ``forecast.evaluate`` a layout belongs to: ``graph``, ``held_out``,
-    ``real`` (None: another seen layout, not evaluated)."""
+    ``real``, ``out_of_range`` (None: another seen layout, not evaluated)."""
     if ls.key.startswith(REAL_LAYOUT_PREFIX):
         return "real"
+    if ls.out_of_range:
+        return OUT_OF_RANGE
     if not ls.seen:
         return "held_out"
     return "graph" if ls.key == graph_layout else None

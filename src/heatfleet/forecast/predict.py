@@ -13,8 +13,10 @@ import torch
 from numpy.typing import NDArray
 
 from heatfleet.errors import InputError
+from heatfleet.forecast.calibration import CalibrationMap
 from heatfleet.forecast.features import context_features, reachable_cells
 from heatfleet.forecast.graph import grid_graph
+from heatfleet.forecast.inference import CNNEngine, build_engine
 from heatfleet.forecast.models import LayoutTensors, STGNNForecaster, scores
 from heatfleet.forecast.module import load_checkpoint
 from heatfleet.grid import GridSpec
@@ -37,10 +39,13 @@ class Forecaster:
             for a scene without a layout).
         nodes: ``[ny, nx]`` cells to predict (default every cell; a model whose edge weights
             belong to one layout uses that layout's nodes and ignores this).
+        calibrated: pass the beliefs of the cells it predicts (an STGNN's nodes, a CNN's every
+            cell) through the checkpoint's calibration map when it has one (fitted on
+            validation runs, :mod:`heatfleet.forecast.calibration`); False: raw beliefs.
 
     Raises:
         InputError: naming the checkpoint when the grid does not fit it (another cell size, or
-            another layout's grid for a per-edge STGNN).
+            another layout's grid for a per-edge STGNN), or its calibration map is malformed.
     """
 
     def __init__(
@@ -49,9 +54,11 @@ class Forecaster:
         grid: GridSpec,
         objects: CellObjects | None = None,
         nodes: NDArray[np.bool_] | None = None,
+        calibrated: bool = True,
     ) -> None:
         self.model, self.spec, self.info = load_checkpoint(checkpoint)
         self.grid = grid
+        self.calibration = _calibration(checkpoint, self.info) if calibrated else None
         if abs(float(self.info["cell_m"]) - grid.cell) > 1e-9:
             raise InputError(
                 checkpoint,
@@ -73,9 +80,12 @@ class Forecaster:
         elif nodes is None:
             nodes = np.ones(grid.shape, dtype=bool)
         self._nodes = np.asarray(nodes, dtype=bool)
+        stgnn = isinstance(self.model, STGNNForecaster)
+        self._predicted = self._nodes if stgnn else np.ones(grid.shape, dtype=bool)
         self._context = context_features(objects, grid.n_cells, self.info["features"])
         self._per_edge = self.spec.get("edge_mode") == "learnable"
         self.layout = LayoutTensors.build("predict", grid_graph(self._nodes), self._context)
+        self._engine = build_engine(self.model, self.layout)
         self._crops: dict[Box, LayoutTensors] = {}
 
     @property
@@ -92,7 +102,8 @@ class Forecaster:
         """Beliefs ``[P, ny, nx]`` in [0, 1] for the next P seconds from the last ``q`` (or
         more) frames ``[T, ny, nx]`` of counts or occupancy (oldest first)."""
         h = self._checked(history)
-        return self._forward(h, self.layout).reshape(self.p, *self.grid.shape)
+        out = self._engine(self._occupancy(h))[0].numpy()
+        return self._calibrated(out, self._predicted.ravel()).reshape(self.p, *self.grid.shape)
 
     def predict_box(
         self, history: NDArray[np.integer] | NDArray[np.floating], box: Box
@@ -115,9 +126,24 @@ class Forecaster:
         cj0, cj1, ci0, ci1 = crop
         if not self._nodes[cj0:cj1, ci0:ci1].any():  # no node near: nothing is predicted there
             return np.zeros((self.p, j1 - j0, i1 - i0), dtype=np.float32)
-        out = self._forward(h[:, cj0:cj1, ci0:ci1], self._crop_layout(crop))
+        x = self._occupancy(h[:, cj0:cj1, ci0:ci1])
+        if isinstance(self._engine, CNNEngine):  # no per-crop state: the grid's is cut
+            out = self._engine.window(x, crop)[0].numpy()
+        else:  # an STGNN engine's precomputation costs a crop what it saves there
+            with torch.inference_mode():
+                out = scores(self.model(x, self._crop_layout(crop))).numpy()[0]
+        out = self._calibrated(out, self._predicted[cj0:cj1, ci0:ci1].ravel())
         out = out.reshape(self.p, cj1 - cj0, ci1 - ci0)
         return out[:, j0 - cj0 : j1 - cj0, i0 - ci0 : i1 - ci0]
+
+    def _calibrated(self, beliefs: NDArray[np.float32], nodes: NDArray[np.bool_]) -> NDArray[Any]:
+        """``beliefs [P, cells]`` with those of the ``predicted`` cells through the calibration
+        map (an STGNN predicts nothing off its nodes: those stay 0)."""
+        if self.calibration is None:
+            return beliefs
+        out = beliefs.copy()
+        out[:, nodes] = self.calibration.apply(beliefs[:, nodes])
+        return out
 
     def _checked(self, history: NDArray[np.integer] | NDArray[np.floating]) -> NDArray[Any]:
         h = np.asarray(history)
@@ -127,11 +153,9 @@ class Forecaster:
             )
         return h
 
-    def _forward(self, h: NDArray[Any], layout: LayoutTensors) -> NDArray[np.float32]:
-        """Flat beliefs ``[P, cells]`` of ``layout``'s grid from its frames ``h [T, ...]``."""
-        x = torch.from_numpy((h[-self.q :] > 0).astype(np.float32).reshape(1, self.q, -1))
-        with torch.inference_mode():
-            return scores(self.model(x, layout)).numpy()[0]
+    def _occupancy(self, h: NDArray[Any]) -> torch.Tensor:
+        """Model input ``[1, q, cells]`` (occupancy 0/1) from frames ``h [T, ...]``."""
+        return torch.from_numpy((h[-self.q :] > 0).astype(np.float32).reshape(1, self.q, -1))
 
     def _crop_layout(self, crop: Box) -> LayoutTensors:
         """The tensors of the grid cut to ``crop`` (its nodes' graph and their features),
@@ -146,6 +170,16 @@ class Forecaster:
             graph = grid_graph(self._nodes[j0:j1, i0:i1])
             self._crops[crop] = LayoutTensors.build("crop", graph, context)
         return self._crops[crop]
+
+
+def _calibration(checkpoint: str | Path, info: dict[str, Any]) -> CalibrationMap | None:
+    """The checkpoint's calibration map (None when it has none)."""
+    if "calibration" not in info:
+        return None
+    try:
+        return CalibrationMap.from_dict(info["calibration"])
+    except ValueError as exc:
+        raise InputError(checkpoint, str(exc)) from None
 
 
 @dataclass(frozen=True)

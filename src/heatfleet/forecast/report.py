@@ -14,6 +14,7 @@ from heatfleet.forecast import figures, skill, tables
 from heatfleet.forecast.calibration import CURVE_SECONDS
 from heatfleet.forecast.data import LayoutSet
 from heatfleet.forecast.evaluate import BASELINE_PREDICTORS, CALIBRATED, CELLS_SEP, PERSISTENCE
+from heatfleet.forecast.groups import OUT_OF_RANGE
 from heatfleet.forecast.models import STGNNForecaster, scores
 from heatfleet.forecast.results import headline_group, is_learned, is_window_group
 from heatfleet.forecast.train import Fitted
@@ -89,6 +90,11 @@ def write_tables(
         "weights exist only on its own layout's graph); nodes and metrics are the reachable "
         "cells.\n",
         overview(results, ["held_out"]),
+        "\n## Behaviour outside the training ranges (`sim.out_of_range`)\n",
+        "Runs of the seen layouts whose workers' behaviour (speeds, work and coffee times, "
+        "arrivals, ORCA and queueing parameters) was drawn outside the ranges of every "
+        "training run (`sim.randomize`); no stage trains or selects on them.\n",
+        overview(results, sorted(g for g in results if g.startswith(OUT_OF_RANGE))),
         "\n## Real scenes, zero-shot (ETH/UCY, trained on simulated factories only)\n",
         "Occupancy coarsened exactly to the training cell size; no contextual features.\n",
         overview(results, sorted(g for g in results if g.startswith("real"))),

@@ -10,6 +10,7 @@ import numpy as np
 from heatfleet.config import ForecastConfig
 from heatfleet.forecast import skill
 from heatfleet.forecast.evaluate import BASELINE_PREDICTORS, CALIBRATED, CELLS_SEP, PERSISTENCE
+from heatfleet.forecast.groups import OUT_OF_RANGE
 from heatfleet.forecast.skill import PRIOR
 
 SUMMARY_SECONDS = (1, 5, 10, 20, 40, 60)
@@ -95,11 +96,34 @@ def targets(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) ->
             out["stgnn_skill_vs_prior"] = skill.targets(by_ref, "stgnn")
             out["stgnn_1s_at_0.50"] = one_second_targets(stgnn)
         out["beat_references_from_5s"] = beat_references(results[group])
+    if OUT_OF_RANGE in results:
+        out["out_of_range_vs_history_mean"] = beats_history_mean(results[OUT_OF_RANGE])
     beats = beats_persistence_by_group(results)
     out["beats_persistence_from_5s"] = {
         name: round(float(np.mean(list(by.values()))), 4) for name, by in beats.items()
     }
     return out
+
+
+def beats_history_mean(by: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Per learned model of one group, whether its mean MSE is below the history mean's and its
+    BA@0.10 above it, and ``any``: whether some model beats it on both."""
+    ref = by.get("history_mean")
+    if ref is None:
+        return {}
+    out: dict[str, Any] = {}
+    for name, m in sorted(by.items()):
+        if is_learned(name):
+            out[name] = {
+                "mse": bool(m["mean_mse"] < ref["mean_mse"]),
+                "ba_0.10": bool(_ba(m) > _ba(ref)),
+            }
+    out["any"] = bool(any(v["mse"] and v["ba_0.10"] for v in out.values()))
+    return out
+
+
+def _ba(m: dict[str, Any]) -> float:
+    return float(m["by_threshold"]["0.10"]["mean_balanced_accuracy"])
 
 
 def one_second_targets(m: dict[str, Any]) -> dict[str, Any]:

@@ -3,7 +3,9 @@ given what is simulated (:class:`RunSpec`) and where and what is recorded (:clas
 
 ``<run_dir>/heatmaps.parquet`` (1 Hz heatmaps), ``usage.parquet`` (the equipment-usage log),
 ``temporary.parquet`` when the run has temporary obstacles (``sim.temporary_obstacles``),
-optionally ``trajectories.parquet``; nothing is left behind when the run fails.
+optionally ``trajectories.parquet``; nothing is left behind when the run fails. A run with a
+drawn behaviour (:mod:`heatfleet.sim.randomize`) records it in its heatmaps' metadata, as
+``source["behaviour"]`` (:meth:`Behaviour.from_source` reads it back).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from heatfleet.io import atomic_dir
 from heatfleet.sim.obstacles import PlacedObstacle
 from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
+from heatfleet.sim.randomize import Behaviour
 from heatfleet.sim.recorders import (
     HeatmapRecorder,
     Recorder,
@@ -36,7 +39,8 @@ from heatfleet.sim.world import World
 class RunSpec:
     """What one run simulates: ``n_workers`` workers of ``profiles`` on ``world`` for
     ``duration_s`` seconds, drawn with ``seed``, with the numerical ``params`` (None: the
-    defaults of :class:`SimParams`)."""
+    defaults of :class:`SimParams`) and the run's drawn ``behaviour`` over both (None: them as
+    they are)."""
 
     world: World
     profiles: WorkerProfiles
@@ -44,6 +48,14 @@ class RunSpec:
     seed: int
     duration_s: int
     params: SimParams | None = None
+    behaviour: Behaviour | None = None
+
+    def behaved(self) -> tuple[WorkerProfiles, SimParams | None]:
+        """The profiles and parameters the run simulates: ``behaviour`` applied over
+        ``profiles`` and ``params``, or, without one, them as they are."""
+        if self.behaviour is None:
+            return self.profiles, self.params
+        return self.behaviour.apply(self.profiles, self.params or SimParams())
 
 
 @dataclass(frozen=True)
@@ -61,12 +73,15 @@ def simulate_run(spec: RunSpec, out: Recording, progress: bool = False) -> dict[
     atomically); ``progress``: show a progress bar.
 
     Returns:
-        The run's validity and behaviour metrics (:meth:`RunStats.summary`) with its ids.
+        The run's validity and behaviour metrics (:meth:`RunStats.summary`) with its ids and,
+        when it has one, its drawn behaviour (``behaviour``, as its metadata's ``source``).
     """
     run_dir = out.run_dir
     rid = run_dir.name
-    world, profiles = spec.world, spec.profiles
-    sim = Simulation(world, profiles, spec.n_workers, spec.seed, spec.params)  # validates first
+    world = spec.world
+    profiles, params = spec.behaved()
+    sim = Simulation(world, profiles, spec.n_workers, spec.seed, params)  # validates first
+    drawn = {} if spec.behaviour is None else {"behaviour": spec.behaviour.record()}
     meta = HeatmapMeta(
         out.grid,
         rid,
@@ -75,7 +90,7 @@ def simulate_run(spec: RunSpec, out: Recording, progress: bool = False) -> dict[
         n_workers=spec.n_workers,
         seed=spec.seed,
         human_radius_m=profiles.radius_m,
-        source={"simulator": "heatfleet.sim", "dt": sim.params.dt},
+        source={"simulator": "heatfleet.sim", "dt": sim.params.dt, **drawn},
         temporary_objects=sim.params.temporary_obstacles.rate_per_h > 0,
     )
     with atomic_dir(run_dir) as tmp:
@@ -102,6 +117,7 @@ def simulate_run(spec: RunSpec, out: Recording, progress: bool = False) -> dict[
         "layout": world.layout.layout_id,
         "n_workers": spec.n_workers,
         "seed": spec.seed,
+        **drawn,
         **stats.summary(world),
     }
 

@@ -14,7 +14,7 @@ import logging
 import tempfile
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +36,7 @@ from heatfleet.forecast.evaluate import (
 )
 from heatfleet.forecast.features import coarsen_occupancy
 from heatfleet.forecast.graph import grid_graph
-from heatfleet.forecast.groups import cell_groups, grouping, test_set
+from heatfleet.forecast.groups import OUT_OF_RANGE, cell_groups, grouping, test_set
 from heatfleet.forecast.models import STGNNForecaster
 from heatfleet.forecast.module import save_checkpoint
 from heatfleet.forecast.report import draw, draw_reliability, draw_skill, write_tables
@@ -103,7 +103,9 @@ def fitted_predictor(
     (never on other seen ones nor real scenes)."""
     tensors = [ls.tensors() for ls in layouts]
     inner = model_predictor(fm.model, tensors)
-    allowed = {"graph", "held_out"} if fm.per_edge else {"graph", "held_out", "real"}
+    allowed = {"graph", "held_out", OUT_OF_RANGE}
+    if not fm.per_edge:
+        allowed.add("real")
     if sets is not None:
         allowed &= set(sets)
     if fm.per_edge:
@@ -200,11 +202,39 @@ def load_data(cfg: HeatfleetConfig, ws: Workspace, cache: str) -> ForecastData:
         if (ls.key == f.graph_layout and "graph" in f.evaluate)
         or (not ls.seen and "held_out" in f.evaluate)
     ]
+    if OUT_OF_RANGE in f.evaluate:
+        tested += out_of_range_sets(cfg, runs, layouts, cache)
     logger.info(
         "forecaster: %d simulated runs on %d layouts (%d seen), %d real scenes; %d evaluated",
         len(runs), len(layouts), sum(ls.seen for ls in layouts), len(real), len(tested) + len(real),
     )  # fmt: skip
     return ForecastData(layouts, real, [*tested, *real])
+
+
+def out_of_range_sets(
+    cfg: HeatfleetConfig, runs: Sequence[RecordedRun], layouts: Sequence[LayoutSet], cache: str
+) -> list[LayoutSet]:
+    """Test-only layouts of the runs of ``sim.out_of_range`` (behaviour outside the training
+    ranges) on the seen layouts: the seen layout's graph, features and training windows (for
+    the occupancy prior), their own runs as test windows. Their seeds have no role in the
+    split, so nothing trains, selects or plans on them."""
+    o, f = cfg.sim.out_of_range, cfg.forecast
+    if o is None:
+        return []
+    out = []
+    for ls in layouts:
+        mine = [
+            r
+            for r in runs
+            if r.layout_id == ls.key
+            and r.seed in o.seeds
+            and (f.workers is None or r.n_workers in f.workers)
+        ]
+        if ls.seen and mine:
+            test = Windows.from_runs([r.path for r in mine], f.q, f.p, f.stride.test, cache)
+            windows = {"train": ls.windows["train"], "test": test}
+            out.append(replace(ls, windows=windows, runs={"test": mine}, out_of_range=True))
+    return out
 
 
 def train_models(cfg: HeatfleetConfig, data: ForecastData) -> Trained:
