@@ -19,8 +19,9 @@ from tqdm import tqdm
 from heatfleet.forecast import baselines
 from heatfleet.forecast.calibration import CalibrationMap, ReliabilityAccumulator, kept_curves
 from heatfleet.forecast.data import LayoutSet, WindowDataset
+from heatfleet.forecast.inference import Engine, build_engine
 from heatfleet.forecast.metrics import ALL_THRESHOLDS, MetricAccumulator
-from heatfleet.forecast.models import ForecastModel, LayoutTensors, scores
+from heatfleet.forecast.models import ForecastModel, LayoutTensors
 
 Predictor = Callable[[torch.Tensor, int], NDArray[np.floating] | None]
 """``(history [B, Q, C], layout index) -> beliefs [B, P, N]`` or None."""
@@ -39,12 +40,17 @@ BASELINE_PREDICTORS = (PERSISTENCE, "history_mean", "layout_average")
 
 
 def model_predictor(model: ForecastModel, layouts: Sequence[LayoutTensors]) -> Predictor:
-    """A predictor of a trained model (eval mode, no gradients)."""
+    """A predictor of a trained model (eval mode, no gradients) through its exact inference
+    engine per layout (:func:`~heatfleet.forecast.inference.build_engine`, built on first use:
+    a per-edge STGNN's edge mode is read then)."""
     model.eval()
+    engines: dict[int, Engine] = {}
 
     def predict(history: torch.Tensor, i: int) -> NDArray[np.floating]:
+        if i not in engines:
+            engines[i] = build_engine(model, layouts[i])
         with torch.inference_mode():
-            return scores(model.forward_nodes(history, layouts[i])).numpy()
+            return engines[i](history)[:, :, layouts[i].cells].numpy()
 
     return predict
 
