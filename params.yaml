@@ -163,7 +163,7 @@ forecast:
       layouts: seen
       every: 2
       crop: 32
-      evaluate: [graph, real]
+      evaluate: [graph, real, out_of_range]
     cnn: {kind: cnn, scheme: direct, q: 3, dropout: 0.2, lr: 0.001, weight_decay: 0.0, epochs: 6, schedule: cosine,
       patience: 2, layouts: seen, every: 2, crop: 32}
     stgnn: {kind: stgnn, edge_mode: learnable, q: 5, hidden: 32, lr: 0.01, weight_decay: 0.05, epochs: 5,

@@ -28,7 +28,7 @@ models:
     layouts: seen
     every: 2
     crop: 32
-    evaluate: [graph, real]  # 60 network passes per window: held-out layouts would cost ~10 min here
+    evaluate: [graph, real, out_of_range]  # 60 network passes per window: held-out layouts would cost ~10 min here
   cnn:                     # the same network with one multi-horizon head (STAR trains 100 epochs at 1e-4)
     kind: cnn
     scheme: direct
