@@ -108,3 +108,19 @@ def test_a_calibrated_checkpoint_maps_the_node_cells_beliefs(tmp_path: Path, nam
     save_checkpoint(tmp_path / "bad.pt", raw.model, raw.spec, bad)
     with pytest.raises(InputError, match="bad.pt.*non-decreasing"):
         Forecaster(tmp_path / "bad.pt", GRID)
+
+
+def test_a_history_with_a_nan_or_of_the_wrong_shape_is_a_one_line_error(tmp_path: Path) -> None:
+    fc, _ = forecaster(tmp_path, "stgnn_transfer")
+    history = np.zeros((5, NY, NX), dtype=np.float32)
+    history[3, 7, 9] = np.nan
+    for bad, message in (  # only the q = 3 frames the model reads are checked
+        (history, r"history has 1 non-finite value \(first at frame 3, cell \(7, 9\)\)"),
+        (np.full((5, NY, NX), np.inf), r"history has 3600 non-finite values \(first at frame 2,"),
+        (np.zeros((5, NY, NX + 1)), r"history must be \[T >= 3, 30, 40\]"),
+        (np.zeros((2, NY, NX)), r"history must be \[T >= 3, 30, 40\]"),
+    ):
+        for call in (fc.predict, lambda h: fc.predict_box(h, BOXES[0])):
+            with pytest.raises(ValueError, match=message) as err:
+                call(bad)
+            assert "\n" not in str(err.value)

@@ -146,10 +146,20 @@ class Forecaster:
         return out
 
     def _checked(self, history: NDArray[np.integer] | NDArray[np.floating]) -> NDArray[Any]:
+        """``history`` as an array, or a one-line ``ValueError``: the wrong shape, or a NaN or
+        infinity among the frames the model reads (they would silently count as empty)."""
         h = np.asarray(history)
         if h.ndim != 3 or h.shape[1:] != self.grid.shape or h.shape[0] < self.q:
             raise ValueError(
                 f"history must be [T >= {self.q}, {self.grid.ny}, {self.grid.nx}], got {h.shape}"
+            )
+        bad = ~np.isfinite(h[-self.q :]) if h.dtype.kind == "f" else None
+        if bad is not None and bad.any():
+            t, j, i = (int(v) for v in np.argwhere(bad)[0])
+            n = int(bad.sum())
+            raise ValueError(
+                f"history has {n} non-finite value{'s' * (n > 1)} (first at frame "
+                f"{h.shape[0] - self.q + t}, cell ({j}, {i})); expected counts or occupancy"
             )
         return h
 
