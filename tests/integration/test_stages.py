@@ -88,12 +88,14 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
         metrics["sim_configs"]["round_trip_exact"] == 2 and metrics["sim_configs"]["layouts"] == 3
     )
     assert metrics["detections"]["zara1"]["seconds"] == 120
-    assert metrics["simulate"]["runs"] == 6 and metrics["simulate"]["all"]["wall_penetrations"] == 0
+    # 6 runs of the split's seeds and one out-of-range run (behaviour beyond every training range)
+    assert metrics["simulate"]["runs"] == 7 and metrics["simulate"]["all"]["wall_penetrations"] == 0
+    assert metrics["simulate"]["behaviour"]["out_of_range"]["runs"] == 1
     # the STAR factory's cost map from its training run; the held-out layout's from its runs of
     # the training and validation seeds (preparation runs); no test run
     assert metrics["costmaps"]["detail"]["by_layout"]["star_factory"]["runs"] == 1
     assert metrics["costmaps"]["detail"]["by_layout"]["wfc_000"]["runs"] == 2
-    assert metrics["average"]["runs_left_out"] == 3
+    assert metrics["average"]["runs_left_out"] == 4  # the test runs and the out-of-range run
     fc = metrics["forecaster"]["detail"]
     assert set(fc["training"]) == {
         "cnn_rollout",
