@@ -31,17 +31,10 @@ def write_tables(
     out: Path,
 ) -> None:
     """``tables.md``: the skill over the occupancy prior and persistence, STAR's Tables 1–6
-    beside ours, then transfer and zero-shot tables."""
+    beside ours, where forecasting is hard, calibration, then the transfer, out-of-range and
+    zero-shot tables."""
     g = f.graph_layout
     headline = headline_group(results, g)
-
-    def get(group: str, name: str) -> dict[str, Any] | None:
-        return results.get(group, {}).get(name)
-
-    def cnn_schemes(group: str) -> dict[str, dict[str, Any] | None]:
-        return {scheme: get(group, name) for scheme, name in CNN_SCHEMES.items()}
-
-    feats = tables.feature_key(f.features)
     parts = [
         "# Forecasting results beside STAR's\n",
         "STAR figures come from STAR's simulations, ours from heatfleet's (different data, "
@@ -53,6 +46,25 @@ def write_tables(
         "gains of BA@0.10 and F2@0.15 over the horizon. `layout_average` is the occupancy "
         "prior (the layout's training average; held-out layouts have none).\n",
         *(skill.table(skills[grp], grp) for grp in (headline, "held_out") if grp in skills),
+        *_star_tables(results, f),
+        *_hard_and_calibration(results, skills, headline),
+        *_beyond_training(results),
+    ]
+    write_text_atomic(out, "\n".join(parts) + "\n")
+
+
+def _star_tables(results: dict[str, dict[str, dict[str, Any]]], f: ForecastConfig) -> list[str]:
+    """STAR's Tables 1–6 beside ours (the graph layout's per-worker groups)."""
+    g = f.graph_layout
+
+    def get(group: str, name: str) -> dict[str, Any] | None:
+        return results.get(group, {}).get(name)
+
+    def cnn_schemes(group: str) -> dict[str, dict[str, Any] | None]:
+        return {scheme: get(group, name) for scheme, name in CNN_SCHEMES.items()}
+
+    feats = tables.feature_key(f.features)
+    return [
         "## Table 1: CNN, all horizons, per threshold\n",
         "Ours in two schemes: `rollout` (STAR's: a one-step CNN rolled out over the horizon on "
         "its own beliefs, model `cnn_rollout`) and `direct` (one multi-horizon head, `cnn`); "
@@ -69,6 +81,14 @@ def write_tables(
         tables.table5({feats: m} if (m := get(f"{g}/n100", "stgnn")) else {}),
         "\n## Table 6: STGNN by contextual features, first 10 s\n",
         tables.table6({feats: m} if (m := get(f"{g}/n100", "stgnn")) else {}),
+    ]
+
+
+def _hard_and_calibration(
+    results: dict[str, dict[str, dict[str, Any]]], skills: dict[str, Any], headline: str
+) -> list[str]:
+    """The tables of hard places (:func:`places_table`) and of calibration."""
+    return [
         "\n## Where forecasting is hard: cells near stations, doors, aisle crossings; by density\n",
         "MSE skill over the occupancy prior at 1, 10 and 40 s on the cells of each subgroup "
         "(`at_station`, `at_door`, `at_crossing`: static places; `at_quiet`, `at_near_one`, "
@@ -85,6 +105,12 @@ def write_tables(
             for grp in (headline, "held_out", "real")
             if grp in results
         ),
+    ]
+
+
+def _beyond_training(results: dict[str, dict[str, dict[str, Any]]]) -> list[str]:
+    """Held-out layouts, out-of-range behaviour, real scenes, and every group."""
+    return [
         "\n## Held-out layouts (never seen in training)\n",
         "`stgnn` runs there with the mean of its learned weights on every edge (its per-edge "
         "weights exist only on its own layout's graph); nodes and metrics are the reachable "
@@ -101,7 +127,6 @@ def write_tables(
         "\n## Every model and baseline, per evaluation group\n",
         overview(results),
     ]
-    write_text_atomic(out, "\n".join(parts) + "\n")
 
 
 PLACE_SECONDS = (1, 10, 40)
