@@ -395,6 +395,7 @@ stages:
       - src/heatfleet/forecast/groups.py
       - src/heatfleet/forecast/metrics.py
       - src/heatfleet/forecast/models.py
+      - src/heatfleet/forecast/pattern.py
       - src/heatfleet/forecast/places.py
       - src/heatfleet/forecast/skill.py
       - src/heatfleet/forecast/report.py

@@ -148,6 +148,7 @@ forecast:
   graph_layout: star_factory
   stride: {train: 5, val: 120, test: 30}
   batch_size: 32
+  pattern: {frames: 2, radius: 1, prior_bins: 8, shrink: 2.0, stride: 3}
   train: [cnn_rollout, cnn, stgnn, stgnn_unweighted, stgnn_transfer]
   models:
     cnn_rollout:

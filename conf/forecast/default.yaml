@@ -11,6 +11,12 @@ stride:                    # window stride (s) per split
   val: 120
   test: 30
 batch_size: 32
+pattern:                   # the local-pattern reference: a cell's next seconds looked up from the
+  frames: 2                # occupancy of its 3x3 neighbourhood (radius 1) in the last 2 frames
+  radius: 1                # and its prior's bin (8 quantiles); shrunk towards the prior with the
+  prior_bins: 8            # weight of 2 observations; training frames every 3 s
+  shrink: 2.0
+  stride: 3
 train: [cnn_rollout, cnn, stgnn, stgnn_unweighted, stgnn_transfer]   # the models the stage trains
 # Every model keeps the weights of its epoch with the lowest validation loss; `patience` stops
 # training after that many epochs without a better one; `schedule: cosine` anneals the rate.

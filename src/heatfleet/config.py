@@ -8,6 +8,7 @@ the key's dotted path: ``heatmap.human_radius_m must be > 0, got -1``.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -230,6 +231,28 @@ class ForecastStridesConfig(_Strict):
     test: int = Field(ge=1)
 
 
+class ForecastPatternConfig(_Strict):
+    """The local-pattern reference (``heatfleet.forecast.pattern``): the key's neighbourhood
+    radius (cells) and frames, the prior's bins, the shrinkage towards the prior (in
+    observations) and the stride (s) of the training frames it counts."""
+
+    frames: int = Field(ge=1)
+    radius: int = Field(ge=0)
+    prior_bins: int = Field(ge=1)
+    shrink: float = Field(gt=0)
+    stride: int = Field(ge=1)
+
+    @model_validator(mode="after")
+    def _fits_a_key(self) -> ForecastPatternConfig:
+        bits = self.frames * (2 * self.radius + 1) ** 2 + math.ceil(math.log2(self.prior_bins + 1))
+        if bits > 62:
+            raise ValueError(
+                f"forecast.pattern: a key of {self.frames} frames of radius {self.radius} and "
+                f"{self.prior_bins} prior bins needs {bits} bits, more than 62"
+            )
+        return self
+
+
 class ForecastConfig(_Strict):
     """Heatmap forecasters (workflow step 7, STAR §4)."""
 
@@ -244,6 +267,7 @@ class ForecastConfig(_Strict):
     graph_layout: str = Field(min_length=1)
     stride: ForecastStridesConfig
     batch_size: int = Field(ge=1)
+    pattern: ForecastPatternConfig
     train: list[str]
     models: dict[str, ForecastModelConfig]
     accelerator: Literal["cpu", "gpu", "auto"]

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from heatfleet.config import ForecastPatternConfig
 from heatfleet.errors import HeatmapFormatError, InputError
 from heatfleet.forecast.data import (
     ForecastDataModule,
@@ -29,6 +30,7 @@ def rule_of(test_layouts: tuple[str, ...] = ()) -> SplitRule:
 
 
 GRID = GridSpec(0.0, 0.0, 1.0, 6, 4)
+PATTERN = ForecastPatternConfig(frames=2, radius=1, prior_bins=4, shrink=2.0, stride=1)
 
 
 def make_world(tmp: Path, frames_of=None) -> Path:
@@ -133,7 +135,7 @@ def test_evaluation_groups_and_a_perfect_persistence(tmp_path: Path) -> None:
         find_runs(world / "sim"), rule_of(("b",)), world / "layouts", [], 3, 4, {}
     )
     res = evaluate_predictors(
-        baseline_predictors(sets, 4),
+        baseline_predictors(sets, 4, PATTERN),
         sets,
         lambda ls, n: ["seen" if ls.seen else "held_out", f"{ls.key}/n{n}"],
     )
@@ -141,6 +143,8 @@ def test_evaluation_groups_and_a_perfect_persistence(tmp_path: Path) -> None:
     assert res["seen"]["persistence"]["mean_mse"] == 0.0
     assert res["seen"]["layout_average"]["mean_mse"] == 0.0  # the cell is always occupied
     assert "layout_average" not in res["held_out"]  # no training runs: no average
+    assert res["seen"]["local_pattern"]["mean_mse"] == 0.0  # one key, always occupied after
+    assert "local_pattern" not in res["held_out"]
     assert res["held_out"]["persistence"]["by_threshold"]["0.10"]["mean_recall"] == 1.0
 
 
@@ -161,7 +165,9 @@ def test_cell_subgroups_measure_only_their_cells(tmp_path: Path) -> None:
         return {"first": first, "busy": last[:, ls.graph.cells], "none": none}
 
     group_of = lambda ls, n: ["seen" if ls.seen else "held_out"]  # noqa: E731
-    res = evaluate_predictors(baseline_predictors(sets, 4), sets, group_of, cells_of=cells_of)
+    res = evaluate_predictors(
+        baseline_predictors(sets, 4, PATTERN), sets, group_of, cells_of=cells_of
+    )
     assert sorted(res) == ["held_out", "seen", "seen/at_busy", "seen/at_first"]
     assert all(shape[1] == GRID.n_cells for _, _, shape in seen)
     # persistence holds the last frame: on the cells occupied then, its belief is 1 everywhere

@@ -116,7 +116,11 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
         fc["summary"]
     )  # cell subgroups by place and density
     assert fc["summary"]["star_factory/n030"]["stgnn_calibrated"]["ece"] is not None
-    assert {"stgnn", "history_mean", "layout_average"} <= set(fc["summary"]["out_of_range"])
+    assert {"stgnn", "history_mean", "layout_average", "local_pattern"} <= set(
+        fc["summary"]["out_of_range"]
+    )
+    assert "local_pattern" in fc["summary"]["star_factory/n030"]
+    assert "local_pattern" not in fc["summary"]["held_out"]  # no training runs there
     assert "out_of_range_vs_history_mean" in metrics["forecaster"]["targets"]
     for name in ("fig22_edge_weights_stgnn", "fig23_balanced_accuracy", "fig24_predicted"):
         assert (out / f"reports/forecast/figures/{name}.png").stat().st_size > 10_000

@@ -16,12 +16,14 @@ import torch
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from heatfleet.config import ForecastPatternConfig
 from heatfleet.forecast import baselines
 from heatfleet.forecast.calibration import CalibrationMap, ReliabilityAccumulator, kept_curves
 from heatfleet.forecast.data import LayoutSet, WindowDataset
 from heatfleet.forecast.inference import Engine, build_engine
 from heatfleet.forecast.metrics import ALL_THRESHOLDS, MetricAccumulator
 from heatfleet.forecast.models import ForecastModel, LayoutTensors
+from heatfleet.forecast.pattern import LocalPattern
 
 Predictor = Callable[[torch.Tensor, int], NDArray[np.floating] | None]
 """``(history [B, Q, C], layout index) -> beliefs [B, P, N]`` or None."""
@@ -35,7 +37,9 @@ keep [B, N] of the node cells}``: the subgroups of cells a group's windows are a
 on."""
 PERSISTENCE = "persistence"
 """The baseline every learned model is measured against (the last frame, held)."""
-BASELINE_PREDICTORS = (PERSISTENCE, "history_mean", "layout_average")
+LOCAL_PATTERN = "local_pattern"
+"""The strongest simple reference a second ahead (:mod:`~heatfleet.forecast.pattern`)."""
+BASELINE_PREDICTORS = (PERSISTENCE, "history_mean", "layout_average", LOCAL_PATTERN)
 """The baselines' names (:func:`baseline_predictors`), every other predictor being a model."""
 
 
@@ -76,11 +80,16 @@ def with_calibration(inner: Predictor, cmap: CalibrationMap) -> tuple[Predictor,
     return raw, calibrated
 
 
-def baseline_predictors(layouts: Sequence[LayoutSet], horizon: int) -> dict[str, Predictor]:
-    """Persistence, the history mean and the layout's average over its training runs."""
+def baseline_predictors(
+    layouts: Sequence[LayoutSet], horizon: int, pattern: ForecastPatternConfig
+) -> dict[str, Predictor]:
+    """Persistence, the history mean, the layout's average over its training runs and the
+    local-pattern table fitted on them (:mod:`~heatfleet.forecast.pattern`, fitted on first use,
+    once per set of training windows)."""
     averages = [
         train_occupancy(ls)[ls.graph.cells] if "train" in ls.windows else None for ls in layouts
     ]
+    tables: dict[int, LocalPattern] = {}
 
     def nodes(history: torch.Tensor, i: int) -> NDArray[np.floating]:
         return history[:, :, layouts[i].graph.cells].numpy()
@@ -89,10 +98,20 @@ def baseline_predictors(layouts: Sequence[LayoutSet], horizon: int) -> dict[str,
         avg = averages[i]
         return None if avg is None else baselines.layout_average(nodes(history, i), horizon, avg)
 
+    def local(history: torch.Tensor, i: int) -> NDArray[np.floating] | None:
+        ls = layouts[i]
+        if "train" not in ls.windows:
+            return None
+        w = ls.windows["train"]
+        if id(w) not in tables:
+            tables[id(w)] = LocalPattern.fit(w.runs, ls.grid, train_occupancy(ls), horizon, pattern)
+        return tables[id(w)].predict(history.numpy())[:, :, ls.graph.cells]
+
     predictors: tuple[Predictor, ...] = (
         lambda h, i: baselines.persistence(nodes(h, i), horizon),
         lambda h, i: baselines.history_mean(nodes(h, i), horizon),
         average,
+        local,
     )
     return dict(zip(BASELINE_PREDICTORS, predictors, strict=True))
 

@@ -13,7 +13,13 @@ from heatfleet.config import ForecastConfig
 from heatfleet.forecast import figures, skill, tables
 from heatfleet.forecast.calibration import CURVE_SECONDS
 from heatfleet.forecast.data import LayoutSet
-from heatfleet.forecast.evaluate import BASELINE_PREDICTORS, CALIBRATED, CELLS_SEP, PERSISTENCE
+from heatfleet.forecast.evaluate import (
+    BASELINE_PREDICTORS,
+    CALIBRATED,
+    CELLS_SEP,
+    LOCAL_PATTERN,
+    PERSISTENCE,
+)
 from heatfleet.forecast.groups import OUT_OF_RANGE
 from heatfleet.forecast.models import STGNNForecaster, scores
 from heatfleet.forecast.results import headline_group, is_learned, is_window_group
@@ -30,9 +36,9 @@ def write_tables(
     test_seeds: Sequence[int],
     out: Path,
 ) -> None:
-    """``tables.md``: the skill over the occupancy prior and persistence, STAR's Tables 1–6
-    beside ours, where forecasting is hard, calibration, then the transfer, out-of-range and
-    zero-shot tables."""
+    """``tables.md``: the skill over the occupancy prior, persistence and the local pattern,
+    STAR's Tables 1–6 beside ours, where forecasting is hard, calibration, then the transfer,
+    out-of-range and zero-shot tables."""
     g = f.graph_layout
     headline = headline_group(results, g)
     parts = [
@@ -41,10 +47,13 @@ def write_tables(
         f"different simulator). Ours: test runs (seeds {list(test_seeds)}) of layout `{g}`, "
         "never seen in training; metrics exclude cells never occupied in training (STAR "
         f"§4.3.3). Horizon {f.p} s.\n",
-        "## Skill over the occupancy prior and persistence\n",
+        "## Skill over the occupancy prior, persistence and the local pattern\n",
         "MSE skill 1 − MSE/MSE_ref per horizon (0: no better than the reference), and the mean "
         "gains of BA@0.10 and F2@0.15 over the horizon. `layout_average` is the occupancy "
-        "prior (the layout's training average; held-out layouts have none).\n",
+        "prior (the layout's training average; held-out layouts have none); `local_pattern` "
+        "looks a cell's future up from its 3×3 neighbourhood's last two frames and its prior "
+        "(counted in the training runs, no learning: the strongest simple reference a second "
+        "ahead).\n",
         *(skill.table(skills[grp], grp) for grp in (headline, "held_out") if grp in skills),
         *_star_tables(results, f),
         *_hard_and_calibration(results, skills, headline),
@@ -153,7 +162,7 @@ def places_table(
         mse = " | ".join(tables.fmt(v, 4) for v in _at(prior["mse"]))
         cells = sub.split(CELLS_SEP)[1] if CELLS_SEP in sub else "all"
         for name, by in sorted(skills.get(sub, {}).get(skill.PRIOR, {}).items()):
-            if is_learned(name) or name == "history_mean":
+            if is_learned(name) or name in ("history_mean", LOCAL_PATTERN):
                 row = " | ".join(tables.fmt(v) for v in _at(by["mse"]))
                 lines.append(f"| {cells} | {name} | {row} | {mse} |")
     return "\n".join(lines) + "\n"

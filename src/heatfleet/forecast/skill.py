@@ -1,5 +1,6 @@
 """Skill over reference forecasts: how much a predictor improves, horizon by horizon, on the
-occupancy prior (the layout's training average, :data:`PRIOR`) and on persistence.
+occupancy prior (the layout's training average, :data:`PRIOR`), on persistence and on the
+local-pattern table (:mod:`~heatfleet.forecast.pattern`).
 
 MSE skill is ``1 - MSE / MSE_ref`` (1: perfect, 0: no better than the reference, negative:
 worse); the classification gains are differences of balanced accuracy at threshold 0.10 and of
@@ -13,12 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from heatfleet.forecast.evaluate import PERSISTENCE
+from heatfleet.forecast.evaluate import LOCAL_PATTERN, PERSISTENCE
 from heatfleet.forecast.tables import Metrics, fmt
 
 PRIOR = "layout_average"
 """The occupancy prior: the layout's average occupancy over its training runs."""
-REFERENCES = (PRIOR, PERSISTENCE)
+REFERENCES = (PRIOR, PERSISTENCE, LOCAL_PATTERN)
 """What skill is measured against."""
 SKILL_SECONDS = (1, 5, 10, 20, 40, 60)
 """Horizons the tables and the headline list."""

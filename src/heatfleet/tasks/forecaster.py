@@ -271,7 +271,7 @@ def evaluate_models(
     """The fitted models (also through their calibration ``maps``) and the baselines on the
     evaluated layouts' test windows, by group and cell subgroup (the layouts' places from
     ``ws``)."""
-    predictors = baseline_predictors(data.evaluated, f.p)
+    predictors = baseline_predictors(data.evaluated, f.p, f.pattern)
     for name, fm in trained.fitted.items():
         sets = f.models[name].evaluate
         predictors[name] = fitted_predictor(fm, data.evaluated, f.graph_layout, sets)
