@@ -16,8 +16,8 @@ GRID = GridSpec(0.0, 0.0, 1.0, 7, 5)
 
 
 def spec(**kw: float) -> ForecastPatternConfig:
-    base = {"frames": 2, "radius": 1, "prior_bins": 3, "shrink": 2.0, "stride": 1}
-    return ForecastPatternConfig(**{**base, **kw})
+    base: dict[str, float] = {"frames": 2, "radius": 1, "prior_bins": 3, "shrink": 2.0, "stride": 1}
+    return ForecastPatternConfig.model_validate({**base, **kw})
 
 
 def brute_keys(occ: np.ndarray, grid: GridSpec, r: int) -> np.ndarray:

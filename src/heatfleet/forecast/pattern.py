@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -115,7 +116,7 @@ class LocalPattern:
         bits = neighbourhood_keys(occ, self.grid, self.spec.radius)
         return bits * (self.spec.prior_bins + 1) + self.bins[None, :]
 
-    def predict(self, history: NDArray[np.floating]) -> NDArray[np.float64]:
+    def predict(self, history: NDArray[np.number[Any]]) -> NDArray[np.float64]:
         """Beliefs ``[B, P, C]`` for histories ``[B, Q, C]`` (``Q >= spec.frames``)."""
         frames = self.spec.frames
         if history.ndim != 3 or history.shape[1] < frames or history.shape[2] != self.prior.size:
