@@ -456,6 +456,69 @@ stages:
       - reports/forecast/metrics.json:
           cache: false
 
+
+  beliefs:
+    cmd: python pipeline/beliefs.py
+    deps:
+      - pipeline/beliefs.py
+      - data/layouts
+      - data/costmaps
+      - data/heatmaps/sim
+      - models/forecaster
+      - src/heatfleet/__init__.py
+      - src/heatfleet/config.py
+      - src/heatfleet/errors.py
+      - src/heatfleet/followers.py
+      - src/heatfleet/forecast/__init__.py
+      - src/heatfleet/forecast/features.py
+      - src/heatfleet/forecast/graph.py
+      - src/heatfleet/forecast/inference.py
+      - src/heatfleet/forecast/calibration.py
+      - src/heatfleet/forecast/models.py
+      - src/heatfleet/forecast/module.py
+      - src/heatfleet/forecast/predict.py
+      - src/heatfleet/forecast/windows.py
+      - src/heatfleet/grid.py
+      - src/heatfleet/lattice.py
+      - src/heatfleet/heatmap/__init__.py
+      - src/heatfleet/heatmap/frame.py
+      - src/heatfleet/heatmap/parquet.py
+      - src/heatfleet/heatmap/temporary.py
+      - src/heatfleet/heatmap/runs.py
+      - src/heatfleet/io.py
+      - src/heatfleet/layout/__init__.py
+      - src/heatfleet/layout/objects_xml.py
+      - src/heatfleet/planning/__init__.py
+      - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/goals.py
+      - src/heatfleet/planning/paths.py
+      - src/heatfleet/rl
+      - src/heatfleet/sim/__init__.py
+      - src/heatfleet/sim/params.py
+      - src/heatfleet/sim/randomize.py
+      - src/heatfleet/sim/profiles.py
+      - src/heatfleet/split.py
+      - src/heatfleet/tasks/__init__.py
+      - src/heatfleet/tasks/beliefs.py
+      - src/heatfleet/tasks/rl.py
+      - src/heatfleet/tasks/runner.py
+      - src/heatfleet/tracking.py
+      - src/heatfleet/viz.py
+      - src/heatfleet/workspace.py
+    params:
+      - seed
+      - split
+      - rl.beliefs
+      - rl.env.forecaster
+      - rl.curriculum.workers
+      - rl.evaluate.workers
+    outs:
+      - data/beliefs:
+          cache: false
+    metrics:
+      - reports/beliefs/metrics.json:
+          cache: false
+
   rl:
     cmd: python pipeline/rl.py
     deps:
@@ -463,6 +526,7 @@ stages:
       - data/layouts
       - data/costmaps
       - data/heatmaps/sim
+      - data/beliefs
       - models/forecaster
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py

@@ -185,6 +185,7 @@ rl:
     goal_radius_m: 0.5
     guidance: costmap
     window_cells: 15
+    history_s: 2
     forecast: oracle
     horizons: [2, 5]
     forecaster: stgnn_transfer
@@ -218,6 +219,10 @@ rl:
     net_arch: [128]
     threads: 2
     device: cpu
+  beliefs:
+    horizons: [2, 5, 10]
+    batch: 32
+    n_jobs: 2
   baselines: {occupied_cost: 20.0, horizon_s: 10}
   evaluate:
     episodes: 50

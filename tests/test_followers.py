@@ -23,14 +23,17 @@ from heatfleet.followers import (
     Follower,
 )
 from heatfleet.rl.baselines import baselines
+from heatfleet.rl.beliefs import OracleBeliefs
 
 
 def test_every_follower_is_the_agent_or_a_baseline() -> None:
     cfg = validate(compose())
-    assert FOLLOWERS == get_args(Follower) == ("agent", *baselines(cfg.rl.baselines))
+    every = baselines(cfg.rl.baselines, OracleBeliefs([], [2]))  # (e) needs beliefs
+    assert FOLLOWERS == get_args(Follower) == ("agent", *every)
     assert get_args(FleetConfig.model_fields["follower"].annotation) == FOLLOWERS
     assert set(REPLANNERS) < set(FOLLOWERS)
-    assert (AGENT, *BASELINES) == FOLLOWERS and tuple(baselines(cfg.rl.baselines)) == BASELINES
+    assert (AGENT, *BASELINES) == FOLLOWERS and tuple(every) == BASELINES
+    assert tuple(baselines(cfg.rl.baselines)) == BASELINES[:-1]  # without beliefs, no (e)
     assert REFERENCE == SHORTEST == BASELINES[0] and AGENT_LEARNED not in FOLLOWERS
 
 

@@ -6,6 +6,7 @@ env:
   goal_radius_m: 0.5
   guidance: costmap       # the field followed: costmap (average-heatmap cost map, STAR §5.2-5.3) | obstacles
   window_cells: 15        # egocentric map window, cells a side, rotated to the guidance direction
+  history_s: 2            # past heatmaps in the observation beside the current one (STAR: the previous heatmaps)
   forecast: oracle        # forecast layers: oracle (the recording's t+h frames, STAR step 10b) | learned | none
   horizons: [2, 5]        # seconds ahead of each forecast layer
   forecaster: stgnn_transfer   # models/forecaster/<name>.pt when forecast: learned (runs on any layout)
@@ -46,9 +47,13 @@ train:
   net_arch: [128]
   threads: 2             # torch threads while training (evaluation jobs: one each); 2 trains ~16 % faster here
   device: cpu            # torch device of the Q-network: cpu | cuda | auto (SB3)
+beliefs:                  # stage beliefs: the learned forecaster's beliefs for every second of the replayed runs
+  horizons: [2, 5, 10]    # kept horizons (s): env.horizons must be among them; replanner (e) reads all
+  batch: 32               # histories per forecaster call
+  n_jobs: 2               # runs in parallel processes
 baselines:
   occupied_cost: 20.0     # (c), (d): added cost per worker in a cell (and half of it next to one)
-  horizon_s: 10           # (d): oracle frames up to this far ahead, by arrival time
+  horizon_s: 10           # (d), (e): forecasts up to this far ahead, by arrival time
 evaluate:
   episodes: 50            # per evaluation group
   workers: [100]

@@ -309,6 +309,8 @@ class RLEnvConfig(_Strict):
     goal_radius_m: float = Field(gt=0)
     window_cells: int = Field(ge=3)
     guidance: Literal["costmap", "obstacles"]
+    history_s: int = Field(ge=0)
+    """Seconds of past heatmaps in the observation, beside the current one."""
     forecast: Literal["oracle", "learned", "none"]
     horizons: list[int] = Field(min_length=1)
     forecaster: str = Field(min_length=1)
@@ -352,8 +354,19 @@ class RLTrainConfig(_Strict):
     device: Literal["cpu", "cuda", "auto"]
 
 
+class RLBeliefsConfig(_Strict):
+    """The learned forecaster's beliefs precomputed for the replayed runs (stage
+    ``beliefs``): the horizons kept (the agent's learned layers and replanner (e) read them),
+    histories per forecaster call and parallel jobs."""
+
+    horizons: list[int] = Field(min_length=1)
+    batch: int = Field(ge=1)
+    n_jobs: int = Field(ge=1)
+
+
 class RLBaselinesConfig(_Strict):
-    """Planning baselines (c) and (d): cost added per worker in a cell when replanning."""
+    """Planning baselines (c)–(e): cost added per worker in a cell when replanning, and how
+    far ahead (d) and (e) look."""
 
     occupied_cost: float = Field(ge=0)
     horizon_s: int = Field(ge=0)
@@ -375,13 +388,24 @@ class RLConfig(_Strict):
     env: RLEnvConfig
     curriculum: RLCurriculumConfig
     train: RLTrainConfig
+    beliefs: RLBeliefsConfig
     baselines: RLBaselinesConfig
     evaluate: RLEvaluateConfig
 
     @model_validator(mode="after")
     def _horizons(self) -> RLConfig:
-        if any(h < 1 for h in self.env.horizons):
-            raise ValueError(f"env.horizons must be >= 1 s, got {self.env.horizons}")
+        for key, hs in (
+            ("env.horizons", self.env.horizons),
+            ("beliefs.horizons", self.beliefs.horizons),
+        ):
+            if any(h < 1 for h in hs) or sorted(set(hs)) != hs:
+                raise ValueError(f"{key} must be increasing seconds >= 1, got {hs}")
+        absent = sorted(set(self.env.horizons) - set(self.beliefs.horizons))
+        if absent:
+            raise ValueError(
+                f"env.horizons {absent} are not among beliefs.horizons {self.beliefs.horizons}: "
+                "the learned layers are read from the beliefs stage"
+            )
         return self
 
 

@@ -1,5 +1,5 @@
 """What can move a robot, named once: the RL path follower (``agent``) or a planning baseline
-(a)–(d) of :mod:`heatfleet.rl.baselines`, and what the tables and figures call each.
+(a)–(e) of :mod:`heatfleet.rl.baselines`, and what the tables and figures call each.
 
 The config schema (``fleet.follower``, ``fleet.compare``), the CLI's ``--follower`` choices, the
 baselines' names, the RL tables and the fleet's tables and figures all take their names from
@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from typing import Literal, get_args
 
-Follower = Literal["agent", "shortest", "costmap", "replan", "replan_oracle"]
+Follower = Literal["agent", "shortest", "costmap", "replan", "replan_oracle", "replan_learned"]
 """A follower's name."""
 
 FOLLOWERS: tuple[Follower, ...] = get_args(Follower)
-"""Every follower, the agent first, then the baselines (a)–(d) in order."""
+"""Every follower, the agent first, then the baselines (a)–(e) in order."""
 
 AGENT: Follower = "agent"
 """The RL path follower (the trained Double DQN)."""
@@ -26,13 +26,16 @@ REPLAN: Follower = "replan"
 """Baseline (c): replanned every second on the current heatmap."""
 REPLAN_ORACLE: Follower = "replan_oracle"
 """Baseline (d): replanned every second on the recording read ahead (an oracle forecast)."""
+REPLAN_LEARNED: Follower = "replan_learned"
+"""Baseline (e): replanned every second on the learned forecaster's beliefs (the planning
+counterpart of the agent with learned layers)."""
 
 BASELINES: tuple[Follower, ...] = tuple(name for name in FOLLOWERS if name != AGENT)
-"""The planning baselines (a)–(d) in order, as :func:`heatfleet.rl.baselines.baselines` names
+"""The planning baselines (a)–(e) in order, as :func:`heatfleet.rl.baselines.baselines` names
 them."""
 
-REPLANNERS: tuple[Follower, ...] = (REPLAN, REPLAN_ORACLE)
-"""Followers that compute a Field D* field per robot-second (baselines (c), (d)): about ten
+REPLANNERS: tuple[Follower, ...] = (REPLAN, REPLAN_ORACLE, REPLAN_LEARNED)
+"""Followers that compute a Field D* field per robot-second (baselines (c)–(e)): about ten
 times the others' simulation time (docs/BENCHMARKS.md)."""
 
 REFERENCE: Follower = SHORTEST
@@ -49,6 +52,7 @@ POLICY_LABELS: dict[str, str] = {
     COSTMAP: "(b) average-heatmap cost map",
     REPLAN: "(c) replan every second, current heatmap",
     REPLAN_ORACLE: "(d) replan every second, oracle forecast",
+    REPLAN_LEARNED: "(e) replan every second, learned forecast",
 }
 """Row labels of the RL tables: every follower and :data:`AGENT_LEARNED`."""
 

@@ -142,6 +142,12 @@ class Workspace:
         return self.costmaps / key
 
     @property
+    def beliefs(self) -> Path:
+        """``data/beliefs/``: the learned forecaster's beliefs for every second of the runs the
+        path follower replays (stage ``beliefs``, :mod:`heatfleet.rl.beliefs`)."""
+        return self.data / "beliefs"
+
+    @property
     def forecaster_models(self) -> Path:
         """``models/forecaster/``: the forecaster checkpoints, ``<name>.pt``."""
         return self.models / "forecaster"

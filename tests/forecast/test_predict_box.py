@@ -124,3 +124,16 @@ def test_a_history_with_a_nan_or_of_the_wrong_shape_is_a_one_line_error(tmp_path
             with pytest.raises(ValueError, match=message) as err:
                 call(bad)
             assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("name", list(SPECS))
+def test_many_histories_at_once_get_what_one_at_a_time_gets(tmp_path: Path, name: str) -> None:
+    fc, _ = forecaster(tmp_path, name)
+    histories = np.random.default_rng(5).integers(0, 2, (4, 3, NY, NX))
+    histories[1] = 0  # an empty history among busy ones
+    many = fc.predict_many(histories)
+    assert many.shape == (4, 4, NY, NX)
+    for b in range(4):
+        np.testing.assert_allclose(many[b], fc.predict(histories[b]), atol=1e-6, rtol=0)
+    with pytest.raises(ValueError, match=r"histories must be \[B, T >= 3, 30, 40\]"):
+        fc.predict_many(histories[0])

@@ -32,7 +32,7 @@ def _digests(folder: Path) -> dict[str, str]:
     }
 
 
-RETRAINED = ("forecaster", "rl")
+RETRAINED = ("forecaster", "beliefs", "rl")
 """The stages the determinism check trains again in this process (the others' determinism:
 their own unit tests)."""
 
@@ -66,13 +66,15 @@ def tiny(tiny_dvc: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path
 
 
 def _trained_digests(out: Path) -> dict[str, str]:
-    """Digests of the training stages' outputs: checkpoints, the RL policy, evaluations."""
+    """Digests of the training stages' outputs: checkpoints, the RL policy, the cached beliefs,
+    evaluations."""
     evaluations = {
         f"{k}/evaluation.json": hashlib.sha256((out / "reports" / k / "evaluation.json")
                                                .read_bytes()).hexdigest()
         for k in ("forecast", "rl")
     }  # fmt: skip
-    return {**_digests(out / "models"), **evaluations}
+    beliefs = {f"beliefs/{k}": v for k, v in _digests(out / "data" / "beliefs").items()}
+    return {**_digests(out / "models"), **beliefs, **evaluations}
 
 
 def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) -> None:
@@ -126,6 +128,9 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
         assert (out / f"reports/forecast/figures/{name}.png").stat().st_size > 10_000
     assert "Table 4" in (out / "reports/forecast/tables.md").read_text()
     assert sum(name.endswith(".pt") for name in runs[0]) == 6  # 5 forecasters, the RL policy
+    cached = metrics["beliefs"]  # the rl stage's training, validation and evaluation runs
+    assert cached["runs"] == sum(k.startswith("beliefs/") and "empty" not in k for k in runs[0])
+    assert cached["runs"] == 4 and cached["seconds"] == 4 * 240
     rl = metrics["rl"]
     stages = rl["detail"]["stages"]
     assert (stages[0]["workers"], stages[0]["reason"]) == (0, "start")
@@ -135,7 +140,8 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
     assert rl["headline"] == {n: {k: m[k] for k in HEADLINE} for n, m in shown.items()}
     for group in rl["detail"]["groups"].values():
         assert set(group) == {
-            "agent", "shortest", "costmap", "replan", "replan_oracle", "agent_learned"
+            "agent", "shortest", "costmap", "replan", "replan_oracle", "replan_learned",
+            "agent_learned",
         }  # fmt: skip
         assert group["shortest"]["success"] == 1.0
     assert set(rl["targets"]) >= {"success", "exposure_vs_a", "exposure_below_b", "time_vs_a"}
@@ -143,6 +149,7 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
         assert (out / f"reports/rl/figures/{name}").stat().st_size > 10_000
     table = (out / "reports/rl/table.md").read_text()
     assert "(d) replan every second, oracle forecast" in table
+    assert "(e) replan every second, learned forecast" in table
     assert "RL agent, learned forecast layers" in table
     hf = HeatmapFile(out / "data/heatmaps/real/zara1/heatmaps.parquet")
     assert hf.meta.duration_s == 120 and np.count_nonzero(hf.to_dense()) == hf.num_rows

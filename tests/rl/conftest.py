@@ -36,6 +36,7 @@ def still_run(
 
 
 def env_config(**overrides: object) -> RLEnvConfig:
-    """The default ``rl.env`` with short episodes (``overrides`` as ``key=value``)."""
+    """The default ``rl.env`` with short episodes and no history layers, so an episode may
+    start at second 0 (``overrides`` as ``key=value``)."""
     cfg = validate(compose()).rl.env
-    return cfg.model_copy(update={"max_episode_s": 80, **overrides})
+    return cfg.model_copy(update={"max_episode_s": 80, "history_s": 0, **overrides})

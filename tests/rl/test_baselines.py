@@ -1,4 +1,4 @@
-"""Planning baselines (a)-(d) and the evaluation summaries, on crafted halls."""
+"""Planning baselines (a)-(e) and the evaluation summaries, on crafted halls."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import pytest
 
 from heatfleet.config import compose, validate
 from heatfleet.rl.baselines import baselines
+from heatfleet.rl.beliefs import OracleBeliefs
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import EpisodeResult, compare, markdown, paired_ratio, play, summarise
 from heatfleet.rl.scenario import Episode, RunFrames, empty_run
@@ -55,6 +56,27 @@ def test_the_oracle_replanner_sees_a_worker_who_will_arrive() -> None:
     c = play(env, Episode(0, 0, "W", "E"), POLICIES["replan"])
     d = play(env, Episode(0, 0, "W", "E"), POLICIES["replan_oracle"])
     assert c.exposure > 0 and d.exposure == 0
+
+
+def test_the_learned_replanner_is_the_oracle_one_on_perfect_beliefs() -> None:
+    """(e) on beliefs that are the recording's future at every second up to ``horizon_s``
+    drives exactly as (d) (one worker per cell: occupancy is the count); on the agent's
+    horizons only it still goes around the group it sees coming; without beliefs it is not
+    offered."""
+    cfg = validate(compose()).rl.baselines
+    layout = open_layout(30, 20)
+    frames = np.zeros((200, *layout.grid.shape), dtype=np.uint8)
+    frames[10:, 8:13, 12] = 1
+    run = RunFrames("toy/arrive", "toy", 5, 0, frames)
+    env = _env(layout, run)
+    every_second = OracleBeliefs([run], range(1, cfg.horizon_s + 1))
+    d = play(env, Episode(0, 0, "W", "E"), POLICIES["replan_oracle"])
+    d_trace = list(env.trace)
+    e = play(env, Episode(0, 0, "W", "E"), baselines(cfg, every_second)["replan_learned"])
+    assert env.trace == d_trace and e == d and d.exposure == 0
+    few = baselines(cfg, OracleBeliefs([run], [2, 5, 10]))["replan_learned"]
+    assert play(env, Episode(0, 0, "W", "E"), few).exposure == 0
+    assert "replan_learned" not in POLICIES
 
 
 def test_the_costmap_baseline_follows_the_cost_map() -> None:

@@ -129,12 +129,35 @@ def test_oracle_layers_show_the_recordings_future() -> None:
     frames = run.frames.copy()
     frames[7, 10, 4] = 1  # a worker at (4, 10) at second 7 only: 2 cells ahead of the robot
     run = type(run)(run.name, run.layout_id, 1, 0, frames)
-    env = _env(layout, [run], horizons=[2, 5])
+    env = _env(layout, [run], horizons=[2, 5], history_s=0)
     obs, _ = env.reset(options={"episode": Episode(0, 5, "W", "E")})
     c = env.cfg.window_cells // 2
     assert obs["map"][3, c + 2, c] == 1.0  # t + 2 = 7: forward 2 cells, on the centre column
     assert obs["map"][2].sum() == 0 and obs["map"][4].sum() == 0
     assert isinstance(env.beliefs, OracleBeliefs)
+
+
+def test_history_layers_show_where_workers_were() -> None:
+    """Layer ``2 + k`` is the occupancy ``k`` seconds ago in the current window: standing
+    still, a second's current layer is the next second's first history layer."""
+    layout = open_layout()
+    run = empty_run(layout, 200)
+    frames = run.frames.copy()
+    for t in range(200):
+        frames[t, 13, 2 + t % 25] = 1  # a worker walking east three rows above the robot
+    run = type(run)(run.name, run.layout_id, 1, 0, frames)
+    env = _env(layout, [run], history_s=2, forecast="none")
+    assert env.observation_space["map"].shape[0] == 5 and env.history_s == 2
+    obs, _ = env.reset(options={"episode": Episode(0, 2, "W", "E")})
+    seen = [obs]
+    for _ in range(2):
+        obs, *_ = env.step(STOP)
+        seen.append(obs)
+    for k in (1, 2):
+        np.testing.assert_array_equal(seen[2]["map"][2 + k], seen[2 - k]["map"][2])
+    assert seen[2]["map"][2].sum() == 1 and not np.array_equal(seen[2]["map"][2], seen[2]["map"][3])
+    with pytest.raises(InputError, match="does not fit its recording"):
+        env.reset(options={"episode": Episode(0, 1, "W", "E")})  # two seconds of history needed
 
 
 def test_sampled_episodes_follow_the_stage() -> None:

@@ -16,6 +16,7 @@ from heatfleet.cli._common import (
     configured,
     guard,
 )
+from heatfleet.errors import InputError
 from heatfleet.followers import AGENT, REFERENCE
 
 app = typer.Typer(
@@ -34,7 +35,7 @@ def rl_evaluate(
     episodes: Annotated[int, typer.Option(min=1, help="Episodes (round robin over runs).")] = 20,
     seed: SeedOpt = 0,
     with_baselines: Annotated[
-        bool, typer.Option("--baselines/--no-baselines", help="Also play (a)-(d).")
+        bool, typer.Option("--baselines/--no-baselines", help="Also play (a)-(e).")
     ] = True,
     out: Annotated[Path | None, typer.Option(help="Write every episode as JSON here.")] = None,
 ) -> None:
@@ -48,7 +49,7 @@ def rl_evaluate(
     ws = Workspace.from_data(data, models)
     model, env_cfg = load_policy(policy or ws.rl_policy)
     env = replay_env(ws, runs, env_cfg, evaluated=True)
-    policies = replay_policies(model, configured([]).rl.baselines if with_baselines else None)
+    policies = replay_policies(model, env, ws, configured([]).rl if with_baselines else None)
     res = play_all(env, replay_episodes(env, episodes, seed), policies)
     reference = REFERENCE if with_baselines else AGENT
     summary, ratios = compare(res, reference)
@@ -89,7 +90,10 @@ def rl_render(
     model, env_cfg = load_policy(policy or ws.rl_policy)
     env = replay_env(ws, [run], env_cfg, evaluated=False)
     ep = chosen_episode(env, seed, start, goal, t0)
-    play = replay_policies(model, configured([]).rl.baselines)[name]
+    every = replay_policies(model, env, ws, configured([]).rl)
+    if name not in every:
+        raise InputError(ws.forecaster_models, f"--follower {name}: no forecaster checkpoint")
+    play = every[name]
     info = render_episode(env, ep, play, out, seconds, title=f"{name}: {ep.start} -> {ep.goal}")
     keys = ("is_success", "occupied_s", "exposure", "path_m")
     typer.echo(json.dumps({k: info.get(k) for k in keys}))

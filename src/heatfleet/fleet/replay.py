@@ -15,13 +15,13 @@ from heatfleet.fleet.figures import render_fleet
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, task_rows
 from heatfleet.fleet.sim import FleetResult, Site, Window, simulate_fleet
 from heatfleet.fleet.tasks import Task, check_tasks, generate_tasks, read_tasks, working_stations
-from heatfleet.followers import AGENT, Follower
+from heatfleet.followers import AGENT, REPLAN_LEARNED, Follower
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.io import write_json_atomic
 from heatfleet.rl.agent import load_policy
 from heatfleet.rl.baselines import baselines
-from heatfleet.rl.beliefs import make_beliefs
+from heatfleet.rl.beliefs import Beliefs, LearnedBeliefs, make_beliefs
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import Policy, model_policy
 from heatfleet.rl.scenario import (
@@ -46,17 +46,23 @@ class Driver:
     workspace: Workspace
 
 
-def follower(name: Follower, rl: RLConfig, policy_file: Path) -> tuple[Policy, RLEnvConfig]:
+def follower(
+    name: Follower, rl: RLConfig, policy_file: Path, learned: Beliefs | None = None
+) -> tuple[Policy, RLEnvConfig]:
     """The policy that moves the robots and the environment config it drives in: the trained
-    agent (``policy_file``, with the ``rl.env`` it was trained in) or a baseline (``rl.env``).
+    agent (``policy_file``, with the ``rl.env`` it was trained in) or a baseline (``rl.env``;
+    replanner (e) on the ``learned`` beliefs).
 
     Raises:
         InputError: naming the policy file when the agent is asked for and there is none.
+        ValueError: when (e) is asked for without beliefs.
     """
     if name == AGENT:
         policy, env_cfg = load_policy(policy_file)
         return model_policy(policy), env_cfg
-    return baselines(rl.baselines)[name], rl.env
+    if name == REPLAN_LEARNED and learned is None:
+        raise ValueError("replanner (e) needs the learned forecaster's beliefs")
+    return baselines(rl.baselines, learned)[name], rl.env
 
 
 def charger_of(layout: PlanningLayout, cfg: FleetConfig) -> Point:
@@ -93,14 +99,18 @@ def play_fleet(
     if not tasks:
         raise InputError(f"tasks of layout {layout.key}", "the task list is empty")
     ws = driver.workspace
-    policy, env_cfg = follower(driver.name, driver.rl, ws.rl_policy)
+    layouts = {layout.key: layout}
+    learned = None
+    if driver.name == REPLAN_LEARNED:  # live: a fleet recording is not in the beliefs cache
+        checkpoint = ws.forecaster_models / f"{driver.rl.env.forecaster}.pt"
+        learned = LearnedBeliefs([run], layouts, checkpoint, driver.rl.beliefs.horizons)
+    policy, env_cfg = follower(driver.name, driver.rl, ws.rl_policy, learned)
     charger = charger_of(layout, cfg)
     site = Site(charger, tuple(bays(layout, charger, cfg.robots.count)))
-    layouts = {layout.key: layout}
     beliefs = make_beliefs(env_cfg, [run], layouts, ws.forecaster_models)
     pairs = {layout.key: sorted({(t.origin, t.destination) for t in tasks})}
     envs = [PathFollowEnv(layouts, [run], pairs, env_cfg, beliefs) for _ in range(cfg.robots.count)]
-    start = beliefs.history_s if beliefs is not None else 0
+    start = max(envs[0].history_s, learned.history_s if learned is not None else 0)
     end = run.frames.shape[0] - 1 - (max(env_cfg.horizons) if beliefs is not None else 0)
     if end <= start:
         raise InputError(run.name, f"{run.frames.shape[0]} s recorded: too short for the fleet")

@@ -101,9 +101,29 @@ class Forecaster:
     def predict(self, history: NDArray[np.integer] | NDArray[np.floating]) -> NDArray[np.float32]:
         """Beliefs ``[P, ny, nx]`` in [0, 1] for the next P seconds from the last ``q`` (or
         more) frames ``[T, ny, nx]`` of counts or occupancy (oldest first)."""
-        h = self._checked(history)
-        out = self._engine(self._occupancy(h))[0].numpy()
-        return self._calibrated(out, self._predicted.ravel()).reshape(self.p, *self.grid.shape)
+        return self.predict_many(self._checked(history)[None])[0]
+
+    def predict_many(
+        self, histories: NDArray[np.integer] | NDArray[np.floating]
+    ) -> NDArray[np.float32]:
+        """:meth:`predict` for ``B`` histories at once, in one engine call.
+
+        Shapes:
+            histories: ``[B, T >= q, ny, nx]``.
+            return: ``[B, P, ny, nx]``.
+        """
+        h = np.asarray(histories)
+        if h.ndim != 4:
+            raise ValueError(
+                f"histories must be [B, T >= {self.q}, {self.grid.ny}, {self.grid.nx}], got "
+                f"{h.shape}"
+            )
+        for one in h:
+            self._checked(one)
+        occ = (h[:, -self.q :] > 0).astype(np.float32).reshape(h.shape[0], self.q, -1)
+        out = self._engine(torch.from_numpy(occ)).numpy()
+        out = self._calibrated(out, self._predicted.ravel())
+        return out.reshape(h.shape[0], self.p, *self.grid.shape)
 
     def predict_box(
         self, history: NDArray[np.integer] | NDArray[np.floating], box: Box
@@ -137,12 +157,12 @@ class Forecaster:
         return out[:, j0 - cj0 : j1 - cj0, i0 - ci0 : i1 - ci0]
 
     def _calibrated(self, beliefs: NDArray[np.float32], nodes: NDArray[np.bool_]) -> NDArray[Any]:
-        """``beliefs [P, cells]`` with those of the ``predicted`` cells through the calibration
-        map (an STGNN predicts nothing off its nodes: those stay 0)."""
+        """``beliefs [..., P, cells]`` with those of the ``predicted`` cells through the
+        calibration map (an STGNN predicts nothing off its nodes: those stay 0)."""
         if self.calibration is None:
             return beliefs
         out = beliefs.copy()
-        out[:, nodes] = self.calibration.apply(beliefs[:, nodes])
+        out[..., nodes] = self.calibration.apply(beliefs[..., nodes])
         return out
 
     def _checked(self, history: NDArray[np.integer] | NDArray[np.floating]) -> NDArray[Any]:

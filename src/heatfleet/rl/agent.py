@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -11,14 +12,14 @@ from gymnasium import spaces
 from stable_baselines3.dqn.policies import MultiInputPolicy
 from torch import Tensor
 
-from heatfleet.config import RLBaselinesConfig, RLEnvConfig, RLTrainConfig
+from heatfleet.config import RLConfig, RLEnvConfig, RLTrainConfig
 from heatfleet.errors import InputError
 from heatfleet.followers import AGENT
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.io import read_torch_weights, write_json_atomic, write_torch_atomic
 from heatfleet.rl.baselines import baselines
-from heatfleet.rl.beliefs import make_beliefs
+from heatfleet.rl.beliefs import LearnedBeliefs, make_beliefs
 from heatfleet.rl.dqn import DoubleDQN
 from heatfleet.rl.env import PathFollowEnv, observation_space
 from heatfleet.rl.evaluate import Policy, model_policy
@@ -35,6 +36,8 @@ from heatfleet.rl.scenario import (
     station_pairs,
 )
 from heatfleet.workspace import Workspace
+
+logger = logging.getLogger(__name__)
 
 POLICY_FORMAT = "heatfleet-rl-policy/1"
 SPEC = "spec.json"
@@ -126,11 +129,21 @@ def replay_env(
 
 
 def replay_policies(
-    model: MultiInputPolicy, baselines_cfg: RLBaselinesConfig | None = None
+    model: MultiInputPolicy, env: PathFollowEnv, ws: Workspace, rl: RLConfig | None = None
 ) -> dict[str, Policy]:
-    """The agent (:data:`~heatfleet.followers.AGENT`) and, given ``baselines_cfg``, the planning
-    baselines (a)–(d)."""
-    return {AGENT: model_policy(model), **(baselines(baselines_cfg) if baselines_cfg else {})}
+    """The agent (:data:`~heatfleet.followers.AGENT`) and, given ``rl``, the planning baselines
+    (a)–(e), (e) on the live beliefs of ``ws``'s forecaster ``rl.env.forecaster`` over the runs
+    ``env`` replays (left out, with a warning, when there is no such checkpoint)."""
+    policies: dict[str, Policy] = {AGENT: model_policy(model)}
+    if rl is None:
+        return policies
+    checkpoint = ws.forecaster_models / f"{rl.env.forecaster}.pt"
+    learned = None
+    if checkpoint.is_file():
+        learned = LearnedBeliefs(env.runs, env.layouts, checkpoint, rl.beliefs.horizons)
+    else:
+        logger.warning("replanner (e) left out: no forecaster checkpoint %s", checkpoint)
+    return {**policies, **baselines(rl.baselines, learned)}
 
 
 def replay_episodes(env: PathFollowEnv, n: int, seed: int) -> list[Episode]:

@@ -11,6 +11,11 @@ field value, so it moves exactly as the agent can.
     cell (half of it in the eight cells around), from the current heatmap.
 (d) ``replan_oracle``: as (c) but each cell's workers are read ``τ`` seconds ahead in the
     recording, ``τ`` the robot's straight-line arrival time there (at most ``horizon_s``).
+(e) ``replan_learned``: as (d) with a learned forecaster's beliefs in place of the recording's
+    future (the planning counterpart of the agent with learned layers): a cell reached in ``τ``
+    seconds is priced ``occupied_cost`` × its belief at the largest forecast horizon ``<= τ``
+    (spread to the eight cells around as in (c)), the current heatmap's workers before the first
+    horizon.
 
 Every baseline treats the cells of a temporary object as obstacles while it stands: (a) and
 (b) follow their field around the objects standing (:meth:`PathFollowEnv.guidance`), (c) and
@@ -26,9 +31,10 @@ from numpy.typing import NDArray
 from scipy.ndimage import convolve
 
 from heatfleet.config import RLBaselinesConfig
-from heatfleet.followers import BASELINES
+from heatfleet.followers import BASELINES, REPLAN_LEARNED
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
+from heatfleet.rl.beliefs import Beliefs
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import Policy
 from heatfleet.rl.motion import STOP, best_heading
@@ -63,9 +69,17 @@ def _field(env: PathFollowEnv, cost: NDArray[np.float64]) -> NDArray[np.float64]
     return distance_field(cost, point_goal(env.layout.grid, cost, *env.goal))
 
 
-def baselines(cfg: RLBaselinesConfig) -> dict[str, Policy]:
-    """The four baselines by name (:data:`heatfleet.followers.BASELINES`), in the order
-    (a)–(d)."""
+def arrival_seconds(env: PathFollowEnv, horizon_s: int) -> NDArray[np.int64]:
+    """``[ny, nx]`` the robot's straight-line arrival time at every cell (whole seconds at its
+    speed), at most ``horizon_s``."""
+    xs, ys = env.layout.grid.cell_centers()
+    tau = np.rint(np.hypot(xs - env.x, ys - env.y) / env.cfg.speed_mps)
+    return np.minimum(tau, horizon_s).astype(np.int64)
+
+
+def baselines(cfg: RLBaselinesConfig, learned: Beliefs | None = None) -> dict[str, Policy]:
+    """The baselines by name (:data:`heatfleet.followers.BASELINES`), in the order (a)–(e);
+    (e) only with ``learned``, the forecast layers over the runs the environment replays."""
     # worker costs of recent frames of the run being replayed: (d) reads H + 1 frames a second,
     # all but one of them already priced the second before
     cache: dict[int, NDArray[np.float64]] = {}
@@ -83,15 +97,22 @@ def baselines(cfg: RLBaselinesConfig) -> dict[str, Policy]:
         return _field(env, env.layout.cost + worker_cost(env.run.frames, env.t))
 
     def replan_oracle(env: PathFollowEnv) -> NDArray[np.float64]:
-        g = env.layout.grid
-        xs, ys = g.cell_centers()
-        tau = np.minimum(
-            np.rint(np.hypot(xs - env.x, ys - env.y) / env.cfg.speed_mps), cfg.horizon_s
-        ).astype(np.int64)
+        tau = arrival_seconds(env, cfg.horizon_s)
         frames = env.run.frames
         rows = np.minimum(env.t + np.arange(cfg.horizon_s + 1), frames.shape[0] - 1)
         ahead = np.stack([worker_cost(frames, int(r)) for r in rows])
         extra = np.take_along_axis(ahead, tau[None], axis=0)[0]
+        return _field(env, env.layout.cost + extra)
+
+    def replan_learned(env: PathFollowEnv) -> NDArray[np.float64]:
+        assert learned is not None
+        g = env.layout.grid
+        beliefs = learned.at(env.run_index, env.t).reshape(-1, *g.shape)
+        layers = [worker_cost(env.run.frames, env.t)]
+        layers += [_worker_cost(b, cfg.occupied_cost) for b in beliefs]
+        layer = np.searchsorted(np.asarray(learned.horizons), arrival_seconds(env, cfg.horizon_s),
+                                side="right")  # fmt: skip
+        extra = np.take_along_axis(np.stack(layers), layer[None], axis=0)[0]
         return _field(env, env.layout.cost + extra)
 
     fields: tuple[FieldFn, ...] = (
@@ -99,5 +120,7 @@ def baselines(cfg: RLBaselinesConfig) -> dict[str, Policy]:
         lambda env: env.guidance("costmap"),  # (b)
         replan,  # (c)
         replan_oracle,  # (d)
+        replan_learned,  # (e)
     )
-    return {name: field_policy(fn) for name, fn in zip(BASELINES, fields, strict=True)}
+    named = zip(BASELINES, fields, strict=True)
+    return {n: field_policy(fn) for n, fn in named if learned is not None or n != REPLAN_LEARNED}

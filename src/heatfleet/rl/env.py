@@ -27,8 +27,9 @@ Observation (a dict):
     ``map`` ``[C, W, W]`` float32, rows forward and columns to the left of the guidance heading,
     centred on the robot: obstacles (1; outside the grid too), the guidance field relative to
     the robot's ``(f - f_robot) / R`` clipped to [-1, 1] (``R`` the window's half width in
-    metres; 1 on obstacles), the current occupancy (1 where a worker is), and one occupancy
-    forecast per horizon (oracle or learned beliefs).
+    metres; 1 on obstacles), the current occupancy (1 where a worker is), the occupancy of each
+    of the ``history_s`` seconds before (newest first, in the current window: where the workers
+    came from), and one occupancy forecast per horizon (oracle or learned beliefs).
     ``scalars`` ``[4]``: remaining distance / 100 m (clipped to 1), the steepest descent's angle
     from heading ``g`` over π (-1..1), elapsed / allowed time, whether the last move bumped.
 
@@ -71,9 +72,10 @@ N_SCALARS = 4
 
 
 def observation_space(cfg: RLEnvConfig) -> spaces.Dict:
-    """The observation space of ``cfg``: ``map`` ``[C, W, W]`` (3 layers, plus one per forecast
-    horizon unless ``forecast`` is ``none``) and ``scalars``."""
-    n_layers = 3 + (len(cfg.horizons) if cfg.forecast != "none" else 0)
+    """The observation space of ``cfg``: ``map`` ``[C, W, W]`` (3 layers, one per second of
+    ``history_s`` and one per forecast horizon unless ``forecast`` is ``none``) and
+    ``scalars``."""
+    n_layers = 3 + cfg.history_s + (len(cfg.horizons) if cfg.forecast != "none" else 0)
     window = cfg.window_cells
     return spaces.Dict(
         {
@@ -107,6 +109,7 @@ class PathFollowEnv(gym.Env):
         workers: sample only runs with this many workers (None: any; see :meth:`set_workers`).
 
     Attributes:
+        run_index: the replayed run's index into ``runs`` (set by :meth:`start_leg`).
         closure: the cells the run's temporary objects close this second (the robot's own
             cell open; None when none stands).
         blocked: ``[ny, nx]`` the layout's obstacles and the cells of :attr:`closure`: what
@@ -186,8 +189,10 @@ class PathFollowEnv(gym.Env):
 
     @property
     def history_s(self) -> int:
-        """Seconds of recording the forecast layers need before an episode's first second."""
-        return self.beliefs.history_s if self.beliefs is not None else 0
+        """Seconds of recording an episode needs before its first second: the history layers'
+        and the forecast layers'."""
+        beliefs = self.beliefs.history_s if self.beliefs is not None else 0
+        return max(self.cfg.history_s, beliefs)
 
     # -- gymnasium API --------------------------------------------------------------------------
     def reset(
@@ -227,7 +232,7 @@ class PathFollowEnv(gym.Env):
         """
         r = self.runs[run]
         lay = self.layouts[r.layout_id]
-        self._run_index, self.run, self.layout = run, r, lay
+        self.run_index, self.run, self.layout = run, r, lay
         self.goal = goal
         c = self.cfg
         self._stride = Stride(c.speed_mps, c.substep_m, goal, c.goal_radius_m)
@@ -395,12 +400,17 @@ class PathFollowEnv(gym.Env):
                 np.clip((self._field_c[flat] - self.f) / self._radius_m, -1.0, 1.0),
                 1.0,
             ).astype(np.float32),
-            np.where(inside, self.run.frames[self.t].ravel()[flat] > 0, False).astype(np.float32),
+            *(
+                np.where(inside, self.run.frames[self.t - k].ravel()[flat] > 0, False).astype(
+                    np.float32
+                )
+                for k in range(self.cfg.history_s + 1)
+            ),
         ]
         if self.beliefs is not None:
             ji, ii = j[inside], i[inside]  # the robot's cell is always inside
             box = (int(ji.min()), int(ji.max()) + 1, int(ii.min()), int(ii.max()) + 1)
-            b = self.beliefs.at(self._run_index, self.t, box)
+            b = self.beliefs.at(self.run_index, self.t, box)
             layers.extend(np.where(inside, b[:, flat], 0.0).astype(np.float32))
         w = self.cfg.window_cells
         scalars = np.array(
@@ -422,7 +432,7 @@ def _render(env: PathFollowEnv) -> NDArray[np.uint8]:
     g = env.layout.grid
     belief = None
     if env.beliefs is not None:
-        belief = env.beliefs.at(env._run_index, env.t)[-1].reshape(g.shape)
+        belief = env.beliefs.at(env.run_index, env.t)[-1].reshape(g.shape)
     trail = [(x, y) for _, x, y in env.trace]
     closed = None if env.closure is None else env.closure.cells
     frame = env.run.frames[env.t]

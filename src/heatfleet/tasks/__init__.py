@@ -33,6 +33,7 @@ STAGES = (
     "average",
     "costmaps",
     "forecaster",
+    "beliefs",
     "rl",
     "fleet_runs",
     "fleet",

@@ -25,12 +25,20 @@ import numpy as np
 
 from heatfleet.config import HeatfleetConfig, RLConfig
 from heatfleet.errors import ConfigError, InputError
-from heatfleet.followers import AGENT, AGENT_LEARNED, COSTMAP, SHORTEST
+from heatfleet.followers import (
+    AGENT,
+    AGENT_LEARNED,
+    BASELINES,
+    COSTMAP,
+    FOLLOWERS,
+    REPLAN_LEARNED,
+    SHORTEST,
+)
 from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
 from heatfleet.rl.agent import build_policy, q_net_state, save_policy
 from heatfleet.rl.baselines import baselines
-from heatfleet.rl.beliefs import make_beliefs
+from heatfleet.rl.beliefs import CachedBeliefs, make_beliefs, read_meta
 from heatfleet.rl.curriculum import CurriculumLog
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import (
@@ -137,10 +145,10 @@ def _pool(
     cfg: HeatfleetConfig,
     infos: list[RecordedRun],
     layouts: dict[str, PlanningLayout],
-    forecaster_dir: Path,
+    ws: Workspace,
 ) -> RunPool:
-    """Loaded runs with their forecast layers, plus an empty run per layout when the curriculum
-    starts without workers."""
+    """Loaded runs with their forecast layers (learned ones from the beliefs cache), plus an
+    empty run per layout when the curriculum starts without workers."""
     runs = _load(infos, layouts)
     if 0 in cfg.rl.curriculum.workers:
         if not runs:
@@ -150,7 +158,7 @@ def _pool(
             )
         length = max(run.frames.shape[0] for run in runs)
         runs += [empty_run(layouts[k], length) for k in sorted({x.layout_id for x in infos})]
-    return RunPool(runs, make_beliefs(cfg.rl.env, runs, layouts, forecaster_dir))
+    return RunPool(runs, make_beliefs(cfg.rl.env, runs, layouts, ws.forecaster_models, ws.beliefs))
 
 
 def headline_group(summary: dict[str, Any]) -> str:
@@ -285,8 +293,7 @@ def _train(cfg: HeatfleetConfig, ws: Workspace, setup: Setup) -> tuple[Any, Curr
     """The curriculum's training under an MLflow model run: the model, its log, the run id."""
     r = cfg.rl
     train_pool, val_pool = (
-        _pool(cfg, infos, setup.layouts, ws.forecaster_models)
-        for infos in (setup.runs.train, setup.runs.val)
+        _pool(cfg, infos, setup.layouts, ws) for infos in (setup.runs.train, setup.runs.val)
     )
     params = {**r.train.model_dump(), "forecast": r.env.forecast, "stages": r.curriculum.workers}
     with model_run("double_dqn", params) as run_logger:
@@ -303,44 +310,43 @@ def _train(cfg: HeatfleetConfig, ws: Workspace, setup: Setup) -> tuple[Any, Curr
 
 
 def _group_env(
-    cfg: RLConfig, setup: Setup, runs: list[RunFrames], forecaster_dir: Path, learned: bool
+    cfg: RLConfig, ws: Workspace, setup: Setup, runs: list[RunFrames], learned: bool
 ) -> PathFollowEnv:
     """An environment over ``runs`` with ``rl.env``'s forecast layers, or the learned
-    forecaster's (a checkpoint in ``forecaster_dir``) when ``learned``."""
+    forecaster's (from the beliefs cache of ``ws``) when ``learned``."""
     env_cfg = cfg.env.model_copy(update={"forecast": "learned"}) if learned else cfg.env
-    beliefs = make_beliefs(env_cfg, runs, setup.layouts, forecaster_dir)
+    beliefs = make_beliefs(env_cfg, runs, setup.layouts, ws.forecaster_models, ws.beliefs)
     return PathFollowEnv(setup.layouts, runs, setup.pairs, env_cfg, beliefs)
 
 
 def play_jobs(
     cfg: HeatfleetConfig, ws: Workspace, setup: Setup
 ) -> tuple[list[PlayJob], dict[str, list[dict[str, Any]]], Shown]:
-    """The evaluation's jobs (per group: the agent with learned layers when
-    ``rl.evaluate.learned_forecast`` asks for it, then every other policy), each group's
-    episodes sampled once for all (with their records, by group) and the GIF's case (the first
-    episode of the last held-out-layout group, else of the first group)."""
+    """The evaluation's jobs (per group: the learned forecaster's policies — replanner (e) and,
+    when ``rl.evaluate.learned_forecast`` asks for it, the agent on learned layers — then every
+    other policy), each group's episodes sampled once for all (with their records, by group),
+    late enough for the learned forecaster's history, and the GIF's case (the first episode of
+    the last held-out-layout group, else of the first group)."""
     r = cfg.rl
     learned_row = r.evaluate.learned_forecast and r.env.forecast == "oracle"
-    names = (AGENT, *baselines(r.baselines))
+    own = (AGENT, *(n for n in BASELINES if n != REPLAN_LEARNED))
     first: list[PlayJob] = []
     rest: list[PlayJob] = []
     records: dict[str, list[dict[str, Any]]] = {}
     shown: Shown | None = None
     for gi, (group, infos) in enumerate(setup.runs.groups.items()):
         runs = _load(infos, setup.layouts)
-        env = _group_env(r, setup, runs, ws.forecaster_models, learned=False)
-        history = env.history_s
-        if learned_row:
-            history = max(history, _group_env(r, setup, runs, ws.forecaster_models, True).history_s)
+        env = _group_env(r, ws, setup, runs, learned=False)
+        history = max(env.history_s, int(read_meta(ws.beliefs)["q"]))
         rng = np.random.default_rng([cfg.seed, 11, gi])
         eps = sample_episodes(rng, runs, setup.pairs, r.evaluate.episodes, env.episode_frames,
                               None, history)  # fmt: skip
         records[group] = [
             {"run": runs[e.run].name, "t0": e.t0, "start": e.start, "goal": e.goal} for e in eps
         ]
-        if learned_row:
-            first.append(PlayJob(group, infos, eps, (AGENT,), learned=True))
-        rest.append(PlayJob(group, infos, eps, names, learned=False))
+        learned = (AGENT, REPLAN_LEARNED) if learned_row else (REPLAN_LEARNED,)
+        first.append(PlayJob(group, infos, eps, learned, learned=learned_row))
+        rest.append(PlayJob(group, infos, eps, own, learned=False))
         if shown is None or group.startswith("held_out_layouts"):
             shown = (env, eps[0], group)
     assert shown is not None  # split_runs leaves at least one evaluation group
@@ -351,15 +357,18 @@ def _play_job(
     cfg: HeatfleetConfig, ws: Workspace, setup: Setup, job: PlayJob, q_net: dict[str, Any]
 ) -> dict[str, list[EpisodeResult]]:
     """One job in a worker process (one torch thread: the jobs share the cores): load the
-    group's runs, play its policies on its episodes."""
+    group's runs, play its policies on its episodes (the agent of a ``learned`` job as
+    :data:`~heatfleet.followers.AGENT_LEARNED`)."""
     r = cfg.rl
     with torch_threads(1):
         runs = _load(job.infos, setup.layouts)
-        env = _group_env(r, setup, runs, ws.forecaster_models, job.learned)
+        env = _group_env(r, ws, setup, runs, job.learned)
+        cached = CachedBeliefs(runs, ws.beliefs, r.env.forecaster, r.beliefs.horizons)
         every = {AGENT: model_policy(build_policy(r.env, r.train, q_net)),
-                 **baselines(r.baselines)}  # fmt: skip
+                 **baselines(r.baselines, cached)}  # fmt: skip
         desc = f"{job.group}{' learned' if job.learned else ''}"
-        return play_all(env, job.episodes, {n: every[n] for n in job.policies}, desc=desc)
+        out = play_all(env, job.episodes, {n: every[n] for n in job.policies}, desc=desc)
+    return {AGENT_LEARNED if job.learned and n == AGENT else n: v for n, v in out.items()}
 
 
 def evaluate(
@@ -373,19 +382,15 @@ def evaluate(
         _play_job, [(cfg, ws, setup, job, q_net) for job in jobs], cfg.rl.evaluate.n_jobs,
         "loky", "rl evaluation", "job",
     )  # fmt: skip
-    results: dict[str, dict[str, list[EpisodeResult]]] = {g: {} for g in setup.runs.groups}
-    learned: dict[str, list[EpisodeResult]] = {}
+    merged: dict[str, dict[str, list[EpisodeResult]]] = {g: {} for g in setup.runs.groups}
     for job, res in zip(jobs, outputs, strict=True):
-        if job.learned:
-            learned[job.group] = res[AGENT]
-        else:
-            results[job.group] = res
+        merged[job.group].update(res)
+    order = (*FOLLOWERS, AGENT_LEARNED)
+    results = {g: {n: res[n] for n in order if n in res} for g, res in merged.items()}
     summary: dict[str, dict[str, dict[str, float]]] = {}
     ratios: dict[str, dict[str, dict[str, float]]] = {}
     episodes: dict[str, Any] = {}
     for group, res in results.items():
-        if group in learned:
-            res[AGENT_LEARNED] = learned[group]
         summary[group], ratios[group] = compare(res)
         results_rows = {name: as_rows(v) for name, v in res.items()}
         episodes[group] = {"episodes": records[group], "results": results_rows}
