@@ -509,6 +509,7 @@ stages:
       - seed
       - split
       - rl.beliefs
+      - rl.env.forecast
       - rl.env.forecaster
       - rl.curriculum.workers
       - rl.evaluate.workers

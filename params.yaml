@@ -221,7 +221,7 @@ rl:
     device: cpu
   beliefs:
     horizons: [2, 5, 10]
-    batch: 32
+    batch: 4
     n_jobs: 2
   baselines: {occupied_cost: 20.0, horizon_s: 10}
   evaluate:

@@ -2,13 +2,15 @@
 
 Environment: steps per second on the STAR factory (1 m, 100×100) replaying a small-profile run
 with 100 workers, oracle forecast layers (the default observation), for random actions and for
-following the guidance; also with the learned forecaster's layers (``stgnn_transfer``, when
-``models/forecaster`` has it) and the planning baselines' decisions per second for scale.
-Training: environment steps per second of ``DoubleDQN.learn`` with the small profile's
-hyperparameters (its vectorised environments, one torch thread), after the replay warm-up.
-Medians of ``--repeats`` runs. The quality targets are the ``rl`` stage's (read from
-``reports/rl/metrics.json`` when it exists). Needs ``dvc repro costmaps simulate`` first.
-Writes ``reports/benchmarks/rl.json``. Run: ``python benchmarks/rl.py``.
+following the guidance; also with the learned forecaster's layers (``stgnn_transfer``) computed
+live and read from the beliefs cache (stage ``beliefs``), and the planning baselines'
+decisions per second for scale ((e) on the cached beliefs). Training: environment steps per
+second of ``DoubleDQN.learn`` with the small profile's hyperparameters (its vectorised
+environments, its torch threads), after the replay warm-up, with oracle and with cached learned
+layers (target: learned at least 80 % of oracle). Medians of ``--repeats`` runs. The quality
+targets are the ``rl`` stage's (read from ``reports/rl/metrics.json`` when it exists). Needs
+``dvc repro beliefs`` first. Writes ``reports/benchmarks/rl.json``. Run:
+``python benchmarks/rl.py``.
 """
 
 from __future__ import annotations
@@ -29,15 +31,25 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGET_ENV_STEPS_S = 2000
 
 
-def _setup(forecast: str = "oracle") -> Any:
+def _setup(forecast: str = "oracle", cached: bool = False) -> Any:
+    """The small profile's config and an environment replaying the STAR factory's seed-0 run
+    with 100 workers, with ``forecast`` layers (learned ones from the beliefs cache when
+    ``cached``)."""
     from heatfleet.config import compose, validate
     from heatfleet.rl.agent import replay_env
+    from heatfleet.rl.beliefs import CachedBeliefs
+    from heatfleet.rl.env import PathFollowEnv
     from heatfleet.workspace import Workspace
 
     cfg = validate(compose([f"rl.env.forecast={forecast}"], ROOT))
     ws = Workspace.of(cfg, ROOT)
     run = ws.sim_run("star_factory", "n100_s00") / "heatmaps.parquet"
-    env = replay_env(ws, [run], cfg.rl.env, evaluated=False)
+    live = "none" if cached else forecast
+    env = replay_env(ws, [run], cfg.rl.env.model_copy(update={"forecast": live}), False)
+    if cached:
+        e = cfg.rl.env
+        beliefs = CachedBeliefs(env.runs, ws.beliefs, e.forecaster, e.horizons)
+        env = PathFollowEnv(env.layouts, env.runs, env.pairs, e, beliefs)
     return cfg, env
 
 
@@ -51,8 +63,6 @@ def _steps(env: Any, n: int, act: Any) -> None:
 
 def environment(repeats: int, n: int) -> list[dict[str, Any]]:
     """Env steps per second per policy and observation."""
-    from heatfleet.rl.baselines import baselines
-
     cfg, env = _setup()
     rng = np.random.default_rng(0)
     rows = []
@@ -64,29 +74,39 @@ def environment(repeats: int, n: int) -> list[dict[str, Any]]:
         t = median_time(repeats, _steps, env, n, act)
         rows.append({"case": name, "forecast": "oracle", "steps_per_s": round(n / t)})
         print(rows[-1], flush=True)
-    pol = baselines(cfg.rl.baselines)
-    for name in ("shortest", "replan", "replan_oracle"):
+    pol = _baselines(cfg, env)
+    for name in ("shortest", "replan", "replan_oracle", "replan_learned"):
         k = max(n // 50, 20)
         t = median_time(repeats, _steps, env, k, lambda e, p=pol[name]: p(e, None))
         rows.append({"case": f"baseline {name}", "forecast": "-", "steps_per_s": round(k / t)})
         print(rows[-1], flush=True)
-    if (ROOT / "models" / "forecaster" / f"{cfg.rl.env.forecaster}.pt").is_file():
-        _, lenv = _setup("learned")
-        k = max(n // 20, 50)
-        t = median_time(1, _steps, lenv, k, lambda e: 0)
-        rows.append(
-            {
-                "case": "follow guidance",
-                "forecast": f"learned ({cfg.rl.env.forecaster})",
-                "steps_per_s": round(k / t),
-            }
-        )
+    learned = f"learned ({cfg.rl.env.forecaster})"
+    for label, cached, k, reps in (
+        ("live", False, max(n // 20, 50), 1),
+        ("cached", True, n, repeats),
+    ):
+        _, lenv = _setup("learned", cached)
+        t = median_time(reps, _steps, lenv, k, lambda e: 0)
+        rows.append({"case": "follow guidance", "forecast": f"{learned}, {label}",
+                     "steps_per_s": round(k / t)})  # fmt: skip
         print(rows[-1], flush=True)
     return rows
 
 
-def training(repeats: int, n: int) -> dict[str, Any]:
-    """Training throughput (environment steps per second of ``learn``)."""
+def _baselines(cfg: Any, env: Any) -> Any:
+    """The baselines (a)–(e), (e) on the cached beliefs of ``env``'s runs."""
+    from heatfleet.rl.baselines import baselines
+    from heatfleet.rl.beliefs import CachedBeliefs
+    from heatfleet.workspace import Workspace
+
+    ws = Workspace.of(cfg, ROOT)
+    cached = CachedBeliefs(env.runs, ws.beliefs, cfg.rl.env.forecaster, cfg.rl.beliefs.horizons)
+    return baselines(cfg.rl.baselines, cached)
+
+
+def training(repeats: int, n: int, forecast: str, cached: bool) -> dict[str, Any]:
+    """Training throughput (environment steps per second of ``learn``) with ``forecast``
+    layers (learned ones from the cache when ``cached``)."""
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -97,13 +117,14 @@ def training(repeats: int, n: int) -> dict[str, Any]:
     torch.set_num_threads(t.threads)
     times = []
     for k in range(repeats):
-        venv = DummyVecEnv([lambda: Monitor(_setup()[1]) for _ in range(t.n_envs)])
+        venv = DummyVecEnv([lambda: Monitor(_setup(forecast, cached)[1]) for _ in range(t.n_envs)])
         model = build_model(venv, t.model_copy(update={"learning_starts": 1000}), k)
         model.learn(1000)  # the replay warm-up, no gradient steps
         start = time.perf_counter()
         model.learn(n, reset_num_timesteps=False)
         times.append(time.perf_counter() - start)
-        print({"repeat": k, "train_steps_per_s": round(n / times[-1])}, flush=True)
+        print({"forecast": forecast, "repeat": k, "train_steps_per_s": round(n / times[-1])})
+    torch.set_num_threads(1)
     return {
         "n_envs": t.n_envs,
         "train_freq": t.train_freq,
@@ -129,9 +150,17 @@ def main() -> None:
         "torch": torch.__version__,
         "target_env_steps_per_s": TARGET_ENV_STEPS_S,
         "environment": env_rows,
-        "training": training(max(1, args.repeats // 2), args.train_steps),
+        "training": {
+            "oracle": training(max(1, args.repeats // 2), args.train_steps, "oracle", False),
+            "learned_cached": training(
+                max(1, args.repeats // 2), args.train_steps, "learned", True
+            ),
+        },
         "quality_targets": json.loads(stage.read_text())["targets"] if stage.is_file() else None,
     }
+    tr = result["training"]
+    ratio = tr["learned_cached"]["train_steps_per_s"] / tr["oracle"]["train_steps_per_s"]
+    tr["learned_vs_oracle"] = round(ratio, 3)
     write_json_atomic(args.out, result)
     print(json.dumps(result, indent=1))
 

@@ -49,7 +49,8 @@ train:
   device: cpu            # torch device of the Q-network: cpu | cuda | auto (SB3)
 beliefs:                  # stage beliefs: the learned forecaster's beliefs for every second of the replayed runs
   horizons: [2, 5, 10]    # kept horizons (s): env.horizons must be among them; replanner (e) reads all
-  batch: 32               # histories per forecaster call
+  batch: 4                # histories per forecaster call (4: fastest here, the STGNN engine skips
+                          # the nodes far from every history's workers)
   n_jobs: 2               # runs in parallel processes
 baselines:
   occupied_cost: 20.0     # (c), (d): added cost per worker in a cell (and half of it next to one)

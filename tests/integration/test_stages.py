@@ -128,9 +128,9 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
         assert (out / f"reports/forecast/figures/{name}.png").stat().st_size > 10_000
     assert "Table 4" in (out / "reports/forecast/tables.md").read_text()
     assert sum(name.endswith(".pt") for name in runs[0]) == 6  # 5 forecasters, the RL policy
-    cached = metrics["beliefs"]  # the rl stage's training, validation and evaluation runs
+    cached = metrics["beliefs"]  # the rl stage's evaluation runs (it trains on oracle layers)
     assert cached["runs"] == sum(k.startswith("beliefs/") and "empty" not in k for k in runs[0])
-    assert cached["runs"] == 4 and cached["seconds"] == 4 * 240
+    assert cached["runs"] == 2 and cached["seconds"] == 2 * 240
     rl = metrics["rl"]
     stages = rl["detail"]["stages"]
     assert (stages[0]["workers"], stages[0]["reason"]) == (0, "start")

@@ -98,3 +98,24 @@ def rl_render(
     keys = ("is_success", "occupied_s", "exposure", "path_m")
     typer.echo(json.dumps({k: info.get(k) for k in keys}))
     typer.echo(f"wrote {out}")
+
+
+@app.command("compare")
+@guard
+def rl_compare(
+    sweep_dir: Annotated[Path, typer.Argument(help="A Hydra multirun folder of rl jobs.")],
+    out: Annotated[
+        Path | None, typer.Option(help="Markdown file (default <sweep>/seeds.md).")
+    ] = None,
+) -> None:
+    """Every policy's figures over a sweep's training seeds (mean ± sd [range]) per variant;
+    writes the table and its numbers (``.json`` beside it)."""
+    from heatfleet.io import write_json_atomic, write_text_atomic
+    from heatfleet.rl.compare import collect_jobs, seed_statistics, seeds_table
+
+    jobs = collect_jobs(sweep_dir)
+    stats = seed_statistics(jobs)
+    dst = out or sweep_dir / "seeds.md"
+    write_text_atomic(dst, seeds_table(stats))
+    write_json_atomic(dst.with_suffix(".json"), stats)
+    typer.echo(f"{len(jobs)} job(s), {len(stats)} variant(s); wrote {dst}")

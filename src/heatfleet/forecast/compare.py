@@ -5,57 +5,23 @@
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from heatfleet.errors import InputError
+from heatfleet import sweep_jobs
 from heatfleet.forecast import tables
-from heatfleet.io import read_yaml_mapping
-
-
-@dataclass(frozen=True)
-class Job:
-    """One finished sweep job."""
-
-    folder: Path
-    overrides: tuple[str, ...]
-    forecast: dict[str, Any]
-    results: dict[str, dict[str, dict[str, Any]]]
-
-    @property
-    def label(self) -> str:
-        """Its overrides, or the job folder's name."""
-        return " ".join(self.overrides) or self.folder.name
+from heatfleet.sweep_jobs import Job
 
 
 def collect_jobs(sweep_dir: str | Path) -> list[Job]:
-    """Every job under ``sweep_dir`` with an evaluation (sorted by folder).
+    """Every forecaster job under ``sweep_dir`` (:func:`heatfleet.sweep_jobs.collect_jobs`),
+    with its ``forecast`` config section.
 
     Raises:
         InputError: naming the folder when it holds no finished forecaster job, or a job whose
             Hydra files are missing.
     """
-    root = Path(sweep_dir)
-    jobs = []
-    for ev in sorted(root.rglob("reports/forecast/evaluation.json")):
-        folder = ev.parents[2]
-        hydra = folder / ".hydra"
-        config = read_yaml_mapping(hydra / "config.yaml", "not a Hydra job folder")
-        overrides_path = hydra / "overrides.yaml"
-        if not overrides_path.is_file():
-            raise InputError(overrides_path, "missing: not a Hydra job folder")
-        overrides = yaml.safe_load(overrides_path.read_text()) or []
-        if "forecast" not in config:
-            raise InputError(hydra / "config.yaml", "has no forecast section")
-        results = json.loads(ev.read_text())
-        jobs.append(Job(folder, tuple(str(o) for o in overrides), config["forecast"], results))
-    if not jobs:
-        raise InputError(root, "no finished forecaster job (no reports/forecast/evaluation.json)")
-    return jobs
+    return sweep_jobs.collect_jobs(sweep_dir, "forecast", "forecast", "forecaster")
 
 
 def compare_tables(jobs: list[Job]) -> str:
@@ -68,15 +34,15 @@ def compare_tables(jobs: list[Job]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for job in jobs:
-        g = job.forecast["graph_layout"]
+        g = job.section["graph_layout"]
         groups = sorted(k for k in job.results if k.startswith(f"{g}/n"))
         if not groups:
             continue
         top = groups[-1]
         stgnn = job.results[top].get("stgnn")
         if stgnn is not None:
-            by_features[tables.feature_key(job.forecast["features"])] = stgnn
-        workers = job.forecast.get("workers")
+            by_features[tables.feature_key(job.section["features"])] = stgnn
+        workers = job.section.get("workers")
         if workers and len(workers) == 1 and "cnn" in job.results.get(f"{g}/n{workers[0]:03d}", {}):
             cnn_by_workers[int(workers[0])] = job.results[f"{g}/n{workers[0]:03d}"]["cnn"]
         for name, m in sorted(job.results[top].items()):

@@ -4,9 +4,10 @@ follower replays, computed once.
 Workers do not react to the robot (STAR step 10a), so a recording's beliefs depend on the
 recording alone: the ``rl`` stage trains and evaluates with learned forecast layers read from
 this cache (:class:`heatfleet.rl.beliefs.CachedBeliefs`) as fast as with the oracle's, and the
-learned-forecast replanner (e) plans on them. The runs are those :func:`heatfleet.tasks.rl.
-split_runs` gives the ``rl`` stage (training, validation and evaluation runs of its worker
-counts); the forecaster is ``rl.env.forecaster``, trained on the split's training runs only.
+learned-forecast replanner (e) plans on them. The runs are the ``rl`` stage's evaluation runs
+(:func:`heatfleet.tasks.rl.split_runs`) and, when it trains on learned layers
+(``rl.env.forecast: learned``), its training and validation runs too; the forecaster is
+``rl.env.forecaster``, trained on the split's training runs only.
 
 Inputs: ``models/forecaster/<rl.env.forecaster>.pt``, the layouts, the simulated runs. Output:
 ``data/beliefs/`` (:func:`heatfleet.rl.beliefs.cache_path`): ``<layout>/<run>.npy`` uint8
@@ -68,10 +69,13 @@ def run_beliefs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
 def replayed_runs(
     cfg: HeatfleetConfig, ws: Workspace, layouts: dict[str, PlanningLayout]
 ) -> list[RecordedRun]:
-    """The runs the ``rl`` stage replays (:func:`~heatfleet.tasks.rl.split_runs`), each once, in
-    path order."""
+    """The runs the ``rl`` stage replays with learned layers (:func:`~heatfleet.tasks.rl.
+    split_runs`: its evaluation runs, and its training and validation runs when it trains on
+    learned layers), each once, in path order."""
     sets = split_runs(find_runs(ws.sim_heatmaps), cfg.split.rule(), cfg.rl, layouts)
-    every = [*sets.train, *sets.val, *(i for g in sets.groups.values() for i in g)]
+    every = [i for g in sets.groups.values() for i in g]
+    if cfg.rl.env.forecast == "learned":
+        every += [*sets.train, *sets.val]
     return sorted({i.path: i for i in every}.values(), key=lambda i: str(i.path))
 
 

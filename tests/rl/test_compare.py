@@ -1,0 +1,57 @@
+"""The RL stage over a sweep's training seeds: variants, mean ± spread, the same episodes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from heatfleet.errors import InputError
+from heatfleet.rl.compare import collect_jobs, seed_statistics, seeds_table, variant
+
+GROUP = "held_out_layouts/n100"
+
+
+def write_job(folder: Path, overrides: list[str], agent_exposure: float, a_exposure: float) -> None:
+    """A finished rl job: its Hydra files and an evaluation with the agent and baseline (a)."""
+    (folder / ".hydra").mkdir(parents=True)
+    (folder / ".hydra" / "config.yaml").write_text(yaml.safe_dump({"rl": {"env": {}}}))
+    (folder / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
+    ev = folder / "reports" / "rl" / "evaluation.json"
+    ev.parent.mkdir(parents=True)
+    summary = {
+        "agent": {"success": 1.0, "exposure": agent_exposure, "time_s": 60.0},
+        "shortest": {"success": 1.0, "exposure": a_exposure, "time_s": 50.0},
+    }
+    ratios = {"agent": {"time_vs_shortest": 1.2}, "shortest": {"time_vs_shortest": 1.0}}
+    ev.write_text(json.dumps({"summary": {GROUP: summary}, "ratios": {GROUP: ratios}}))
+
+
+def test_seeds_of_a_variant_give_mean_and_spread(tmp_path: Path) -> None:
+    for k, exposure in enumerate((1.0, 2.0, 4.0)):
+        write_job(tmp_path / f"{k}", [f"seed={k}"], exposure, 9.0)
+    write_job(tmp_path / "3", ["rl.env.history_s=0", "seed=0"], 3.0, 9.0)
+    jobs = collect_jobs(tmp_path)
+    assert [variant(j) for j in jobs] == ["default"] * 3 + ["rl.env.history_s=0"]
+    stats = seed_statistics(jobs)
+    agent = stats["default"][GROUP]["agent"]["exposure"]
+    assert agent == pytest.approx(
+        {"mean": 7 / 3, "sd": (((1 - 7 / 3) ** 2 + (2 - 7 / 3) ** 2 + (4 - 7 / 3) ** 2) / 2) ** 0.5,
+         "min": 1.0, "max": 4.0, "n": 3}
+    )  # fmt: skip
+    assert stats["rl.env.history_s=0"][GROUP]["agent"]["exposure"]["n"] == 1
+    text = seeds_table(stats)
+    assert "## default: held_out_layouts/n100 (3 seeds)" in text
+    assert "| RL agent (Double DQN) | 1.000 | 2.333 ± 1.528 [1.000 – 4.000] | 1.200 |" in text
+    assert "| (a) shortest path, obstacles only | 1.000 | 9.000 | 1.000 |" in text
+
+
+def test_seeds_that_played_other_episodes_are_refused(tmp_path: Path) -> None:
+    write_job(tmp_path / "0", ["seed=0"], 1.0, 9.0)
+    write_job(tmp_path / "1", ["seed=1"], 2.0, 8.0)  # baseline (a) differs: other episodes
+    with pytest.raises(InputError, match="shortest: its baseline differs from 0's"):
+        seed_statistics(collect_jobs(tmp_path))
+    with pytest.raises(InputError, match="no finished rl job"):
+        collect_jobs(tmp_path / "0" / ".hydra")
