@@ -225,6 +225,7 @@ rl:
     n_jobs: 2
   baselines: {occupied_cost: 20.0, horizon_s: 10}
   evaluate:
+    seed: 0
     episodes: 50
     workers: [100]
     gif_seconds: 120

@@ -56,6 +56,7 @@ baselines:
   occupied_cost: 20.0     # (c), (d): added cost per worker in a cell (and half of it next to one)
   horizon_s: 10           # (d), (e): forecasts up to this far ahead, by arrival time
 evaluate:
+  seed: 0                 # draws the evaluation episodes (training seeds apart: every seed plays the same ones)
   episodes: 50            # per evaluation group
   workers: [100]
   gif_seconds: 120

@@ -375,6 +375,9 @@ class RLBaselinesConfig(_Strict):
 class RLEvaluateConfig(_Strict):
     """Held-out evaluation: episodes per group and worker counts evaluated."""
 
+    seed: int = Field(ge=0)
+    """Draws the evaluation episodes (not the training seed: agents trained with other seeds
+    play the same episodes)."""
     episodes: int = Field(ge=1)
     workers: list[int] = Field(min_length=1)
     gif_seconds: int = Field(ge=1)

@@ -44,7 +44,8 @@ def test_seeds_of_a_variant_give_mean_and_spread(tmp_path: Path) -> None:
     assert stats["rl.env.history_s=0"][GROUP]["agent"]["exposure"]["n"] == 1
     text = seeds_table(stats)
     assert "## default: held_out_layouts/n100 (3 seeds)" in text
-    assert "| RL agent (Double DQN) | 1.000 | 2.333 ± 1.528 [1.000 – 4.000] | 1.200 |" in text
+    same = "± 0.000 [1.000 – 1.000]"
+    assert f"| RL agent (Double DQN) | 1.000 {same} | 2.333 ± 1.528 [1.000 – 4.000] |" in text
     assert "| (a) shortest path, obstacles only | 1.000 | 9.000 | 1.000 |" in text
 
 

@@ -338,7 +338,7 @@ def play_jobs(
         runs = _load(infos, setup.layouts)
         env = _group_env(r, ws, setup, runs, learned=False)
         history = max(env.history_s, int(read_meta(ws.beliefs)["q"]))
-        rng = np.random.default_rng([cfg.seed, 11, gi])
+        rng = np.random.default_rng([r.evaluate.seed, 11, gi])
         eps = sample_episodes(rng, runs, setup.pairs, r.evaluate.episodes, env.episode_frames,
                               None, history)  # fmt: skip
         records[group] = [

@@ -1,0 +1,122 @@
+"""The ``rl`` stage over training seeds and variants, from a Hydra multirun (``python -m
+heatfleet.sweep -m stage=rl seed=0,1,2 …``, README): jobs whose overrides differ only in ``seed``
+are one variant, and each policy's figures are given as mean ± sample standard deviation and
+range over its seeds. Every job draws its evaluation episodes with ``rl.evaluate.seed``, not the
+training seed, so all play the same episodes: the planning baselines' rows must then agree
+across the seeds of a variant (checked), and the agents' spread is the training's alone."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from heatfleet import sweep_jobs
+from heatfleet.errors import InputError
+from heatfleet.followers import AGENT, AGENT_LEARNED, POLICY_LABELS, REFERENCE
+from heatfleet.rl.evaluate import TIME_RATIO
+from heatfleet.sweep_jobs import Job
+
+SEED = "seed="
+"""The override that names a job's training seed."""
+FIGURES = ("success", "exposure", TIME_RATIO)
+"""The figures the table gives per policy."""
+TRAINED = (AGENT, AGENT_LEARNED)
+"""The rows that depend on the training seed (the others must agree across seeds)."""
+
+Stats = dict[str, dict[str, dict[str, dict[str, dict[str, float]]]]]
+"""``{variant: {group: {policy: {figure: {"mean", "sd", "min", "max", "n"}}}}}``."""
+
+
+def collect_jobs(sweep_dir: str | Path) -> list[Job]:
+    """Every ``rl`` job under ``sweep_dir`` (:func:`heatfleet.sweep_jobs.collect_jobs`), with its
+    ``rl`` config section."""
+    return sweep_jobs.collect_jobs(sweep_dir, "rl", "rl", "rl")
+
+
+def variant(job: Job) -> str:
+    """A job's overrides but its seed (``default`` when it has no other)."""
+    rest = [o for o in job.overrides if not o.startswith(SEED)]
+    return " ".join(rest) or "default"
+
+
+def seed_statistics(jobs: Sequence[Job]) -> Stats:
+    """Each variant's figures over its jobs (:data:`Stats`).
+
+    Raises:
+        InputError: naming a job folder whose baselines differ from its variant's first job's
+            (the jobs did not play the same episodes).
+    """
+    by_variant: dict[str, list[Job]] = defaultdict(list)
+    for job in jobs:
+        by_variant[variant(job)].append(job)
+    out: Stats = {}
+    for name, group_jobs in by_variant.items():
+        _check_same_episodes(group_jobs)
+        out[name] = {}
+        first = group_jobs[0].results
+        for group, policies in first["summary"].items():
+            out[name][group] = {
+                policy: {
+                    k: _stats([_figure(j, group, policy, k) for j in group_jobs]) for k in FIGURES
+                }
+                for policy in policies
+            }
+    return out
+
+
+def _figure(job: Job, group: str, policy: str, key: str) -> float:
+    if key == TIME_RATIO:
+        return float(job.results["ratios"][group][policy][key])
+    return float(job.results["summary"][group][policy][key])
+
+
+def _stats(values: list[float]) -> dict[str, float]:
+    v = np.asarray(values, dtype=np.float64)
+    sd = float(v.std(ddof=1)) if v.size > 1 else 0.0
+    return {"mean": float(v.mean()), "sd": sd, "min": float(v.min()), "max": float(v.max()),
+            "n": int(v.size)}  # fmt: skip
+
+
+def _check_same_episodes(jobs: Sequence[Job]) -> None:
+    """The baselines' summaries of every job equal the first job's."""
+    ref = jobs[0].results["summary"]
+    for job in jobs[1:]:
+        for group, policies in ref.items():
+            for policy, m in policies.items():
+                if policy in TRAINED:
+                    continue
+                other = job.results["summary"].get(group, {}).get(policy)
+                if other != m:
+                    raise InputError(
+                        job.folder,
+                        f"{group} {policy}: its baseline differs from {jobs[0].folder.name}'s "
+                        "(other episodes: the jobs must share rl.evaluate.seed)",
+                    )
+
+
+def seeds_table(stats: Stats) -> str:
+    """Markdown: per variant and evaluation group, every policy's mean ± sd [min – max] over
+    the seeds (the baselines, identical in every seed, with their single value)."""
+    lines = ["# RL follower over training seeds", ""]
+    heads = " | ".join(FIGURES)
+    for name, groups in stats.items():
+        for group, policies in groups.items():
+            n = max(int(s["n"]) for p in policies.values() for s in p.values())
+            lines += [f"## {name}: {group} ({n} seeds)", "", f"| policy | {heads} |",
+                      "|---|" + "---|" * len(FIGURES)]  # fmt: skip
+            for policy, figs in policies.items():
+                cells = [_cell(figs[k], policy in TRAINED) for k in FIGURES]
+                label = POLICY_LABELS.get(policy, policy)
+                lines.append(f"| {label} | {' | '.join(cells)} |")
+            lines.append("")
+    lines.append(f"Time relative to {POLICY_LABELS[REFERENCE]} (paired over episodes).")
+    return "\n".join(lines) + "\n"
+
+
+def _cell(s: dict[str, float], trained: bool) -> str:
+    if not trained or s["n"] == 1:
+        return f"{s['mean']:.3f}"
+    return f"{s['mean']:.3f} ± {s['sd']:.3f} [{s['min']:.3f} – {s['max']:.3f}]"
