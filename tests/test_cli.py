@@ -41,6 +41,7 @@ ZARA = Path(__file__).resolve().parents[1] / "data/external/trajectories/zara1/c
         ["plan", "path"],
         ["rl", "evaluate"],
         ["rl", "render"],
+        ["rl", "compare"],
         ["fleet", "tasks"],
         ["fleet", "run"],
     ],

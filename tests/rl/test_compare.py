@@ -56,3 +56,18 @@ def test_seeds_that_played_other_episodes_are_refused(tmp_path: Path) -> None:
         seed_statistics(collect_jobs(tmp_path))
     with pytest.raises(InputError, match="no finished rl job"):
         collect_jobs(tmp_path / "0" / ".hydra")
+
+
+def test_the_command_writes_the_table_and_its_numbers(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from heatfleet.cli import app
+
+    for k in range(2):
+        write_job(tmp_path / f"{k}", [f"seed={k}"], 1.0 + k, 9.0)
+    result = CliRunner().invoke(app, ["rl", "compare", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "2 job(s), 1 variant(s)" in result.output
+    assert "(2 seeds)" in (tmp_path / "seeds.md").read_text()
+    numbers = json.loads((tmp_path / "seeds.json").read_text())
+    assert numbers["default"][GROUP]["agent"]["exposure"]["mean"] == 1.5
