@@ -69,6 +69,14 @@ def test_out_of_range_value_names_the_dotted_key() -> None:
         (("sim", "direct_dist"), -1.0, r"sim\.direct_dist must be >= 0, got -1.0"),
         (("sim", "max_neighbors"), 40, r"sim\.max_neighbors must be <= 32, got 40"),
         (("sim", "queue_join_dist"), "far", r"sim\.queue_join_dist must be a number"),
+        (("rl", "env", "horizons"), [3], r"env.horizons \[3\] are not among beliefs.horizons"),
+        (("rl", "env", "horizons"), [5, 2], "env.horizons must be increasing seconds >= 1"),
+        (("rl", "env", "history_s"), -1, r"rl\.env\.history_s must be >= 0, got -1"),
+        (
+            ("forecast", "pattern", "radius"),
+            4,
+            "pattern: a key of 2 frames of radius 4 .* 166 bits",
+        ),
     ],
 )
 def test_bad_values_are_reported_with_their_key(path: tuple, value: object, message: str) -> None:

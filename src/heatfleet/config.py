@@ -247,7 +247,7 @@ class ForecastPatternConfig(_Strict):
         bits = self.frames * (2 * self.radius + 1) ** 2 + math.ceil(math.log2(self.prior_bins + 1))
         if bits > 62:
             raise ValueError(
-                f"forecast.pattern: a key of {self.frames} frames of radius {self.radius} and "
+                f"a key of {self.frames} frames of radius {self.radius} and "
                 f"{self.prior_bins} prior bins needs {bits} bits, more than 62"
             )
         return self

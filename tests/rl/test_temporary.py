@@ -56,6 +56,28 @@ def test_closure_of_a_run_follows_the_seconds_the_pallet_stands() -> None:
     assert opened.key != c.key
 
 
+def test_fields_are_cached_by_the_closed_cells_not_by_the_names() -> None:
+    """Two runs of one layout name their pallets alike at different places (as the simulator
+    does): each gets the field around its own pallet, whichever the cache saw first."""
+    layout = _corridor()
+    door = _pallet_run(layout, 50, [(15, 10)], 0, 50)  # shuts the door
+    elsewhere = _pallet_run(layout, 50, [(5, 16)], 0, 50)  # "pallet0" too, out of the way
+    a, b = door.closure(1), elsewhere.closure(1)
+    assert a is not None and b is not None and a.key == b.key and a.digest != b.digest
+    goal = layout.access["E"]
+    start = layout.access["W"]
+    via_door = layout.field(goal, "obstacles", b)
+    around = layout.field(goal, "obstacles", a)
+    assert around is not via_door
+    from heatfleet.lattice import value_at
+
+    g = layout.grid
+    assert value_at(around, g, *start) > value_at(via_door, g, *start) + 2  # the long way round
+    same = _pallet_run(layout, 50, [(5, 16)], 0, 50).closure(1)
+    assert same is not None and same.digest == b.digest  # equal cells, one cache entry
+    assert layout.field(goal, "obstacles", same) is via_door
+
+
 def test_the_robot_sees_a_pallet_and_may_not_enter_it() -> None:
     layout = _corridor()
     run = _pallet_run(layout, 200, [(15, 10)], 0, 200)  # the door is shut all run

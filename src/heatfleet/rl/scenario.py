@@ -15,6 +15,8 @@ zeros. A run's temporary objects (carts, pallets) close cells while they stand: 
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 import math
 from collections.abc import Sequence
@@ -54,12 +56,20 @@ class Closure:
     """The cells temporary objects close at one second.
 
     Attributes:
-        key: what closes them: the standing objects' names, then the cells let open.
+        key: what closes them: the standing objects' names, then the cells let open (names
+            repeat across runs: :attr:`digest`, not the key, identifies the cells).
         cells: ``[ny, nx]`` True where a temporary object stands.
     """
 
     key: tuple[str, ...]
     cells: NDArray[np.bool_]
+
+    @functools.cached_property
+    def digest(self) -> str:
+        """A digest of the closed cells: equal for equal cells, whatever stands there."""
+        packed = np.packbits(np.ascontiguousarray(self.cells, dtype=bool))
+        shape = ",".join(str(n) for n in self.cells.shape).encode()
+        return hashlib.blake2b(shape + packed.tobytes(), digest_size=16).hexdigest()
 
     def opened(self, grid: GridSpec, points: Sequence[Point]) -> Closure:
         """This closure with the cells of ``points`` open (a robot standing in one, a goal)."""
@@ -96,7 +106,7 @@ class PlanningLayout:
     objects: CellObjects | None = None
     planning_runs: frozenset[str] = frozenset()
     _fields: dict[tuple[str, Point], NDArray[np.float64]] = field(default_factory=dict, repr=False)
-    _closed: dict[tuple[str, Point, tuple[str, ...]], NDArray[np.float64]] = field(
+    _closed: dict[tuple[str, Point, str], NDArray[np.float64]] = field(
         default_factory=dict, repr=False
     )
 
@@ -105,14 +115,15 @@ class PlanningLayout:
     ) -> NDArray[np.float64]:
         """A Field D* distance field to ``goal``, ``[ny+1, nx+1]``, cached: ``obstacles``
         (metres, every free cell costs 1) or ``costmap`` (on :attr:`cost`), around the cells
-        ``closure`` closes (the goal's own cell kept open)."""
+        ``closure`` closes (the goal's own cell kept open; cached by the cells, since two runs
+        may name different placements alike)."""
         if closure is None:
             key = (kind, goal)
             if key not in self._fields:
                 self._fields[key] = self._field(goal, kind, None)
             return self._fields[key]
         closure = closure.opened(self.grid, [goal])
-        ckey = (kind, goal, closure.key)
+        ckey = (kind, goal, closure.digest)
         if ckey not in self._closed:
             if len(self._closed) >= CLOSED_FIELDS:
                 del self._closed[next(iter(self._closed))]
