@@ -129,7 +129,8 @@ def test_tiny_stages_run_and_are_deterministic(tiny: tuple[Path, dict, list]) ->
     assert "Table 4" in (out / "reports/forecast/tables.md").read_text()
     assert sum(name.endswith(".pt") for name in runs[0]) == 6  # 5 forecasters, the RL policy
     cached = metrics["beliefs"]  # the rl stage's evaluation runs (it trains on oracle layers)
-    assert cached["runs"] == sum(k.startswith("beliefs/") and "empty" not in k for k in runs[0])
+    arrays = [k for k in runs[0] if k.startswith("beliefs/") and k.endswith(".npy")]
+    assert cached["runs"] == sum(not k.endswith("/empty.npy") for k in arrays)
     assert cached["runs"] == 2 and cached["seconds"] == 2 * 240
     rl = metrics["rl"]
     stages = rl["detail"]["stages"]
