@@ -32,7 +32,7 @@ def write_job(folder: Path, overrides: list[str], agent_exposure: float, a_expos
 def test_seeds_of_a_variant_give_mean_and_spread(tmp_path: Path) -> None:
     for k, exposure in enumerate((1.0, 2.0, 4.0)):
         write_job(tmp_path / f"{k}", [f"seed={k}"], exposure, 9.0)
-    write_job(tmp_path / "3", ["rl.env.history_s=0", "seed=0"], 3.0, 9.0)
+    write_job(tmp_path / "3", ["stage=rl", "rl.env.history_s=0", "seed=0"], 3.0, 9.0)
     jobs = collect_jobs(tmp_path)
     assert [variant(j) for j in jobs] == ["default"] * 3 + ["rl.env.history_s=0"]
     stats = seed_statistics(jobs)
@@ -47,6 +47,7 @@ def test_seeds_of_a_variant_give_mean_and_spread(tmp_path: Path) -> None:
     same = "± 0.000 [1.000 – 1.000]"
     assert f"| RL agent (Double DQN) | 1.000 {same} | 2.333 ± 1.528 [1.000 – 4.000] |" in text
     assert "| (a) shortest path, obstacles only | 1.000 | 9.000 | 1.000 |" in text
+    assert text.index("RL agent (Double DQN)") < text.index("(a) shortest path")  # follower order
 
 
 def test_seeds_that_played_other_episodes_are_refused(tmp_path: Path) -> None:

@@ -15,12 +15,14 @@ import numpy as np
 
 from heatfleet import sweep_jobs
 from heatfleet.errors import InputError
-from heatfleet.followers import AGENT, AGENT_LEARNED, POLICY_LABELS, REFERENCE
+from heatfleet.followers import AGENT, AGENT_LEARNED, FOLLOWERS, POLICY_LABELS, REFERENCE
 from heatfleet.rl.evaluate import TIME_RATIO
 from heatfleet.sweep_jobs import Job
 
 SEED = "seed="
 """The override that names a job's training seed."""
+SHARED = ("stage=",)
+"""Overrides every job of an rl sweep has (not part of a variant's name)."""
 FIGURES = ("success", "exposure", TIME_RATIO)
 """The figures the table gives per policy."""
 TRAINED = (AGENT, AGENT_LEARNED)
@@ -37,8 +39,8 @@ def collect_jobs(sweep_dir: str | Path) -> list[Job]:
 
 
 def variant(job: Job) -> str:
-    """A job's overrides but its seed (``default`` when it has no other)."""
-    rest = [o for o in job.overrides if not o.startswith(SEED)]
+    """A job's overrides but its seed and the stage (``default`` when it has no other)."""
+    rest = [o for o in job.overrides if not o.startswith((SEED, *SHARED))]
     return " ".join(rest) or "default"
 
 
@@ -57,7 +59,8 @@ def seed_statistics(jobs: Sequence[Job]) -> Stats:
         _check_same_episodes(group_jobs)
         out[name] = {}
         first = group_jobs[0].results
-        for group, policies in first["summary"].items():
+        for group, summary in first["summary"].items():
+            policies = [p for p in (*FOLLOWERS, AGENT_LEARNED) if p in summary]
             out[name][group] = {
                 policy: {
                     k: _stats([_figure(j, group, policy, k) for j in group_jobs]) for k in FIGURES
