@@ -1,11 +1,11 @@
 """Stage ``rl`` (workflow step 10, STAR §5.3): train the Double DQN path follower with the
-curriculum over worker counts and evaluate it against the planning baselines (a)–(d) on held-out
+curriculum over worker counts and evaluate it against the planning baselines (a)–(e) on held-out
 runs and held-out layouts.
 
 Inputs: layouts (``data/layouts``), cost maps (``data/costmaps``), simulated runs
-(``data/heatmaps/sim``) and, when ``rl.env.forecast`` is ``learned``, a forecaster checkpoint
-(``models/forecaster``). Outputs: ``models/rl/policy.pt`` (the Q-network; see
-:func:`heatfleet.rl.agent.load_policy`) and ``models/rl/spec.json``;
+(``data/heatmaps/sim``) and the learned forecaster's cached beliefs (``data/beliefs``, stage
+``beliefs``: the learned layers and replanner (e) read them). Outputs: ``models/rl/policy.pt``
+(the Q-network; see :func:`heatfleet.rl.agent.load_policy`) and ``models/rl/spec.json``;
 ``reports/rl/`` ``metrics.json`` (headline figures and the acceptance targets of :func:`targets`),
 ``evaluation.json`` (every episode), ``table.md`` and ``figures/`` (learning curves, the
 policies' bars, a GIF of one held-out episode). The policy is also logged as an MLflow model of
