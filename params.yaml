@@ -184,6 +184,8 @@ rl:
     substep_m: 0.25
     goal_radius_m: 0.5
     guidance: costmap
+    guidance_layer: distance
+    actions: 36
     window_cells: 15
     history_s: 2
     forecast: oracle

@@ -56,7 +56,7 @@ def _setup(forecast: str = "oracle", cached: bool = False) -> Any:
 def _steps(env: Any, n: int, act: Any) -> None:
     env.reset(seed=0)
     for _ in range(n):
-        _, _, term, trunc, _ = env.step(act(env))
+        _, _, term, trunc, _ = env.drive(act(env))  # act: env -> heading (None: stop)
         if term or trunc:
             env.reset()
 
@@ -67,8 +67,8 @@ def environment(repeats: int, n: int) -> list[dict[str, Any]]:
     rng = np.random.default_rng(0)
     rows = []
     cases = {
-        "random actions": lambda e: int(rng.integers(e.action_space.n)),
-        "follow guidance": lambda e: 0,
+        "random actions": lambda e: e.heading_of(int(rng.integers(e.action_space.n))),
+        "follow guidance": lambda e: e.heading_of(0),
     }
     for name, act in cases.items():
         t = median_time(repeats, _steps, env, n, act)
@@ -86,7 +86,7 @@ def environment(repeats: int, n: int) -> list[dict[str, Any]]:
         ("cached", True, n, repeats),
     ):
         _, lenv = _setup("learned", cached)
-        t = median_time(reps, _steps, lenv, k, lambda e: 0)
+        t = median_time(reps, _steps, lenv, k, lambda e: e.heading_of(0))
         rows.append({"case": "follow guidance", "forecast": f"{learned}, {label}",
                      "steps_per_s": round(k / t)})  # fmt: skip
         print(rows[-1], flush=True)

@@ -5,6 +5,8 @@ env:
   substep_m: 0.25         # moves are cut into sub-steps this long (no corner cutting)
   goal_radius_m: 0.5
   guidance: costmap       # the field followed: costmap (average-heatmap cost map, STAR §5.2-5.3) | obstacles
+  guidance_layer: distance   # the observation's guidance layer: distance (the field relative to the robot) | path (its cells)
+  actions: 36             # headings to choose among besides stop: 36 (every 10 deg) | 4 (every 90 deg, STAR's first agent)
   window_cells: 15        # egocentric map window, cells a side, rotated to the guidance direction
   history_s: 2            # past heatmaps in the observation beside the current one (STAR: the previous heatmaps)
   forecast: oracle        # forecast layers: oracle (the recording's t+h frames, STAR step 10b) | learned | none

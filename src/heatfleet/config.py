@@ -309,6 +309,10 @@ class RLEnvConfig(_Strict):
     goal_radius_m: float = Field(gt=0)
     window_cells: int = Field(ge=3)
     guidance: Literal["costmap", "obstacles"]
+    guidance_layer: Literal["distance", "path"]
+    """How the observation shows the guidance: its distance field, or the path down it."""
+    actions: Literal[4, 36]
+    """Headings the agent chooses among, besides stopping: 36 (every 10°) or 4 (every 90°)."""
     history_s: int = Field(ge=0)
     """Seconds of past heatmaps in the observation, beside the current one."""
     forecast: Literal["oracle", "learned", "none"]

@@ -273,14 +273,14 @@ def _drive(
         i, j = occupied[r.robot_id]
         mask[j, i] = env.blocked[j, i]  # its own cell (no other robot shares it)
         env.motion_blocked = mask
-        action = policy(env, env.observation())
+        heading = policy(env, env.observation())
         sidestep = r.held_s >= yield_s
         if sidestep:
-            action = int(rng.integers(N_HEADINGS))
+            heading = int(rng.integers(N_HEADINGS))
             r.sidesteps += 1
             r.held_s = 0
         x0, y0 = r.xy
-        _, _, reached, _, info = env.step(action)  # which renews env.motion_blocked
+        _, _, reached, _, info = env.drive(heading)  # which renews env.motion_blocked
         moved = math.hypot(env.x - x0, env.y - y0)
         r.battery_s -= 1.0
         r.min_battery_s = min(r.min_battery_s, r.battery_s)

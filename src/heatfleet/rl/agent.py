@@ -24,7 +24,6 @@ from heatfleet.rl.dqn import DoubleDQN
 from heatfleet.rl.env import PathFollowEnv, observation_space
 from heatfleet.rl.evaluate import Policy, model_policy
 from heatfleet.rl.features import MapExtractor
-from heatfleet.rl.motion import N_HEADINGS
 from heatfleet.rl.scenario import (
     Episode,
     PlanningLayout,
@@ -65,7 +64,7 @@ def build_policy(
     ``train`` and the weights ``q_net`` (online and target alike), in evaluation mode."""
     policy = MultiInputPolicy(
         observation_space(env_cfg),
-        spaces.Discrete(N_HEADINGS + 1),
+        spaces.Discrete(env_cfg.actions + 1),
         lambda _: 0.0,
         net_arch=list(train.net_arch),
         features_extractor_class=MapExtractor,

@@ -37,23 +37,20 @@ from heatfleet.planning.goals import point_goal
 from heatfleet.rl.beliefs import Beliefs
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import Policy
-from heatfleet.rl.motion import STOP, best_heading
+from heatfleet.rl.motion import best_heading
 
 FieldFn = Callable[[PathFollowEnv], NDArray[np.float64]]
 
 _RING = np.array([[0.5, 0.5, 0.5], [0.5, 1.0, 0.5], [0.5, 0.5, 0.5]])
 
 
-def greedy_action(env: PathFollowEnv, field: NDArray[np.float64]) -> int:
-    """The action whose 1-s move ends lowest on ``field`` (stop when none improves on
-    staying); see :func:`heatfleet.rl.motion.best_heading`."""
-    k = best_heading(env.layout.grid, env.blocked, field, env.x, env.y, env.stride())
-    return STOP if k is None else env.action_for_heading(k)
-
-
 def field_policy(field_of: FieldFn) -> Policy:
-    """A greedy follower of the field ``field_of(env)`` recomputed at every call."""
-    return lambda env, obs: greedy_action(env, field_of(env))
+    """A greedy follower of the field ``field_of(env)`` recomputed at every call: the heading
+    whose 1-s move ends lowest on it, of all 36 (stop when none improves on staying); see
+    :func:`heatfleet.rl.motion.best_heading`."""
+    return lambda env, obs: best_heading(
+        env.layout.grid, env.blocked, field_of(env), env.x, env.y, env.stride()
+    )
 
 
 def _worker_cost(counts: NDArray[np.floating], occupied_cost: float) -> NDArray[np.float64]:

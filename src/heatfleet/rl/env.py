@@ -15,31 +15,36 @@ the observation shows them, moves may not enter them and the guidance field goes
 started in, so a field that changes under the robot costs it nothing. The time limit and the
 remaining distance stay those of the empty layout.
 
-Frame of reference. At every step the observation window and the 36 headings are expressed
-relative to the guidance heading ``g`` (of the 36 headings, the one whose 1-s move ends
-lowest on the guidance field, as the planning baselines choose: see
-:func:`heatfleet.rl.motion.best_heading`): action ``a < 36`` drives along heading
-``(g + a) mod 36`` (``a = 0``: follow the guidance), action 36 stops. The same situation
+Frame of reference. At every step the observation window and the agent's headings are
+expressed relative to the frame heading ``h``: the guidance heading ``g`` (of the 36 headings,
+the one whose 1-s move ends lowest on the guidance field, as the planning baselines choose: see
+:func:`heatfleet.rl.motion.best_heading`), rounded to the agent's heading step when it has
+fewer than 36 (``rl.env.actions``: 36 every 10°, or 4 every 90°). With ``n`` actions of
+``36 / n`` heading steps each, action ``a < n`` drives along heading ``(h + a · 36 / n) mod 36``
+(``a = 0``: the guidance, or the axis nearest it), action ``n`` stops. The same situation
 rotated in the world is the same observation, so the policy learns avoidance once rather than
 for every direction.
 
 Observation (a dict):
     ``map`` ``[C, W, W]`` float32, rows forward and columns to the left of the guidance heading,
-    centred on the robot: obstacles (1; outside the grid too), the guidance field relative to
-    the robot's ``(f - f_robot) / R`` clipped to [-1, 1] (``R`` the window's half width in
-    metres; 1 on obstacles), the current occupancy (1 where a worker is), the occupancy of each
+    centred on the robot: obstacles (1; outside the grid too), the guidance (``guidance_layer``
+    ``distance``: the field relative to the robot's ``(f - f_robot) / R`` clipped to [-1, 1],
+    ``R`` the window's half width in metres, 1 on obstacles; ``path``: 1 on the cells of the
+    steepest-descent path from the robot's cell, see :func:`descent_successors`), the current
+    occupancy (1 where a worker is), the occupancy of each
     of the ``history_s`` seconds before (newest first, in the current window: where the workers
     came from), and one occupancy forecast per horizon (oracle or learned beliefs).
-    ``scalars`` ``[4]``: remaining distance / 100 m (clipped to 1), the steepest descent's angle
-    from heading ``g`` over π (-1..1), elapsed / allowed time, whether the last move bumped.
+    ``scalars`` ``[4]``: remaining distance / 100 m (clipped to 1), the steepest descent's
+    angle from the frame heading ``h`` over π (-1..1), elapsed / allowed time, whether the
+    last move bumped.
 
 Reward per step (weights in ``rl.env.reward``): ``progress`` × (scaled) metres gained,
 minus ``time``, minus ``occupied`` × workers in the robot's cell and ``near`` × workers in the
 eight cells around it (at the new second), minus ``bump`` when an obstacle cut the move short,
-minus ``deviate`` per 10° between the heading driven and the guidance heading, plus ``goal`` on
-arrival. (The progress lost by driving 10° off the guidance is 1.5 % of a metre, too little for
-DQN to tell the neighbouring headings apart; ``deviate`` makes following the guidance the
-default that avoidance must beat.) An episode ends at the goal (terminated) or after
+minus ``deviate`` per 10° between the heading driven and the guidance heading ``g``, plus
+``goal`` on arrival. (The progress lost by driving 10° off the guidance is 1.5 % of a metre,
+too little for DQN to tell the neighbouring headings apart; ``deviate`` makes following the
+guidance the default that avoidance must beat.) An episode ends at the goal (terminated) or after
 ``time_factor`` × the shortest time + ``slack_s`` (truncated, at most ``max_episode_s``).
 
 Every step's ``info`` carries the episode's running totals: ``occupied_s`` (seconds in a cell
@@ -65,7 +70,7 @@ from heatfleet.config import RLEnvConfig
 from heatfleet.errors import InputError
 from heatfleet.lattice import value_and_gradient, value_at
 from heatfleet.rl.beliefs import Beliefs, OracleBeliefs
-from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, STOP, Stride, best_heading, move
+from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, Stride, best_heading, move
 from heatfleet.rl.scenario import Episode, PlanningLayout, Point, RunFrames, sample_episodes
 
 N_SCALARS = 4
@@ -161,7 +166,9 @@ class PathFollowEnv(gym.Env):
             )
         w = cfg.window_cells
         self.observation_space = observation_space(cfg)
-        self.action_space = spaces.Discrete(N_HEADINGS + 1)
+        self.action_space = spaces.Discrete(cfg.actions + 1)
+        self.stop_action = cfg.actions
+        self._per = N_HEADINGS // cfg.actions  # heading steps per action
         self._offsets = window_offsets(w)
         self._radius_m = (w - 1) / 2
         self.workers = workers
@@ -176,9 +183,9 @@ class PathFollowEnv(gym.Env):
 
     @property
     def episode_frames(self) -> int:
-        """Seconds of recording one episode can use, forecast horizons included."""
-        extra = max(self.cfg.horizons) if self.beliefs is not None else 0
-        return self.cfg.max_episode_s + extra + 1
+        """Seconds of recording one episode can use, forecast horizons included (shown or not:
+        every variant of the environment draws the same episodes)."""
+        return self.cfg.max_episode_s + max(self.cfg.horizons) + 1
 
     def _sample(self) -> Episode:
         pool = [k for k, r in enumerate(self.runs) if self.workers in (None, r.n_workers)]
@@ -260,7 +267,7 @@ class PathFollowEnv(gym.Env):
             "detour_s": 0,
         }
         self.trace = [(self.t, self.x, self.y)]
-        self._field_c = _centres(self.field)
+        self._set_field(self.field)
         self._at_second()
         return {"shortest_m": self.shortest_m, "limit_s": self.limit}
 
@@ -292,7 +299,7 @@ class PathFollowEnv(gym.Env):
         self.motion_blocked = self.blocked
         field = self.guidance(self.cfg.guidance)
         if field is not self.field:
-            self.field, self._field_c = field, _centres(field)
+            self._set_field(field)
         self.f, gx, gy = value_and_gradient(self.field, lay.grid, self.x, self.y)
         empty = lay.field(self.goal, self.cfg.guidance)
         self.detoured = field is not empty and (
@@ -300,16 +307,23 @@ class PathFollowEnv(gym.Env):
         )
         self._guide(gx, gy)
 
+    def _set_field(self, field: NDArray[np.float64]) -> None:
+        """Follow ``field`` (and its cell-centre values)."""
+        self.field, self._field_c = field, _centres(field)
+        self._next: NDArray[np.int64] | None = None  # its descent successors, when asked for
+
     def _guide(self, gx: float, gy: float) -> None:
         """The guidance heading ``g`` (:func:`best_heading` on the guidance field, else the last
-        one) and the offset of the steepest descent from it."""
+        one), the frame heading ``h`` (``g`` rounded to the agent's heading step) and the offset
+        of the steepest descent from ``h``."""
         lay = self.layout
         best = best_heading(lay.grid, self.blocked, self.field, self.x, self.y, self.stride())
         descent = math.isfinite(gx) and math.isfinite(gy) and math.hypot(gx, gy) > 1e-12
         self.g = best if best is not None else getattr(self, "g", 0)
+        self.h = round(self.g / self._per) * self._per % N_HEADINGS
         self.g_offset = 0.0
         if descent:
-            off = (math.atan2(-gy, -gx) - self.g * HEADING_STEP + math.pi) % (2 * math.pi) - math.pi
+            off = (math.atan2(-gy, -gx) - self.h * HEADING_STEP + math.pi) % (2 * math.pi) - math.pi
             self.g_offset = max(-1.0, min(1.0, off / math.pi))
 
     def stride(self) -> Stride:
@@ -317,22 +331,33 @@ class PathFollowEnv(gym.Env):
         leg's, set by :meth:`start_leg`)."""
         return self._stride
 
-    def action_for_heading(self, k: int) -> int:
-        """The action that drives along absolute heading ``k`` (0..35) from this state."""
-        return (int(k) - self.g) % N_HEADINGS
+    def heading_of(self, action: int) -> int | None:
+        """The absolute heading (0..35) ``action`` drives along from this state; None: stop.
+
+        Raises:
+            ValueError: when ``action`` is not one of :attr:`action_space`'s.
+        """
+        a = int(action)
+        if not 0 <= a <= self.stop_action:
+            raise ValueError(f"action {a} is not in 0..{self.stop_action}")
+        return None if a == self.stop_action else (self.h + a * self._per) % N_HEADINGS
 
     def step(
         self, action: int
     ) -> tuple[dict[str, NDArray[np.float32]], float, bool, bool, dict[str, Any]]:
-        """One second: move (or stop), advance the replay, score."""
-        a = int(action)
-        if not 0 <= a <= STOP:
-            raise ValueError(f"action {a} is not in 0..{STOP}")
-        lay, w = self.layout, self.cfg.reward
+        """One second: move along the heading of ``action`` (or stop), advance the replay,
+        score."""
+        return self.drive(self.heading_of(action))
+
+    def drive(
+        self, heading: int | None
+    ) -> tuple[dict[str, NDArray[np.float32]], float, bool, bool, dict[str, Any]]:
+        """:meth:`step` by absolute heading (0..35; None: stop), whatever the agent's action
+        set: how the planning baselines and the fleet's sidesteps move."""
+        g, lay, w = self.g, self.layout, self.cfg.reward
         x0, y0 = self.x, self.y
         reached = bumped = False
-        if a != STOP:
-            heading = (self.g + a) % N_HEADINGS
+        if heading is not None:
             m = move(lay.grid, self.motion_blocked, self.x, self.y, heading, self.stride())
             self.x, self.y, reached, bumped = m.x, m.y, m.reached, m.bumped
         self.t += 1
@@ -347,7 +372,7 @@ class PathFollowEnv(gym.Env):
             - w.occupied * count
             - w.near * near
             - (w.bump if bumped else 0.0)
-            - (w.deviate * min(a, N_HEADINGS - a) if a != STOP else 0.0)
+            - (w.deviate * _turn(heading, g) if heading is not None else 0.0)
             + (w.goal if reached else 0.0)
         )
         self.bumped = bumped
@@ -388,18 +413,14 @@ class PathFollowEnv(gym.Env):
     def observation(self) -> dict[str, NDArray[np.float32]]:
         """The observation of the current state (see the module docstring)."""
         g = self.layout.grid
-        off = self._offsets[self.g]
+        off = self._offsets[self.h]
         i = np.floor((self.x - g.x0) / g.cell + off[:, 0]).astype(np.int64)
         j = np.floor((self.y - g.y0) / g.cell + off[:, 1]).astype(np.int64)
         inside = (i >= 0) & (i < g.nx) & (j >= 0) & (j < g.ny)
         flat = np.where(inside, j * g.nx + i, 0)
         layers = [
             np.where(inside, self._blocked_flat[flat], True).astype(np.float32),
-            np.where(
-                inside,
-                np.clip((self._field_c[flat] - self.f) / self._radius_m, -1.0, 1.0),
-                1.0,
-            ).astype(np.float32),
+            self._guidance_layer(flat, inside),
             *(
                 np.where(inside, self.run.frames[self.t - k].ravel()[flat] > 0, False).astype(
                     np.float32
@@ -423,6 +444,72 @@ class PathFollowEnv(gym.Env):
             dtype=np.float32,
         )
         return {"map": np.stack(layers).reshape(-1, w, w), "scalars": np.clip(scalars, -1, 1)}
+
+    def _guidance_layer(
+        self, flat: NDArray[np.int64], inside: NDArray[np.bool_]
+    ) -> NDArray[np.float32]:
+        """The window's guidance layer ``[W*W]`` at the flat cells ``flat`` (see the module)."""
+        if self.cfg.guidance_layer == "path":
+            g = self.layout.grid
+            if self._next is None:
+                self._next = descent_successors(self._field_c, self.blocked, g.nx)
+            i, j = g.cell_at(self.x, self.y)
+            path = descent_path(self._next, j * g.nx + i, 2 * self.cfg.window_cells)
+            return (inside & np.isin(flat, path)).astype(np.float32)
+        rel = np.clip((self._field_c[flat] - self.f) / self._radius_m, -1.0, 1.0)
+        return np.where(inside, rel, 1.0).astype(np.float32)
+
+
+def descent_successors(
+    centres: NDArray[np.float64], blocked: NDArray[np.bool_], nx: int
+) -> NDArray[np.int64]:
+    """Each cell's next cell down a distance field: of its 8 neighbours (a diagonal one only
+    with both side cells free, as the robot moves), the free one with the lowest value, when
+    that is lower than its own; else -1.
+
+    Args:
+        centres: ``[ny*nx]`` the field at cell centres (``inf`` where undefined).
+        blocked: ``[ny, nx]`` cells the path may not enter.
+        nx: cells a row.
+
+    Returns:
+        ``[ny*nx]`` flat successor indices (-1: none, at the goal or shut in).
+    """
+    ny = blocked.shape[0]
+    v = np.where(blocked.ravel(), np.inf, centres).reshape(ny, nx)
+    pad = np.pad(v, 1, constant_values=np.inf)
+    free = np.pad(~blocked, 1, constant_values=False)
+    best = v.copy()
+    succ = np.full((ny, nx), -1, dtype=np.int64)
+    jj, ii = np.mgrid[0:ny, 0:nx]
+    for dj in (-1, 0, 1):
+        for di in (-1, 0, 1):
+            if dj == di == 0:
+                continue
+            nb = pad[1 + dj : 1 + dj + ny, 1 + di : 1 + di + nx]
+            if dj and di:  # no corner cutting
+                row = free[1 + dj : 1 + dj + ny, 1 : 1 + nx]
+                sides = row & free[1 : 1 + ny, 1 + di : 1 + di + nx]
+                nb = np.where(sides, nb, np.inf)
+            better = nb < best
+            best = np.where(better, nb, best)
+            succ = np.where(better, (jj + dj) * nx + ii + di, succ)
+    return succ.ravel()
+
+
+def descent_path(succ: NDArray[np.int64], start: int, max_cells: int) -> NDArray[np.int64]:
+    """The flat cells from ``start`` down :func:`descent_successors` ``succ``, at most
+    ``max_cells`` of them."""
+    path = [start]
+    while len(path) < max_cells and succ[path[-1]] >= 0:
+        path.append(int(succ[path[-1]]))
+    return np.asarray(path, dtype=np.int64)
+
+
+def _turn(a: int, b: int) -> int:
+    """Heading steps (of 10°) between headings ``a`` and ``b``."""
+    d = (a - b) % N_HEADINGS
+    return min(d, N_HEADINGS - d)
 
 
 def _render(env: PathFollowEnv) -> NDArray[np.uint8]:

@@ -13,8 +13,9 @@ from heatfleet.followers import POLICY_LABELS, REFERENCE
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.scenario import Episode
 
-Policy = Callable[[PathFollowEnv, dict], int]
-"""A policy: (environment, observation) → action."""
+Policy = Callable[[PathFollowEnv, dict], int | None]
+"""A policy: (environment, observation) → absolute heading (0..35), or None to stop
+(:meth:`PathFollowEnv.drive`)."""
 
 TIME_RATIO = "time_vs_shortest"
 """The key of a policy's paired time ratio to the reference policy (:func:`compare`)."""
@@ -40,7 +41,7 @@ def play(env: PathFollowEnv, episode: Episode, policy: Policy) -> EpisodeResult:
     """Play ``policy`` on ``episode`` to its end."""
     obs, info0 = env.reset(options={"episode": episode})
     while True:
-        obs, _, terminated, truncated, info = env.step(policy(env, obs))
+        obs, _, terminated, truncated, info = env.drive(policy(env, obs))
         if terminated or truncated:
             return _result(env, info0, info, terminated)
 
@@ -87,11 +88,11 @@ def _result(env: PathFollowEnv, info0: dict, info: dict, terminated: bool) -> Ep
 
 
 def model_policy(model: Any) -> Policy:
-    """An SB3 model's greedy (deterministic) action."""
+    """An SB3 model's greedy (deterministic) action, as the heading it drives."""
 
-    def act(env: PathFollowEnv, obs: dict) -> int:
+    def act(env: PathFollowEnv, obs: dict) -> int | None:
         action, _ = model.predict(obs, deterministic=True)
-        return int(action)
+        return env.heading_of(int(action))
 
     return act
 

@@ -110,7 +110,7 @@ def render_episode(
         if env.beliefs is not None:
             belief = env.beliefs.at(episode.run, env.t)[-1].reshape(env.layout.grid.shape)
         frames.append((env.t, env.x, env.y, belief))
-        obs, _, term, trunc, info = env.step(policy(env, obs))
+        obs, _, term, trunc, info = env.drive(policy(env, obs))
         if term or trunc:
             frames.append((env.t, env.x, env.y, None))
             break
