@@ -72,3 +72,41 @@ def test_the_command_writes_the_table_and_its_numbers(tmp_path: Path) -> None:
     assert "(2 seeds)" in (tmp_path / "seeds.md").read_text()
     numbers = json.loads((tmp_path / "seeds.json").read_text())
     assert numbers["default"][GROUP]["agent"]["exposure"]["mean"] == 1.5
+
+
+def test_variants_on_the_same_episodes_give_one_ablation_table(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from heatfleet.cli import app
+
+    for k in range(2):
+        write_job(tmp_path / "a" / f"{k}", [f"seed={k}"], 1.0 + k, 9.0)
+        write_job(tmp_path / "b" / f"{k}", [f"seed={k}", "rl.env.forecast=none"], 3.0, 9.0)
+    out = tmp_path / "ablation.md"
+    result = CliRunner().invoke(app, ["rl", "compare", str(tmp_path / "a"), str(tmp_path / "b"),
+                                      "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "4 job(s), 2 variant(s); ablation table first" in result.output
+    text = out.read_text()
+    assert text.startswith("# RL follower ablations")
+    # the default agent's mean exposure 1.5 against the no-forecast agent's 3.0
+    assert "| default | RL agent (Double DQN) | 2 | " in text and " | 0.500 |" in text
+    assert "| rl.env.forecast=none | RL agent (Double DQN) | 2 |" in text and " | 1.000 |" in text
+    assert (
+        "| (baseline) | (a) shortest path, obstacles only | - | 1.000 | 9.000 | 1.000 | 3.000 |"
+        in text
+    )
+
+
+def test_variants_on_other_episodes_get_no_ablation_table(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from heatfleet.cli import app
+
+    write_job(tmp_path / "0", ["seed=0"], 1.0, 9.0)
+    write_job(tmp_path / "1", ["seed=0", "rl.env.horizons=[2]"], 1.0, 8.0)
+    result = CliRunner().invoke(app, ["rl", "compare", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "no ablation table" in result.output
+    text = (tmp_path / "seeds.md").read_text()
+    assert "ablations" not in text and "No ablation table" in text

@@ -103,19 +103,37 @@ def rl_render(
 @app.command("compare")
 @guard
 def rl_compare(
-    sweep_dir: Annotated[Path, typer.Argument(help="A Hydra multirun folder of rl jobs.")],
+    sweep_dirs: Annotated[
+        list[Path], typer.Argument(help="Hydra multirun folders of rl jobs (read together).")
+    ],
     out: Annotated[
-        Path | None, typer.Option(help="Markdown file (default <sweep>/seeds.md).")
+        Path | None, typer.Option(help="Markdown file (default <first sweep>/seeds.md).")
     ] = None,
 ) -> None:
-    """Every policy's figures over a sweep's training seeds (mean ± sd [range]) per variant;
-    writes the table and its numbers (``.json`` beside it)."""
+    """Every policy's figures over the sweeps' training seeds (mean ± sd [range]) per variant,
+    and, when the variants played the same episodes, their ablation table; writes the tables
+    and the numbers (``.json`` beside them)."""
     from heatfleet.io import write_json_atomic, write_text_atomic
-    from heatfleet.rl.compare import collect_jobs, seed_statistics, seeds_table
+    from heatfleet.rl.compare import (
+        ablation_table,
+        collect_jobs,
+        same_episodes,
+        seed_statistics,
+        seeds_table,
+    )
 
-    jobs = collect_jobs(sweep_dir)
+    jobs = collect_jobs(*sweep_dirs)
     stats = seed_statistics(jobs)
-    dst = out or sweep_dir / "seeds.md"
-    write_text_atomic(dst, seeds_table(stats))
+    text = seeds_table(stats)
+    note = ""
+    if len(stats) > 1:
+        if same_episodes(jobs):
+            text = ablation_table(stats) + "\n" + text
+            note = "; ablation table first"
+        else:
+            note = "; no ablation table: the variants' baselines differ (other episodes)"
+            text += "\nNo ablation table: the variants' baselines differ (other episodes).\n"
+    dst = out or sweep_dirs[0] / "seeds.md"
+    write_text_atomic(dst, text)
     write_json_atomic(dst.with_suffix(".json"), stats)
-    typer.echo(f"{len(jobs)} job(s), {len(stats)} variant(s); wrote {dst}")
+    typer.echo(f"{len(jobs)} job(s), {len(stats)} variant(s){note}; wrote {dst}")

@@ -3,7 +3,10 @@ heatfleet.sweep -m stage=rl seed=0,1,2 …``, README): jobs whose overrides diff
 are one variant, and each policy's figures are given as mean ± sample standard deviation and
 range over its seeds. Every job draws its evaluation episodes with ``rl.evaluate.seed``, not the
 training seed, so all play the same episodes: the planning baselines' rows must then agree
-across the seeds of a variant (checked), and the agents' spread is the training's alone."""
+across the seeds of a variant (checked), and the agents' spread is the training's alone. When
+they agree across the variants too (an ablation of the agent alone: its observation, actions,
+reward or training), :func:`ablation_table` puts every variant's agent in one table per
+evaluation group, beside the baselines and relative to the agent without forecast layers."""
 
 from __future__ import annotations
 
@@ -27,15 +30,17 @@ FIGURES = ("success", "exposure", TIME_RATIO)
 """The figures the table gives per policy."""
 TRAINED = (AGENT, AGENT_LEARNED)
 """The rows that depend on the training seed (the others must agree across seeds)."""
+NO_FORECAST = "rl.env.forecast=none"
+"""The variant an ablation measures the forecast layers' use against."""
 
 Stats = dict[str, dict[str, dict[str, dict[str, dict[str, float]]]]]
 """``{variant: {group: {policy: {figure: {"mean", "sd", "min", "max", "n"}}}}}``."""
 
 
-def collect_jobs(sweep_dir: str | Path) -> list[Job]:
-    """Every ``rl`` job under ``sweep_dir`` (:func:`heatfleet.sweep_jobs.collect_jobs`), with its
-    ``rl`` config section."""
-    return sweep_jobs.collect_jobs(sweep_dir, "rl", "rl", "rl")
+def collect_jobs(*sweep_dirs: str | Path) -> list[Job]:
+    """Every ``rl`` job under each of ``sweep_dirs`` (:func:`heatfleet.sweep_jobs.collect_jobs`),
+    with its ``rl`` config section."""
+    return [j for d in sweep_dirs for j in sweep_jobs.collect_jobs(d, "rl", "rl", "rl")]
 
 
 def variant(job: Job) -> str:
@@ -83,6 +88,15 @@ def _stats(values: list[float]) -> dict[str, float]:
             "n": int(v.size)}  # fmt: skip
 
 
+def same_episodes(jobs: Sequence[Job]) -> bool:
+    """Whether every job's baselines played as the first job's (the same episodes)."""
+    try:
+        _check_same_episodes(jobs)
+    except InputError:
+        return False
+    return True
+
+
 def _check_same_episodes(jobs: Sequence[Job]) -> None:
     """The baselines' summaries of every job equal the first job's."""
     ref = jobs[0].results["summary"]
@@ -123,3 +137,37 @@ def _cell(s: dict[str, float], trained: bool) -> str:
     if not trained or s["n"] == 1:
         return f"{s['mean']:.3f}"
     return f"{s['mean']:.3f} ± {s['sd']:.3f} [{s['min']:.3f} – {s['max']:.3f}]"
+
+
+def ablation_table(stats: Stats) -> str:
+    """Markdown: per evaluation group, every variant's trained rows (mean ± sd over its seeds),
+    their exposure relative to the :data:`NO_FORECAST` variant's agent (where there is one),
+    then the baselines once. Only meaningful when every variant played the same episodes
+    (:func:`same_episodes`)."""
+    first = next(iter(stats.values()))
+    heads = " | ".join(FIGURES)
+    lines = ["# RL follower ablations (the same episodes for every variant)", ""]
+    for group in first:
+        ref = stats.get(NO_FORECAST, {}).get(group, {}).get(AGENT, {}).get("exposure")
+        lines += [f"## {group}", "", f"| variant | policy | seeds | {heads} | vs no forecast |",
+                  "|---|---|---|" + "---|" * (len(FIGURES) + 1)]  # fmt: skip
+        for name, groups in stats.items():
+            for policy in TRAINED:
+                if policy in groups.get(group, {}):
+                    lines.append(_ablation_row(name, policy, groups[group][policy], ref))
+        lines += [_ablation_row("(baseline)", p, figs, ref)
+                  for p, figs in first[group].items() if p not in TRAINED]  # fmt: skip
+        lines.append("")
+    lines += [f"Time relative to {POLICY_LABELS[REFERENCE]} (paired over episodes); vs no "
+              f"forecast: mean exposure over the {NO_FORECAST} agent's."]  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def _ablation_row(
+    name: str, policy: str, figs: dict[str, dict[str, float]], ref: dict[str, float] | None
+) -> str:
+    trained = policy in TRAINED
+    cells = " | ".join(_cell(figs[k], trained) for k in FIGURES)
+    rel = f"{figs['exposure']['mean'] / ref['mean']:.3f}" if ref else "n/a"
+    seeds = int(figs["exposure"]["n"]) if trained else "-"
+    return f"| {name} | {POLICY_LABELS.get(policy, policy)} | {seeds} | {cells} | {rel} |"
