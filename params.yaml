@@ -252,6 +252,11 @@ fleet:
   yield_s: 5
   follower: agent
   compare: [agent, shortest, costmap, replan]
+  urgency:
+    follower: shortest
+    priorities: [0]
+    slack_s: 120
+    compare: [agent]
   layouts: [star_factory, wfc_006]
   run: {workers: 100, seed: 3, duration_s: 7200}
   gif_start_s: 900

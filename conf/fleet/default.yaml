@@ -18,6 +18,11 @@ charger: auto             # [x, y] in metres, or auto: the wall cell nearest all
 yield_s: 5                # seconds held up by other robots before a sidestep
 follower: agent           # what moves the robots: agent or a baseline (heatfleet.followers)
 compare: [agent, shortest, costmap, replan]   # the followers of the fleet stage's table
+urgency:                  # the priority-aware follower: urgent tasks driven by another follower
+  follower: shortest      # drives urgent tasks (a planning baseline without beliefs)
+  priorities: [0]         # priorities whose tasks are always urgent
+  slack_s: 120            # a task is urgent with less slack than this (due - now - fastest completion, s)
+  compare: [agent]        # followers the fleet stage also runs priority-aware (rows <follower>+urgent)
 layouts: [star_factory, wfc_006]  # layouts with a recorded run for the fleet (stage fleet_runs)
 run:
   workers: 100

@@ -309,9 +309,10 @@ class RLEnvConfig(_Strict):
     goal_radius_m: float = Field(gt=0)
     window_cells: int = Field(ge=3)
     guidance: Literal["costmap", "obstacles"]
-    guidance_layer: Literal["distance", "path"]
-    """How the observation shows the guidance: its distance field, or the path down it."""
-    actions: Literal[4, 36]
+    guidance_layer: Literal["distance", "path"] = "distance"
+    """How the observation shows the guidance: its distance field, or the path down it (the
+    default: what the policies trained before the choice existed saw)."""
+    actions: Literal[4, 36] = 36
     """Headings the agent chooses among, besides stopping: 36 (every 10°) or 4 (every 90°)."""
     history_s: int = Field(ge=0)
     """Seconds of past heatmaps in the observation, beside the current one."""
@@ -467,6 +468,27 @@ class FleetRunConfig(_Strict):
     duration_s: int = Field(gt=0)
 
 
+class FleetUrgencyConfig(_Strict):
+    """The priority-aware follower (:class:`heatfleet.fleet.urgency.Steering`)."""
+
+    follower: Follower
+    """Drives the urgent tasks: a planning baseline that needs no beliefs."""
+    priorities: list[int]
+    """Priorities whose tasks are always urgent."""
+    slack_s: float = Field(ge=0)
+    """A task with less slack to its due time than this is urgent."""
+    compare: list[Follower]
+    """Followers the fleet stage also runs priority-aware (rows ``<follower>+urgent``)."""
+
+    @model_validator(mode="after")
+    def _baseline(self) -> FleetUrgencyConfig:
+        if self.follower in ("agent", "replan_learned"):
+            raise ValueError(
+                f"follower must be a planning baseline that needs no beliefs, got {self.follower!r}"
+            )
+        return self
+
+
 class FleetConfig(_Strict):
     """The fleet level (STAR §5.1)."""
 
@@ -476,6 +498,7 @@ class FleetConfig(_Strict):
     yield_s: int = Field(ge=1)
     follower: Follower
     compare: list[Follower] = Field(min_length=1)
+    urgency: FleetUrgencyConfig
     layouts: list[str] = Field(min_length=1)
     run: FleetRunConfig
     gif_start_s: int = Field(ge=0)

@@ -58,3 +58,21 @@ POLICY_LABELS: dict[str, str] = {
 
 FOLLOWER_LABELS: dict[str, str] = {**POLICY_LABELS, AGENT: "RL path follower (Double DQN)"}
 """Labels of the fleet's KPI table and bars."""
+
+URGENT = "+urgent"
+"""Suffix of a fleet row whose urgent tasks ``fleet.urgency.follower`` drives."""
+
+
+def fleet_row(name: Follower, urgent: bool) -> str:
+    """The fleet tables' row of follower ``name``, priority-aware with ``urgent``."""
+    return f"{name}{URGENT}" if urgent else name
+
+
+def fleet_labels(urgent_follower: Follower) -> dict[str, str]:
+    """Labels of every fleet row: :data:`FOLLOWER_LABELS` and each follower priority-aware,
+    its urgent tasks driven by ``urgent_follower``."""
+    short = FOLLOWER_LABELS[urgent_follower].split(" ", 1)[0]  # "(a)" for the shortest path
+    urgent = {
+        fleet_row(n, True): f"{FOLLOWER_LABELS[n]}, urgent tasks by {short}" for n in FOLLOWERS
+    }
+    return {**FOLLOWER_LABELS, **urgent}

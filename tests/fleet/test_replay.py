@@ -10,7 +10,7 @@ import pytest
 
 from heatfleet.config import compose, validate
 from heatfleet.errors import InputError
-from heatfleet.fleet.replay import replay_recording
+from heatfleet.fleet.replay import Driver, replay_recording
 from heatfleet.fleet.tasks import Task, write_tasks
 from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import write_heatmaps
@@ -46,7 +46,7 @@ def test_replay_writes_the_kpis_and_every_task(tmp_path: Path) -> None:
     cfg = validate(compose(["fleet.robots.count=1"]))
     out = tmp_path / "out"
     ws = Workspace.from_data(tmp_path / "data", tmp_path)
-    kpis = replay_recording(run, out, cfg, "shortest", ws, tasks)
+    kpis = replay_recording(run, out, cfg, Driver("shortest", cfg.rl, ws), tasks)
     assert list(kpis) == ["toy"] and list(kpis["toy"]) == ["shortest"]
     assert kpis["toy"]["shortest"]["completed"] == 1
     assert json.loads((out / "kpis.json").read_text())["completed"] == 1
@@ -59,5 +59,5 @@ def test_replay_refuses_a_run_that_built_the_cost_map(tmp_path: Path) -> None:
     cfg = validate(compose())
     with pytest.raises(InputError, match="built the cost map of layout 'toy'"):
         ws = Workspace.from_data(tmp_path / "data", tmp_path)
-        replay_recording(run, tmp_path / "out", cfg, "shortest", ws)
+        replay_recording(run, tmp_path / "out", cfg, Driver("shortest", cfg.rl, ws))
     assert not (tmp_path / "out").exists()

@@ -150,6 +150,9 @@ def test_kpis_on_constructed_records() -> None:
     assert k["min_battery_share"] == pytest.approx(0.4)
     table = markdown({"toy": {"shortest": k}}, {})
     assert "| shortest | 2 | 0.333 | 0.500 | 0.000 | 15.0 |" in table
+    # exposure per task, relative to the shortest path's; held, gave way, sidesteps, stranded
+    assert "| 3.00 | 1.000 | 0 | 0 | 0 | 0 |" in table
+    assert "| 3.00 | n/a |" in markdown({"toy": {"agent": k}}, {})  # no shortest-path row
     nan = fleet_kpis(FleetResult(0, 10, (0.0, 0.0), [rec("x", 0, 50.0, None, 0)], [robot]))
     assert json_ready(nan)["mean_lateness_s"] is None
 

@@ -64,20 +64,25 @@ def fleet_run(
         Path | None, typer.Option(help="A task list (.csv/.parquet); default: from fleet.tasks.")
     ] = None,
     follower: FollowerOpt = None,
+    urgent: Annotated[
+        bool, typer.Option(help="Urgent tasks driven by fleet.urgency.follower.")
+    ] = False,
     gif: Annotated[bool, typer.Option(help="Also animate fleet.gif_seconds seconds.")] = False,
     data: DataOpt = Path("data"),
     models: ModelsOpt = Path("models"),
     overrides: OverridesArg = None,
 ) -> None:
     """Simulate the fleet (``fleet``: robots, charger, dispatch) serving a task list through a
-    recorded run, moved by the chosen follower (default: ``fleet.follower``); print the KPIs."""
+    recorded run, moved by the chosen follower (default: ``fleet.follower``; with
+    ``--urgent``, priority-aware: ``fleet.urgency``); print the KPIs."""
     from heatfleet.fleet.kpis import markdown
-    from heatfleet.fleet.replay import replay_recording
-    from heatfleet.followers import FOLLOWER_LABELS
+    from heatfleet.fleet.replay import Driver, replay_recording
+    from heatfleet.followers import fleet_labels
     from heatfleet.workspace import Workspace
 
     cfg = configured(overrides)
-    name = follower or cfg.fleet.follower
-    kpis = replay_recording(run, out, cfg, name, Workspace.from_data(data, models), tasks, gif)
-    typer.echo(markdown(kpis, FOLLOWER_LABELS))
+    ws = Workspace.from_data(data, models)
+    driver = Driver(follower or cfg.fleet.follower, cfg.rl, ws, urgent)
+    kpis = replay_recording(run, out, cfg, driver, tasks, gif)
+    typer.echo(markdown(kpis, fleet_labels(cfg.fleet.urgency.follower)))
     typer.echo(f"wrote {out}")

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from heatfleet.fleet.sim import FleetResult
+from heatfleet.followers import REFERENCE
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -26,7 +27,8 @@ def fleet_kpis(result: FleetResult) -> dict[str, Any]:
     delivery; ``distance_km``: every robot's driving, to tasks and back to the bays;
     ``occupied_s_per_task`` and ``exposure_per_task``: over delivered tasks, the driving legs'
     seconds in a worker-occupied cell and worker-seconds shared with the robot's cell;
-    ``held_s``: robot-seconds held up by other robots; ``sidesteps`` and ``stranded``.
+    ``held_s``: robot-seconds held up by other robots; ``gave_way_s``: robot-seconds driving
+    away from a robot with the right of way; ``sidesteps`` and ``stranded``.
     """
     released = [r for r in result.records if r.task.release_s < result.end_s]
     done = [(r, r.done_s) for r in released if r.done_s is not None]  # with the delivery second
@@ -54,6 +56,7 @@ def fleet_kpis(result: FleetResult) -> dict[str, Any]:
         "occupied_s_per_task": mean([r.occupied_s for r, _ in done]),
         "exposure_per_task": mean([r.exposure for r, _ in done]),
         "held_s": int(sum(r.held_total_s for r in result.robots)),
+        "gave_way_s": int(sum(r.gave_way_s for r in result.robots)),
         "sidesteps": int(sum(r.sidesteps for r in result.robots)),
         "stranded": int(sum(r.mode == "stranded" for r in result.robots)),
         "charges": int(sum(r.charges for r in result.robots)),
@@ -104,27 +107,31 @@ def task_rows(result: FleetResult) -> list[dict[str, Any]]:
 
 def markdown(kpis: Mapping[str, Mapping[str, Mapping[str, Any]]], labels: Mapping[str, str]) -> str:
     """One table per layout: a row per follower (``labels``: their names), the KPIs as
-    columns, on-time rates per priority included."""
+    columns, on-time rates per priority included, and the exposure per task relative to the
+    shortest path's (:data:`~heatfleet.followers.REFERENCE`) where that row is there."""
     lines = [
         "# Fleet KPIs: the RL path follower against the planning baselines",
         "",
         "The same recorded run, task list and fleet for every follower. On time: of the tasks "
         "due within the run, the share delivered by their due time (undelivered: late). "
         "Occupied and exposure per delivered task: its driving legs' seconds in a cell with a "
-        "worker, and worker-seconds shared with the robot's cell.",
+        "worker, and worker-seconds shared with the robot's cell. Held: robot-seconds held up "
+        "by other robots; gave way: driving away from a robot with the right of way.",
         "",
     ]
     for layout, rows in kpis.items():
         first = next(iter(rows.values()))
         prios = list(first["by_priority"])
+        ref = rows.get(REFERENCE) or {}
+        ref_exposure = ref.get("exposure_per_task") or math.nan
         lines += [
             f"## {layout} ({first['released']} tasks released)",
             "",
             "| follower | completed | on time | "
             + " | ".join(f"on time p{p}" for p in prios)
             + " | lateness (s) | service (s) | km | occupied s/task | exposure/task "
-            "| held (s) | sidesteps | stranded |",
-            "|---" * (11 + len(prios)) + "|",
+            "| exposure vs (a) | held (s) | gave way (s) | sidesteps | stranded |",
+            "|---" * (13 + len(prios)) + "|",
         ]
         for name, k in rows.items():
             per = " | ".join(_rate(k["by_priority"][p]) for p in prios)
@@ -132,8 +139,8 @@ def markdown(kpis: Mapping[str, Mapping[str, Mapping[str, Any]]], labels: Mappin
                 f"| {labels.get(name, name)} | {k['completed']} | {_rate(k['on_time_rate'])} | "
                 f"{per} | {k['mean_lateness_s']:.1f} | {k['mean_service_s']:.1f} | "
                 f"{k['distance_km']:.2f} | {k['occupied_s_per_task']:.2f} | "
-                f"{k['exposure_per_task']:.2f} | {k['held_s']} | {k['sidesteps']} | "
-                f"{k['stranded']} |"
+                f"{k['exposure_per_task']:.2f} | {_rate(k['exposure_per_task'] / ref_exposure)} | "
+                f"{k['held_s']} | {k['gave_way_s']} | {k['sidesteps']} | {k['stranded']} |"
             )
         lines.append("")
     return "\n".join(lines)

@@ -15,7 +15,8 @@ from heatfleet.fleet.figures import render_fleet
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, task_rows
 from heatfleet.fleet.sim import FleetResult, Site, Window, simulate_fleet
 from heatfleet.fleet.tasks import Task, check_tasks, generate_tasks, read_tasks, working_stations
-from heatfleet.followers import AGENT, REPLAN_LEARNED, Follower
+from heatfleet.fleet.urgency import Steering
+from heatfleet.followers import AGENT, REPLAN_LEARNED, Follower, fleet_row
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.heatmap.runs import RecordedRun
 from heatfleet.io import write_json_atomic
@@ -38,12 +39,19 @@ from heatfleet.workspace import Workspace
 @dataclass(frozen=True)
 class Driver:
     """What moves the robots: follower ``name`` (the trained agent, in the ``rl.env`` it was
-    trained in, or a baseline of ``rl.baselines`` in ``rl.env``) and the workspace whose
-    models hold the agent's policy and the learned forecaster."""
+    trained in, or a baseline of ``rl.baselines`` in ``rl.env``), with ``urgent``, urgent
+    tasks driven by ``fleet.urgency.follower`` (:class:`~heatfleet.fleet.urgency.Steering`),
+    and the workspace whose models hold the agent's policy and the learned forecaster."""
 
     name: Follower
     rl: RLConfig
     workspace: Workspace
+    urgent: bool = False
+
+    @property
+    def row(self) -> str:
+        """Its row in the KPI tables (:func:`heatfleet.followers.fleet_row`)."""
+        return fleet_row(self.name, self.urgent)
 
 
 def follower(
@@ -105,6 +113,11 @@ def play_fleet(
         checkpoint = ws.forecaster_models / f"{driver.rl.env.forecaster}.pt"
         learned = LearnedBeliefs([run], layouts, checkpoint, driver.rl.beliefs.horizons)
     policy, env_cfg = follower(driver.name, driver.rl, ws.rl_policy, learned)
+    steering = Steering(policy)
+    if driver.urgent:
+        u = cfg.urgency
+        urgent, _ = follower(u.follower, driver.rl, ws.rl_policy)
+        steering = Steering(policy, urgent, frozenset(u.priorities), u.slack_s)
     charger = charger_of(layout, cfg)
     site = Site(charger, tuple(bays(layout, charger, cfg.robots.count)))
     beliefs = make_beliefs(env_cfg, [run], layouts, ws.forecaster_models)
@@ -115,7 +128,7 @@ def play_fleet(
     if end <= start:
         raise InputError(run.name, f"{run.frames.shape[0]} s recorded: too short for the fleet")
     window = Window(start, end, seed, keep)
-    return simulate_fleet(envs, policy, tasks, cfg, site, window, f"{layout.key} {driver.name}")
+    return simulate_fleet(envs, steering, tasks, cfg, site, window, f"{layout.key} {driver.row}")
 
 
 def drawn_tasks(
@@ -143,27 +156,26 @@ def replay_recording(
     run: Path,
     out: Path,
     cfg: HeatfleetConfig,
-    name: Follower,
-    ws: Workspace,
+    driver: Driver,
     tasks: Path | None = None,
     gif: bool = False,
 ) -> dict[str, dict[str, dict[str, Any]]]:
-    """Simulate the fleet of ``cfg.fleet`` moved by follower ``name`` serving a task list
+    """Simulate the fleet of ``cfg.fleet`` moved by ``driver`` serving a task list
     (``tasks``, else drawn from ``fleet.tasks``) through the recorded run ``run`` (a
-    ``heatmaps.parquet`` of a layout with a cost map in ``ws``, whose models hold the agent
-    and the learned forecaster); write ``kpis.json``, ``tasks.json`` (every task's record)
-    and, with ``gif``, ``fleet.gif`` (``fleet.gif_seconds`` from ``fleet.gif_start_s``) into
-    ``out``.
+    ``heatmaps.parquet`` of a layout with a cost map in the driver's workspace, whose models
+    hold the agent and the learned forecaster); write ``kpis.json``, ``tasks.json`` (every
+    task's record) and, with ``gif``, ``fleet.gif`` (``fleet.gif_seconds`` from
+    ``fleet.gif_start_s``) into ``out``.
 
     Returns:
-        The KPIs by layout and follower (one of each), as :func:`heatfleet.fleet.kpis.markdown`
-        takes them.
+        The KPIs by layout and row (one of each: :attr:`Driver.row`), as
+        :func:`heatfleet.fleet.kpis.markdown` takes them.
 
     Raises:
         InputError: naming the file or setting that makes the run unplayable, or the run when
             it built its layout's cost map.
     """
-    info = RecordedRun.read(run)
+    info, ws = RecordedRun.read(run), driver.workspace
     layout, recording = open_recording(info, ws)
     if tasks is not None:
         items = read_tasks(tasks)
@@ -172,10 +184,10 @@ def replay_recording(
         items = drawn_tasks(ws, info.layout_id, duration, cfg.fleet.tasks, cfg.seed)
     f = cfg.fleet
     keep = range(f.gif_start_s, f.gif_start_s + f.gif_seconds) if gif else range(0)
-    res = play_fleet(layout, recording, items, f, Driver(name, cfg.rl, ws), cfg.seed, keep)
+    res = play_fleet(layout, recording, items, f, driver, cfg.seed, keep)
     kpis = fleet_kpis(res)
     write_json_atomic(out / "kpis.json", json_ready(kpis))
     write_json_atomic(out / "tasks.json", task_rows(res))
     if gif:
-        render_fleet(res, layout, recording, res.charger, out / "fleet.gif", name)
-    return {info.layout_id: {name: kpis}}
+        render_fleet(res, layout, recording, res.charger, out / "fleet.gif", driver.row)
+    return {info.layout_id: {driver.row: kpis}}

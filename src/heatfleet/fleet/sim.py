@@ -9,9 +9,16 @@ path follower or a planning baseline, in a :class:`~heatfleet.rl.env.PathFollowE
 
 Robots avoid each other by cell reservation: a robot never drives into a cell another robot
 occupies (the other robots' cells are obstacles to its move, so it slides past or waits), and
-robots move one after the other, the most urgent task first, so no two ever share a cell. A
-robot held up by robots for ``yield_s`` seconds in a row sidesteps (a random heading of the
-seeded generator), which breaks face-to-face standoffs in narrow aisles.
+robots move one after the other in order of right of way (:mod:`heatfleet.fleet.urgency`:
+priority, then slack to the due time), so no two ever share a cell. A robot held up by robots
+for ``yield_s`` seconds in a row gives way when one of them is a driving robot with the right
+of way: it drives straight away from that robot for ``yield_s`` seconds, which clears a narrow
+aisle for it. A robot held up only by robots it outranks waits for them to give way, up to
+three times ``yield_s``; held up by robots that are not driving (loading at a station, say),
+or for longer, it sidesteps (a random heading of the seeded generator).
+
+Steering (:class:`heatfleet.fleet.urgency.Steering`) picks every robot's follower every
+second: the base follower, or the urgent one for an urgent task.
 
 Battery: a driving robot uses one second of ``battery_s`` per second; parked at its bay it gains
 ``charge_rate`` seconds per second. An idle robot below ``recharge_below`` of its capacity
@@ -34,9 +41,9 @@ from tqdm import tqdm
 from heatfleet.config import FleetConfig, FleetRobotsConfig
 from heatfleet.fleet.dispatch import Robot, assign, check_fleet
 from heatfleet.fleet.tasks import Task
+from heatfleet.fleet.urgency import RightOfWay, Steering, right_of_way, slack_s
 from heatfleet.rl.env import PathFollowEnv
-from heatfleet.rl.evaluate import Policy
-from heatfleet.rl.motion import N_HEADINGS
+from heatfleet.rl.motion import N_HEADINGS, heading_index
 from heatfleet.rl.scenario import Point
 
 DRIVING = ("to_origin", "to_destination", "to_bay")
@@ -76,12 +83,41 @@ class RobotState:
     path_m: float = 0.0
     held_total_s: int = 0
     sidesteps: int = 0
+    gave_way_s: int = 0
+    """Seconds spent driving away from a robot with the right of way."""
+    yield_until: int = -1
+    yield_to: str | None = None
     charges: int = 0
     min_battery_s: float = math.inf
 
     @property
     def xy(self) -> Point:
         return self.env.x, self.env.y
+
+    @property
+    def priority(self) -> int | None:
+        """Its task's priority (None: no task)."""
+        return None if self.record is None else self.record.task.priority
+
+    def slack(self, t: int, handling_s: int) -> float:
+        """Its task's slack at second ``t`` (:func:`heatfleet.fleet.urgency.slack_s`; inf
+        without a task): the rest of the leg driving, then the rest of the task."""
+        if self.record is None:
+            return math.inf
+        task, env = self.record.task, self.env
+        lay = env.layout
+        between = lay.distance(lay.access[task.origin], lay.access[task.destination])
+        drive, handling = {
+            "to_origin": (env.d + between, 2 * handling_s),
+            "loading": (between, self.until_s - t + handling_s),
+            "to_destination": (env.d, handling_s),
+            "unloading": (0.0, self.until_s - t),
+        }.get(self.mode, (0.0, 0.0))
+        return slack_s(task.due_s, t, drive, env.cfg.speed_mps, handling)
+
+    def right_of_way(self, t: int, handling_s: int) -> RightOfWay:
+        """Its right of way at second ``t`` (:func:`heatfleet.fleet.urgency.right_of_way`)."""
+        return right_of_way(self.priority, self.slack(t, handling_s), self.robot_id)
 
 
 @dataclass
@@ -126,7 +162,7 @@ class Window:
 
 def simulate_fleet(
     envs: Sequence[PathFollowEnv],
-    policy: Policy,
+    steering: Steering,
     tasks: Sequence[Task],
     cfg: FleetConfig,
     site: Site,
@@ -139,7 +175,7 @@ def simulate_fleet(
 
     Args:
         envs: one environment per robot, all over the same layout and run (index 0).
-        policy: the follower: (environment, observation) → action.
+        steering: the followers, and when each drives.
         tasks: the task list (checked against the layout by the caller).
         cfg: ``fleet`` (robots, yield_s).
         site: the charger and the robots' bays.
@@ -160,7 +196,7 @@ def simulate_fleet(
         _tend(robots, t, cfg.robots)
         pending = _dispatch(robots, pending, records, t, site.charger, cfg.robots)
         blocked = envs[0].obstacles_at(t)  # the layout's and the temporary objects standing
-        _drive(robots, blocked, policy, cfg.yield_s, cfg.robots.handling_s, rng)
+        _drive(robots, blocked, steering, t, cfg, rng)
         if t + 1 in window.keep:
             result.snapshots.append(_snapshot(t + 1, robots))
     return result
@@ -250,22 +286,20 @@ def _handle(
 def _drive(
     robots: list[RobotState],
     blocked: NDArray[np.bool_],
-    policy: Policy,
-    yield_s: int,
-    handling_s: int,
+    steering: Steering,
+    t: int,
+    cfg: FleetConfig,
     rng: np.random.Generator,
 ) -> None:
-    """One second of driving for every driving robot, most urgent task first, each treating
+    """Second ``t``'s driving: every driving robot in order of right of way, each treating
     the other robots' cells (where they are at that moment) as obstacles."""
     occupied = {r.robot_id: r.env.layout.grid.cell_at(r.env.x, r.env.y) for r in robots}
     mask = blocked.copy()  # the obstacles and every robot's cell, kept current below
     for i, j in occupied.values():
         mask[j, i] = True
-    order = sorted(
-        (r for r in robots if r.mode in DRIVING),
-        key=lambda r: (r.record.task.priority if r.record else math.inf, r.robot_id),
-    )
-    for r in order:
+    handling = cfg.robots.handling_s
+    ranks = {r.robot_id: r.right_of_way(t, handling) for r in robots if r.mode in DRIVING}
+    for r in sorted((r for r in robots if r.robot_id in ranks), key=lambda r: ranks[r.robot_id]):
         env = r.env
         if r.battery_s <= 0:
             r.mode = "stranded"
@@ -273,12 +307,7 @@ def _drive(
         i, j = occupied[r.robot_id]
         mask[j, i] = env.blocked[j, i]  # its own cell (no other robot shares it)
         env.motion_blocked = mask
-        heading = policy(env, env.observation())
-        sidestep = r.held_s >= yield_s
-        if sidestep:
-            heading = int(rng.integers(N_HEADINGS))
-            r.sidesteps += 1
-            r.held_s = 0
+        heading, free_move = _heading(r, robots, occupied, ranks, steering, t, cfg.yield_s, rng)
         x0, y0 = r.xy
         _, _, reached, _, info = env.drive(heading)  # which renews env.motion_blocked
         moved = math.hypot(env.x - x0, env.y - y0)
@@ -288,18 +317,65 @@ def _drive(
         occupied[r.robot_id] = env.layout.grid.cell_at(env.x, env.y)
         i, j = occupied[r.robot_id]
         mask[j, i] = True
-        if not reached and not sidestep and moved < 0.5 * env.cfg.speed_mps:
-            near = any(
-                max(abs(i - occupied[r.robot_id][0]), abs(j - occupied[r.robot_id][1])) <= 2
-                for rid, (i, j) in occupied.items()
-                if rid != r.robot_id
-            )
+        if not reached and not free_move and moved < 0.5 * env.cfg.speed_mps:
+            near = bool(_near(r, robots, occupied))
             r.held_s = r.held_s + 1 if near else 0
             r.held_total_s += int(near)
         else:
             r.held_s = 0
         if reached:
-            _arrive(r, info, handling_s)
+            _arrive(r, info, handling)
+
+
+def _near(
+    r: RobotState, robots: Sequence[RobotState], occupied: Mapping[str, tuple[int, int]]
+) -> list[RobotState]:
+    """The other robots within two cells of ``r``."""
+    i0, j0 = occupied[r.robot_id]
+    return [
+        o
+        for o in robots
+        if o.robot_id != r.robot_id
+        and max(abs(occupied[o.robot_id][0] - i0), abs(occupied[o.robot_id][1] - j0)) <= 2
+    ]
+
+
+def _heading(
+    r: RobotState,
+    robots: Sequence[RobotState],
+    occupied: Mapping[str, tuple[int, int]],
+    ranks: Mapping[str, RightOfWay],
+    steering: Steering,
+    t: int,
+    yield_s: int,
+    rng: np.random.Generator,
+) -> tuple[int | None, bool]:
+    """The heading ``r`` drives this second and whether it is a free move (giving way or a
+    sidestep, not its follower's): see the module for the rule."""
+    by_id = {o.robot_id: o for o in robots}
+    if t < r.yield_until and r.yield_to is not None and r.yield_to in ranks:
+        r.gave_way_s += 1
+        return _away(r, by_id[r.yield_to]), True
+    if r.held_s >= yield_s:
+        near = _near(r, robots, occupied)
+        ahead = [o for o in near if o.robot_id in ranks and ranks[o.robot_id] < ranks[r.robot_id]]
+        behind = [o for o in near if o.robot_id in ranks and ranks[o.robot_id] > ranks[r.robot_id]]
+        if ahead:
+            o = min(ahead, key=lambda o: ranks[o.robot_id])
+            r.yield_until, r.yield_to, r.held_s = t + yield_s, o.robot_id, 0
+            r.gave_way_s += 1
+            return _away(r, o), True
+        if not behind or r.held_s >= 3 * yield_s:
+            r.sidesteps += 1
+            r.held_s = 0
+            return int(rng.integers(N_HEADINGS)), True
+    policy = steering.policy(r.priority, ranks[r.robot_id][1])  # the task's slack
+    return policy(r.env, r.env.observation()), False
+
+
+def _away(r: RobotState, o: RobotState) -> int:
+    """The heading straight away from robot ``o``."""
+    return heading_index(r.env.x - o.env.x, r.env.y - o.env.y)
 
 
 def _start(r: RobotState, mode: str, t: int, goal: Point, handling_s: int) -> None:

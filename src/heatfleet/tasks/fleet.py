@@ -1,6 +1,7 @@
 """Stage ``fleet`` (STAR §5.1): the AMR fleet serving logistic tasks through the recorded runs
 of ``fleet_runs``, once per follower of ``fleet.compare`` (the RL path follower and planning
-baselines), with the same run, task list and fleet for each.
+baselines) and once more, priority-aware, per follower of ``fleet.urgency.compare`` (rows
+``<follower>+urgent``), with the same run, task list and fleet for each.
 
 Inputs: layouts and cost maps, ``data/heatmaps/fleet``, ``models/rl`` (the agent) and
 ``models/forecaster`` (when the agent's layers are learned). Outputs, all under
@@ -24,7 +25,7 @@ from heatfleet.fleet.figures import plot_kpis, render_fleet
 from heatfleet.fleet.kpis import fleet_kpis, json_ready, markdown, task_rows
 from heatfleet.fleet.replay import Driver, drawn_tasks, open_recording, play_fleet
 from heatfleet.fleet.tasks import read_tasks, write_tasks
-from heatfleet.followers import FOLLOWER_LABELS, REPLANNERS, Follower
+from heatfleet.followers import REPLANNERS, Follower, fleet_labels, fleet_row
 from heatfleet.heatmap.parquet import HeatmapFile
 from heatfleet.heatmap.runs import RecordedRun, find_runs
 from heatfleet.io import atomic_dir, write_json_atomic, write_text_atomic
@@ -66,16 +67,18 @@ def _job(
     ws: Workspace,
     info: RecordedRun,
     tasks_file: Path,
-    name: Follower,
+    driver: tuple[Follower, bool],
     keep: range,
 ) -> tuple[dict[str, Any], list[dict[str, Any]], Any]:
-    """One fleet simulation in a worker process: KPIs, task records, the result (when its
-    snapshots are kept, for the animation)."""
+    """One fleet simulation in a worker process (``driver``: the follower, and whether it is
+    priority-aware): KPIs, task records, the result (when its snapshots are kept, for the
+    animation)."""
     layout, run = open_recording(info, ws)
+    name, urgent = driver
     with torch_threads(1):
         res = play_fleet(
-            layout, run, read_tasks(tasks_file), cfg.fleet, Driver(name, cfg.rl, ws), cfg.seed,
-            keep,
+            layout, run, read_tasks(tasks_file), cfg.fleet, Driver(name, cfg.rl, ws, urgent),
+            cfg.seed, keep,
         )  # fmt: skip
     return fleet_kpis(res), task_rows(res), res if keep else None
 
@@ -94,25 +97,28 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
             write_tasks(out / f"{k}.csv", drawn_tasks(ws, k, duration, f.tasks, cfg.seed))
     first = f.layouts[0]
     shown_s = range(f.gif_start_s, f.gif_start_s + f.gif_seconds)
+    drivers = [(n, False) for n in f.compare] + [(n, True) for n in f.urgency.compare]
+    rows = [fleet_row(*d) for d in drivers]
     jobs = sorted(
         [
-            (k, name, shown_s if (k, name) == (first, f.follower) else range(0))
+            (k, d, shown_s if (k, d) == (first, (f.follower, False)) else range(0))
             for k in f.layouts
-            for name in f.compare
+            for d in drivers
         ],
-        key=lambda job: job[1] not in REPLANNERS,  # the long jobs first, the short fill in
+        key=lambda job: job[1][0] not in REPLANNERS,  # the long jobs first, the short fill in
     )
-    calls = [(cfg, ws, infos[k], ws.fleet_tasks / f"{k}.csv", name, keep) for k, name, keep in jobs]
+    calls = [(cfg, ws, infos[k], ws.fleet_tasks / f"{k}.csv", d, keep) for k, d, keep in jobs]
     outputs = in_parallel(_job, calls, f.n_jobs, "loky", "fleet", "simulation")
-    kpis: dict[str, dict[str, Any]] = {k: dict.fromkeys(f.compare) for k in f.layouts}
-    records: dict[str, dict[str, Any]] = {k: dict.fromkeys(f.compare) for k in f.layouts}
+    kpis: dict[str, dict[str, Any]] = {k: dict.fromkeys(rows) for k in f.layouts}
+    records: dict[str, dict[str, Any]] = {k: dict.fromkeys(rows) for k in f.layouts}
+    labels = fleet_labels(f.urgency.follower)
     shown = None
-    for (k, name, _), (kp, rec, res) in zip(jobs, outputs, strict=True):
-        kpis[k][name], records[k][name] = kp, rec
+    for (k, d, _), (kp, rec, res) in zip(jobs, outputs, strict=True):
+        kpis[k][fleet_row(*d)], records[k][fleet_row(*d)] = kp, rec
         shown = res if res is not None else shown
     assert shown is not None  # the job of the first layout and the follower keeps its snapshots
     with atomic_dir(ws.figures("fleet")) as fig:
-        plot_kpis(kpis, FOLLOWER_LABELS, fig / "kpis.png")
+        plot_kpis(kpis, labels, fig / "kpis.png")
         layout = layouts[first]
         render_fleet(
             shown, layout, load_run(infos[first], layout), shown.charger,
@@ -121,9 +127,9 @@ def run_fleet(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     write_json_atomic(reports / "evaluation.json", {"kpis": json_ready(kpis), "tasks": records})
     logger.info(
         "fleet: %d simulations (%d layouts x %d followers)",
-        len(jobs), len(f.layouts), len(f.compare),
+        len(jobs), len(f.layouts), len(drivers),
     )  # fmt: skip
-    write_text_atomic(reports / "table.md", markdown(kpis, FOLLOWER_LABELS))
+    write_text_atomic(reports / "table.md", markdown(kpis, labels))
     return {
         "robots": f.robots.count,
         "follower": f.follower,

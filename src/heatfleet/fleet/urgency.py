@@ -1,0 +1,63 @@
+"""Urgency in the fleet: a task's slack to its due time, the right of way between robots, and
+the priority-aware choice of follower.
+
+A task's *slack* is the time it can still lose: its due time, minus now, minus the fastest
+completion from here (the obstacle-only distance still to drive at the robot's speed, plus the
+loading and unloading still to do). The *right of way* orders robots by their task's priority
+(0 first; a robot without a task last), then by slack (the least first), then by id: robots
+move in that order each second, and a robot held up by a robot with the right of way gives way
+to it (:mod:`heatfleet.fleet.sim`).
+
+*Steering* chooses each robot's follower every second: the base follower (the RL agent, say,
+which keeps out of the workers' way but takes longer), or the urgent follower (the shortest
+path) for a task of an always-urgent priority or one whose slack fell below ``slack_s``: so a
+human-aware fleet trades exposure for punctuality only where a due time is at stake.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from heatfleet.rl.evaluate import Policy
+
+RightOfWay = tuple[float, float, str]
+"""Sort key of a robot's right of way: (priority, slack, robot id); the smallest goes first."""
+
+
+def slack_s(due_s: float, t: int, drive_m: float, speed_mps: float, handling_s: float) -> float:
+    """Seconds a task can still lose at second ``t``: ``due_s - t`` minus the fastest
+    completion, ``drive_m`` metres at ``speed_mps`` plus ``handling_s`` of loading and
+    unloading still to do (negative: it will be late whatever the robot does)."""
+    return due_s - t - drive_m / speed_mps - handling_s
+
+
+def right_of_way(priority: int | None, slack: float, robot_id: str) -> RightOfWay:
+    """The sort key of a robot's right of way (:data:`RightOfWay`); ``priority`` None: the
+    robot has no task (driving back to its bay)."""
+    return (math.inf if priority is None else float(priority), slack, robot_id)
+
+
+@dataclass(frozen=True)
+class Steering:
+    """Which follower drives a robot (``fleet.urgency``).
+
+    Attributes:
+        base: the follower of every task that is not urgent, and of the drives to the bays.
+        urgent: the follower of urgent tasks (None: ``base`` drives everything).
+        priorities: priorities whose tasks are always urgent.
+        slack_s: a task with less slack than this is urgent.
+    """
+
+    base: Policy
+    urgent: Policy | None = None
+    priorities: frozenset[int] = frozenset()
+    slack_s: float = 0.0
+
+    def policy(self, priority: int | None, slack: float) -> Policy:
+        """The follower of a robot whose task has ``priority`` (None: no task) and ``slack``."""
+        if self.urgent is None or priority is None:
+            return self.base
+        if priority in self.priorities or slack < self.slack_s:
+            return self.urgent
+        return self.base
