@@ -113,3 +113,33 @@ def test_a_robot_held_up_by_one_that_does_not_drive_sidesteps() -> None:
     assert free and a.sidesteps == 1 and a.gave_way_s == 0
     a, (heading, free) = _standoff(2, None, CFG.fleet.yield_s - 1)  # not held long enough yet
     assert (heading, free) == (7, False)
+
+
+def _hall_fleet(tasks: list[Task], urgent: bool):  # type: ignore[no-untyped-def]
+    from pathlib import Path
+
+    from heatfleet.fleet.replay import Driver, play_fleet
+    from heatfleet.workspace import Workspace
+    from tests.rl.conftest import still_run
+
+    lay = open_layout(30, 20)  # W (2.5, 10.5), E (27.5, 10.5)
+    lay.access.update({"N": (15.5, 17.5), "S": (15.5, 2.5)})
+    f = CFG.fleet
+    fleet = f.model_copy(update={"robots": f.robots.model_copy(update={"count": 1})})
+    ws = Workspace.from_data(Path("no-data"), Path("no-models"))
+    driver = Driver("costmap", CFG.rl, ws, urgent)
+    return play_fleet(lay, still_run(lay, 600, []), tasks, fleet, driver, 0)
+
+
+def test_an_urgent_task_takes_the_robot_on_its_way_to_a_less_urgent_one() -> None:
+    tasks = [Task("slow", 0.0, "W", "E", 2, 1200.0), Task("rush", 5.0, "N", "S", 0, 300.0)]
+    plain = {r.task.task_id: r for r in _hall_fleet(tasks, urgent=False).records}
+    res = _hall_fleet(tasks, urgent=True)
+    aware = {r.task.task_id: r for r in res.records}
+    # without priority-awareness the rush task waits until the slow one is delivered
+    assert plain["rush"].assigned_s >= plain["slow"].done_s
+    # with it, the robot on its way to W turns to N at once, and W's task is served after
+    assert aware["rush"].assigned_s == 5 and res.robots[0].diverted == 1
+    assert aware["rush"].done_s < plain["rush"].done_s
+    assert aware["slow"].assigned_s >= aware["rush"].done_s and aware["slow"].done_s is not None
+    assert aware["slow"].path_m > plain["slow"].path_m * 0.5  # the aborted approach is booked

@@ -28,7 +28,8 @@ def fleet_kpis(result: FleetResult) -> dict[str, Any]:
     ``occupied_s_per_task`` and ``exposure_per_task``: over delivered tasks, the driving legs'
     seconds in a worker-occupied cell and worker-seconds shared with the robot's cell;
     ``held_s``: robot-seconds held up by other robots; ``gave_way_s``: robot-seconds driving
-    away from a robot with the right of way; ``sidesteps`` and ``stranded``.
+    away from a robot with the right of way; ``diverted``: pickups given up for a more urgent
+    task; ``sidesteps`` and ``stranded``.
     """
     released = [r for r in result.records if r.task.release_s < result.end_s]
     done = [(r, r.done_s) for r in released if r.done_s is not None]  # with the delivery second
@@ -57,6 +58,7 @@ def fleet_kpis(result: FleetResult) -> dict[str, Any]:
         "exposure_per_task": mean([r.exposure for r, _ in done]),
         "held_s": int(sum(r.held_total_s for r in result.robots)),
         "gave_way_s": int(sum(r.gave_way_s for r in result.robots)),
+        "diverted": int(sum(r.diverted for r in result.robots)),
         "sidesteps": int(sum(r.sidesteps for r in result.robots)),
         "stranded": int(sum(r.mode == "stranded" for r in result.robots)),
         "charges": int(sum(r.charges for r in result.robots)),

@@ -85,6 +85,8 @@ class RobotState:
     sidesteps: int = 0
     gave_way_s: int = 0
     """Seconds spent driving away from a robot with the right of way."""
+    diverted: int = 0
+    """Pickups given up for a more urgent task (:func:`_divert`)."""
     yield_until: int = -1
     yield_to: str | None = None
     charges: int = 0
@@ -195,6 +197,7 @@ def simulate_fleet(
     for t in tqdm(seconds, desc=desc, unit="s", leave=False, mininterval=2):
         _tend(robots, t, cfg.robots)
         pending = _dispatch(robots, pending, records, t, site.charger, cfg.robots)
+        pending = _divert(robots, pending, records, t, site.charger, cfg.robots, steering)
         blocked = envs[0].obstacles_at(t)  # the layout's and the temporary objects standing
         _drive(robots, blocked, steering, t, cfg, rng)
         if t + 1 in window.keep:
@@ -256,6 +259,39 @@ def _dispatch(
             r.record = rec
             _start(r, "to_origin", t, layout.access[rec.task.origin], rc.handling_s)
             pending = [p for p in pending if p.task_id != a.task_id]
+    return pending
+
+
+def _divert(
+    robots: Sequence[RobotState],
+    pending: list[Task],
+    records: Mapping[str, TaskRecord],
+    t: int,
+    charger: Point,
+    rc: FleetRobotsConfig,
+    steering: Steering,
+) -> list[Task]:
+    """Second ``t``'s diversions: a released task that :meth:`Steering.preempts` and that no
+    idle robot took goes to the nearest robot still on its way to pick up a task of a lower
+    priority (its battery covering the new job), whose task returns to the queue with the
+    metres it drove for it booked. The tasks still pending."""
+    urgent = [p for p in pending if p.release_s <= t and steering.preempts(p.priority)]
+    reserve = rc.recharge_below * rc.battery_s
+    layout, speed = robots[0].env.layout, robots[0].env.cfg.speed_mps
+    for task in sorted(urgent, key=lambda p: (p.priority, p.due_s, p.task_id)):
+        on_way = {r.robot_id: r for r in robots if r.mode == "to_origin" and r.record
+                  is not None and r.record.task.priority > task.priority}  # fmt: skip
+        candidates = [Robot(k, *r.xy, speed, r.battery_s - reserve) for k, r in on_way.items()]
+        for a in assign(candidates, [task], t, layout, charger):
+            r = on_way[a.robot_id]
+            assert r.record is not None
+            _book(r.record, r.env.totals)
+            r.record.robot_id = r.record.assigned_s = None
+            pending = sorted([*(p for p in pending if p.task_id != task.task_id),
+                              r.record.task], key=lambda p: (p.release_s, p.task_id))  # fmt: skip
+            r.record, r.diverted = records[task.task_id], r.diverted + 1
+            r.record.robot_id, r.record.assigned_s = r.robot_id, t
+            _start(r, "to_origin", t, layout.access[task.origin], rc.handling_s)
     return pending
 
 
@@ -387,12 +423,17 @@ def _start(r: RobotState, mode: str, t: int, goal: Point, handling_s: int) -> No
         _arrive(r, r.env.totals, handling_s)
 
 
+def _book(record: TaskRecord, totals: Mapping[str, float]) -> None:
+    """Book a leg's totals (:attr:`PathFollowEnv.totals`) on the task it was driven for."""
+    record.occupied_s += int(totals["occupied_s"])
+    record.exposure += int(totals["exposure"])
+    record.path_m += float(totals["path_m"])
+
+
 def _arrive(r: RobotState, totals: Mapping[str, float], handling_s: int) -> None:
     """End of a leg: book its totals on the task, start handling or park."""
     if r.record is not None:
-        r.record.occupied_s += int(totals["occupied_s"])
-        r.record.exposure += int(totals["exposure"])
-        r.record.path_m += float(totals["path_m"])
+        _book(r.record, totals)
     if r.mode == "to_origin":
         r.mode, r.until_s = "loading", r.env.t + handling_s
     elif r.mode == "to_destination":

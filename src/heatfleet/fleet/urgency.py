@@ -11,7 +11,9 @@ to it (:mod:`heatfleet.fleet.sim`).
 *Steering* chooses each robot's follower every second: the base follower (the RL agent, say,
 which keeps out of the workers' way but takes longer), or the urgent follower (the shortest
 path) for a task of an always-urgent priority or one whose slack fell below ``slack_s``: so a
-human-aware fleet trades exposure for punctuality only where a due time is at stake.
+human-aware fleet trades exposure for punctuality only where a due time is at stake. A task of
+an always-urgent priority that finds no idle robot may also take one on its way to pick up a
+less urgent task (:func:`heatfleet.fleet.sim._divert`).
 """
 
 from __future__ import annotations
@@ -53,6 +55,11 @@ class Steering:
     urgent: Policy | None = None
     priorities: frozenset[int] = frozenset()
     slack_s: float = 0.0
+
+    def preempts(self, priority: int) -> bool:
+        """Whether a task of ``priority`` may take a robot on its way to a less urgent one
+        (priority-aware steering, an always-urgent priority)."""
+        return self.urgent is not None and priority in self.priorities
 
     def policy(self, priority: int | None, slack: float) -> Policy:
         """The follower of a robot whose task has ``priority`` (None: no task) and ``slack``."""
