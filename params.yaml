@@ -256,7 +256,7 @@ fleet:
     follower: shortest
     priorities: [0]
     slack_s: 120
-    compare: [agent]
+    compare: [agent, costmap]
   layouts: [star_factory, wfc_006]
   run: {workers: 100, seed: 3, duration_s: 7200}
   gif_start_s: 900

@@ -1,5 +1,8 @@
 """Benchmark: the fleet simulation's speed per follower, in simulated seconds per wall second.
 
+Every follower, and the followers of ``fleet.urgency.compare`` priority-aware (rows
+``<follower>+urgent``: steering, right of way, diversions).
+
 The STAR factory with its ``fleet_runs`` recording (2 h, 100 workers), the small profile's fleet
 (3 robots, 60 tasks/h), ``--seconds`` simulated seconds from the start, one process, one torch
 thread; median of ``--repeats`` runs per follower. The RL follower needs ``models/rl``
@@ -48,17 +51,19 @@ def main() -> None:
     )
     rows = []
     with torch_threads(1):
-        for name in FOLLOWERS:
+        drivers = [Driver(n, cfg.rl, ws) for n in FOLLOWERS]
+        drivers += [Driver(n, cfg.rl, ws, urgent=True) for n in f.urgency.compare]
+        for driver in drivers:
             res: list = []
 
-            def once(name: str = name, res: list = res) -> None:
-                res.append(play_fleet(layout, run, tasks, f, Driver(name, cfg.rl, ws), cfg.seed))
+            def once(driver: Driver = driver, res: list = res) -> None:
+                res.append(play_fleet(layout, run, tasks, f, driver, cfg.seed))
 
             wall = median_time(args.repeats, once)
             simulated = res[-1].end_s - res[-1].start_s
             rows.append(
                 {
-                    "follower": name,
+                    "follower": driver.row,
                     "simulated_s": simulated,
                     "wall_s": round(wall, 3),
                     "simulated_s_per_wall_s": round(simulated / wall, 1),

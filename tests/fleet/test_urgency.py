@@ -46,11 +46,13 @@ def test_steering_drives_urgent_tasks_by_the_urgent_follower() -> None:
         return 2
 
     s = Steering(base, urgent, frozenset({0}), 120.0)
-    assert s.policy(0, 1000.0) is urgent  # an always-urgent priority
-    assert s.policy(2, 119.0) is urgent  # little slack
-    assert s.policy(2, 121.0) is base
-    assert s.policy(None, -5.0) is base  # no task: back to the bay
-    assert Steering(base).policy(0, -5.0) is base  # not priority-aware
+    assert s.is_urgent(0, 1000.0)  # an always-urgent priority
+    assert s.is_urgent(2, 119.0)  # little slack
+    assert not s.is_urgent(2, 121.0)
+    assert s.is_urgent(2, 1000.0, behind=True)  # the fleet is behind: every task hurries
+    assert not s.is_urgent(None, -5.0)  # no task: back to the bay
+    assert not Steering(base).is_urgent(0, -5.0, behind=True)  # not priority-aware
+    assert (s.policy(True), s.policy(False), Steering(base).policy(True)) == (urgent, base, base)
 
 
 def _robot(robot_id: str, x: float, y: float, goal: tuple[float, float], task: Task | None):  # type: ignore[no-untyped-def]
@@ -88,9 +90,8 @@ def _standoff(first: int | None, second: int | None, held_s: int):  # type: igno
     ranks = {"A": a.right_of_way(0, HANDLING)}
     if second is not None:
         ranks["B"] = b.right_of_way(0, HANDLING)
-    steering = Steering(lambda env, obs: 7)
     rng = np.random.default_rng(0)
-    return a, _heading(a, robots, occupied, ranks, steering, 0, CFG.fleet.yield_s, rng)
+    return a, _heading(a, robots, occupied, ranks, lambda env, obs: 7, 0, CFG.fleet.yield_s, rng)
 
 
 def test_a_robot_held_up_by_one_with_the_right_of_way_gives_way() -> None:
@@ -143,3 +144,18 @@ def test_an_urgent_task_takes_the_robot_on_its_way_to_a_less_urgent_one() -> Non
     assert aware["rush"].done_s < plain["rush"].done_s
     assert aware["slow"].assigned_s >= aware["rush"].done_s and aware["slow"].done_s is not None
     assert aware["slow"].path_m > plain["slow"].path_m * 0.5  # the aborted approach is booked
+
+
+def test_the_fleet_is_behind_when_a_waiting_task_runs_short_of_slack() -> None:
+    from heatfleet.fleet.sim import _behind
+
+    env = _robot("R0", 10.5, 10.5, (27.5, 10.5), None).env
+    trip = env.layout.distance(env.layout.access["W"], env.layout.access["E"])  # 25 m
+    aware = Steering(lambda env, obs: 0, lambda env, obs: 1, frozenset(), 120.0)
+    due = 100 + trip + 2 * HANDLING + 120  # at t = 100 its slack is 120 s exactly
+    waiting = [Task("T", 50.0, "W", "E", 2, due)]
+    assert not _behind(waiting, 100, env, HANDLING, aware)
+    assert _behind(waiting, 101, env, HANDLING, aware)
+    assert not _behind(waiting, 101, env, HANDLING, Steering(lambda env, obs: 0))
+    later = [Task("T", 200.0, "W", "E", 2, due)]  # not released yet
+    assert not _behind(later, 101, env, HANDLING, aware)

@@ -140,3 +140,17 @@ def test_every_variant_draws_the_same_episodes() -> None:
         for layer in ("distance", "path")
     }  # fmt: skip
     assert len(set(lengths.values())) == 1
+
+
+def test_the_obstacle_layer_shows_the_cells_the_robot_may_not_enter() -> None:
+    """A fleet adds the other robots' cells to :attr:`motion_blocked` before each step: the
+    agent sees them as obstacles (in training they are the layout's obstacles alone)."""
+    env = _env()
+    obs, _ = env.reset(options={"episode": Episode(0, 0, "W", "E")})
+    c = env.cfg.window_cells // 2
+    assert obs["map"][0, c + 2, c] == 0.0  # two cells ahead: free
+    i, j = env.layout.grid.cell_at(env.x + 2.0, env.y)
+    mask = env.blocked.copy()
+    mask[j, i] = True  # another robot there
+    env.motion_blocked = mask
+    assert env.observation()["map"][0, c + 2, c] == 1.0

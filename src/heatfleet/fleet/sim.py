@@ -43,6 +43,7 @@ from heatfleet.fleet.dispatch import Robot, assign, check_fleet
 from heatfleet.fleet.tasks import Task
 from heatfleet.fleet.urgency import RightOfWay, Steering, right_of_way, slack_s
 from heatfleet.rl.env import PathFollowEnv
+from heatfleet.rl.evaluate import Policy
 from heatfleet.rl.motion import N_HEADINGS, heading_index
 from heatfleet.rl.scenario import Point
 
@@ -87,6 +88,8 @@ class RobotState:
     """Seconds spent driving away from a robot with the right of way."""
     diverted: int = 0
     """Pickups given up for a more urgent task (:func:`_divert`)."""
+    hurry: bool = False
+    """Whether its leg is driven by the urgent follower (to the leg's end)."""
     yield_until: int = -1
     yield_to: str | None = None
     charges: int = 0
@@ -199,7 +202,8 @@ def simulate_fleet(
         pending = _dispatch(robots, pending, records, t, site.charger, cfg.robots)
         pending = _divert(robots, pending, records, t, site.charger, cfg.robots, steering)
         blocked = envs[0].obstacles_at(t)  # the layout's and the temporary objects standing
-        _drive(robots, blocked, steering, t, cfg, rng)
+        behind = _behind(pending, t, envs[0], cfg.robots.handling_s, steering)
+        _drive(robots, blocked, steering, t, cfg, rng, behind)
         if t + 1 in window.keep:
             result.snapshots.append(_snapshot(t + 1, robots))
     return result
@@ -260,6 +264,22 @@ def _dispatch(
             _start(r, "to_origin", t, layout.access[rec.task.origin], rc.handling_s)
             pending = [p for p in pending if p.task_id != a.task_id]
     return pending
+
+
+def _behind(
+    pending: Sequence[Task], t: int, env: PathFollowEnv, handling_s: int, steering: Steering
+) -> bool:
+    """Whether the fleet is behind at second ``t``: a released task still waiting for a robot
+    has less slack than ``steering.slack_s`` even if it were picked up at once (the trip
+    from its origin to its destination and both handlings; priority-aware steering only)."""
+    if steering.urgent is None:
+        return False
+    lay, speed = env.layout, env.cfg.speed_mps
+    return any(
+        slack_s(p.due_s, t, lay.distance(lay.access[p.origin], lay.access[p.destination]),
+                speed, 2 * handling_s) < steering.slack_s
+        for p in pending if p.release_s <= t
+    )  # fmt: skip
 
 
 def _divert(
@@ -326,9 +346,11 @@ def _drive(
     t: int,
     cfg: FleetConfig,
     rng: np.random.Generator,
+    behind: bool,
 ) -> None:
     """Second ``t``'s driving: every driving robot in order of right of way, each treating
-    the other robots' cells (where they are at that moment) as obstacles."""
+    the other robots' cells (where they are at that moment) as obstacles, its follower chosen
+    by ``steering`` (``behind``: the fleet is behind, :func:`_behind`)."""
     occupied = {r.robot_id: r.env.layout.grid.cell_at(r.env.x, r.env.y) for r in robots}
     mask = blocked.copy()  # the obstacles and every robot's cell, kept current below
     for i, j in occupied.values():
@@ -343,7 +365,9 @@ def _drive(
         i, j = occupied[r.robot_id]
         mask[j, i] = env.blocked[j, i]  # its own cell (no other robot shares it)
         env.motion_blocked = mask
-        heading, free_move = _heading(r, robots, occupied, ranks, steering, t, cfg.yield_s, rng)
+        r.hurry |= steering.is_urgent(r.priority, ranks[r.robot_id][1], behind)  # task's slack
+        policy = steering.policy(r.hurry)
+        heading, free_move = _heading(r, robots, occupied, ranks, policy, t, cfg.yield_s, rng)
         x0, y0 = r.xy
         _, _, reached, _, info = env.drive(heading)  # which renews env.motion_blocked
         moved = math.hypot(env.x - x0, env.y - y0)
@@ -381,13 +405,13 @@ def _heading(
     robots: Sequence[RobotState],
     occupied: Mapping[str, tuple[int, int]],
     ranks: Mapping[str, RightOfWay],
-    steering: Steering,
+    policy: Policy,
     t: int,
     yield_s: int,
     rng: np.random.Generator,
 ) -> tuple[int | None, bool]:
     """The heading ``r`` drives this second and whether it is a free move (giving way or a
-    sidestep, not its follower's): see the module for the rule."""
+    sidestep, not its follower ``policy``'s): see the module for the rule."""
     by_id = {o.robot_id: o for o in robots}
     if t < r.yield_until and r.yield_to is not None and r.yield_to in ranks:
         r.gave_way_s += 1
@@ -405,7 +429,6 @@ def _heading(
             r.sidesteps += 1
             r.held_s = 0
             return int(rng.integers(N_HEADINGS)), True
-    policy = steering.policy(r.priority, ranks[r.robot_id][1])  # the task's slack
     return policy(r.env, r.env.observation()), False
 
 
@@ -417,7 +440,7 @@ def _away(r: RobotState, o: RobotState) -> int:
 def _start(r: RobotState, mode: str, t: int, goal: Point, handling_s: int) -> None:
     """Start a leg to ``goal`` at second ``t``; a robot already within the goal radius
     arrives at once."""
-    r.mode = mode
+    r.mode, r.hurry = mode, False
     r.env.start_leg(0, t, r.xy, goal)
     if math.hypot(goal[0] - r.env.x, goal[1] - r.env.y) <= r.env.cfg.goal_radius_m:
         _arrive(r, r.env.totals, handling_s)

@@ -10,8 +10,12 @@ to it (:mod:`heatfleet.fleet.sim`).
 
 *Steering* chooses each robot's follower every second: the base follower (the RL agent, say,
 which keeps out of the workers' way but takes longer), or the urgent follower (the shortest
-path) for a task of an always-urgent priority or one whose slack fell below ``slack_s``: so a
-human-aware fleet trades exposure for punctuality only where a due time is at stake. A task of
+path) for a task of an always-urgent priority or one whose slack fell below ``slack_s``, and
+for every task while the fleet is *behind* (a task waiting for a robot would be short of slack
+even if picked up at once: a burst of tasks that only faster driving clears). So a human-aware
+fleet trades exposure for punctuality only where a due time is at stake. A robot that hurries
+keeps hurrying to the end of its leg (the two followers take different routes: switching back
+and forth would take neither). A task of
 an always-urgent priority that finds no idle robot may also take one on its way to pick up a
 less urgent task (:func:`heatfleet.fleet.sim._divert`).
 """
@@ -61,10 +65,14 @@ class Steering:
         (priority-aware steering, an always-urgent priority)."""
         return self.urgent is not None and priority in self.priorities
 
-    def policy(self, priority: int | None, slack: float) -> Policy:
-        """The follower of a robot whose task has ``priority`` (None: no task) and ``slack``."""
+    def is_urgent(self, priority: int | None, slack: float, behind: bool = False) -> bool:
+        """Whether a robot whose task has ``priority`` (None: no task) and ``slack`` hurries;
+        ``behind``: the fleet is behind (a task waiting for a robot is short of slack), so
+        every robot with a task hurries."""
         if self.urgent is None or priority is None:
-            return self.base
-        if priority in self.priorities or slack < self.slack_s:
-            return self.urgent
-        return self.base
+            return False
+        return behind or priority in self.priorities or slack < self.slack_s
+
+    def policy(self, hurry: bool) -> Policy:
+        """The follower of a robot that hurries (``hurry``) or not."""
+        return self.urgent if hurry and self.urgent is not None else self.base

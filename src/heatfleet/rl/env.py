@@ -27,7 +27,8 @@ for every direction.
 
 Observation (a dict):
     ``map`` ``[C, W, W]`` float32, rows forward and columns to the left of the guidance heading,
-    centred on the robot: obstacles (1; outside the grid too), the guidance (``guidance_layer``
+    centred on the robot: obstacles (1; outside the grid too; :attr:`motion_blocked`, so a
+    fleet's robot sees the other robots' cells), the guidance (``guidance_layer``
     ``distance``: the field relative to the robot's ``(f - f_robot) / R`` clipped to [-1, 1],
     ``R`` the window's half width in metres, 1 on obstacles; ``path``: 1 on the cells of the
     steepest-descent path from the robot's cell, see :func:`descent_successors`), the current
@@ -295,7 +296,6 @@ class PathFollowEnv(gym.Env):
         closure = self.run.closure(self.t)
         self.closure = None if closure is None else closure.opened(lay.grid, [(self.x, self.y)])
         self.blocked = lay.blocked_with(self.closure)
-        self._blocked_flat = self.blocked.ravel()
         self.motion_blocked = self.blocked
         field = self.guidance(self.cfg.guidance)
         if field is not self.field:
@@ -419,7 +419,7 @@ class PathFollowEnv(gym.Env):
         inside = (i >= 0) & (i < g.nx) & (j >= 0) & (j < g.ny)
         flat = np.where(inside, j * g.nx + i, 0)
         layers = [
-            np.where(inside, self._blocked_flat[flat], True).astype(np.float32),
+            np.where(inside, self.motion_blocked.ravel()[flat], True).astype(np.float32),
             self._guidance_layer(flat, inside),
             *(
                 np.where(inside, self.run.frames[self.t - k].ravel()[flat] > 0, False).astype(
