@@ -45,7 +45,7 @@ from heatfleet.fleet.urgency import RightOfWay, Steering, right_of_way, slack_s
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import Policy
 from heatfleet.rl.motion import N_HEADINGS, heading_index
-from heatfleet.rl.scenario import Point
+from heatfleet.rl.scenario import PlanningLayout, Point
 
 DRIVING = ("to_origin", "to_destination", "to_bay")
 """Modes in which a robot drives (the others: parked, loading, unloading, stranded)."""
@@ -65,6 +65,11 @@ class TaskRecord:
     occupied_s: int = 0
     exposure: int = 0
     path_m: float = 0.0
+
+
+def trip_m(layout: PlanningLayout, task: Task) -> float:
+    """Obstacle-only metres from a task's origin to its destination."""
+    return layout.distance(layout.access[task.origin], layout.access[task.destination])
 
 
 @dataclass
@@ -110,8 +115,7 @@ class RobotState:
         if self.record is None:
             return math.inf
         task, env = self.record.task, self.env
-        lay = env.layout
-        between = lay.distance(lay.access[task.origin], lay.access[task.destination])
+        between = trip_m(env.layout, task)
         drive, handling = {
             "to_origin": (env.d + between, 2 * handling_s),
             "loading": (between, self.until_s - t + handling_s),
@@ -274,12 +278,12 @@ def _behind(
     from its origin to its destination and both handlings; priority-aware steering only)."""
     if steering.urgent is None:
         return False
-    lay, speed = env.layout, env.cfg.speed_mps
+    speed = env.cfg.speed_mps
     return any(
-        slack_s(p.due_s, t, lay.distance(lay.access[p.origin], lay.access[p.destination]),
-                speed, 2 * handling_s) < steering.slack_s
-        for p in pending if p.release_s <= t
-    )  # fmt: skip
+        slack_s(p.due_s, t, trip_m(env.layout, p), speed, 2 * handling_s) < steering.slack_s
+        for p in pending
+        if p.release_s <= t
+    )
 
 
 def _divert(
