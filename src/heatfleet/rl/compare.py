@@ -122,7 +122,8 @@ def seeds_table(stats: Stats) -> str:
     for name, groups in stats.items():
         for group, policies in groups.items():
             n = max(int(s["n"]) for p in policies.values() for s in p.values())
-            lines += [f"## {name}: {group} ({n} seeds)", "", f"| policy | {heads} |",
+            seeds = f"{n} seed{'s' if n != 1 else ''}"
+            lines += [f"## {name}: {group} ({seeds})", "", f"| policy | {heads} |",
                       "|---|" + "---|" * len(FIGURES)]  # fmt: skip
             for policy, figs in policies.items():
                 cells = [_cell(figs[k], policy in TRAINED) for k in FIGURES]
