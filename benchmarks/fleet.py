@@ -1,7 +1,7 @@
 """Benchmark: the fleet simulation's speed per follower, in simulated seconds per wall second.
 
 Every follower, and the followers of ``fleet.urgency.compare`` priority-aware (rows
-``<follower>+urgent``: steering, right of way, diversions).
+``<follower>_urgent``: steering, right of way, diversions).
 
 The STAR factory with its ``fleet_runs`` recording (2 h, 100 workers), the small profile's fleet
 (3 robots, 60 tasks/h), ``--seconds`` simulated seconds from the start, one process, one torch

@@ -22,7 +22,7 @@ urgency:                  # the priority-aware follower: urgent tasks driven by 
   follower: shortest      # drives urgent tasks (a planning baseline without beliefs)
   priorities: [0]         # priorities whose tasks are always urgent
   slack_s: 120            # a task is urgent with less slack than this (due - now - fastest completion, s)
-  compare: [agent, costmap]   # followers the fleet stage also runs priority-aware (rows <follower>+urgent)
+  compare: [agent, costmap]   # followers the fleet stage also runs priority-aware (rows <follower>_urgent)
 layouts: [star_factory, wfc_006]  # layouts with a recorded run for the fleet (stage fleet_runs)
 run:
   workers: 100

@@ -478,7 +478,7 @@ class FleetUrgencyConfig(_Strict):
     slack_s: float = Field(ge=0)
     """A task with less slack to its due time than this is urgent."""
     compare: list[Follower]
-    """Followers the fleet stage also runs priority-aware (rows ``<follower>+urgent``)."""
+    """Followers the fleet stage also runs priority-aware (rows ``<follower>_urgent``)."""
 
     @model_validator(mode="after")
     def _baseline(self) -> FleetUrgencyConfig:

@@ -59,8 +59,9 @@ POLICY_LABELS: dict[str, str] = {
 FOLLOWER_LABELS: dict[str, str] = {**POLICY_LABELS, AGENT: "RL path follower (Double DQN)"}
 """Labels of the fleet's KPI table and bars."""
 
-URGENT = "+urgent"
-"""Suffix of a fleet row whose urgent tasks ``fleet.urgency.follower`` drives."""
+URGENT = "_urgent"
+"""Suffix of a fleet row whose urgent tasks ``fleet.urgency.follower`` drives (a name MLflow
+takes in a metric key: letters, digits, ``_``)."""
 
 
 def fleet_row(name: Follower, urgent: bool) -> str:

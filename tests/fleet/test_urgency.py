@@ -159,3 +159,14 @@ def test_the_fleet_is_behind_when_a_waiting_task_runs_short_of_slack() -> None:
     assert not _behind(waiting, 101, env, HANDLING, Steering(lambda env, obs: 0))
     later = [Task("T", 200.0, "W", "E", 2, due)]  # not released yet
     assert not _behind(later, 101, env, HANDLING, aware)
+
+
+def test_fleet_rows_are_names_mlflow_takes_in_metric_keys() -> None:
+    import re
+
+    from heatfleet.followers import FOLLOWERS, fleet_labels, fleet_row
+
+    rows = [fleet_row(n, u) for n in FOLLOWERS for u in (False, True)]
+    assert all(re.fullmatch(r"[A-Za-z0-9_.\- :/]+", r) for r in rows)
+    assert fleet_row("agent", True) in fleet_labels("shortest")
+    assert fleet_labels("shortest")["agent_urgent"].endswith("urgent tasks by (a)")

@@ -1,7 +1,7 @@
 """Stage ``fleet`` (STAR §5.1): the AMR fleet serving logistic tasks through the recorded runs
 of ``fleet_runs``, once per follower of ``fleet.compare`` (the RL path follower and planning
 baselines) and once more, priority-aware, per follower of ``fleet.urgency.compare`` (rows
-``<follower>+urgent``), with the same run, task list and fleet for each.
+``<follower>_urgent``), with the same run, task list and fleet for each.
 
 Inputs: layouts and cost maps, ``data/heatmaps/fleet``, ``models/rl`` (the agent) and
 ``models/forecaster`` (when the agent's layers are learned). Outputs, all under
