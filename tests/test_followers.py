@@ -55,8 +55,8 @@ def test_config_refuses_an_unknown_follower() -> None:
     "command", [["rl", "render", "run.parquet"], ["fleet", "run", "run.parquet"]]
 )
 def test_cli_offers_the_followers(command: list[str]) -> None:
-    res = CliRunner().invoke(app, [*command, "--help"])
+    wide = CliRunner(env={"COLUMNS": "250"})  # the choices on one line, whatever the options
+    res = wide.invoke(app, [*command, "--help"])
     assert res.exit_code == 0 and "replan_oracle" in res.output
-    wide = CliRunner(env={"COLUMNS": "250"})
     res = wide.invoke(app, [*command, "--out", "x", "--follower", "walk"])
     assert res.exit_code == 2 and "'walk' is not one of 'agent', 'shortest'" in res.output

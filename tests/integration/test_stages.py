@@ -163,7 +163,8 @@ def test_tiny_fleet(tiny: tuple[Path, dict, list]) -> None:
     assert fl["follower"] == "agent" and fl["robots"] == 2
     assert set(fl["layouts"]["star_factory"]["agent"]) >= {"on_time_rate", "exposure_per_task"}
     rows = fl["detail"]["layouts"]["star_factory"]
-    assert set(rows) == {"agent", "shortest", "costmap", "replan"}
+    assert set(rows) == {"agent", "shortest", "costmap", "replan", "agent_urgent", "costmap_urgent"}
+    assert all(k["diverted"] >= 0 and k["gave_way_s"] >= 0 for k in rows.values())
     for k in rows.values():
         assert k["released"] > 0 and k["completed"] > 0 and k["stranded"] == 0
         assert set(k["by_priority"]) == {"0", "1", "2"}
