@@ -170,3 +170,13 @@ def test_fleet_rows_are_names_mlflow_takes_in_metric_keys() -> None:
     assert all(re.fullmatch(r"[A-Za-z0-9_.\- :/]+", r) for r in rows)
     assert fleet_row("agent", True) in fleet_labels("shortest")
     assert fleet_labels("shortest")["agent_urgent"].endswith("urgent tasks by (a)")
+
+
+def test_an_urgent_follower_that_needs_a_model_is_refused_by_key() -> None:
+    from heatfleet.errors import ConfigError
+
+    for name in ("agent", "replan_learned"):
+        with pytest.raises(ConfigError, match="fleet.urgency.*planning baseline"):
+            validate(compose([f"fleet.urgency.follower={name}"]))
+    with pytest.raises(ConfigError, match="slack_s"):
+        validate(compose(["fleet.urgency.slack_s=-1"]))
