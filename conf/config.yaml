@@ -12,6 +12,7 @@ defaults:
   - forecast: default
   - rl: default
   - fleet: default
+  - serve: default
   - tracking: default
   - profile: small
 

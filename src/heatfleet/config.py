@@ -546,6 +546,51 @@ class SplitConfig(_Strict):
         return self
 
 
+class ServeCamerasConfig(_Strict):
+    """The live loop's cameras: a cameras file, or ``cols × rows`` overlapping tiles."""
+
+    file: str | None = None
+    cols: int = Field(default=2, ge=1)
+    rows: int = Field(default=2, ge=1)
+    overlap_m: float = Field(default=2.0, ge=0)
+
+
+class ServeAssemblyConfig(_Strict):
+    """Detections → frames (:mod:`heatfleet.serve.assembly`)."""
+
+    merge_m: float = Field(default=0.5, ge=0)
+    min_confidence: float = Field(default=0.3, ge=0, le=1)
+    camera_timeout_s: float = Field(default=3.0, gt=0)
+    max_ahead_s: float = Field(default=30.0, gt=0)
+    human_radius_m: float = Field(default=0.3, gt=0)
+
+
+class ServeLimitsConfig(_Strict):
+    """What one request and the ingest queue may hold."""
+
+    batch_max: int = Field(default=5000, ge=1)
+    queue_max: int = Field(default=256, ge=1)
+    body_max_bytes: int = Field(default=2_000_000, ge=1024)
+
+
+class ServeConfig(_Strict):
+    """The live loop, ``heatfleet serve`` (:mod:`heatfleet.serve`)."""
+
+    layout: str = Field(min_length=1)
+    forecaster: str | None
+    host: str
+    port: int = Field(ge=0, le=65535)
+    token_env: str = Field(min_length=1)
+    record_dir: str | None
+    segment_s: int = Field(ge=1)
+    robots: int = Field(ge=0)
+    occupied_cost: float = Field(ge=0)
+    horizon_s: int = Field(ge=0)
+    cameras: ServeCamerasConfig
+    assembly: ServeAssemblyConfig
+    limits: ServeLimitsConfig
+
+
 class HeatfleetConfig(_Strict):
     """The whole composed configuration (``params.yaml``)."""
 
@@ -562,6 +607,7 @@ class HeatfleetConfig(_Strict):
     forecast: ForecastConfig
     rl: RLConfig
     fleet: FleetConfig
+    serve: ServeConfig
     tracking: TrackingConfig
 
     @model_validator(mode="after")

@@ -332,3 +332,54 @@ def test_temporary_objects_on_another_grid_are_reported(tmp_path: Path) -> None:
         HeatmapFormatError, match=r"temporary\.parquet: n_cells 36, the run's grid has 35"
     ):
         HeatmapFile(path).temporary()
+
+
+def _masked_run(tmp_path: Path) -> tuple[Path, HeatmapMeta, np.ndarray, np.ndarray]:
+    meta, frames = random_run(n_frames=20, seed=5)
+    rng = np.random.default_rng(1)
+    blind = rng.random(frames.shape) < 0.3
+    path = tmp_path / "live.parquet"
+    with HeatmapWriter(path, meta, masked=True) as w:
+        for t, (f, b) in enumerate(zip(frames, blind, strict=True)):
+            w.write(t, f, b)
+    return path, meta, frames, blind & (frames == 0)
+
+
+def test_unobserved_cells_round_trip_in_schema_3(tmp_path: Path) -> None:
+    path, meta, frames, blind = _masked_run(tmp_path)
+    f = HeatmapFile(path)
+    assert f.masked and f.meta.schema_version == 3 and f.meta.grid == meta.grid
+    assert pq.ParquetFile(path).schema_arrow.names == ["t", "cell", "count", "observed"]
+    assert np.array_equal(f.to_dense(), frames)  # unobserved rows add no counts
+    assert np.array_equal(f.unobserved(), blind) and blind.any()
+    assert np.array_equal(f.unobserved(5, 9), blind[5:9])
+    assert len(f.to_frame()) == int(np.count_nonzero(frames))
+
+
+def test_a_fully_observed_run_stays_schema_2(tmp_path: Path) -> None:
+    meta, frames = random_run()
+    write_heatmaps(tmp_path / "h.parquet", meta, frames)
+    f = HeatmapFile(tmp_path / "h.parquet")
+    assert not f.masked and f.meta.schema_version == 2
+    assert not f.unobserved().any()
+
+
+def test_a_counted_cell_cannot_be_unobserved(tmp_path: Path) -> None:
+    meta, frames = random_run()
+    cell = int(np.flatnonzero(frames[0])[0])
+    with pytest.raises(ValueError, match="cannot be unobserved"):
+        with HeatmapWriter(tmp_path / "x.parquet", meta, masked=True) as w:
+            w.write_sparse(0, np.array([cell]), np.array([1]), np.array([cell]))
+    with pytest.raises(ValueError, match="need a masked writer"):
+        with HeatmapWriter(tmp_path / "y.parquet", meta) as w:
+            w.write(0, frames[0], np.ones(frames[0].shape, bool))
+    assert not (tmp_path / "x.parquet").exists() and not (tmp_path / "y.parquet").exists()
+
+
+def test_a_masked_row_that_is_neither_is_reported(tmp_path: Path) -> None:
+    path, _, _, _ = _masked_run(tmp_path)
+    table = pq.read_table(path)
+    bad = table.set_column(3, "observed", pa.array(np.ones(len(table), bool)))
+    pq.write_table(bad, tmp_path / "bad.parquet")
+    with pytest.raises(HeatmapFormatError, match="counted .* or unobserved"):
+        HeatmapFile(tmp_path / "bad.parquet").to_dense()

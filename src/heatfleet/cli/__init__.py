@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from heatfleet.cli import config, fleet, forecast, heatmap, layout, plan, rl, sim
+from heatfleet.cli import config, fleet, forecast, heatmap, layout, plan, rl, serve, sim
 
 app = typer.Typer(
     help="heatfleet: human-aware fleet management of factory AMRs.",
@@ -25,6 +25,8 @@ app.add_typer(fleet.app, name="fleet")
 app.command("wfc")(layout.wfc)
 app.command("wfc-tiled")(layout.wfc_tiled)
 app.command("simulate")(sim.simulate)
+app.command("serve")(serve.serve)
+app.command("replay")(serve.replay)
 
 
 def _print_version(value: bool) -> None:

@@ -13,9 +13,13 @@ from numpy.typing import NDArray
 from heatfleet.grid import GridSpec
 
 SCHEMA_VERSION = 2
-"""Version of the heatmap Parquet schema and metadata written by this code (1: no temporary
-objects; 2: the metadata's ``temporary_objects`` says whether the run's ``temporary.parquet``
-lists them)."""
+"""Version of the heatmap Parquet schema and metadata written for a run whose every cell was
+observed (1: no temporary objects; 2: the metadata's ``temporary_objects`` says whether the
+run's ``temporary.parquet`` lists them)."""
+MASKED_SCHEMA_VERSION = 3
+"""Version of a run that marks unobserved cells (the live loop's cameras): its file has the
+``observed`` column. A file is written at the lowest version that describes it, so a reader of
+version 2 still reads every fully observed run."""
 
 OBJECT_KINDS = ("wall", "station", "coffee", "gate", "unknown")
 """Kinds of static objects a cell can list (``unknown``: a name without a known kind)."""
@@ -99,9 +103,10 @@ class HeatmapMeta:
         if missing:
             raise KeyError(f"metadata lacks {', '.join(missing)}")
         version = int(data.get("schema_version", SCHEMA_VERSION))
-        if version > SCHEMA_VERSION:
+        if version > MASKED_SCHEMA_VERSION:
             raise ValueError(
-                f"schema_version {version} is newer than this heatfleet reads ({SCHEMA_VERSION})"
+                f"schema_version {version} is newer than this heatfleet reads "
+                f"({MASKED_SCHEMA_VERSION})"
             )
         return cls(
             grid=GridSpec.from_dict(data["grid"]),

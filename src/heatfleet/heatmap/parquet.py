@@ -3,13 +3,16 @@
 ``heatmaps.parquet`` has columns ``t:int32`` (seconds since run start), ``cell:int32`` (flat
 index ``j*nx + i``) and ``count:uint16``; cells with count 0 are omitted; rows are sorted by
 ``(t, cell)``; zstd compression. The schema metadata key ``heatfleet`` holds the JSON of
-:class:`~heatfleet.heatmap.frame.HeatmapMeta`. See ``docs/heatmap-format.md``.
+:class:`~heatfleet.heatmap.frame.HeatmapMeta`. A run with unobserved cells (schema version 3,
+the live loop's recordings) has a fourth column ``observed:bool``: rows with ``observed`` false
+carry count 0 and mark a cell no camera saw that second. See ``docs/heatmap-format.md``.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any
@@ -20,7 +23,7 @@ import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
 from heatfleet.errors import HeatmapFormatError
-from heatfleet.heatmap.frame import CellObject, CellObjects, HeatmapMeta
+from heatfleet.heatmap.frame import MASKED_SCHEMA_VERSION, CellObject, CellObjects, HeatmapMeta
 from heatfleet.heatmap.temporary import TemporaryObject, TemporaryObjects
 from heatfleet.io import atomic_path
 
@@ -50,6 +53,8 @@ PICTURE_FILE = "picture.png"
 
 META_KEY = b"heatfleet"
 HEATMAP_SCHEMA = pa.schema([("t", pa.int32()), ("cell", pa.int32()), ("count", pa.uint16())])
+MASKED_HEATMAP_SCHEMA = HEATMAP_SCHEMA.append(pa.field("observed", pa.bool_()))
+"""Schema version 3: :data:`HEATMAP_SCHEMA` with the ``observed`` column."""
 OBJECTS_SCHEMA = pa.schema(
     [
         ("cell", pa.int32()),
@@ -86,11 +91,21 @@ class HeatmapWriter:
         with HeatmapWriter(path, meta) as w:
             for t, counts in frames:
                 w.write(t, counts)  # counts: uint16 [ny, nx]
+
+    With ``masked`` the file marks unobserved cells (``observed`` column, schema version 3,
+    set in the metadata written): pass them to :meth:`write` / :meth:`write_sparse`.
     """
 
-    def __init__(self, path: str | Path, meta: HeatmapMeta, row_group_rows: int = ROW_GROUP_ROWS):
+    def __init__(
+        self,
+        path: str | Path,
+        meta: HeatmapMeta,
+        row_group_rows: int = ROW_GROUP_ROWS,
+        masked: bool = False,
+    ):
         self.path = Path(path)
-        self.meta = meta
+        self.meta = replace(meta, schema_version=MASKED_SCHEMA_VERSION) if masked else meta
+        self.masked = masked
         self.row_group_rows = row_group_rows
         self._atomic = atomic_path(self.path)
         self._tmp: Path | None = None
@@ -98,30 +113,52 @@ class HeatmapWriter:
         self._buf_t: list[NDArray[np.int32]] = []
         self._buf_c: list[NDArray[np.int32]] = []
         self._buf_n: list[NDArray[np.uint16]] = []
+        self._buf_o: list[NDArray[np.bool_]] = []
         self._buffered = 0
         self._last_t = -1
         self.rows_written = 0
 
     def __enter__(self) -> HeatmapWriter:
         self._tmp = self._atomic.__enter__()
-        schema = _schema_with_meta(HEATMAP_SCHEMA, self.meta.to_dict())
+        base = MASKED_HEATMAP_SCHEMA if self.masked else HEATMAP_SCHEMA
+        schema = _schema_with_meta(base, self.meta.to_dict())
         self._writer = pq.ParquetWriter(
             self._tmp, schema, compression="zstd", compression_level=3, write_statistics=True
         )
         return self
 
-    def write(self, t: int, counts: NDArray[np.integer]) -> None:
-        """Add the frame at time ``t`` from dense counts ``[ny, nx]`` (or flat ``[n_cells]``)."""
+    def write(
+        self,
+        t: int,
+        counts: NDArray[np.integer],
+        unobserved: NDArray[np.bool_] | None = None,
+    ) -> None:
+        """Add the frame at time ``t`` from dense counts ``[ny, nx]`` (or flat ``[n_cells]``)
+        and, in a masked file, the cells no camera saw (same shape; a cell with a count is
+        observed whatever the mask says)."""
         flat = np.asarray(counts).reshape(-1)
         if flat.size != self.meta.grid.n_cells:
             raise ValueError(
                 f"frame t={t} has {flat.size} cells, the grid has {self.meta.grid.n_cells}"
             )
         cells = np.flatnonzero(flat)
-        self.write_sparse(t, cells, flat[cells])
+        blind = None
+        if unobserved is not None:
+            mask = np.asarray(unobserved, dtype=bool).reshape(-1)
+            if mask.size != flat.size:
+                raise ValueError(f"frame t={t}: the unobserved mask has {mask.size} cells")
+            blind = np.flatnonzero(mask & (flat == 0))
+        self.write_sparse(t, cells, flat[cells], blind)
 
-    def write_sparse(self, t: int, cells: NDArray[np.integer], counts: NDArray[np.integer]) -> None:
-        """Add the frame at time ``t`` from its non-zero cells (strictly increasing) and counts."""
+    def write_sparse(
+        self,
+        t: int,
+        cells: NDArray[np.integer],
+        counts: NDArray[np.integer],
+        unobserved: NDArray[np.integer] | None = None,
+    ) -> None:
+        """Add the frame at time ``t`` from its non-zero cells (strictly increasing) and counts,
+        and in a masked file its unobserved cells (strictly increasing, none of ``cells``)."""
         if self._writer is None:
             raise RuntimeError("HeatmapWriter used outside its `with` block")
         t = int(t)
@@ -139,29 +176,55 @@ class HeatmapWriter:
                 raise ValueError(f"frame t={t}: cells must be strictly increasing grid indices")
             if np.any(counts <= 0) or np.any(counts > np.iinfo(np.uint16).max):
                 raise ValueError(f"frame t={t}: counts of listed cells must be in 1..65535")
+        observed = np.ones(cells.size, dtype=bool)
+        if unobserved is not None and len(unobserved):
+            cells, counts, observed = self._with_unobserved(t, cells, counts, unobserved)
         self._last_t = t
         self._buf_t.append(np.full(cells.size, t, dtype=np.int32))
         self._buf_c.append(cells.astype(np.int32))
         self._buf_n.append(counts.astype(np.uint16))
+        self._buf_o.append(observed)
         self._buffered += cells.size
         if self._buffered >= self.row_group_rows:
             self._flush()
+
+    def _with_unobserved(
+        self,
+        t: int,
+        cells: NDArray[np.int64],
+        counts: NDArray[Any],
+        unobserved: NDArray[np.integer],
+    ) -> tuple[NDArray[np.int64], NDArray[Any], NDArray[np.bool_]]:
+        """The frame's rows with its unobserved cells merged in, sorted by cell."""
+        if not self.masked:
+            raise ValueError(f"frame t={t}: unobserved cells need a masked writer")
+        blind = np.asarray(unobserved, dtype=np.int64)
+        n = self.meta.grid.n_cells
+        if np.any(np.diff(blind) <= 0) or blind[0] < 0 or blind[-1] >= n:
+            raise ValueError(f"frame t={t}: unobserved cells must be strictly increasing indices")
+        if np.intersect1d(blind, cells).size:
+            raise ValueError(f"frame t={t}: a cell with a count cannot be unobserved")
+        all_cells = np.concatenate((cells, blind))
+        order = np.argsort(all_cells, kind="stable")
+        all_counts = np.concatenate((counts, np.zeros(blind.size, counts.dtype)))[order]
+        observed = np.r_[np.ones(cells.size, bool), np.zeros(blind.size, bool)][order]
+        return all_cells[order], all_counts, observed
 
     def _flush(self) -> None:
         assert self._writer is not None
         if not self._buf_t:
             return
-        table = pa.Table.from_arrays(
-            [
-                pa.array(np.concatenate(self._buf_t)),
-                pa.array(np.concatenate(self._buf_c)),
-                pa.array(np.concatenate(self._buf_n)),
-            ],
-            schema=self._writer.schema,
-        )
+        columns = [
+            pa.array(np.concatenate(self._buf_t)),
+            pa.array(np.concatenate(self._buf_c)),
+            pa.array(np.concatenate(self._buf_n)),
+        ]
+        if self.masked:
+            columns.append(pa.array(np.concatenate(self._buf_o)))
+        table = pa.Table.from_arrays(columns, schema=self._writer.schema)
         self._writer.write_table(table, row_group_size=max(len(table), 1))
         self.rows_written += len(table)
-        self._buf_t, self._buf_c, self._buf_n = [], [], []
+        self._buf_t, self._buf_c, self._buf_n, self._buf_o = [], [], [], []
         self._buffered = 0
 
     def __exit__(
@@ -218,7 +281,10 @@ class HeatmapFile:
             self.meta = HeatmapMeta.from_dict(json.loads(raw))
         except (json.JSONDecodeError, KeyError, ValueError, TypeError) as exc:
             raise HeatmapFormatError(self.path, f"bad 'heatfleet' metadata: {exc}") from exc
-        for name, typ in zip(HEATMAP_SCHEMA.names, HEATMAP_SCHEMA.types, strict=True):
+        self.masked = self.meta.schema_version >= MASKED_SCHEMA_VERSION
+        """Whether the file marks unobserved cells (the ``observed`` column)."""
+        want = MASKED_HEATMAP_SCHEMA if self.masked else HEATMAP_SCHEMA
+        for name, typ in zip(want.names, want.types, strict=True):
             idx = schema.get_field_index(name)
             if idx < 0 or schema.field(idx).type != typ:
                 raise HeatmapFormatError(
@@ -282,10 +348,35 @@ class HeatmapFile:
     def iter_batches(
         self, t0: int | None = None, t1: int | None = None, batch_rows: int = 1 << 20
     ) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint16]]]:
-        """Stream sparse rows with ``t0 <= t < t1`` as ``(t, cell, count)`` arrays.
+        """Stream sparse rows with ``t0 <= t < t1`` as ``(t, cell, count)`` arrays (the
+        counted cells: a masked file's unobserved rows are left out, see :meth:`unobserved`).
 
         Memory stays bounded by ``batch_rows``; row groups wholly outside the range are skipped.
         """
+        for t, c, n, seen in self._iter_rows(t0, t1, batch_rows):
+            if not seen.all():
+                t, c, n = t[seen], c[seen], n[seen]
+            if t.size:
+                yield t, c, n
+
+    def unobserved(self, t0: int | None = None, t1: int | None = None) -> NDArray[np.bool_]:
+        """``[T, ny, nx]`` the cells no camera saw, for the frame times in ``[t0, t1)`` (all
+        False in a file without the ``observed`` column)."""
+        times = self.meta.frame_times()
+        lo = 0 if t0 is None else int(t0)
+        hi = self.meta.duration_s if t1 is None else int(t1)
+        sel = times[(times >= lo) & (times < hi)]
+        dense = np.zeros((sel.size, self.meta.grid.n_cells), dtype=bool)
+        if sel.size and self.masked:
+            k0 = int(sel[0]) // self.meta.period_s
+            for t, c, _, seen in self._iter_rows(lo, hi):
+                dense[t[~seen] // self.meta.period_s - k0, c[~seen]] = True
+        return dense.reshape(sel.size, *self.meta.grid.shape)
+
+    def _iter_rows(
+        self, t0: int | None = None, t1: int | None = None, batch_rows: int = 1 << 20
+    ) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint16], NDArray[Any]]]:
+        """Every stored row with ``t0 <= t < t1`` as ``(t, cell, count, observed)``, checked."""
         lo = 0 if t0 is None else int(t0)
         hi = self.meta.duration_s if t1 is None else int(t1)
         md = self._pf.metadata
@@ -300,22 +391,24 @@ class HeatmapFile:
             return
         last_t, last_c = -1, -1
         n_cells = self.meta.grid.n_cells
+        columns = ["t", "cell", "count", *(["observed"] if self.masked else [])]
         try:
             for batch in self._pf.iter_batches(
-                batch_size=batch_rows, row_groups=groups, columns=["t", "cell", "count"]
+                batch_size=batch_rows, row_groups=groups, columns=columns
             ):
                 t = batch.column(0).to_numpy().astype(np.int64)
                 c = batch.column(1).to_numpy().astype(np.int64)
                 n = batch.column(2).to_numpy()
                 if t.size == 0:
                     continue
+                seen = self._observed(batch, n)
                 self._check_batch(t, c, n, last_t, last_c, n_cells)
                 last_t, last_c = int(t[-1]), int(c[-1])
                 keep = (t >= lo) & (t < hi)
                 if not keep.all():
-                    t, c, n = t[keep], c[keep], n[keep]
+                    t, c, n, seen = t[keep], c[keep], n[keep], seen[keep]
                 if t.size:
-                    yield t, c, n
+                    yield t, c, n, seen
         except pa.ArrowException as exc:
             raise HeatmapFormatError(self.path, f"cannot read rows: {exc}") from exc
 
@@ -344,8 +437,23 @@ class HeatmapFile:
                 self.path,
                 f"frame time outside the run's frames (duration {self.meta.duration_s} s)",
             )
-        if np.any(n == 0):
-            raise HeatmapFormatError(self.path, "zero counts must be omitted, found count 0")
+
+    def _observed(self, batch: pa.RecordBatch, n: NDArray[np.uint16]) -> NDArray[np.bool_]:
+        """A batch's ``observed`` flags (all True without the column), checked: in a masked
+        file exactly the rows of count 0 are unobserved ones."""
+        if not self.masked:
+            if np.any(n == 0):
+                raise HeatmapFormatError(self.path, "zero counts must be omitted, found count 0")
+            return np.ones(n.size, dtype=bool)
+        col = batch.column(3)
+        if col.null_count:
+            raise HeatmapFormatError(self.path, "column 'observed' has nulls")
+        seen: NDArray[np.bool_] = col.to_numpy(zero_copy_only=False).astype(bool)
+        if np.any((n == 0) == seen):
+            raise HeatmapFormatError(
+                self.path, "a row must be counted (count > 0, observed) or unobserved (count 0)"
+            )
+        return seen
 
     def read_sparse(
         self, t0: int | None = None, t1: int | None = None

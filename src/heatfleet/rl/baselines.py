@@ -32,6 +32,7 @@ from scipy.ndimage import convolve
 
 from heatfleet.config import RLBaselinesConfig
 from heatfleet.followers import BASELINES, REPLAN_LEARNED
+from heatfleet.grid import GridSpec
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
 from heatfleet.rl.beliefs import Beliefs
@@ -53,8 +54,22 @@ def field_policy(field_of: FieldFn) -> Policy:
     )
 
 
-def _worker_cost(counts: NDArray[np.floating], occupied_cost: float) -> NDArray[np.float64]:
+def worker_cost(counts: NDArray[np.floating], occupied_cost: float) -> NDArray[np.float64]:
+    """``[ny, nx]`` the cost workers add: ``occupied_cost`` per (expected) worker ``counts
+    [ny, nx]`` in a cell, half of it in the eight cells around."""
     return occupied_cost * convolve(counts.astype(np.float64), _RING, mode="constant")
+
+
+def by_arrival(
+    layers: NDArray[np.float64], horizons: NDArray[np.integer], tau: NDArray[np.integer]
+) -> NDArray[np.float64]:
+    """``[ny, nx]`` each cell's value from the layer of its arrival time: ``layers [H + 1,
+    ny, nx]`` are the current second's then one per forecast horizon (increasing
+    ``horizons [H]``); a cell reached in ``tau [ny, nx]`` seconds takes the layer of the
+    largest horizon ``<= tau`` (the current one before the first)."""
+    layer = np.searchsorted(np.asarray(horizons), tau, side="right")
+    out: NDArray[np.float64] = np.take_along_axis(layers, layer[None], axis=0)[0]
+    return out
 
 
 def _field(env: PathFollowEnv, cost: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -66,12 +81,18 @@ def _field(env: PathFollowEnv, cost: NDArray[np.float64]) -> NDArray[np.float64]
     return distance_field(cost, point_goal(env.layout.grid, cost, *env.goal))
 
 
-def arrival_seconds(env: PathFollowEnv, horizon_s: int) -> NDArray[np.int64]:
-    """``[ny, nx]`` the robot's straight-line arrival time at every cell (whole seconds at its
-    speed), at most ``horizon_s``."""
-    xs, ys = env.layout.grid.cell_centers()
-    tau = np.rint(np.hypot(xs - env.x, ys - env.y) / env.cfg.speed_mps)
+def arrival_seconds(
+    grid: GridSpec, x: float, y: float, speed_mps: float, horizon_s: int
+) -> NDArray[np.int64]:
+    """``[ny, nx]`` a robot's straight-line arrival time from ``(x, y)`` at every cell (whole
+    seconds at ``speed_mps``), at most ``horizon_s``."""
+    xs, ys = grid.cell_centers()
+    tau = np.rint(np.hypot(xs - x, ys - y) / speed_mps)
     return np.minimum(tau, horizon_s).astype(np.int64)
+
+
+def _arrival(env: PathFollowEnv, horizon_s: int) -> NDArray[np.int64]:
+    return arrival_seconds(env.layout.grid, env.x, env.y, env.cfg.speed_mps, horizon_s)
 
 
 def baselines(cfg: RLBaselinesConfig, learned: Beliefs | None = None) -> dict[str, Policy]:
@@ -82,22 +103,22 @@ def baselines(cfg: RLBaselinesConfig, learned: Beliefs | None = None) -> dict[st
     cache: dict[int, NDArray[np.float64]] = {}
     owner: list[NDArray[np.uint8] | None] = [None]
 
-    def worker_cost(frames: NDArray[np.uint8], row: int) -> NDArray[np.float64]:
+    def cached_cost(frames: NDArray[np.uint8], row: int) -> NDArray[np.float64]:
         if owner[0] is not frames or len(cache) > 4 * (cfg.horizon_s + 1):
             cache.clear()
             owner[0] = frames
         if row not in cache:
-            cache[row] = _worker_cost(frames[row], cfg.occupied_cost)
+            cache[row] = worker_cost(frames[row], cfg.occupied_cost)
         return cache[row]
 
     def replan(env: PathFollowEnv) -> NDArray[np.float64]:
-        return _field(env, env.layout.cost + worker_cost(env.run.frames, env.t))
+        return _field(env, env.layout.cost + cached_cost(env.run.frames, env.t))
 
     def replan_oracle(env: PathFollowEnv) -> NDArray[np.float64]:
-        tau = arrival_seconds(env, cfg.horizon_s)
+        tau = _arrival(env, cfg.horizon_s)
         frames = env.run.frames
         rows = np.minimum(env.t + np.arange(cfg.horizon_s + 1), frames.shape[0] - 1)
-        ahead = np.stack([worker_cost(frames, int(r)) for r in rows])
+        ahead = np.stack([cached_cost(frames, int(r)) for r in rows])
         extra = np.take_along_axis(ahead, tau[None], axis=0)[0]
         return _field(env, env.layout.cost + extra)
 
@@ -105,11 +126,11 @@ def baselines(cfg: RLBaselinesConfig, learned: Beliefs | None = None) -> dict[st
         assert learned is not None
         g = env.layout.grid
         beliefs = learned.at(env.run_index, env.t).reshape(-1, *g.shape)
-        layers = [worker_cost(env.run.frames, env.t)]
-        layers += [_worker_cost(b, cfg.occupied_cost) for b in beliefs]
-        layer = np.searchsorted(np.asarray(learned.horizons), arrival_seconds(env, cfg.horizon_s),
-                                side="right")  # fmt: skip
-        extra = np.take_along_axis(np.stack(layers), layer[None], axis=0)[0]
+        layers = [cached_cost(env.run.frames, env.t)]
+        layers += [worker_cost(b, cfg.occupied_cost) for b in beliefs]
+        extra = by_arrival(
+            np.stack(layers), np.asarray(learned.horizons), _arrival(env, cfg.horizon_s)
+        )
         return _field(env, env.layout.cost + extra)
 
     fields: tuple[FieldFn, ...] = (

@@ -1,0 +1,162 @@
+"""One second of the live loop: frame → forecast → cost map → fields → robot commands.
+
+Rules for cells no camera saw (``LiveFrame.unobserved``): the forecaster reads them as empty
+(it was trained on fully observed heatmaps and has no "unknown" input), and wherever the
+latest frame is unobserved the expected occupancy, now and at every horizon, is the
+layout's **prior** (the average occupancy of its planning runs) instead of the frame's count
+or the forecaster's belief. So a blind spot is priced as an average second there, never as
+an empty one.
+
+The **live cost map** is the cost-map prior plus, per cell, the worker cost
+(:func:`heatfleet.rl.baselines.worker_cost`) of the largest expected occupancy over now and
+the horizons ``1 … horizon_s`` (the most pessimistic). The fields to every station group are
+Field D* fields on it. Each robot replans on its own cost, baseline (e)'s rule
+(:func:`heatfleet.rl.baselines.by_arrival`: a cell is priced by the forecast of the second the
+robot reaches it), see :mod:`heatfleet.serve.fleet`.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heatfleet.lattice import sample
+from heatfleet.planning.costmap import group_fields
+from heatfleet.planning.fields import distance_field
+from heatfleet.planning.goals import point_goal
+from heatfleet.planning.paths import extract_path
+from heatfleet.rl.baselines import arrival_seconds, by_arrival, worker_cost
+from heatfleet.rl.scenario import Point
+from heatfleet.serve.assembly import LiveFrame
+from heatfleet.serve.site import Site
+
+
+@dataclass(frozen=True)
+class Expected:
+    """The expected occupancy the second's planning reads.
+
+    Attributes:
+        horizons: ``[H]`` seconds ahead of each forecast layer (1 … horizon_s; empty without a
+            forecaster).
+        occupancy: ``[H + 1, ny, nx]`` now, then at each horizon (unobserved cells: the prior).
+        costs: ``[H + 1, ny, nx]`` their worker costs.
+    """
+
+    horizons: NDArray[np.int64]
+    occupancy: NDArray[np.float64]
+    costs: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A path on the live cost map: waypoints ``[K, 2]``, length (m), expected exposure
+    (worker-seconds in the robot's cell along it, by arrival time) and arrival (s)."""
+
+    waypoints: NDArray[np.float64]
+    length_m: float
+    expected_exposure: float
+    duration_s: float
+
+
+class LiveLoop:
+    """The per-second computation of one site (see the module docstring).
+
+    Args:
+        site: the factory.
+        occupied_cost: cost per expected worker in a cell.
+        horizon_s: the furthest forecast horizon planning reads.
+        speed_mps: the robots' speed (arrival times).
+    """
+
+    def __init__(self, site: Site, occupied_cost: float, horizon_s: int, speed_mps: float):
+        self.site = site
+        self.occupied_cost, self.speed = occupied_cost, speed_mps
+        f = site.forecaster
+        h = min(horizon_s, f.p) if f is not None else 0
+        self.horizons = np.arange(1, h + 1, dtype=np.int64)
+        self.history: deque[NDArray[np.uint16]] = deque(maxlen=f.q if f is not None else 1)
+        self.t: int | None = None
+        self.frame: LiveFrame | None = None
+        self.beliefs: NDArray[np.float32] | None = None
+        """``[P, ny, nx]`` the latest forecast (unobserved rule applied); None before one."""
+        self.expected: Expected | None = None
+        self.cost: NDArray[np.float64] = site.layout.cost
+        self.fields: NDArray[np.float64] | None = None
+
+    def step(self, frame: LiveFrame) -> Expected:
+        """Take the next second's frame: forecast, live cost map, station-group fields."""
+        self.history.append(frame.counts)
+        self.t, self.frame = frame.t, frame
+        self.beliefs = self._forecast(frame)
+        self.expected = self._expected(frame)
+        worst = self.expected.costs.max(axis=0)
+        self.cost = self.site.layout.cost + worst
+        self.fields = group_fields(self.site.layout.grid, self.cost, self.site.groups)
+        return self.expected
+
+    def _forecast(self, frame: LiveFrame) -> NDArray[np.float32] | None:
+        f = self.site.forecaster
+        if f is None or len(self.history) < f.q:
+            return None
+        beliefs = f.predict(np.stack(self.history))
+        beliefs[:, frame.unobserved] = self.site.prior[frame.unobserved]
+        return beliefs
+
+    def _expected(self, frame: LiveFrame) -> Expected:
+        now = np.where(frame.unobserved, self.site.prior, frame.counts.astype(np.float64))
+        layers = [now]
+        if self.beliefs is not None:
+            layers += [self.beliefs[h - 1].astype(np.float64) for h in self.horizons]
+        horizons = self.horizons[: len(layers) - 1]
+        occ = np.stack(layers)
+        costs = np.stack([worker_cost(o, self.occupied_cost) for o in occ])
+        return Expected(horizons, occ, costs)
+
+    def robot_cost(self, x: float, y: float) -> NDArray[np.float64]:
+        """``[ny, nx]`` the cost map a robot at ``(x, y)`` replans on: the prior plus each
+        cell's worker cost at the robot's arrival there."""
+        base = self.site.layout.cost
+        if self.expected is None:
+            return base
+        e = self.expected
+        horizon = int(e.horizons[-1]) if e.horizons.size else 0
+        tau = arrival_seconds(self.site.layout.grid, x, y, self.speed, horizon)
+        return base + by_arrival(e.costs, e.horizons, tau)
+
+    def plan(self, start: Point, goal: Point) -> Plan:
+        """The path a robot at ``start`` would drive to ``goal`` on its live cost.
+
+        Raises:
+            ValueError: a start or goal off the map, on an obstacle or not connected.
+        """
+        g = self.site.layout.grid
+        for name, (px, py) in (("start", start), ("goal", goal)):
+            i, j = g.cell_at(px, py)
+            if not g.contains(i, j) or self.site.layout.blocked[j, i]:
+                raise ValueError(f"{name} ({px}, {py}) is off the map or on an obstacle")
+        cost = self.robot_cost(*start)
+        field = distance_field(cost, point_goal(g, cost, *goal))
+        if not np.isfinite(sample(field, g, np.array(start[0]), np.array(start[1]))):
+            raise ValueError(f"goal {goal} cannot be reached from {start}")
+        path = extract_path(field, cost, g, start, goals=[goal])
+        return Plan(path.points, *self._exposure(path.points))
+
+    def _exposure(self, points: NDArray[np.float64]) -> tuple[float, float, float]:
+        """Length, expected exposure and duration along a polyline ``[K, 2]``."""
+        seg = np.hypot(*np.diff(points, axis=0).T)
+        length = float(seg.sum())
+        if self.expected is None or length == 0:
+            return length, 0.0, length / self.speed
+        e = self.expected
+        s = np.arange(0.0, length, self.speed)  # one sample per second of driving
+        cum = np.r_[0.0, np.cumsum(seg)]
+        px = np.interp(s, cum, points[:, 0])
+        py = np.interp(s, cum, points[:, 1])
+        i, j = self.site.layout.grid.cell_of(px, py)
+        secs = np.arange(s.size)
+        layer = np.searchsorted(e.horizons, secs, side="right")
+        exposure = float(e.occupancy[layer, j, i].sum())
+        return length, exposure, length / self.speed

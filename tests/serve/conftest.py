@@ -1,0 +1,64 @@
+"""A toy site for the live-loop tests: the RL tests' 30 × 20 hall as a prepared layout folder
+with its cost map, average heatmap and a small CNN forecaster (no pipeline data needed)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from heatfleet.config import HeatfleetConfig, compose, validate
+from heatfleet.forecast.models import build_model
+from heatfleet.forecast.module import save_checkpoint
+from heatfleet.heatmap.average import AverageHeatmap, write_average
+from heatfleet.planning.costmap import group_fields
+from tests.rl.conftest import open_layout
+
+TOKEN = "test-token-123"
+
+
+def write_site(root: Path, forecaster: bool = True) -> None:
+    """``root/data`` and ``root/models`` of the toy hall ``toy``: stations W (type 1) and E
+    (type 2), an average occupancy of 0.2 on the middle row, a CNN with q = 3, p = 12."""
+    lay = open_layout()
+    data = root / "data"
+    layout, costs, avg = data / "layouts/toy", data / "costmaps/toy", data / "average/toy"
+    for d in (layout, costs, avg):
+        d.mkdir(parents=True)
+    (layout / "grid.json").write_text(json.dumps(lay.grid.to_dict()))
+    stations = [
+        {"name": n, "kind": "station", "station_type": k, "access": list(p)}
+        for k, (n, p) in enumerate(sorted(lay.access.items()), start=1)
+    ]
+    (layout / "stations.json").write_text(json.dumps(stations))
+    np.save(costs / "cost.npy", lay.cost)
+    (costs / "runs.json").write_text(json.dumps({"runs": []}))
+    groups = {"station1": [lay.access["E"]], "station2": [lay.access["W"]]}
+    (costs / "groups.json").write_text(
+        json.dumps({"groups": list(groups), "access": {k: [list(p) for p in v] for k, v in groups.items()}})
+    )
+    np.save(costs / "fields.npy", group_fields(lay.grid, lay.cost, groups).astype(np.float32))
+    occ = np.zeros(lay.grid.shape)
+    occ[10, 1:-1] = 0.2
+    write_average(avg / "average.parquet", AverageHeatmap(lay.grid, occ, occ, 100, ["r"]))
+    if forecaster:
+        torch.manual_seed(0)
+        spec = {"kind": "cnn", "q": 3, "p": 12, "n_features": 0}
+        (root / "models/forecaster").mkdir(parents=True)
+        info = {"features": [], "cell_m": 1.0}
+        save_checkpoint(root / "models/forecaster/toy_cnn.pt", build_model(spec).eval(), spec, info)
+
+
+def site_config(*overrides: str, forecaster: bool = True) -> HeatfleetConfig:
+    """The configuration serving the toy site (two robots, 2 × 1 camera tiles)."""
+    base = [
+        "serve.layout=toy",
+        f"serve.forecaster={'toy_cnn' if forecaster else 'null'}",
+        "serve.robots=2",
+        "serve.cameras.cols=2",
+        "serve.cameras.rows=1",
+        "fleet.charger=[15.5,3.5]",
+    ]
+    return validate(compose([*base, *overrides]))
