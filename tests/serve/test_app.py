@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 
@@ -21,7 +20,9 @@ from tests.serve.server import running
 def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[LiveService, str]]:
     root = tmp_path_factory.mktemp("site")
     write_site(root)
-    svc = LiveService(site_config("serve.limits.batch_max=50", "serve.limits.body_max_bytes=20000"), root)
+    svc = LiveService(
+        site_config("serve.limits.batch_max=50", "serve.limits.body_max_bytes=20000"), root
+    )
     svc.start()
     with running(create_app(svc, TOKEN)) as url:
         yield svc, url
@@ -38,7 +39,9 @@ def settle(svc: LiveService, frames: int, timeout_s: float = 60.0) -> None:
 def second(client: Client, svc: LiveService, t: int, people: list[tuple[float, float]]) -> None:
     for cam in svc.site.cameras:
         dets = [{"t": float(t), "x": x, "y": y, "track_id": k} for k, (x, y) in enumerate(people)]
-        status, body = client.call("POST", "/v1/detections", {"camera": cam.name, "until": t + 1.0, "detections": dets})
+        status, body = client.call(
+            "POST", "/v1/detections", {"camera": cam.name, "until": t + 1.0, "detections": dets}
+        )
         assert status == 202, body
 
 
@@ -49,7 +52,11 @@ def test_the_loop_through_http(served: tuple[LiveService, str]) -> None:
     status, site = client.call("GET", "/v1/site")
     assert status == 200 and site["grid"]["nx"] == 30 and len(site["cameras"]) == 2
     assert client.call("GET", "/v1/frame")[0] == 404  # no frame yet
-    status, body = client.call("POST", "/v1/tasks", [{"task_id": "T1", "origin": "W", "destination": "E", "priority": 0, "due_s": 900}])
+    status, body = client.call(
+        "POST",
+        "/v1/tasks",
+        [{"task_id": "T1", "origin": "W", "destination": "E", "priority": 0, "due_s": 900}],
+    )
     assert status == 201 and body["pending"] == 1
     for t in range(4):
         second(client, svc, t, [(14.5, 10.5)])  # in both cameras' overlap: one person
@@ -73,11 +80,16 @@ def test_the_loop_through_http(served: tuple[LiveService, str]) -> None:
     assert status == 200 and cmd["task_id"] == "T1" and cmd["goal"] == [2.5, 10.5]
     status, answer = client.call("POST", f"/v1/robots/{busy}/pose", {"t": 4.0, "x": 13.0, "y": 4.5})
     assert status == 200 and answer["command"]["robot_id"] == busy
+    status, live = client.call("GET", "/v1/live?horizon=3")
+    assert status == 200 and live["frame"]["t"] == 3 and live["forecast"]["horizon"] == 3
+    assert len(live["robots"]["robots"]) == 2 and live["status"]["counts"]["frames"] >= 4
     status, doc = client.call("GET", "/openapi.json")
     assert status == 200 and "/v1/detections" in doc["paths"]
 
 
-def test_bad_messages_get_a_4xx_with_the_reason_and_are_counted(served: tuple[LiveService, str]) -> None:
+def test_bad_messages_get_a_4xx_with_the_reason_and_are_counted(
+    served: tuple[LiveService, str],
+) -> None:
     svc, url = served
     client = Client(url, TOKEN)
     cam = svc.site.cameras[0].name
@@ -85,16 +97,58 @@ def test_bad_messages_get_a_4xx_with_the_reason_and_are_counted(served: tuple[Li
     cases = [
         (Client(url, None), "/v1/detections", ok, 401, "bearer token"),
         (Client(url, "wrong"), "/v1/detections", ok, 401, "bearer token"),
-        (client, "/v1/detections", {"camera": "nope", "until": 1.0, "detections": []}, 404, "unknown camera"),
-        (client, "/v1/detections", {"camera": cam, "detections": [{"t": 1.0, "x": 99.0, "y": 2.0}]}, 422, "off the map"),
-        (client, "/v1/detections", {"camera": cam, "detections": [{"t": 0.0, "x": 2.0, "y": 2.0}]}, 409, "already closed"),
+        (
+            client,
+            "/v1/detections",
+            {"camera": "nope", "until": 1.0, "detections": []},
+            404,
+            "unknown camera",
+        ),
+        (
+            client,
+            "/v1/detections",
+            {"camera": cam, "detections": [{"t": 1.0, "x": 99.0, "y": 2.0}]},
+            422,
+            "off the map",
+        ),
+        (
+            client,
+            "/v1/detections",
+            {"camera": cam, "detections": [{"t": 0.0, "x": 2.0, "y": 2.0}]},
+            409,
+            "already closed",
+        ),
         (client, "/v1/detections", ok, 422, "past the open second"),
-        (client, "/v1/detections", {"camera": cam, "detections": [{"t": 9.0, "x": 2.0}]}, 422, "detections.0.y"),
-        (client, "/v1/detections", {"camera": cam, "detections": [{"t": 9.0, "x": 2.0, "y": 2.0}] * 51}, 413, "at most 50"),
-        (client, "/v1/detections", {"camera": cam, "detections": [{"t": 9.0, "x": 2.0, "y": 2.0}] * 800}, 413, "body over"),
+        (
+            client,
+            "/v1/detections",
+            {"camera": cam, "detections": [{"t": 9.0, "x": 2.0}]},
+            422,
+            "detections.0.y",
+        ),
+        (
+            client,
+            "/v1/detections",
+            {"camera": cam, "detections": [{"t": 9.0, "x": 2.0, "y": 2.0}] * 51},
+            413,
+            "at most 50",
+        ),
+        (
+            client,
+            "/v1/detections",
+            {"camera": cam, "detections": [{"t": 9.0, "x": 2.0, "y": 2.0}] * 800},
+            413,
+            "body over",
+        ),
         (client, "/v1/robots/amr9/pose", {"t": 1.0, "x": 2.0, "y": 2.0}, 404, "unknown robot"),
         (client, "/v1/robots/amr1/pose", {"t": 1.0, "x": 0.5, "y": 0.5}, 422, "off the map"),
-        (client, "/v1/tasks", [{"task_id": "T9", "origin": "W", "destination": "X", "due_s": 9}], 422, "not a working station"),
+        (
+            client,
+            "/v1/tasks",
+            [{"task_id": "T9", "origin": "W", "destination": "X", "due_s": 9}],
+            422,
+            "not a working station",
+        ),
         (client, "/v1/plan", {"start": [0.5, 0.5], "goal": [5.5, 5.5]}, 422, "on an obstacle"),
     ]
     before = sum(v for k, v in svc.status()["counts"].items() if k.startswith("rejected_"))
@@ -102,7 +156,12 @@ def test_bad_messages_get_a_4xx_with_the_reason_and_are_counted(served: tuple[Li
         got, answer = who.call("POST", path, body)
         assert got == status and reason in json.dumps(answer), (path, got, answer)
     raw = Client(url, TOKEN)
-    raw._conn.request("POST", "/v1/detections", b'{"camera": "x", "detections": [{"t": NaN', {"Content-Type": "application/json", "Authorization": f"Bearer {TOKEN}"})
+    raw._conn.request(
+        "POST",
+        "/v1/detections",
+        b'{"camera": "x", "detections": [{"t": NaN',
+        {"Content-Type": "application/json", "Authorization": f"Bearer {TOKEN}"},
+    )
     r = raw._conn.getresponse()
     assert r.status == 422 and r.read()
     counts = svc.status()["counts"]
@@ -117,4 +176,4 @@ def test_the_live_page_is_served(served: tuple[LiveService, str]) -> None:
 
     with urllib.request.urlopen(f"{url}/") as r:
         html = r.read().decode()
-    assert r.status == 200 and "<canvas" in html and "/v1/frame" in html
+    assert r.status == 200 and "<canvas" in html and "/v1/live" in html

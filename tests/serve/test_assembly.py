@@ -15,7 +15,9 @@ LEFT = Camera("left", ((0, 0), (6, 0), (6, 6), (0, 6)))
 RIGHT = Camera("right", ((4, 0), (8, 0), (8, 6), (4, 6)))  # x 8..10: seen by none
 
 
-def det(t: list[float], x: list[float], y: list[float], track: list[int] | None = None) -> Detections:
+def det(
+    t: list[float], x: list[float], y: list[float], track: list[int] | None = None
+) -> Detections:
     n = len(t)
     tr = np.full(n, -1) if track is None else np.array(track)
     return Detections(np.array(t, float), np.array(x, float), np.array(y, float), tr, np.ones(n))

@@ -46,7 +46,10 @@ def test_a_cameras_file_round_trips_and_bad_ones_are_named(tmp_path: Path) -> No
     bad.write_text("cameras:\n  - name: a\n    fov: [[0, 0], [1, 1]]\n")
     with pytest.raises(InputError, match=r"bad.yaml:cameras\[0\]: fov must be a polygon"):
         read_cameras(bad)
-    bad.write_text("cameras:\n  - {name: a, fov: [[0,0],[1,0],[1,1]]}\n  - {name: a, fov: [[0,0],[1,0],[1,1]]}\n")
+    bad.write_text(
+        "cameras:\n  - {name: a, fov: [[0,0],[1,0],[1,1]]}\n"
+        "  - {name: a, fov: [[0,0],[1,0],[1,1]]}\n"
+    )
     with pytest.raises(InputError, match="repeated: a"):
         read_cameras(bad)
     bad.write_text("cams: []\n")

@@ -26,8 +26,11 @@ def service(tmp_path: Path) -> LiveService:
 def feed(svc: LiveService, t: int, people: list[tuple[float, float]]) -> None:
     """One second: both cameras report ``people`` (the ones they see), watermark t + 1."""
     for cam in svc.site.cameras:
-        rows = [(float(t), x, y, k, 1.0) for k, (x, y) in enumerate(people)
-                if cam.sees(np.array([x]), np.array([y]))[0]]  # fmt: skip
+        rows = [
+            (float(t), x, y, k, 1.0)
+            for k, (x, y) in enumerate(people)
+            if cam.sees(np.array([x]), np.array([y]))[0]
+        ]
         svc._take(svc.check(cam.name, rows, t + 1.0))
 
 
@@ -56,7 +59,9 @@ def test_unobserved_cells_take_the_prior(tmp_path: Path) -> None:
     blind = b[:, f.unobserved]
     assert np.allclose(blind, np.broadcast_to(svc.site.prior[f.unobserved], blind.shape))
     assert (svc.site.prior[f.unobserved] > 0).any()
-    assert svc.loop.expected is not None and svc.loop.expected.occupancy[0, 10, 25] == pytest.approx(0.2)
+    assert svc.loop.expected is not None and svc.loop.expected.occupancy[
+        0, 10, 25
+    ] == pytest.approx(0.2)
 
 
 def test_a_plan_prices_the_workers_on_its_way(service: LiveService) -> None:
@@ -86,8 +91,8 @@ def test_a_robot_is_dispatched_and_commanded_through_its_task(tmp_path: Path) ->
         feed(service, t, [(15.5, 15.5)])
         for rid, c in service.fleet.commands.items():
             if c.heading_deg is not None:
-                assert math.hypot(c.waypoint[0] - service.fleet.robots[rid].x,
-                                  c.waypoint[1] - service.fleet.robots[rid].y) <= 1.0 + 1e-9  # fmt: skip
+                r = service.fleet.robots[rid]
+                assert math.hypot(c.waypoint[0] - r.x, c.waypoint[1] - r.y) <= 1.0 + 1e-9
                 service.fleet.pose(rid, t + 1.0, *c.waypoint, None)
         legs.append(service.fleet.robots["amr2"].leg)  # the robot nearer W
         if service.fleet.done:

@@ -32,7 +32,10 @@ def recorder(folder: Path) -> FrameRecorder:
 def test_segments_rotate_at_whole_periods_and_keep_every_frame(tmp_path: Path) -> None:
     rec = recorder(tmp_path)
     written = [rec.add(frame(t)) for t in range(5, 27)]
-    assert [p.name for p in written if p] == ["heatmaps-0000000005.parquet", "heatmaps-0000000010.parquet"]
+    assert [p.name for p in written if p] == [
+        "heatmaps-0000000005.parquet",
+        "heatmaps-0000000010.parquet",
+    ]
     rec.flush()
     files = segments(tmp_path)
     assert [p.name for p in files][-1] == "heatmaps-0000000020.parquet"

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from heatfleet.cli import config, fleet, forecast, heatmap, layout, plan, rl, serve, sim
+from heatfleet.cli import config, costmap, fleet, forecast, heatmap, layout, plan, rl, serve, sim
 
 app = typer.Typer(
     help="heatfleet: human-aware fleet management of factory AMRs.",
@@ -18,6 +18,7 @@ app.add_typer(heatmap.app, name="heatmap")
 app.add_typer(layout.app, name="layout")
 app.add_typer(config.app, name="config")
 app.add_typer(plan.app, name="plan")
+app.add_typer(costmap.app, name="costmap")
 app.add_typer(sim.app, name="sim")
 app.add_typer(forecast.app, name="forecast")
 app.add_typer(rl.app, name="rl")

@@ -11,7 +11,9 @@ from heatfleet.cli._common import (
     BoundsOpt,
     CellOpt,
     ObjectsXmlArg,
+    OverridesArg,
     bounds_option,
+    configured,
     guard,
     layout_on_grid,
 )
@@ -130,3 +132,30 @@ def layout_show(
     layout, grid = layout_on_grid(objects_xml, cell, bounds)
     plot_layout(layout, grid, rasterize_objects(layout, grid), out)
     typer.echo(f"wrote {out} ({len(layout.objects)} objects, grid {grid.nx}×{grid.ny})")
+
+
+@app.command("prepare")
+@guard
+def layout_prepare(
+    objects_xml: ObjectsXmlArg,
+    out: Annotated[Path, typer.Option(help="The layout folder to write (data/layouts/<id>).")],
+    cell: CellOpt = 1.0,
+    bounds: BoundsOpt = None,
+    overrides: OverridesArg = None,
+) -> None:
+    """Turn your own factory's Objects.xml into the layout folder the simulator, the RL, the
+    fleet and the live service read (objects per cell, walkable mask, grid, picture, stations
+    with access points); its id is the folder's name."""
+    from heatfleet.io import atomic_dir
+    from heatfleet.layout.objects_xml import read_objects_xml
+    from heatfleet.tasks.layout_setup import palette
+    from heatfleet.tasks.sim_configs import objects_xml_config, write_layout_folder
+
+    cfg = configured(overrides)
+    layout = read_objects_xml(objects_xml, layout_id=out.name)
+    grid = layout.heatmap_grid(cell, bounds_option(bounds))
+    picture, stations = objects_xml_config(layout, grid, cfg.layout.constraints.worker_radius_m)
+    with atomic_dir(out) as tmp:
+        write_layout_folder(tmp, layout, grid, picture, palette(cfg), stations)
+    n = sum(s["kind"] == "station" for s in stations)
+    typer.echo(f"wrote {out} (grid {grid.nx}×{grid.ny} of {cell} m, {n} working stations)")

@@ -265,6 +265,16 @@ def _routes_read(app: FastAPI, service: LiveService) -> None:
                 "cameras_down": list(f.cameras_down),
             }
 
+    @app.get(f"{API}/live")
+    def live(horizon: int = 5) -> dict[str, Any]:
+        """What the live page draws, in one answer: the frame, the forecast at ``horizon``,
+        the robots and the status (null where there is none yet)."""
+        answer: dict[str, Any] = {"status": service.status()}
+        answer["frame"] = frame() if service.loop.frame is not None else None
+        answer["forecast"] = forecast(horizon) if service.loop.beliefs is not None else None
+        answer["robots"] = robots()
+        return answer
+
     @app.get(f"{API}/forecast")
     def forecast(horizon: int = 5) -> dict[str, Any]:
         """The latest forecast at ``horizon`` seconds: beliefs of the cells above 0.01."""

@@ -60,16 +60,22 @@ class LayoutCost:
 def price_layout(cfg: HeatfleetConfig, ws: Workspace, folder: Path) -> LayoutCost:
     """The cost map of ``data/layouts/<folder>`` from its average heatmap (obstacle-only when it
     has none) and the Field D* field to each station group."""
+    grid = GridSpec.from_dict(json.loads((folder / GRID_FILE).read_text()))
+    avg_path = ws.average_of(layout_key(folder.name))
+    avg = read_average(avg_path) if avg_path.is_file() else None
+    if avg is None or avg.grid != grid:
+        return price_occupancy(cfg, folder, np.zeros(grid.shape), [])
+    return price_occupancy(cfg, folder, avg.occupancy, sorted(avg.runs))
+
+
+def price_occupancy(
+    cfg: HeatfleetConfig, folder: Path, occupancy: NDArray[np.floating], run_ids: list[str]
+) -> LayoutCost:
+    """The cost map of the layout folder ``folder`` from an average ``occupancy [ny, nx]`` (of
+    the runs ``run_ids``) and the Field D* field to each station group."""
     c = cfg.costmap
     grid = GridSpec.from_dict(json.loads((folder / GRID_FILE).read_text()))
     walkable = np.load(folder / WALKABLE_FILE)
-    avg_path = ws.average_of(layout_key(folder.name))
-    run_ids: list[str] = []
-    occupancy = np.zeros(grid.shape)
-    if avg_path.is_file():
-        avg = read_average(avg_path)
-        if avg.grid == grid:
-            occupancy, run_ids = avg.occupancy, sorted(avg.runs)
     cost = cost_map(grid, occupancy, ~walkable, c.thresholds, c.level_costs, c.robot_radius_m)
     groups = station_groups(json.loads((folder / STATIONS_FILE).read_text()))
     return LayoutCost(

@@ -48,7 +48,7 @@ from heatfleet.workspace import Workspace
 logger = logging.getLogger(__name__)
 
 
-def _write_layout(
+def write_layout_folder(
     out: Path,
     layout: FactoryLayout,
     grid: GridSpec,
@@ -56,7 +56,8 @@ def _write_layout(
     pal: Palette,
     stations: list[dict[str, Any]],
 ) -> None:
-    out.mkdir(parents=True)
+    """Write a layout folder (the files of the module docstring) into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
     (out / OBJECTS_XML_FILE).write_text(format_objects_xml(layout), encoding="utf-8")
     write_objects(out / OBJECTS_FILE, rasterize_objects(layout, grid), layout.layout_id)
     np.save(out / WALKABLE_FILE, walkable_mask(layout, grid))
@@ -86,13 +87,22 @@ def star_factory_config(
     layout = read_objects_xml(ws.external / s.objects_xml, layout_id=s.id)
     b = s.bounds
     grid = layout.heatmap_grid(s.cell_m, (b[0], b[1], b[2], b[3]) if b else None)
-    access = access_points(layout, grid, cfg.layout.constraints.worker_radius_m)
+    picture, stations = objects_xml_config(layout, grid, cfg.layout.constraints.worker_radius_m)
+    return layout, grid, picture, stations
+
+
+def objects_xml_config(
+    layout: FactoryLayout, grid: GridSpec, worker_radius_m: float
+) -> tuple[np.ndarray, list[dict[str, Any]]]:
+    """An Objects.xml layout's rasterised picture and its stations and coffee machines with
+    their access points (where a worker of ``worker_radius_m`` stands to use them)."""
+    access = access_points(layout, grid, worker_radius_m)
     stations = [
         _entry(o.label, o.kind, o.station_type, o.pos, access[o.label])
         for o in layout.objects
         if o.kind in ("station", "coffee")
     ]
-    return layout, grid, rasterize_classes(layout, grid), stations
+    return rasterize_classes(layout, grid), stations
 
 
 def generated_config(
@@ -140,11 +150,11 @@ def run_sim_configs(cfg: HeatfleetConfig, root: Path) -> dict[str, Any]:
     totals = {"wall": 0, "station": 0, "coffee": 0, "gate": 0}
     with atomic_dir(ws.layouts) as out, atomic_dir(ws.figures("sim_configs")) as fig:
         layout, grid, picture, stations = star_factory_config(cfg, ws)
-        _write_layout(out / layout.layout_id, layout, grid, picture, pal, stations)
+        write_layout_folder(out / layout.layout_id, layout, grid, picture, pal, stations)
         plot_layout(layout, grid, rasterize_objects(layout, grid), fig / f"{layout.layout_id}.png")
         for k, path in enumerate(tqdm(pictures, desc="sim_configs", unit="layout")):
             layout, grid, pic, stations = generated_config(cfg, path, pal, cons)
-            _write_layout(out / layout.layout_id, layout, grid, pic, pal, stations)
+            write_layout_folder(out / layout.layout_id, layout, grid, pic, pal, stations)
             for o in layout.objects:
                 totals[o.kind] += 1
             if k < 2:  # pictures of the objects of the first generated layouts

@@ -1,0 +1,172 @@
+"""The live loop as users run it: a real `heatfleet serve` process on loopback, a recorded run
+replayed into it by cameras that overlap and leave a blind spot, robots driven by its
+commands, the live page in headless Chromium, a crash (SIGKILL) and a restart that resumes the
+recording."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heatfleet.fleet.tasks import Task
+from heatfleet.heatmap.parquet import HeatmapFile
+from heatfleet.serve.cameras import Camera, write_cameras
+from heatfleet.serve.record import export_run, segments
+from heatfleet.serve.replay import Client, replay, run_people
+from tests.integration.browser import live_page
+from tests.serve.conftest import TOKEN, site_overrides, write_site, write_walkers
+
+pytestmark = pytest.mark.integration
+
+CAMERAS = [  # overlap at 10 <= x <= 14; x > 24 is seen by no camera
+    Camera("west", ((0, 0), (14, 0), (14, 20), (0, 20))),
+    Camera("east", ((10, 0), (24, 0), (24, 20), (10, 20))),
+]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@contextlib.contextmanager
+def serving(root: Path, *overrides: str) -> Iterator[tuple[subprocess.Popen[str], str]]:
+    """A `heatfleet serve` process for the toy site under ``root``; yields it and its URL."""
+    port = free_port()
+    cmd = [
+        sys.executable,
+        "-c",
+        "from heatfleet.cli import main; main()",
+        "serve",
+        "--port",
+        str(port),
+        *site_overrides(),
+        "serve.cameras.file=cams.yaml",
+        "serve.record_dir=rec",
+        "serve.segment_s=5",
+        *overrides,
+    ]
+    env = {**os.environ, "HEATFLEET_TOKEN": TOKEN}
+    proc = subprocess.Popen(
+        cmd, cwd=root, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 90
+        while True:
+            if proc.poll() is not None:
+                raise AssertionError(
+                    f"serve exited {proc.returncode}: {proc.stdout.read() if proc.stdout else ''}"
+                )
+            with contextlib.suppress(OSError):
+                if Client(url, None, timeout_s=2).call("GET", "/v1/health")[0] == 200:
+                    break
+            assert time.monotonic() < deadline, "serve did not come up"
+            time.sleep(0.2)
+        yield proc, url
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            proc.wait(30)
+
+
+def wait_frames(client: Client, frames: int, timeout_s: float = 120) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while True:
+        status = client.call("GET", "/v1/status")[1]
+        if (
+            status["last_frame"] is not None
+            and status["last_frame"] >= frames - 1
+            and status["queue"] == 0
+        ):
+            return status
+        assert time.monotonic() < deadline, status
+        time.sleep(0.1)
+
+
+@pytest.fixture
+def site(tmp_path: Path) -> Path:
+    write_site(tmp_path)
+    write_cameras(tmp_path / "cams.yaml", CAMERAS)
+    write_walkers(tmp_path / "run", seconds=60, n=6)
+    return tmp_path
+
+
+def test_replay_overlaps_blind_spot_crash_and_resume(site: Path) -> None:
+    people = list(run_people(site / "run"))
+    with serving(site) as (proc, url):
+        client = Client(url, TOKEN)
+        stats = replay(
+            iter(people[:32]),
+            client,
+            speed=0,
+            noise_m=0.05,
+            seed=1,
+            drive=True,
+            tasks=[Task("T1", 0.0, "W", "E", 0, 900.0)],
+        )
+        assert stats.refused == {} and stats.seconds == 32
+        status = wait_frames(client, 32)  # each second's batches carry the watermark t + 1
+        assert status["counts"].get("dropped_batches", 0) == 0 and status["counts"]["frames"] == 32
+        frame = client.call("GET", "/v1/frame")[1]
+        t = frame["t"]
+        x = people[t][2]
+        assert len(frame["people"]) == int(np.sum(x <= 24))  # each person once, overlap merged
+        grid = client.call("GET", "/v1/site")[1]["grid"]
+        xs = (np.arange(grid["nx"]) + 0.5) * grid["cell"] + grid["x0"]
+        blind = {
+            j * grid["nx"] + i for j in range(grid["ny"]) for i in range(grid["nx"]) if xs[i] > 24
+        }
+        assert set(frame["unobserved"]) <= blind and len(frame["unobserved"]) > 0.8 * len(blind)
+        robots = client.call("GET", "/v1/robots")[1]
+        assert any(r["task_id"] == "T1" for r in robots["robots"]) or "T1" in robots["done"]
+        feeder = threading.Thread(target=replay, args=(iter(people[32:52]), client, 4.0))
+        feeder.start()  # the live page while the replay goes on (5 s)
+        before, after, errors = live_page(url, seconds=3.0)
+        feeder.join()
+        assert before != after, "the picture did not change over three seconds"
+        assert errors == []
+        wait_frames(client, 52)
+        written = client.call("GET", "/v1/status")[1]["last_recorded"]
+        proc.send_signal(signal.SIGKILL)  # a crash: frames buffered since the last segment are lost
+        proc.wait(30)
+    files = segments(site / "rec")
+    assert (
+        files
+        and all(HeatmapFile(p).masked for p in files)
+        and not list((site / "rec").glob(".*.tmp"))
+    )
+    on_disk = HeatmapFile(files[-1]).meta
+    last = on_disk.source["t0_s"] + on_disk.duration_s - 1
+    assert last == written == 49  # 50 and 51 were buffered when it died
+    with serving(site) as (_, url):
+        client = Client(url, TOKEN)
+        status = client.call("GET", "/v1/status")[1]
+        assert status["last_recorded"] == last and status["open_second"] == last + 1
+        late = client.call(
+            "POST",
+            "/v1/detections",
+            {"camera": "west", "detections": [{"t": float(last), "x": 2.0, "y": 5.0}]},
+        )
+        assert late[0] == 409  # a second already on disk is never written twice
+        stats = replay(iter(people[last + 1 :]), client, speed=0, seed=2)
+        assert stats.refused == {}
+        wait_frames(client, 60)
+    joined = export_run(site / "rec", site / "joined.parquet")
+    f = HeatmapFile(site / "joined.parquet")
+    assert joined.duration_s == 60 and f.meta.duration_s == 60
+    blind_frames = f.unobserved()
+    assert blind_frames[:, :, 25:].all()  # x > 24: never seen
+    assert not blind_frames[:, :, :24].any()
