@@ -127,6 +127,7 @@ stages:
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/access.py
       - src/heatfleet/layout/constraints.py
+      - src/heatfleet/layout/folder.py
       - src/heatfleet/layout/from_picture.py
       - src/heatfleet/layout/generate.py
       - src/heatfleet/layout/objects_xml.py

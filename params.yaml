@@ -262,4 +262,18 @@ fleet:
   gif_start_s: 900
   gif_seconds: 120
   n_jobs: 2
+serve:
+  layout: star_factory
+  forecaster: stgnn_transfer
+  host: 127.0.0.1
+  port: 8765
+  token_env: HEATFLEET_TOKEN
+  record_dir: null
+  segment_s: 60
+  robots: 5
+  occupied_cost: 20.0
+  horizon_s: 10
+  cameras: {file: null, cols: 2, rows: 2, overlap_m: 2.0}
+  assembly: {merge_m: 0.5, min_confidence: 0.3, camera_timeout_s: 3.0, max_ahead_s: 30.0, human_radius_m: 0.3}
+  limits: {batch_max: 5000, queue_max: 256, body_max_bytes: 2000000}
 tracking: {uri: null, experiment: heatfleet}

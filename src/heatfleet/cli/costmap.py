@@ -33,7 +33,7 @@ def costmap_build(
     from heatfleet.heatmap.average import average_heatmaps, write_average
     from heatfleet.heatmap.parquet import GRID_FILE, HeatmapFile
     from heatfleet.io import atomic_dir
-    from heatfleet.tasks.costmaps import price_occupancy, write_layout_cost
+    from heatfleet.planning.layout_cost import price_occupancy, write_layout_cost
 
     grid_file = layout / GRID_FILE
     if not grid_file.is_file():
@@ -44,7 +44,8 @@ def costmap_build(
             raise InputError(run, f"lies on another grid than layout {layout.name} ({grid})")
     avg = average_heatmaps(runs)
     key = layout.name
-    cost = price_occupancy(configured(overrides), layout, avg.occupancy, sorted(avg.runs))
+    rule = configured(overrides).costmap
+    cost = price_occupancy(layout, avg.occupancy, sorted(avg.runs), rule)
     write_average(data / "average" / key / "average.parquet", avg)
     with atomic_dir(data / "costmaps" / key) as tmp:
         tmp.rmdir()  # write_layout_cost makes it

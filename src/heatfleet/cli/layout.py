@@ -147,15 +147,16 @@ def layout_prepare(
     fleet and the live service read (objects per cell, walkable mask, grid, picture, stations
     with access points); its id is the folder's name."""
     from heatfleet.io import atomic_dir
+    from heatfleet.layout.folder import objects_xml_config, write_layout_folder
     from heatfleet.layout.objects_xml import read_objects_xml
-    from heatfleet.tasks.layout_setup import palette
-    from heatfleet.tasks.sim_configs import objects_xml_config, write_layout_folder
+    from heatfleet.layout.picture import Palette
 
     cfg = configured(overrides)
     layout = read_objects_xml(objects_xml, layout_id=out.name)
     grid = layout.heatmap_grid(cell, bounds_option(bounds))
     picture, stations = objects_xml_config(layout, grid, cfg.layout.constraints.worker_radius_m)
     with atomic_dir(out) as tmp:
-        write_layout_folder(tmp, layout, grid, picture, palette(cfg), stations)
+        pal = Palette.from_mapping(cfg.layout.palette)
+        write_layout_folder(tmp, layout, grid, picture, pal, stations)
     n = sum(s["kind"] == "station" for s in stations)
     typer.echo(f"wrote {out} (grid {grid.nx}×{grid.ny} of {cell} m, {n} working stations)")

@@ -191,10 +191,10 @@ class HeatmapWriter:
     def _with_unobserved(
         self,
         t: int,
-        cells: NDArray[np.int64],
+        cells: NDArray[np.integer],
         counts: NDArray[Any],
         unobserved: NDArray[np.integer],
-    ) -> tuple[NDArray[np.int64], NDArray[Any], NDArray[np.bool_]]:
+    ) -> tuple[NDArray[np.integer], NDArray[Any], NDArray[np.bool_]]:
         """The frame's rows with its unobserved cells merged in, sorted by cell."""
         if not self.masked:
             raise ValueError(f"frame t={t}: unobserved cells need a masked writer")

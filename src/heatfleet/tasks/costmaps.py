@@ -2,31 +2,26 @@
 
 For each layout of ``data/layouts/`` the cost map comes from its average heatmap
 (``data/average/<layout>/``, planning runs only: :mod:`heatfleet.split`) when runs exist, else
-from its obstacles alone (level 0 everywhere; reported as ``runs: 0``). Outputs per layout in
-``data/costmaps/<layout>/``: ``cost.npy`` (``[ny, nx]``, ``inf`` on robot-inflated obstacles),
-``levels.npy``, ``fields.npy`` (``[G, ny+1, nx+1]`` float32, one Field D* field per station
-group), ``groups.json`` (group names in field order and their access points) and ``runs.json``
-(the run ids the cost map was built from, which evaluations check their runs against).
+from its obstacles alone (level 0 everywhere; reported as ``runs: 0``), written to its cost-map
+folder ``data/costmaps/<layout>/`` (:mod:`heatfleet.planning.layout_cost`).
 """
 
 from __future__ import annotations
 
 import json
 import logging
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 from tqdm import tqdm
 
 from heatfleet.config import HeatfleetConfig
 from heatfleet.grid import GridSpec
 from heatfleet.heatmap.average import read_average
-from heatfleet.heatmap.parquet import GRID_FILE, STATIONS_FILE, WALKABLE_FILE
+from heatfleet.heatmap.parquet import GRID_FILE
 from heatfleet.io import atomic_dir
-from heatfleet.planning.costmap import cost_levels, cost_map, group_fields, station_groups
+from heatfleet.planning.layout_cost import LayoutCost, price_occupancy, write_layout_cost
 from heatfleet.planning.paths import extract_path
 from heatfleet.tasks.average import layout_key
 from heatfleet.viz import plot_cost_levels, plot_field
@@ -44,69 +39,16 @@ def _start(fields: np.ndarray, grid: GridSpec) -> tuple[float, float]:
     return grid.x0 + (ii[k] + 0.5) * grid.cell, grid.y0 + (jj[k] + 0.5) * grid.cell
 
 
-@dataclass(frozen=True)
-class LayoutCost:
-    """One layout's cost map and what it was built from."""
-
-    name: str
-    grid: GridSpec
-    cost: NDArray[np.float64]
-    levels: NDArray[np.integer]
-    groups: dict[str, list[tuple[float, float]]]
-    fields: NDArray[np.floating]
-    run_ids: list[str]
-
-
 def price_layout(cfg: HeatfleetConfig, ws: Workspace, folder: Path) -> LayoutCost:
     """The cost map of ``data/layouts/<folder>`` from its average heatmap (obstacle-only when it
     has none) and the Field D* field to each station group."""
     grid = GridSpec.from_dict(json.loads((folder / GRID_FILE).read_text()))
     avg_path = ws.average_of(layout_key(folder.name))
     avg = read_average(avg_path) if avg_path.is_file() else None
+    rule = cfg.costmap
     if avg is None or avg.grid != grid:
-        return price_occupancy(cfg, folder, np.zeros(grid.shape), [])
-    return price_occupancy(cfg, folder, avg.occupancy, sorted(avg.runs))
-
-
-def price_occupancy(
-    cfg: HeatfleetConfig, folder: Path, occupancy: NDArray[np.floating], run_ids: list[str]
-) -> LayoutCost:
-    """The cost map of the layout folder ``folder`` from an average ``occupancy [ny, nx]`` (of
-    the runs ``run_ids``) and the Field D* field to each station group."""
-    c = cfg.costmap
-    grid = GridSpec.from_dict(json.loads((folder / GRID_FILE).read_text()))
-    walkable = np.load(folder / WALKABLE_FILE)
-    cost = cost_map(grid, occupancy, ~walkable, c.thresholds, c.level_costs, c.robot_radius_m)
-    groups = station_groups(json.loads((folder / STATIONS_FILE).read_text()))
-    return LayoutCost(
-        folder.name,
-        grid,
-        cost,
-        cost_levels(occupancy, c.thresholds),
-        groups,
-        group_fields(grid, cost, groups),
-        run_ids,
-    )
-
-
-def write_layout_cost(lc: LayoutCost, dst: Path) -> dict[str, Any]:
-    """Write one layout's files into ``dst`` (see the module docstring); its metrics."""
-    dst.mkdir()
-    np.save(dst / "cost.npy", lc.cost)
-    np.save(dst / "levels.npy", lc.levels)
-    np.save(dst / "fields.npy", lc.fields.astype(np.float32))
-    access = {g: [list(p) for p in pts] for g, pts in lc.groups.items()}
-    (dst / "groups.json").write_text(
-        json.dumps({"groups": list(lc.groups), "access": access}, indent=2) + "\n"
-    )
-    (dst / "runs.json").write_text(json.dumps({"runs": lc.run_ids}, indent=2) + "\n")
-    finite = np.isfinite(lc.cost)
-    return {
-        "runs": len(lc.run_ids),
-        "groups": len(lc.groups),
-        "reachable_share": float(np.mean(np.isfinite(lc.fields[:, :-1, :-1]) | ~finite[None])),
-        "mean_cost": float(lc.cost[finite].mean()),
-    }
+        return price_occupancy(folder, np.zeros(grid.shape), [], rule)
+    return price_occupancy(folder, avg.occupancy, sorted(avg.runs), rule)
 
 
 def draw_layout_cost(lc: LayoutCost, thresholds: list[float], fig: Path) -> None:
