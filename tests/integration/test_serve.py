@@ -41,23 +41,21 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+TOY = [
+    *site_overrides(),
+    "serve.cameras.file=cams.yaml",
+    "serve.record_dir=rec",
+    "serve.segment_s=5",
+]
+"""The toy site's service: its cameras file, recorded in 5-s segments."""
+
+
 @contextlib.contextmanager
 def serving(root: Path, *overrides: str) -> Iterator[tuple[subprocess.Popen[str], str]]:
-    """A `heatfleet serve` process for the toy site under ``root``; yields it and its URL."""
+    """A `heatfleet serve` process with ``overrides`` in ``root``; yields it and its URL."""
     port = free_port()
-    cmd = [
-        sys.executable,
-        "-c",
-        "from heatfleet.cli import main; main()",
-        "serve",
-        "--port",
-        str(port),
-        *site_overrides(),
-        "serve.cameras.file=cams.yaml",
-        "serve.record_dir=rec",
-        "serve.segment_s=5",
-        *overrides,
-    ]
+    cli = [sys.executable, "-c", "from heatfleet.cli import main; main()"]
+    cmd = [*cli, "serve", "--port", str(port), *overrides]
     env = {**os.environ, "HEATFLEET_TOKEN": TOKEN}
     proc = subprocess.Popen(
         cmd, cwd=root, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
@@ -106,7 +104,7 @@ def site(tmp_path: Path) -> Path:
 
 def test_replay_overlaps_blind_spot_crash_and_resume(site: Path) -> None:
     people = list(run_people(site / "run"))
-    with serving(site) as (proc, url):
+    with serving(site, *TOY) as (proc, url):
         client = Client(url, TOKEN)
         stats = replay(
             iter(people[:32]),
@@ -151,7 +149,7 @@ def test_replay_overlaps_blind_spot_crash_and_resume(site: Path) -> None:
     on_disk = HeatmapFile(files[-1]).meta
     last = on_disk.source["t0_s"] + on_disk.duration_s - 1
     assert last == written == 49  # 50 and 51 were buffered when it died
-    with serving(site) as (_, url):
+    with serving(site, *TOY) as (_, url):
         client = Client(url, TOKEN)
         status = client.call("GET", "/v1/status")[1]
         assert status["last_recorded"] == last and status["open_second"] == last + 1
@@ -170,3 +168,32 @@ def test_replay_overlaps_blind_spot_crash_and_resume(site: Path) -> None:
     blind_frames = f.unobserved()
     assert blind_frames[:, :, 25:].all()  # x > 24: never seen
     assert not blind_frames[:, :, :24].any()
+
+
+@pytest.mark.xdist_group("tiny")
+def test_the_tiny_dags_models_serve_its_first_run(tiny_dvc: Path, tmp_path: Path) -> None:
+    """The STAR factory of the tiny profile, its cost map and STGNN, its first run replayed."""
+    run = tiny_dvc / "data/heatmaps/sim/star_factory/n030_s00"
+    people = list(run_people(run))
+    record = tmp_path / "live"
+    with serving(tiny_dvc, "profile=tiny", f"serve.record_dir={record}", "serve.segment_s=30") as (
+        _,
+        url,
+    ):
+        client = Client(url, TOKEN)
+        site = client.call("GET", "/v1/site")[1]
+        assert site["layout"] == "star_factory" and site["forecaster"] == "stgnn_transfer"
+        stats = replay(iter(people[:90]), client, speed=0, drive=True)
+        assert stats.refused == {} and stats.seconds == 90
+        status = wait_frames(client, 90)
+        assert status["counts"]["frames"] == 90 and status["counts"].get("loop_errors", 0) == 0
+        fc = client.call("GET", "/v1/forecast?horizon=5")
+        assert fc[0] == 200 and fc[1]["beliefs"]["cells"]
+        plan = client.call(
+            "POST",
+            "/v1/plan",
+            {"start": site["stations"]["WS1A"], "goal": site["stations"]["WS4C"]},
+        )
+        assert plan[0] == 200 and plan[1]["length_m"] > 0
+    joined = export_run(record, tmp_path / "joined.parquet")  # every second written, once
+    assert joined.duration_s == 90 and len(segments(record)) in (3, 4)
