@@ -15,23 +15,13 @@ from heatfleet.fleet.tasks import Task, write_tasks
 from heatfleet.heatmap.frame import HeatmapMeta
 from heatfleet.heatmap.parquet import write_heatmaps
 from heatfleet.workspace import Workspace
-from tests.rl.conftest import open_layout
+from tests.rl.conftest import open_layout, write_planning_folders
 
 
 def _data(root: Path, planned: list[str]) -> Path:
     """A data folder with the toy hall's layout and cost map, and a 400 s run without workers."""
     lay = open_layout()
-    layout, costs = root / "layouts" / lay.key, root / "costmaps" / lay.key
-    layout.mkdir(parents=True)
-    costs.mkdir(parents=True)
-    (layout / "grid.json").write_text(json.dumps(lay.grid.to_dict()))
-    stations = [
-        {"name": n, "kind": "station", "station_type": k, "access": list(p)}
-        for k, (n, p) in enumerate(sorted(lay.access.items()), start=1)
-    ]
-    (layout / "stations.json").write_text(json.dumps(stations))
-    np.save(costs / "cost.npy", lay.cost)
-    (costs / "runs.json").write_text(json.dumps({"runs": planned}))
+    write_planning_folders(root, lay, planned)
     run = root / "heatmaps" / lay.key / "n000_s02" / "heatmaps.parquet"
     run.parent.mkdir(parents=True)
     meta = HeatmapMeta(lay.grid, "n000_s02", lay.key, duration_s=400, seed=2)

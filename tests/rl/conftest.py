@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 
 from heatfleet.config import RLEnvConfig, compose, validate
@@ -40,3 +43,19 @@ def env_config(**overrides: object) -> RLEnvConfig:
     start at second 0 (``overrides`` as ``key=value``)."""
     cfg = validate(compose()).rl.env
     return cfg.model_copy(update={"max_episode_s": 80, "history_s": 0, **overrides})
+
+
+def write_planning_folders(data: Path, lay: PlanningLayout, planned: list[str]) -> None:
+    """``lay`` as the pipeline leaves it under ``data``: its layout folder (grid, stations
+    typed 1, 2, … by name) and cost-map folder (cost map, the planning runs ``planned``)."""
+    layout, costs = data / "layouts" / lay.key, data / "costmaps" / lay.key
+    layout.mkdir(parents=True)
+    costs.mkdir(parents=True)
+    (layout / "grid.json").write_text(json.dumps(lay.grid.to_dict()))
+    stations = [
+        {"name": n, "kind": "station", "station_type": k, "access": list(p)}
+        for k, (n, p) in enumerate(sorted(lay.access.items()), start=1)
+    ]
+    (layout / "stations.json").write_text(json.dumps(stations))
+    np.save(costs / "cost.npy", lay.cost)
+    (costs / "runs.json").write_text(json.dumps({"runs": planned}))

@@ -14,7 +14,7 @@ from heatfleet.forecast.models import build_model
 from heatfleet.forecast.module import save_checkpoint
 from heatfleet.heatmap.average import AverageHeatmap, write_average
 from heatfleet.planning.costmap import group_fields
-from tests.rl.conftest import open_layout
+from tests.rl.conftest import open_layout, write_planning_folders
 
 TOKEN = "test-token-123"
 
@@ -24,17 +24,9 @@ def write_site(root: Path, forecaster: bool = True) -> None:
     (type 2), an average occupancy of 0.2 on the middle row, a CNN with q = 3, p = 12."""
     lay = open_layout()
     data = root / "data"
-    layout, costs, avg = data / "layouts/toy", data / "costmaps/toy", data / "average/toy"
-    for d in (layout, costs, avg):
-        d.mkdir(parents=True)
-    (layout / "grid.json").write_text(json.dumps(lay.grid.to_dict()))
-    stations = [
-        {"name": n, "kind": "station", "station_type": k, "access": list(p)}
-        for k, (n, p) in enumerate(sorted(lay.access.items()), start=1)
-    ]
-    (layout / "stations.json").write_text(json.dumps(stations))
-    np.save(costs / "cost.npy", lay.cost)
-    (costs / "runs.json").write_text(json.dumps({"runs": []}))
+    write_planning_folders(data, lay, [])
+    costs, avg = data / "costmaps/toy", data / "average/toy"
+    avg.mkdir(parents=True)
     groups = {"station1": [lay.access["E"]], "station2": [lay.access["W"]]}
     (costs / "groups.json").write_text(
         json.dumps(

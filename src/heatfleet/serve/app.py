@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import secrets
 from collections.abc import Callable
+from dataclasses import asdict
 from importlib.resources import files
 from typing import Annotated, Any
 
@@ -24,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from heatfleet.errors import InputError
 from heatfleet.fleet.tasks import Task
+from heatfleet.serve.fleet import Command
 from heatfleet.serve.service import LiveService, Rejected
 
 API = "/v1"
@@ -207,17 +209,9 @@ def _routes_write(app: FastAPI, service: LiveService, writer: Any) -> None:
             return {"command": None if c is None else _command(c)}
 
 
-def _command(c: Any) -> dict[str, Any]:
-    return {
-        "robot_id": c.robot_id,
-        "t": c.t,
-        "heading_deg": c.heading_deg,
-        "speed_mps": c.speed_mps,
-        "waypoint": list(c.waypoint),
-        "goal": None if c.goal is None else list(c.goal),
-        "task_id": c.task_id,
-        "leg": c.leg,
-    }
+def _command(c: Command) -> dict[str, Any]:
+    """A command as JSON (points as lists)."""
+    return asdict(c)
 
 
 def _routes_read(app: FastAPI, service: LiveService) -> None:

@@ -19,7 +19,7 @@ import http.client
 import json
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
@@ -156,7 +156,7 @@ def replay(
         if speed > 0:
             time.sleep(max(0.0, start + (t - first) / speed - time.perf_counter()))
         while todo and todo[0].release_s <= t:
-            _send(client, stats, "/v1/tasks", [_task_body(todo.pop(0))])
+            _send(client, stats, "/v1/tasks", [asdict(todo.pop(0))])
         for batch in camera_batches(cameras, second, noise_m, rng):
             _send(client, stats, "/v1/detections", batch)
             stats.batches += 1
@@ -172,17 +172,6 @@ def _send(client: Client, stats: ReplayStats, path: str, body: Any) -> None:
     status, _ = client.call("POST", path, body)
     if status >= 400:
         stats.refused[status] = stats.refused.get(status, 0) + 1
-
-
-def _task_body(t: Task) -> dict[str, Any]:
-    return {
-        "task_id": t.task_id,
-        "origin": t.origin,
-        "destination": t.destination,
-        "priority": t.priority,
-        "due_s": t.due_s,
-        "release_s": t.release_s,
-    }
 
 
 def _drive(client: Client, stats: ReplayStats, t: int) -> None:
