@@ -170,7 +170,6 @@ def test_replay_overlaps_blind_spot_crash_and_resume(site: Path) -> None:
     assert not blind_frames[:, :, :24].any()
 
 
-@pytest.mark.xdist_group("tiny")
 def test_the_tiny_dags_models_serve_its_first_run(tiny_dvc: Path, tmp_path: Path) -> None:
     """The STAR factory of the tiny profile, its cost map and STGNN, its first run replayed."""
     run = tiny_dvc / "data/heatmaps/sim/star_factory/n030_s00"

@@ -17,7 +17,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 FOLDER_ENV = "HEATFLEET_TINY_RUN_DIR"
 """The environment variable naming the folder the run writes to (set by the controller)."""
-TIMEOUT_S = 1500
+TIMEOUT_S = 4200
+"""A hang guard, not a budget: the run takes about 10 min here on a quiet day, several times
+that when the machine is shared (4-5 times on 2026-12-17)."""
 FIXTURE = "tiny_dvc"
 """The fixture of the tests that read the run: they are collected last, the run starts first."""
 
