@@ -22,7 +22,8 @@ GIT_ID = {
 }
 
 
-def sh(args: list[str], cwd: Path, env: dict[str, str], timeout: float = 120) -> str:
+def sh(args: list[str], cwd: Path, env: dict[str, str], timeout: float = 900) -> str:
+    """Run a command (a hang guard of ``timeout`` s: a shared machine ran 4-5 times slower)."""
     res = subprocess.run(
         args, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, check=False
     )

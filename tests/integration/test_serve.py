@@ -6,6 +6,7 @@ recording."""
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
 import signal
 import socket
@@ -130,14 +131,20 @@ def test_replay_overlaps_blind_spot_crash_and_resume(site: Path) -> None:
         assert set(frame["unobserved"]) <= blind and len(frame["unobserved"]) > 0.8 * len(blind)
         robots = client.call("GET", "/v1/robots")[1]
         assert any(r["task_id"] == "T1" for r in robots["robots"]) or "T1" in robots["done"]
-        feeder = threading.Thread(target=replay, args=(iter(people[32:52]), client, 4.0))
-        feeder.start()  # the live page while the replay goes on (5 s)
-        before, after, errors = live_page(url, seconds=3.0)
-        feeder.join()
+        done = threading.Event()
+        feed = itertools.takewhile(lambda _: not done.is_set(), iter(people[32:]))
+        feeder = threading.Thread(target=replay, args=(feed, client, 1.0))
+        feeder.start()  # the live page while the replay goes on (up to 28 s)
+        try:
+            before, after, errors = live_page(url, seconds=3.0)
+        finally:
+            done.set()
+            feeder.join()
         assert before != after, "the picture did not change over three seconds"
         assert errors == []
-        wait_frames(client, 52)
-        written = client.call("GET", "/v1/status")[1]["last_recorded"]
+        status = wait_frames(client, 33)
+        written = status["last_recorded"]
+        assert written is not None and (written + 1) % 5 == 0
         proc.send_signal(signal.SIGKILL)  # a crash: frames buffered since the last segment are lost
         proc.wait(30)
     files = segments(site / "rec")
@@ -148,7 +155,7 @@ def test_replay_overlaps_blind_spot_crash_and_resume(site: Path) -> None:
     )
     on_disk = HeatmapFile(files[-1]).meta
     last = on_disk.source["t0_s"] + on_disk.duration_s - 1
-    assert last == written == 49  # 50 and 51 were buffered when it died
+    assert last == written  # the seconds after it were buffered when it died
     with serving(site, *TOY) as (_, url):
         client = Client(url, TOKEN)
         status = client.call("GET", "/v1/status")[1]
@@ -159,9 +166,11 @@ def test_replay_overlaps_blind_spot_crash_and_resume(site: Path) -> None:
             {"camera": "west", "detections": [{"t": float(last), "x": 2.0, "y": 5.0}]},
         )
         assert late[0] == 409  # a second already on disk is never written twice
-        stats = replay(iter(people[last + 1 :]), client, speed=0, seed=2)
+        rest = people[last + 1 :]  # what the page's replay did not reach
+        stats = replay(iter(rest), client, speed=0, seed=2)
         assert stats.refused == {}
-        wait_frames(client, 60)
+        if rest:
+            wait_frames(client, 60)
     joined = export_run(site / "rec", site / "joined.parquet")
     f = HeatmapFile(site / "joined.parquet")
     assert joined.duration_s == 60 and f.meta.duration_s == 60

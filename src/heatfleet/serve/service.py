@@ -216,13 +216,14 @@ class LiveService:
         self.cycle_ms.append(1000 * (time.perf_counter() - t0))
 
     def status(self) -> dict[str, Any]:
-        """Counters, clock, queue and cycle times (ms)."""
+        """Counters, clock, queue (the batches waiting and the one being taken) and cycle
+        times (ms)."""
         with self.lock:
             ms = np.array(self.cycle_ms) if self.cycle_ms else np.zeros(1)
             return {
                 "open_second": self.assembler.open_s,
                 "last_frame": self.loop.t,
-                "queue": len(self._queue),
+                "queue": len(self._queue) + int(self._busy),  # the batch being taken counts
                 "counts": dict(self.counts),
                 "cameras_down": list(self.loop.frame.cameras_down) if self.loop.frame else [],
                 "cycle_ms": {
