@@ -93,6 +93,10 @@ def test_bad_messages_get_a_4xx_with_the_reason_and_are_counted(
     svc, url = served
     client = Client(url, TOKEN)
     cam = svc.site.cameras[0].name
+    if svc.loop.t is None:  # alone on its worker: close seconds 0-3 first
+        for t in range(4):
+            second(client, svc, t, [])
+        settle(svc, 4)
     ok = {"camera": cam, "detections": [{"t": 1e6, "x": 2.0, "y": 2.0}]}
     cases = [
         (Client(url, None), "/v1/detections", ok, 401, "bearer token"),

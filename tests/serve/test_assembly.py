@@ -86,3 +86,12 @@ def test_a_detection_in_a_closed_second_is_refused() -> None:
         a.add("left", det([4.5], [1.0], [1.0]), until=6.0)
     with pytest.raises(KeyError):
         a.add("nowhere", det([], [], []), until=6.0)
+
+
+def test_a_first_batch_without_detections_starts_at_its_watermarks_second() -> None:
+    a = FrameAssembler(GRID, [LEFT], AssemblyRule())
+    a.add("left", det([], [], []), until=1.0)
+    assert [f.t for f in a.close_ready()] == [0]
+    b = FrameAssembler(GRID, [LEFT], AssemblyRule())
+    b.add("left", det([], [], []), until=7.5)
+    assert b.open_s == 7 and b.close_ready() == []

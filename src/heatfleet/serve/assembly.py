@@ -80,8 +80,9 @@ class FrameAssembler:
         grid: the heatmap grid.
         cameras: the cameras (names unique).
         rule: the assembly rule.
-        start_s: the first second to assemble (None: the second of the first detection or
-            watermark received; a restarted service passes the second after its last frame).
+        start_s: the first second to assemble (None: the second of the first detection
+            received, or of a first batch without any the second its watermark is in, ``ceil(until)
+            - 1``; a restarted service passes the second after its last frame).
     """
 
     def __init__(
@@ -110,9 +111,8 @@ class FrameAssembler:
         """
         if camera not in self._index:
             raise KeyError(camera)
-        if self.open_s is None:
-            first = float(det.t.min()) if det.t.size else until
-            self.open_s = math.floor(min(first, until))
+        if self.open_s is None:  # the first second: the first detection's, or the watermark's
+            self.open_s = math.floor(det.t.min()) if det.t.size else math.ceil(until) - 1
         secs = np.floor(det.t).astype(np.int64)
         if secs.size and int(secs.min()) < self.open_s:
             raise ValueError(f"second {int(secs.min())} is already closed (open: {self.open_s})")
