@@ -214,9 +214,63 @@ def _command(c: Command) -> dict[str, Any]:
     return asdict(c)
 
 
+def _frame_json(service: LiveService) -> dict[str, Any]:
+    """The latest frame as JSON (404 before the first)."""
+    with service.lock:
+        f = service.loop.frame
+        if f is None:
+            raise HTTPException(404, "no frame yet")
+        return {
+            "t": f.t,
+            "counts": _sparse(f.counts),
+            "people": np.round(f.people, 3).tolist(),
+            "unobserved": np.flatnonzero(f.unobserved.ravel()).tolist(),
+            "cameras_down": list(f.cameras_down),
+        }
+
+
+def _forecast_json(service: LiveService, horizon: int) -> dict[str, Any]:
+    """The latest beliefs at ``horizon`` s above 0.01 as JSON (404 before the first)."""
+    with service.lock:
+        b = service.loop.beliefs
+        if b is None:
+            raise HTTPException(404, "no forecast yet (a forecaster and q frames are needed)")
+        if not 1 <= horizon <= b.shape[0]:
+            raise Rejected(422, f"horizon must be in 1..{b.shape[0]}", "value")
+        layer = np.where(b[horizon - 1] >= 0.01, b[horizon - 1], 0)
+        return {"t": service.loop.t, "horizon": horizon, "beliefs": _sparse(layer)}
+
+
+def _robots_json(service: LiveService) -> dict[str, Any]:
+    """Every robot's pose, task, leg and command; the pending and done tasks."""
+    with service.lock:
+        f = service.fleet
+        robots = []
+        for r in f.robots.values():
+            c = f.commands.get(r.robot_id)
+            robots.append(
+                {
+                    "robot_id": r.robot_id,
+                    "x": r.x,
+                    "y": r.y,
+                    "battery_s": r.battery_s,
+                    "leg": r.leg,
+                    "task_id": r.task.task_id if r.task else None,
+                    "command": None if c is None else _command(c),
+                }
+            )
+        return {"robots": robots, "pending": [t.task_id for t in f.pending], "done": list(f.done)}
+
+
 def _routes_read(app: FastAPI, service: LiveService) -> None:
+    """The read endpoints: the site and its state, the maps, the robots."""
+    _routes_site(app, service)
+    _routes_maps(app, service)
+    _routes_robots(app, service)
+
+
+def _routes_site(app: FastAPI, service: LiveService) -> None:
     site = service.site
-    grid = site.layout.grid
 
     @app.get("/", response_class=HTMLResponse, include_in_schema=False)
     def page() -> str:
@@ -235,7 +289,7 @@ def _routes_read(app: FastAPI, service: LiveService) -> None:
         """Grid, blocked cells, cameras, station groups, the prior."""
         return {
             "layout": site.layout.key,
-            "grid": grid.to_dict(),
+            "grid": site.layout.grid.to_dict(),
             "blocked": np.flatnonzero(site.layout.blocked.ravel()).tolist(),
             "cameras": [c.to_dict() for c in site.cameras],
             "groups": {k: [list(p) for p in v] for k, v in site.groups.items()},
@@ -244,42 +298,31 @@ def _routes_read(app: FastAPI, service: LiveService) -> None:
             "forecaster": service.cfg.serve.forecaster if site.forecaster else None,
         }
 
-    @app.get(f"{API}/frame")
-    def frame() -> dict[str, Any]:
-        """The latest heatmap frame: counts and unobserved cells (flat indices), people."""
-        with service.lock:
-            f = service.loop.frame
-            if f is None:
-                raise HTTPException(404, "no frame yet")
-            return {
-                "t": f.t,
-                "counts": _sparse(f.counts),
-                "people": np.round(f.people, 3).tolist(),
-                "unobserved": np.flatnonzero(f.unobserved.ravel()).tolist(),
-                "cameras_down": list(f.cameras_down),
-            }
-
     @app.get(f"{API}/live")
     def live(horizon: int = 5) -> dict[str, Any]:
         """What the live page draws, in one answer: the frame, the forecast at ``horizon``,
         the robots and the status (null where there is none yet)."""
         answer: dict[str, Any] = {"status": service.status()}
-        answer["frame"] = frame() if service.loop.frame is not None else None
-        answer["forecast"] = forecast(horizon) if service.loop.beliefs is not None else None
-        answer["robots"] = robots()
+        answer["frame"] = _frame_json(service) if service.loop.frame is not None else None
+        has_forecast = service.loop.beliefs is not None
+        answer["forecast"] = _forecast_json(service, horizon) if has_forecast else None
+        answer["robots"] = _robots_json(service)
         return answer
+
+
+def _routes_maps(app: FastAPI, service: LiveService) -> None:
+    site = service.site
+    grid = site.layout.grid
+
+    @app.get(f"{API}/frame")
+    def frame() -> dict[str, Any]:
+        """The latest heatmap frame: counts and unobserved cells (flat indices), people."""
+        return _frame_json(service)
 
     @app.get(f"{API}/forecast")
     def forecast(horizon: int = 5) -> dict[str, Any]:
         """The latest forecast at ``horizon`` seconds: beliefs of the cells above 0.01."""
-        with service.lock:
-            b = service.loop.beliefs
-            if b is None:
-                raise HTTPException(404, "no forecast yet (a forecaster and q frames are needed)")
-            if not 1 <= horizon <= b.shape[0]:
-                raise Rejected(422, f"horizon must be in 1..{b.shape[0]}", "value")
-            layer = np.where(b[horizon - 1] >= 0.01, b[horizon - 1], 0)
-            return {"t": service.loop.t, "horizon": horizon, "beliefs": _sparse(layer)}
+        return _forecast_json(service, horizon)
 
     @app.get(f"{API}/costmap")
     def costmap() -> dict[str, Any]:
@@ -320,29 +363,12 @@ def _routes_read(app: FastAPI, service: LiveService) -> None:
             "duration_s": p.duration_s,
         }
 
+
+def _routes_robots(app: FastAPI, service: LiveService) -> None:
     @app.get(f"{API}/robots")
     def robots() -> dict[str, Any]:
-        """Every robot's pose, task, leg and command; the pending tasks."""
-        with service.lock:
-            f = service.fleet
-            return {
-                "robots": [
-                    {
-                        "robot_id": r.robot_id,
-                        "x": r.x,
-                        "y": r.y,
-                        "battery_s": r.battery_s,
-                        "leg": r.leg,
-                        "task_id": r.task.task_id if r.task else None,
-                        "command": _command(f.commands[r.robot_id])
-                        if r.robot_id in f.commands
-                        else None,
-                    }
-                    for r in f.robots.values()
-                ],
-                "pending": [t.task_id for t in f.pending],
-                "done": list(f.done),
-            }
+        """Every robot's pose, task, leg and command; the pending and done tasks."""
+        return _robots_json(service)
 
     @app.get(f"{API}/robots/{{robot_id}}/command")
     def command(robot_id: str) -> dict[str, Any]:
