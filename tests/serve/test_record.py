@@ -60,7 +60,7 @@ def test_a_restart_resumes_after_the_last_second_on_disk(tmp_path: Path) -> None
     again.flush()
     out = tmp_path / "joined.parquet"
     meta = export_run(tmp_path, out)
-    assert meta.duration_s == 25 and meta.layout_id == "toy"
+    assert meta.duration_s == 25 and meta.layout_id == "toy" and meta.schema_version == 3
     f = HeatmapFile(out)
     dense, blind = f.to_dense(), f.unobserved()
     assert all(np.array_equal(dense[t], frame(t).counts) for t in [*range(10), *range(20, 25)])

@@ -8,9 +8,10 @@ not. Every refused message gets a 4xx with its reason in ``detail`` and is count
 
 from __future__ import annotations
 
+import contextlib
 import math
 import secrets
-from collections.abc import Callable
+from collections.abc import AsyncIterator, Callable
 from dataclasses import asdict
 from importlib.resources import files
 from typing import Annotated, Any
@@ -116,8 +117,15 @@ class _Writer:
 
 
 def create_app(service: LiveService, token: str) -> FastAPI:
-    """The FastAPI app of a live service; ``token`` guards its write endpoints."""
-    app = FastAPI(title="heatfleet live loop", version="1", docs_url="/docs")
+    """The FastAPI app of a live service; ``token`` guards its write endpoints. The app's
+    shutdown stops the service (its queued batches taken, its buffered frames written)."""
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        yield
+        service.stop()  # on shutdown (SIGTERM too: uvicorn re-raises it once the app is down)
+
+    app = FastAPI(title="heatfleet live loop", version="1", docs_url="/docs", lifespan=lifespan)
     limits = service.cfg.serve.limits
 
     def count(kind: str) -> None:

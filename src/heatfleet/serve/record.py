@@ -156,4 +156,4 @@ def export_run(folder: str | Path, out: str | Path, run_id: str | None = None) -
             for (k, counts), mask in zip(f.iter_frames(), blind, strict=True):
                 w.write(a + k - t0, counts, mask)
             t = b
-    return meta
+    return w.meta
