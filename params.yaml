@@ -273,6 +273,8 @@ serve:
   robots: 5
   occupied_cost: 20.0
   horizon_s: 10
+  follower: replan_learned
+  threads: 2
   cameras: {file: null, cols: 2, rows: 2, overlap_m: 2.0}
   assembly: {merge_m: 0.5, min_confidence: 0.3, camera_timeout_s: 3.0, max_ahead_s: 30.0, human_radius_m: 0.3}
   limits: {batch_max: 5000, queue_max: 256, body_max_bytes: 2000000}

@@ -18,7 +18,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from heatfleet.errors import ConfigError
-from heatfleet.followers import Follower
+from heatfleet.followers import LIVE, Follower
 from heatfleet.io import read_yaml_mapping
 from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
@@ -586,9 +586,19 @@ class ServeConfig(_Strict):
     robots: int = Field(ge=0)
     occupied_cost: float = Field(ge=0)
     horizon_s: int = Field(ge=0)
+    follower: Follower
+    threads: int = Field(ge=1)
     cameras: ServeCamerasConfig
     assembly: ServeAssemblyConfig
     limits: ServeLimitsConfig
+
+    @model_validator(mode="after")
+    def _live(self) -> ServeConfig:
+        if self.follower not in LIVE:
+            raise ValueError(
+                f"follower {self.follower!r} cannot run live; expected one of {', '.join(LIVE)}"
+            )
+        return self
 
 
 class HeatfleetConfig(_Strict):

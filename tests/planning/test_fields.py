@@ -12,7 +12,7 @@ import skfmm
 
 from heatfleet.grid import GridSpec
 from heatfleet.lattice import sample
-from heatfleet.planning.fields import PlanningError, distance_field
+from heatfleet.planning.fields import PlanningError, distance_field, distance_fields
 from heatfleet.planning.goals import cells_goal, point_goal
 from heatfleet.planning.paths import direction_field, extract_path
 
@@ -131,6 +131,24 @@ def test_field_matches_scikit_fmm_on_a_weighted_map() -> None:
         rel[method] = np.abs(sample(field, g, xs, ys)[far] - fmm[far]) / fmm[far]
     assert np.median(rel["field_dstar"]) < 0.01 and np.percentile(rel["field_dstar"], 95) < 0.025
     assert np.median(rel["dijkstra8"]) > 3 * np.median(rel["field_dstar"])
+
+
+def test_fields_on_threads_equal_the_fields_one_by_one() -> None:
+    g = GridSpec(0, 0, 0.5, 60, 40)
+    rng = np.random.default_rng(4)
+    costs = [1 + 5 * rng.random(g.shape) for _ in range(5)]
+    for c in costs:
+        c[10:30, 25] = np.inf
+    goals = [point_goal(g, c, 2.25 + 5 * k, 3.25 + 3 * k) for k, c in enumerate(costs)]
+    alone = [distance_field(c, q, g.cell) for c, q in zip(costs, goals, strict=True)]
+    for threads in (1, 2, 8):
+        together = distance_fields(list(zip(costs, goals, strict=True)), g.cell, threads=threads)
+        assert all(np.array_equal(a, b) for a, b in zip(alone, together, strict=True)), threads
+    assert distance_fields([], g.cell, threads=2) == []
+    bad = costs[1].copy()
+    bad[3, 4] = -1.0
+    with pytest.raises(PlanningError, match=r"cell \(i=4, j=3\)"):
+        distance_fields([(costs[0], goals[0]), (bad, goals[1])], g.cell, threads=2)
 
 
 def test_paths_bend_around_expensive_cells() -> None:

@@ -12,6 +12,7 @@ import pytest
 
 from heatfleet.errors import InputError
 from heatfleet.fleet.tasks import Task
+from heatfleet.lattice import sample
 from heatfleet.serve.cameras import Camera, write_cameras
 from heatfleet.serve.service import LiveService, Rejected
 from tests.serve.conftest import site_config, write_site
@@ -75,6 +76,31 @@ def test_a_plan_prices_the_workers_on_its_way(service: LiveService) -> None:
     assert busy.length_m > empty.length_m  # it goes around the row of workers
     with pytest.raises(ValueError, match="off the map or on an obstacle"):
         service.loop.plan((0.5, 0.5), (26.5, 10.5))
+
+
+@pytest.mark.parametrize(
+    ("follower", "avoids"),
+    [("shortest", False), ("costmap", False), ("replan", True), ("replan_learned", True)],
+)
+def test_the_follower_decides_what_a_robot_avoids(
+    tmp_path: Path, follower: str, avoids: bool
+) -> None:
+    write_site(tmp_path, forecaster=False)
+    svc = LiveService(site_config(f"serve.follower={follower}", forecaster=False), tmp_path)
+    start, goal = (3.5, 10.5), (26.5, 10.5)
+    feed(svc, 0, [])
+    empty = svc.loop.plan(start, goal)
+    for t in range(1, 4):
+        feed(svc, t, [(x + 0.5, 10.5) for x in range(8, 22, 2)])
+    busy = svc.loop.plan(start, goal)
+    assert (busy.length_m > empty.length_m + 1.0) == avoids, (busy.length_m, empty.length_m)
+    assert (busy.expected_exposure == 0) == avoids  # straight through the row: exposed
+    if follower == "shortest":  # every free cell costs 1: the field is the distance
+        _, field = svc.loop.robot_fields([(start, goal)])[0]
+        g = svc.site.layout.grid
+        assert float(sample(field, g, np.array(start[0]), np.array(start[1]))) == pytest.approx(
+            23.0, abs=0.3
+        )
 
 
 def test_a_robot_is_dispatched_and_commanded_through_its_task(tmp_path: Path) -> None:

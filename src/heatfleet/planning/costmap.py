@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from heatfleet.errors import InputError
 from heatfleet.grid import GridSpec, dilate_by_disk
-from heatfleet.planning.fields import PlanningError, distance_field
+from heatfleet.planning.fields import PlanningError, distance_fields
 from heatfleet.planning.goals import point_goal
 
 
@@ -92,12 +92,15 @@ def group_goal(
 
 
 def group_fields(
-    grid: GridSpec, cost: NDArray[np.float64], groups: Mapping[str, Sequence[tuple[float, float]]]
+    grid: GridSpec,
+    cost: NDArray[np.float64],
+    groups: Mapping[str, Sequence[tuple[float, float]]],
+    threads: int = 1,
 ) -> NDArray[np.float64]:
-    """Field D* fields to every group, ``[G, ny+1, nx+1]`` in the order of ``groups``."""
-    return np.stack(
-        [distance_field(cost, group_goal(grid, cost, pts), grid.cell) for pts in groups.values()]
-    )
+    """Field D* fields to every group, ``[G, ny+1, nx+1]`` in the order of ``groups``, solved on
+    up to ``threads`` threads."""
+    problems = [(cost, group_goal(grid, cost, pts)) for pts in groups.values()]
+    return np.stack(distance_fields(problems, grid.cell, threads=threads))
 
 
 def station_groups(stations: Sequence[Mapping[str, Any]]) -> dict[str, list[tuple[float, float]]]:

@@ -18,6 +18,8 @@ nodes are settled in Dijkstra order with a binary heap (static fields need no re
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Literal
 
 import numba
@@ -178,7 +180,7 @@ def _heap_pop(
     return key, val, size
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _solve(cost: NDArray[np.float64], g: NDArray[np.float64], interpolated: bool) -> None:
     """Settle every node from the finite seeds of ``g`` (in place), Dijkstra order."""
     nny, nnx = g.shape
@@ -245,6 +247,38 @@ def distance_field(
     Returns:
         Node values ``[ny+1, nx+1]`` in cost·metres; ``inf`` where the goal cannot be reached.
     """
+    return distance_fields([(cost, goal)], cell, method)[0]
+
+
+def distance_fields(
+    problems: Sequence[tuple[NDArray[np.floating], NDArray[np.floating]]],
+    cell: float = 1.0,
+    method: Method = "field_dstar",
+    threads: int = 1,
+) -> list[NDArray[np.float64]]:
+    """Several distance fields (:func:`distance_field` of each ``(cost, goal)``), solved on up
+    to ``threads`` threads at once (the solver releases the GIL); the same values as one by one.
+
+    Returns:
+        One ``[ny+1, nx+1]`` field per problem, in their order.
+    """
+    checked = [_problem(c, g, cell, method) for c, g in problems]
+    interpolated = method == "field_dstar"
+
+    def solve(p: tuple[NDArray[np.float64], NDArray[np.float64]]) -> NDArray[np.float64]:
+        _solve(p[0], p[1], interpolated)
+        return p[1] * cell
+
+    if threads <= 1 or len(checked) <= 1:
+        return [solve(p) for p in checked]
+    with ThreadPoolExecutor(min(threads, len(checked))) as pool:
+        return list(pool.map(solve, checked))
+
+
+def _problem(
+    cost: NDArray[np.floating], goal: NDArray[np.floating], cell: float, method: str
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The checked cost and the goal's node values in cell units (the solver's start)."""
     cost = check_cost(cost)
     g0 = np.asarray(goal, dtype=np.float64)
     if g0.shape != (cost.shape[0] + 1, cost.shape[1] + 1):
@@ -254,6 +288,4 @@ def distance_field(
         raise PlanningError("the goal has no node: every initial value is inf")
     if method not in ("field_dstar", "dijkstra8"):
         raise PlanningError(f"method must be field_dstar or dijkstra8, got {method!r}")
-    g = g0 / cell
-    _solve(cost, g, method == "field_dstar")
-    return g * cell
+    return cost, g0 / cell

@@ -130,13 +130,17 @@ class PlanningLayout:
             self._closed[ckey] = self._field(goal, kind, closure)
         return self._closed[ckey]
 
-    def _field(self, goal: Point, kind: str, closure: Closure | None) -> NDArray[np.float64]:
+    def static_cost(self, kind: str) -> NDArray[np.float64]:
+        """``[ny, nx]`` the cost a field of ``kind`` is solved on: ``obstacles`` 1 per free
+        cell (``inf`` where blocked), ``costmap`` :attr:`cost`."""
         if kind == "obstacles":
-            cost = np.where(self.blocked, np.inf, 1.0)
-        elif kind == "costmap":
-            cost = self.cost
-        else:
-            raise ValueError(f"unknown field kind {kind!r} (obstacles | costmap)")
+            return np.where(self.blocked, np.inf, 1.0)
+        if kind == "costmap":
+            return self.cost
+        raise ValueError(f"unknown field kind {kind!r} (obstacles | costmap)")
+
+    def _field(self, goal: Point, kind: str, closure: Closure | None) -> NDArray[np.float64]:
+        cost = self.static_cost(kind)
         if closure is not None:
             cost = np.where(closure.cells, np.inf, cost)
         return distance_field(cost, point_goal(self.grid, cost, *goal))

@@ -17,10 +17,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
+import numpy as np
+from numpy.typing import NDArray
+
 from heatfleet.fleet.dispatch import Robot, assign
 from heatfleet.fleet.tasks import Task, check_tasks
-from heatfleet.planning.fields import distance_field
-from heatfleet.planning.goals import point_goal
 from heatfleet.rl.motion import HEADING_STEP, Stride, best_heading, move
 from heatfleet.rl.scenario import Point
 from heatfleet.serve.loop import LiveLoop
@@ -117,7 +118,11 @@ class LiveFleet:
             self.pending.remove(task)
             robot = self.robots[a.robot_id]
             robot.task, robot.leg = task, "to_origin"
-        self.commands = {rid: self._command(r, t) for rid, r in sorted(self.robots.items())}
+        robots = [r for _, r in sorted(self.robots.items())]
+        legs = {r.robot_id: ((r.x, r.y), g) for r in robots if (g := self._goal(r)) is not None}
+        solved = self.loop.robot_fields(list(legs.values()))
+        fields = dict(zip(legs, (f for _, f in solved), strict=True))
+        self.commands = {r.robot_id: self._command(r, t, fields.get(r.robot_id)) for r in robots}
         return self.commands
 
     def _goal(self, r: LiveRobot) -> Point | None:
@@ -133,14 +138,13 @@ class LiveFleet:
             self.done.append(r.task.task_id)
             r.task, r.leg = None, "idle"
 
-    def _command(self, r: LiveRobot, t: int) -> Command:
+    def _command(self, r: LiveRobot, t: int, fld: NDArray[np.float64] | None) -> Command:
+        """The robot's command for second ``t`` on its field ``[ny+1, nx+1]`` to its goal."""
         goal = self._goal(r)
         task_id = r.task.task_id if r.task is not None else None
-        if goal is None:
+        if goal is None or fld is None:
             return Command(r.robot_id, t, None, 0.0, (r.x, r.y), None, None, r.leg)
         layout = self.loop.site.layout
-        cost = self.loop.robot_cost(r.x, r.y)
-        fld = distance_field(cost, point_goal(layout.grid, cost, *goal))
         stride = Stride(self.speed_mps, self.substep_m, goal, self.goal_radius_m)
         heading = best_heading(layout.grid, layout.blocked, fld, r.x, r.y, stride)
         if heading is None:

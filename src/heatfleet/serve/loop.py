@@ -18,20 +18,25 @@ robot reaches it), see :mod:`heatfleet.serve.fleet`.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from heatfleet.followers import COSTMAP, LIVE, REPLAN, REPLAN_LEARNED, SHORTEST, Follower
 from heatfleet.lattice import sample
 from heatfleet.planning.costmap import group_fields
-from heatfleet.planning.fields import distance_field
+from heatfleet.planning.fields import distance_fields
 from heatfleet.planning.goals import point_goal
 from heatfleet.planning.paths import extract_path
 from heatfleet.rl.baselines import arrival_seconds, by_arrival, worker_cost
 from heatfleet.rl.scenario import Point
 from heatfleet.serve.assembly import LiveFrame
 from heatfleet.serve.site import Site
+
+STATIC: dict[Follower, str] = {SHORTEST: "obstacles", COSTMAP: "costmap"}
+"""The followers whose fields do not change with the workers, and the layout's field kind."""
 
 
 @dataclass(frozen=True)
@@ -69,11 +74,23 @@ class LiveLoop:
         occupied_cost: cost per expected worker in a cell.
         horizon_s: the furthest forecast horizon planning reads.
         speed_mps: the robots' speed (arrival times).
+        follower: how robots plan (:data:`heatfleet.followers.LIVE`; see :meth:`robot_fields`).
+        threads: the threads a second's distance fields are solved on.
     """
 
-    def __init__(self, site: Site, occupied_cost: float, horizon_s: int, speed_mps: float):
-        self.site = site
-        self.occupied_cost, self.speed = occupied_cost, speed_mps
+    def __init__(
+        self,
+        site: Site,
+        occupied_cost: float,
+        horizon_s: int,
+        speed_mps: float,
+        follower: Follower = REPLAN_LEARNED,
+        threads: int = 1,
+    ):
+        if follower not in LIVE:
+            raise ValueError(f"follower {follower!r} cannot run live (live: {', '.join(LIVE)})")
+        self.site, self.follower = site, follower
+        self.occupied_cost, self.speed, self.threads = occupied_cost, speed_mps, threads
         f = site.forecaster
         h = min(horizon_s, f.p) if f is not None else 0
         self.horizons = np.arange(1, h + 1, dtype=np.int64)
@@ -94,7 +111,7 @@ class LiveLoop:
         self.expected = self._expected(frame)
         worst = self.expected.costs.max(axis=0)
         self.cost = self.site.layout.cost + worst
-        self.fields = group_fields(self.site.layout.grid, self.cost, self.site.groups)
+        self.fields = group_fields(self.site.layout.grid, self.cost, self.site.groups, self.threads)
         return self.expected
 
     def _forecast(self, frame: LiveFrame) -> NDArray[np.float32] | None:
@@ -116,15 +133,37 @@ class LiveLoop:
         return Expected(horizons, occ, costs)
 
     def robot_cost(self, x: float, y: float) -> NDArray[np.float64]:
-        """``[ny, nx]`` the cost map a robot at ``(x, y)`` replans on: the prior plus each
-        cell's worker cost at the robot's arrival there."""
-        base = self.site.layout.cost
+        """``[ny, nx]`` the cost map a robot at ``(x, y)`` plans on, by :attr:`follower`: (a)
+        1 per free cell; (b) the prior; (c) the prior plus the current second's worker cost;
+        (e) the prior plus each cell's worker cost at the robot's arrival there (the current
+        second's before the first forecast horizon)."""
+        lay = self.site.layout
+        if self.follower in STATIC:
+            return lay.static_cost(STATIC[self.follower])
+        base = lay.cost
         if self.expected is None:
             return base
         e = self.expected
-        horizon = int(e.horizons[-1]) if e.horizons.size else 0
+        ahead = self.follower != REPLAN and e.horizons.size > 0
+        horizon = int(e.horizons[-1]) if ahead else 0  # 0: every cell the current second's
         tau = arrival_seconds(self.site.layout.grid, x, y, self.speed, horizon)
         return base + by_arrival(e.costs, e.horizons, tau)
+
+    def robot_fields(
+        self, legs: Sequence[tuple[Point, Point]]
+    ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """For each ``(start, goal)``: the cost ``[ny, nx]`` of a robot at ``start``
+        (:meth:`robot_cost`) and the Field D* field ``[ny+1, nx+1]`` to ``goal`` on it, all
+        solved on the loop's threads."""
+        lay = self.site.layout
+        if self.follower in STATIC:  # fields that never change: cached by the layout
+            kind = STATIC[self.follower]
+            return [(lay.static_cost(kind), lay.field(goal, kind)) for _, goal in legs]
+        g = lay.grid
+        costs = [self.robot_cost(*start) for start, _ in legs]
+        goals = [point_goal(g, c, *goal) for c, (_, goal) in zip(costs, legs, strict=True)]
+        fields = distance_fields(list(zip(costs, goals, strict=True)), g.cell, threads=self.threads)
+        return list(zip(costs, fields, strict=True))
 
     def plan(self, start: Point, goal: Point) -> Plan:
         """The path a robot at ``start`` would drive to ``goal`` on its live cost.
@@ -137,8 +176,7 @@ class LiveLoop:
             i, j = g.cell_at(px, py)
             if not g.contains(i, j) or self.site.layout.blocked[j, i]:
                 raise ValueError(f"{name} ({px}, {py}) is off the map or on an obstacle")
-        cost = self.robot_cost(*start)
-        field = distance_field(cost, point_goal(g, cost, *goal))
+        cost, field = self.robot_fields([(start, goal)])[0]
         if not np.isfinite(sample(field, g, np.array(start[0]), np.array(start[1]))):
             raise ValueError(f"goal {goal} cannot be reached from {start}")
         path = extract_path(field, cost, g, start, goals=[goal])
