@@ -8,7 +8,8 @@ The STAR factory at 1 m with the small profile's cost map and forecaster
 
 - **cycle**, in process: per second, the 4 cameras' batches checked and queued, the frame
   assembled, the forecast, the live cost map, the fields to every station group and the 5
-  robots' commands; percentiles over ``--seconds`` seconds after ``--warmup``;
+  robots' commands; percentiles over ``--seconds`` seconds after ``--warmup``, with the fields
+  solved on 1 and on 2 threads (``serve.threads``; the forecaster on 1);
 - **replay**, over HTTP: a `heatfleet serve` process on loopback and the replay client at
   ``--speed`` 0 (as fast as answered) and 10 × real time, with the frames closed and the
   batches dropped (``dropped_batches``);
@@ -173,8 +174,11 @@ def main() -> None:
     cfg = validate(compose(OVERRIDES, ROOT))
     run = people_run(cfg, args.seed)
     with torch_threads(1):
-        cycle = in_process(cfg, run_people(run), args.seconds, args.warmup)
-        print("cycle", cycle)
+        cycle = {}
+        for threads in (1, 2):
+            on = validate(compose([*OVERRIDES, f"serve.threads={threads}"], ROOT))
+            cycle[f"threads_{threads}"] = in_process(on, run_people(run), args.seconds, args.warmup)
+            print("cycle", threads, cycle[f"threads_{threads}"], flush=True)
         memory = in_process(cfg, run_people(run), args.memory_seconds, 0)
         print("memory", memory)
     start = 600  # workers spread over the factory by then

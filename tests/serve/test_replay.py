@@ -47,3 +47,13 @@ def test_each_camera_reports_whom_it_sees_with_the_next_second_as_watermark() ->
     assert a["until"] == b["until"] == 4.0
     assert [d["track_id"] for d in a["detections"]] == [7, 8]
     assert [(d["track_id"], d["x"]) for d in b["detections"]] == [(8, 4.5)]
+
+
+def test_noise_never_takes_a_detection_out_of_its_cameras_view() -> None:
+    cam = Camera("edge", ((0, 0), (5, 0), (5, 5), (0, 5)))
+    second = (0, np.arange(400), np.full(400, 4.99), np.full(400, 0.01))
+    (batch,) = camera_batches([cam], second, 0.5, np.random.default_rng(1))
+    xs = np.array([d["x"] for d in batch["detections"]])
+    ys = np.array([d["y"] for d in batch["detections"]])
+    assert xs.max() < 5.0 and ys.min() >= 0.0  # the map's upper edges are outside it
+    assert xs.std() > 0.1 and (xs < 4.9).any()  # still noisy where it can be

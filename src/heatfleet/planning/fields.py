@@ -17,6 +17,7 @@ nodes are settled in Dijkstra order with a binary heap (static fields need no re
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -271,8 +272,14 @@ def distance_fields(
 
     if threads <= 1 or len(checked) <= 1:
         return [solve(p) for p in checked]
-    with ThreadPoolExecutor(min(threads, len(checked))) as pool:
-        return list(pool.map(solve, checked))
+    return list(_pool(threads).map(solve, checked))
+
+
+@functools.cache
+def _pool(threads: int) -> ThreadPoolExecutor:
+    """The process's pool of ``threads`` solver threads (kept: starting threads every second
+    costs as much as a field)."""
+    return ThreadPoolExecutor(threads, thread_name_prefix="field")
 
 
 def _problem(

@@ -116,16 +116,21 @@ class ReplayStats:
 def camera_batches(
     cameras: Sequence[Camera], second: Second, noise_m: float, rng: np.random.Generator
 ) -> list[dict[str, Any]]:
-    """One batch per camera for a second: the people it sees, noisy, watermark ``t + 1``."""
+    """One batch per camera for a second: the people it sees, noisy (kept inside the box of
+    its field of view, its upper edges excluded as the map's are), watermark ``t + 1``."""
     t, ids, x, y = second
     out = []
     for cam in cameras:
         seen = cam.sees(x, y) if ids.size else np.zeros(0, bool)
         n = int(seen.sum())
         dx, dy = rng.normal(0.0, noise_m, (2, n)) if noise_m > 0 else np.zeros((2, n))
+        lo, hi = np.min(cam.fov, axis=0), np.max(cam.fov, axis=0)
+        hi = np.nextafter(hi, lo)
+        px = np.clip(x[seen] + dx, lo[0], hi[0])
+        py = np.clip(y[seen] + dy, lo[1], hi[1])
         dets = [
-            {"t": float(t), "x": float(px), "y": float(py), "track_id": int(i)}
-            for i, px, py in zip(ids[seen], x[seen] + dx, y[seen] + dy, strict=True)
+            {"t": float(t), "x": float(a), "y": float(b), "track_id": int(i)}
+            for i, a, b in zip(ids[seen], px, py, strict=True)
         ]
         out.append({"camera": cam.name, "until": float(t + 1), "detections": dets})
     return out
