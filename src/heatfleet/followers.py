@@ -38,9 +38,9 @@ REPLANNERS: tuple[Follower, ...] = (REPLAN, REPLAN_ORACLE, REPLAN_LEARNED)
 """Followers that compute a Field D* field per robot-second (baselines (c)–(e)): about ten
 times the others' simulation time (docs/BENCHMARKS.md)."""
 
-LIVE: tuple[Follower, ...] = (SHORTEST, COSTMAP, REPLAN, REPLAN_LEARNED)
-"""Followers the live service can run (``serve.follower``): the baselines but (d), which reads
-the recording ahead; the agent's observation is not built from live frames yet."""
+LIVE: tuple[Follower, ...] = (AGENT, SHORTEST, COSTMAP, REPLAN, REPLAN_LEARNED)
+"""Followers the live service can run (``serve.follower``): all but baseline (d), which reads
+the recording ahead."""
 
 REFERENCE: Follower = SHORTEST
 """The follower the RL tables measure the others' time and exposure against (baseline (a))."""

@@ -7,6 +7,7 @@ import json
 import time
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 
 from heatfleet.serve.app import create_app
@@ -70,6 +71,9 @@ def test_the_loop_through_http(served: tuple[LiveService, str]) -> None:
     assert status == 200 and len(cost["cost"]) == 600 and cost["cost"][0] is None  # a wall
     status, field = client.call("GET", "/v1/fields/station1")
     assert status == 200 and field["shape"] == [21, 31]
+    status, to_point = client.call("GET", "/v1/fields?x=26.5&y=5.5")
+    values = np.array([np.inf if v is None else v for v in to_point["values"]]).reshape(21, 31)
+    assert status == 200 and values[5, 26] < 1.0 and values[5, 3] > 22  # cost·m from (3, 5)
     status, plan = client.call("POST", "/v1/plan", {"start": [3.5, 5.5], "goal": [26.5, 5.5]})
     assert status == 200 and plan["length_m"] >= 23 and plan["waypoints"][-1] == [26.5, 5.5]
     status, robots = client.call("GET", "/v1/robots")
@@ -168,9 +172,22 @@ def test_bad_messages_get_a_4xx_with_the_reason_and_are_counted(
     )
     r = raw._conn.getresponse()
     assert r.status == 422 and r.read()
+    # streamed in chunks, without a Content-Length: the limit holds all the same
+    plan = json.dumps({"start": [3.5, 5.5], "goal": [26.5, 5.5]}).encode()
+    for chunks, status in (([plan[:9], plan[9:]], 200), ([b" " * 8000] * 3 + [plan], 413)):
+        raw._conn.request(
+            "POST",
+            "/v1/plan",
+            iter(chunks),
+            {"Content-Type": "application/json", "Transfer-Encoding": "chunked"},
+            encode_chunked=True,
+        )
+        r = raw._conn.getresponse()
+        assert r.status == status and r.read(), r.status
+    assert client.call("GET", "/v1/fields?x=99&y=2")[0] == 422  # a goal off the map
     counts = svc.status()["counts"]
     after = sum(v for k, v in counts.items() if k.startswith("rejected_"))
-    assert after - before == len(cases) + 1 and counts["rejected_auth"] >= 2
+    assert after - before == len(cases) + 3 and counts["rejected_auth"] >= 2
     assert client.call("GET", "/v1/health") == (200, {"status": "ok"})  # still serving
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from heatfleet.errors import InputError
+from heatfleet.errors import ConfigError, InputError
 from heatfleet.fleet.tasks import Task
 from heatfleet.lattice import sample
 from heatfleet.serve.cameras import Camera, write_cameras
@@ -166,3 +166,8 @@ def test_a_burst_over_the_queue_drops_the_oldest(tmp_path: Path) -> None:
         time.sleep(0.01)
     svc.stop()
     assert svc.idle() and svc.status()["queue"] == 0
+
+
+def test_a_follower_that_reads_the_future_cannot_serve() -> None:
+    with pytest.raises(ConfigError, match="serve: follower .replan_oracle. cannot run live"):
+        site_config("serve.follower=replan_oracle")

@@ -272,6 +272,16 @@ class PathFollowEnv(gym.Env):
         self._at_second()
         return {"shortest_m": self.shortest_m, "limit_s": self.limit}
 
+    def place(self, run: RunFrames, t: int, x: float, y: float, steps: int, bumped: bool) -> None:
+        """Put the robot of the current leg at ``(x, y)`` at second ``t`` of ``run`` (a run of
+        the leg's layout standing in for the one it started on), ``steps`` seconds into the
+        leg, its last move cut short or not (``bumped``): a robot moved from outside, as the
+        live loop's are. :meth:`observation` then gives what the policy sees."""
+        self.runs[self.run_index] = self.run = run
+        self.x, self.y, self.t, self.steps, self.bumped = x, y, t, steps, bumped
+        self._at_second()
+        self.d = value_at(self.distance, self.layout.grid, self.x, self.y)
+
     def obstacles_at(self, t: int) -> NDArray[np.bool_]:
         """``[ny, nx]`` the cells blocked during second ``t`` of the current run: the layout's
         obstacles and the temporary objects standing then."""

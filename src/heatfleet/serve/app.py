@@ -19,10 +19,11 @@ from typing import Annotated, Any
 import numpy as np
 from fastapi import Depends, FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import HTMLResponse, JSONResponse, Response
+from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from heatfleet.errors import InputError
 from heatfleet.fleet.tasks import Task
@@ -116,6 +117,57 @@ class _Writer:
             )
 
 
+class BodyLimit:
+    """ASGI middleware: a request body over ``max_bytes`` — declared by its Content-Length or
+    streamed in chunks without one — is answered 413 (``refused()`` called) before the app
+    sees it; at most ``max_bytes`` of a body are ever buffered."""
+
+    def __init__(self, app: ASGIApp, max_bytes: int, refused: Callable[[], None]) -> None:
+        self.app, self.max_bytes, self.refused = app, max_bytes, refused
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        declared = dict(scope["headers"]).get(b"content-length", b"")
+        if declared.isdigit() and int(declared) > self.max_bytes:
+            await self._refuse(scope, receive, send)
+            return
+        chunks: list[bytes] = []
+        size, more = 0, True
+        while more:
+            message = await receive()
+            if message["type"] != "http.request":  # the client left
+                return
+            chunks.append(message.get("body", b""))
+            size += len(chunks[-1])
+            if size > self.max_bytes:
+                await self._refuse(scope, receive, send)
+                return
+            more = message.get("more_body", False)
+        await self.app(scope, _replay(b"".join(chunks), receive), send)
+
+    async def _refuse(self, scope: Scope, receive: Receive, send: Send) -> None:
+        self.refused()
+        await JSONResponse({"detail": f"body over {self.max_bytes} bytes"}, 413)(
+            scope, receive, send
+        )
+
+
+def _replay(body: bytes, receive: Receive) -> Receive:
+    """A ``receive`` that gives the app the whole buffered ``body`` first, then the client's."""
+    given = False
+
+    async def again() -> Message:
+        nonlocal given
+        if given:
+            return await receive()
+        given = True
+        return {"type": "http.request", "body": body, "more_body": False}
+
+    return again
+
+
 def create_app(service: LiveService, token: str) -> FastAPI:
     """The FastAPI app of a live service; ``token`` guards its write endpoints. The app's
     shutdown stops the service (its queued batches taken, its buffered frames written)."""
@@ -134,14 +186,7 @@ def create_app(service: LiveService, token: str) -> FastAPI:
 
     writer = _Writer(token, count)
 
-    @app.middleware("http")
-    async def body_limit(request: Request, call_next: Any) -> Response:
-        size = request.headers.get("content-length")
-        if size is not None and size.isdigit() and int(size) > limits.body_max_bytes:
-            count("size")
-            return JSONResponse({"detail": f"body over {limits.body_max_bytes} bytes"}, 413)
-        response: Response = await call_next(request)
-        return response
+    app.add_middleware(BodyLimit, max_bytes=limits.body_max_bytes, refused=lambda: count("size"))
 
     @app.exception_handler(RequestValidationError)
     async def invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -337,6 +382,22 @@ def _routes_maps(app: FastAPI, service: LiveService) -> None:
         """The live cost map, row-major (null on obstacles)."""
         with service.lock:
             return {"t": service.loop.t, "cost": _dense(service.loop.cost)}
+
+    @app.get(f"{API}/fields")
+    def goal_field(x: Finite, y: Finite) -> dict[str, Any]:
+        """The Field D* field to the point ``(x, y)`` on the live cost map, ``[ny+1, nx+1]``."""
+        with service.lock:
+            if service.loop.t is None:
+                raise HTTPException(404, "no frame yet")
+            try:
+                values = service.loop.goal_field((x, y))
+            except ValueError as exc:
+                raise Rejected(422, str(exc), "position") from None
+            return {
+                "t": service.loop.t,
+                "shape": [grid.ny + 1, grid.nx + 1],
+                "values": _dense(values),
+            }
 
     @app.get(f"{API}/fields/{{group}}")
     def field(group: str) -> dict[str, Any]:

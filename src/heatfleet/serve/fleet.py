@@ -5,9 +5,11 @@ Every second the fleet level's dispatcher (:func:`heatfleet.fleet.dispatch.assig
 then due time, to the nearest idle robot whose battery covers the job) gives released tasks to
 idle robots; a robot drives to the task's origin, then to its destination, then is idle again
 (a leg ends when the robot reports a pose within ``goal_radius_m`` of its goal). Its command
-is the heading of baseline (e)'s greedy step on the field to its goal over its own live cost
-(:meth:`heatfleet.serve.loop.LiveLoop.robot_cost`): of the 36 headings, the one whose one-second
-move ends lowest (:func:`heatfleet.rl.motion.best_heading`), with the point that move reaches.
+is a heading, with the point its one-second move reaches: with a baseline follower, the greedy
+step on the field to its goal over its own live cost
+(:meth:`heatfleet.serve.loop.LiveLoop.robot_fields`): of the 36 headings, the one whose move
+ends lowest (:func:`heatfleet.rl.motion.best_heading`); with the RL agent, the trained
+policy's choice (:mod:`heatfleet.serve.agent`).
 """
 
 from __future__ import annotations
@@ -17,13 +19,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
-import numpy as np
-from numpy.typing import NDArray
-
 from heatfleet.fleet.dispatch import Robot, assign
 from heatfleet.fleet.tasks import Task, check_tasks
 from heatfleet.rl.motion import HEADING_STEP, Stride, best_heading, move
 from heatfleet.rl.scenario import Point
+from heatfleet.serve.agent import LiveAgent
 from heatfleet.serve.loop import LiveLoop
 
 Leg = Literal["idle", "to_origin", "to_destination"]
@@ -66,6 +66,8 @@ class LiveFleet:
     speed_mps: float
     substep_m: float
     goal_radius_m: float
+    agent: LiveAgent | None = None
+    """The RL agent driving the robots (None: the loop's baseline follower)."""
     pending: list[Task] = field(default_factory=list)
     done: list[str] = field(default_factory=list)
     commands: dict[str, Command] = field(default_factory=dict)
@@ -119,11 +121,45 @@ class LiveFleet:
             robot = self.robots[a.robot_id]
             robot.task, robot.leg = task, "to_origin"
         robots = [r for _, r in sorted(self.robots.items())]
-        legs = {r.robot_id: ((r.x, r.y), g) for r in robots if (g := self._goal(r)) is not None}
-        solved = self.loop.robot_fields(list(legs.values()))
-        fields = dict(zip(legs, (f for _, f in solved), strict=True))
-        self.commands = {r.robot_id: self._command(r, t, fields.get(r.robot_id)) for r in robots}
+        goals = {r.robot_id: g for r in robots if (g := self._goal(r)) is not None}
+        headings = (
+            self._agent_headings(robots, goals, t)
+            if self.agent
+            else self._field_headings(robots, goals)
+        )
+        self.commands = {r.robot_id: self._command(r, t, headings.get(r.robot_id)) for r in robots}
         return self.commands
+
+    def _field_headings(
+        self, robots: Sequence[LiveRobot], goals: dict[str, Point]
+    ) -> dict[str, int | None]:
+        """A baseline's headings: the best of 36 on each robot's field to its goal."""
+        layout = self.loop.site.layout
+        on_leg = [r for r in robots if r.robot_id in goals]
+        solved = self.loop.robot_fields([((r.x, r.y), goals[r.robot_id]) for r in on_leg])
+        return {
+            r.robot_id: best_heading(
+                layout.grid, layout.blocked, fld, r.x, r.y, self._stride(goals[r.robot_id])
+            )
+            for r, (_, fld) in zip(on_leg, solved, strict=True)
+        }
+
+    def _agent_headings(
+        self, robots: Sequence[LiveRobot], goals: dict[str, Point], t: int
+    ) -> dict[str, int | None]:
+        """The RL agent's headings (:mod:`heatfleet.serve.agent`)."""
+        assert self.agent is not None and self.loop.frame is not None
+        self.agent.observe(self.loop.frame.counts, self.loop.beliefs)
+        out: dict[str, int | None] = {}
+        for r in robots:
+            if r.robot_id in goals:
+                out[r.robot_id] = self.agent.heading(r.robot_id, t, (r.x, r.y), goals[r.robot_id])
+            else:
+                self.agent.end(r.robot_id)
+        return out
+
+    def _stride(self, goal: Point) -> Stride:
+        return Stride(self.speed_mps, self.substep_m, goal, self.goal_radius_m)
 
     def _goal(self, r: LiveRobot) -> Point | None:
         if r.task is None:
@@ -138,17 +174,17 @@ class LiveFleet:
             self.done.append(r.task.task_id)
             r.task, r.leg = None, "idle"
 
-    def _command(self, r: LiveRobot, t: int, fld: NDArray[np.float64] | None) -> Command:
-        """The robot's command for second ``t`` on its field ``[ny+1, nx+1]`` to its goal."""
+    def _command(self, r: LiveRobot, t: int, heading: int | None) -> Command:
+        """The robot's command for second ``t``: drive along ``heading`` (0..35; None: stop)."""
         goal = self._goal(r)
         task_id = r.task.task_id if r.task is not None else None
-        if goal is None or fld is None:
+        if goal is None:
             return Command(r.robot_id, t, None, 0.0, (r.x, r.y), None, None, r.leg)
-        layout = self.loop.site.layout
-        stride = Stride(self.speed_mps, self.substep_m, goal, self.goal_radius_m)
-        heading = best_heading(layout.grid, layout.blocked, fld, r.x, r.y, stride)
         if heading is None:
             return Command(r.robot_id, t, None, 0.0, (r.x, r.y), goal, task_id, r.leg)
-        m = move(layout.grid, layout.blocked, r.x, r.y, heading, stride)
+        layout = self.loop.site.layout
+        m = move(layout.grid, layout.blocked, r.x, r.y, heading, self._stride(goal))
+        if self.agent is not None:
+            self.agent.moved(r.robot_id, m.bumped)
         deg = math.degrees(heading * HEADING_STEP)
         return Command(r.robot_id, t, deg, self.speed_mps, (m.x, m.y), goal, task_id, r.leg)

@@ -35,6 +35,9 @@ from heatfleet.rl.scenario import Point
 from heatfleet.serve.assembly import LiveFrame
 from heatfleet.serve.site import Site
 
+GOAL_FIELDS_KEPT = 64
+"""Fields to requested points a second keeps (:meth:`LiveLoop.goal_field`)."""
+
 STATIC: dict[Follower, str] = {SHORTEST: "obstacles", COSTMAP: "costmap"}
 """The followers whose fields do not change with the workers, and the layout's field kind."""
 
@@ -74,7 +77,8 @@ class LiveLoop:
         occupied_cost: cost per expected worker in a cell.
         horizon_s: the furthest forecast horizon planning reads.
         speed_mps: the robots' speed (arrival times).
-        follower: how robots plan (:data:`heatfleet.followers.LIVE`; see :meth:`robot_fields`).
+        follower: how robots plan (:data:`heatfleet.followers.LIVE`; see :meth:`robot_cost`;
+            the agent decides second by second, a plan for it is baseline (e)'s).
         threads: the threads a second's distance fields are solved on.
     """
 
@@ -102,6 +106,7 @@ class LiveLoop:
         self.expected: Expected | None = None
         self.cost: NDArray[np.float64] = site.layout.cost
         self.fields: NDArray[np.float64] | None = None
+        self._goal_fields: dict[Point, NDArray[np.float64]] = {}
 
     def step(self, frame: LiveFrame) -> Expected:
         """Take the next second's frame: forecast, live cost map, station-group fields."""
@@ -112,7 +117,23 @@ class LiveLoop:
         worst = self.expected.costs.max(axis=0)
         self.cost = self.site.layout.cost + worst
         self.fields = group_fields(self.site.layout.grid, self.cost, self.site.groups, self.threads)
+        self._goal_fields.clear()
         return self.expected
+
+    def goal_field(self, goal: Point) -> NDArray[np.float64]:
+        """``[ny+1, nx+1]`` the Field D* field to the point ``goal`` on the live cost map (kept
+        for the rest of the second, at most :data:`GOAL_FIELDS_KEPT` of them).
+
+        Raises:
+            ValueError: a goal off the map or on an obstacle.
+        """
+        if goal not in self._goal_fields:
+            g = self.site.layout.grid
+            if len(self._goal_fields) >= GOAL_FIELDS_KEPT:
+                self._goal_fields.clear()
+            goals = point_goal(g, self.cost, *goal)
+            self._goal_fields[goal] = distance_fields([(self.cost, goals)], g.cell)[0]
+        return self._goal_fields[goal]
 
     def _forecast(self, frame: LiveFrame) -> NDArray[np.float32] | None:
         f = self.site.forecaster
@@ -135,8 +156,8 @@ class LiveLoop:
     def robot_cost(self, x: float, y: float) -> NDArray[np.float64]:
         """``[ny, nx]`` the cost map a robot at ``(x, y)`` plans on, by :attr:`follower`: (a)
         1 per free cell; (b) the prior; (c) the prior plus the current second's worker cost;
-        (e) the prior plus each cell's worker cost at the robot's arrival there (the current
-        second's before the first forecast horizon)."""
+        (e) and the agent: the prior plus each cell's worker cost at the robot's arrival there
+        (the current second's before the first forecast horizon)."""
         lay = self.site.layout
         if self.follower in STATIC:
             return lay.static_cost(STATIC[self.follower])

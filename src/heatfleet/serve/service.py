@@ -23,11 +23,14 @@ from typing import Any
 import numpy as np
 
 from heatfleet.config import HeatfleetConfig
+from heatfleet.followers import AGENT
+from heatfleet.serve.agent import LiveAgent
 from heatfleet.serve.assembly import AssemblyRule, Detections, FrameAssembler, LiveFrame
 from heatfleet.serve.fleet import LiveFleet, LiveRobot
 from heatfleet.serve.loop import LiveLoop
 from heatfleet.serve.record import FrameRecorder
 from heatfleet.serve.site import Site, load_site
+from heatfleet.workspace import Workspace
 
 logger = logging.getLogger(__name__)
 
@@ -86,7 +89,14 @@ class LiveService:
             f"amr{k + 1}": LiveRobot(f"amr{k + 1}", x, y, cfg.fleet.robots.battery_s)
             for k, (x, y) in enumerate(self.site.bays)
         }
-        self.fleet = LiveFleet(self.loop, robots, env.speed_mps, env.substep_m, env.goal_radius_m)
+        agent = None
+        if s.follower == AGENT:
+            f = self.site.forecaster
+            policy = Workspace.of(cfg, root).rl_policy
+            agent = LiveAgent(self.site.layout, policy, f.p if f is not None else None)
+        self.fleet = LiveFleet(
+            self.loop, robots, env.speed_mps, env.substep_m, env.goal_radius_m, agent
+        )
         self.counts: Counter[str] = Counter()
         self.cycle_ms: deque[float] = deque(maxlen=CYCLES_KEPT)
         self.lock = threading.Lock()
