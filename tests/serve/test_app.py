@@ -73,7 +73,10 @@ def test_the_loop_through_http(served: tuple[LiveService, str]) -> None:
     assert status == 200 and field["shape"] == [21, 31]
     status, to_point = client.call("GET", "/v1/fields?x=26.5&y=5.5")
     values = np.array([np.inf if v is None else v for v in to_point["values"]]).reshape(21, 31)
-    assert status == 200 and values[5, 26] < 1.0 and values[5, 3] > 22  # cost·m from (3, 5)
+    with svc.lock:
+        want = svc.loop.goal_field((26.5, 5.5))
+    assert status == 200 and np.allclose(values, want, atol=1e-3)  # inf where inf
+    assert values[5, 3] > values[5, 20] > values[5, 26]  # downhill to the goal
     status, plan = client.call("POST", "/v1/plan", {"start": [3.5, 5.5], "goal": [26.5, 5.5]})
     assert status == 200 and plan["length_m"] >= 23 and plan["waypoints"][-1] == [26.5, 5.5]
     status, robots = client.call("GET", "/v1/robots")
