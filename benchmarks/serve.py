@@ -9,7 +9,8 @@ The STAR factory at 1 m with the small profile's cost map and forecaster
 - **cycle**, in process: per second, the 4 cameras' batches checked and queued, the frame
   assembled, the forecast, the live cost map, the fields to every station group and the 5
   robots' commands; percentiles over ``--seconds`` seconds after ``--warmup``, with the fields
-  solved on 1 and on 2 threads (``serve.threads``; the forecaster on 1);
+  solved on 1 and on 2 threads (``serve.threads``; the forecaster on 1), and with the RL agent
+  as the follower when ``models/rl/policy.pt`` is there (``dvc repro rl``);
 - **replay**, over HTTP: a `heatfleet serve` process on loopback and the replay client at
   ``--speed`` 0 (as fast as answered) and 10 × real time, with the frames closed and the
   batches dropped (``dropped_batches``);
@@ -175,10 +176,13 @@ def main() -> None:
     run = people_run(cfg, args.seed)
     with torch_threads(1):
         cycle = {}
-        for threads in (1, 2):
-            on = validate(compose([*OVERRIDES, f"serve.threads={threads}"], ROOT))
-            cycle[f"threads_{threads}"] = in_process(on, run_people(run), args.seconds, args.warmup)
-            print("cycle", threads, cycle[f"threads_{threads}"], flush=True)
+        variants = {"threads_1": ["serve.threads=1"], "threads_2": ["serve.threads=2"]}
+        if Workspace.of(cfg, ROOT).rl_policy.is_file():
+            variants["agent"] = ["serve.follower=agent"]
+        for name, extra in variants.items():
+            on = validate(compose([*OVERRIDES, *extra], ROOT))
+            cycle[name] = in_process(on, run_people(run), args.seconds, args.warmup)
+            print("cycle", name, cycle[name], flush=True)
         memory = in_process(cfg, run_people(run), args.memory_seconds, 0)
         print("memory", memory)
     start = 600  # workers spread over the factory by then
