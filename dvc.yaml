@@ -490,6 +490,7 @@ stages:
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/objects_xml.py
       - src/heatfleet/planning/__init__.py
+      - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py
@@ -554,6 +555,7 @@ stages:
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/objects_xml.py
       - src/heatfleet/planning/__init__.py
+      - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py
@@ -673,6 +675,7 @@ stages:
       - src/heatfleet/layout/__init__.py
       - src/heatfleet/layout/objects_xml.py
       - src/heatfleet/planning/__init__.py
+      - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py

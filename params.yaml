@@ -184,6 +184,7 @@ rl:
     substep_m: 0.25
     goal_radius_m: 0.5
     guidance: costmap
+    replan_cost: 20.0
     guidance_layer: distance
     actions: 36
     window_cells: 15

@@ -4,7 +4,8 @@ env:
   speed_mps: 1.0          # robot speed; one step is one heatmap frame (1 s)
   substep_m: 0.25         # moves are cut into sub-steps this long (no corner cutting)
   goal_radius_m: 0.5
-  guidance: costmap       # the field followed: costmap (average-heatmap cost map, STAR §5.2-5.3) | obstacles
+  guidance: costmap       # the field followed: costmap (average-heatmap cost map, STAR §5.2-5.3) | obstacles | replan ((c)'s, renewed every second)
+  replan_cost: 20.0       # replan guidance: cost per worker in a cell (half of it next to one), as baselines.occupied_cost
   guidance_layer: distance   # the observation's guidance layer: distance (the field relative to the robot) | path (its cells)
   actions: 36             # headings to choose among besides stop: 36 (every 10 deg) | 4 (every 90 deg, STAR's first agent)
   window_cells: 15        # egocentric map window, cells a side, rotated to the guidance direction

@@ -308,7 +308,13 @@ class RLEnvConfig(_Strict):
     substep_m: float = Field(gt=0)
     goal_radius_m: float = Field(gt=0)
     window_cells: int = Field(ge=3)
-    guidance: Literal["costmap", "obstacles"]
+    guidance: Literal["costmap", "obstacles", "replan"]
+    """The field the robot follows: the cost map's, the obstacle-only one, or ``replan``:
+    replanner (c)'s, recomputed every second on the cost map plus ``replan_cost`` per worker
+    of the current heatmap."""
+    replan_cost: float = Field(default=20.0, ge=0)
+    """Cost per worker in a cell (half of it next to one) of the ``replan`` guidance (as
+    ``rl.baselines.occupied_cost`` for (c))."""
     guidance_layer: Literal["distance", "path"] = "distance"
     """How the observation shows the guidance: its distance field, or the path down it (the
     default: what the policies trained before the choice existed saw)."""

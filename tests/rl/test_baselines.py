@@ -105,3 +105,22 @@ def test_summaries_and_paired_ratios() -> None:
     assert ratios["shortest"]["time_vs_shortest"] == 1.0
     text = markdown({"g": summary}, {"g": ratios})
     assert "| RL agent (Double DQN) | 0.667 | 22.5 | 1.125 |" in text
+
+
+def test_following_the_replanned_guidance_is_replanner_c() -> None:
+    """With ``guidance: replan`` the guidance field is (c)'s, renewed every second: following
+    it (action 0 with 36 headings) drives (c)'s very trace, around the crowd and the worker who
+    steps in; the replanned field lowers the frame to (c)'s heading each second."""
+    layout = open_layout(30, 20)
+    frames = np.zeros((200, *layout.grid.shape), dtype=np.uint8)
+    frames[:, 8:13, 15] = 1
+    frames[10:, 3:6, 22] = 2
+    run = RunFrames("toy/replan", "toy", 8, 0, frames)
+    c_env = _env(layout, run)
+    c = play(c_env, Episode(0, 0, "W", "E"), POLICIES["replan"])
+    env = PathFollowEnv(
+        {layout.key: layout}, [run], {layout.key: [("W", "E")]}, env_config(guidance="replan")
+    )
+    follow = play(env, Episode(0, 0, "W", "E"), lambda e, obs: e.heading_of(0))
+    assert env.trace == c_env.trace and follow.exposure == c.exposure == 0
+    assert follow.time_s > play(c_env, Episode(0, 0, "W", "E"), POLICIES["shortest"]).time_s

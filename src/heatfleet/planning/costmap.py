@@ -13,11 +13,23 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.ndimage import convolve
 
 from heatfleet.errors import InputError
 from heatfleet.grid import GridSpec, dilate_by_disk
 from heatfleet.planning.fields import PlanningError, distance_fields
 from heatfleet.planning.goals import point_goal
+
+_RING = np.array([[0.5, 0.5, 0.5], [0.5, 1.0, 0.5], [0.5, 0.5, 0.5]])
+
+
+def worker_cost(counts: NDArray[np.floating], occupied_cost: float) -> NDArray[np.float64]:
+    """``[ny, nx]`` the cost workers add: ``occupied_cost`` per (expected) worker ``counts
+    [ny, nx]`` in a cell, half of it in the eight cells around."""
+    out: NDArray[np.float64] = occupied_cost * convolve(
+        counts.astype(np.float64), _RING, mode="constant"
+    )
+    return out
 
 
 def cost_levels(occupancy: NDArray[np.floating], thresholds: Sequence[float]) -> NDArray[np.int64]:

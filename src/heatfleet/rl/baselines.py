@@ -28,11 +28,11 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import convolve
 
 from heatfleet.config import RLBaselinesConfig
 from heatfleet.followers import BASELINES, REPLAN_LEARNED
 from heatfleet.grid import GridSpec
+from heatfleet.planning.costmap import worker_cost
 from heatfleet.planning.fields import distance_field
 from heatfleet.planning.goals import point_goal
 from heatfleet.rl.beliefs import Beliefs
@@ -42,8 +42,6 @@ from heatfleet.rl.motion import best_heading
 
 FieldFn = Callable[[PathFollowEnv], NDArray[np.float64]]
 
-_RING = np.array([[0.5, 0.5, 0.5], [0.5, 1.0, 0.5], [0.5, 0.5, 0.5]])
-
 
 def field_policy(field_of: FieldFn) -> Policy:
     """A greedy follower of the field ``field_of(env)`` recomputed at every call: the heading
@@ -52,12 +50,6 @@ def field_policy(field_of: FieldFn) -> Policy:
     return lambda env, obs: best_heading(
         env.layout.grid, env.blocked, field_of(env), env.x, env.y, env.stride()
     )
-
-
-def worker_cost(counts: NDArray[np.floating], occupied_cost: float) -> NDArray[np.float64]:
-    """``[ny, nx]`` the cost workers add: ``occupied_cost`` per (expected) worker ``counts
-    [ny, nx]`` in a cell, half of it in the eight cells around."""
-    return occupied_cost * convolve(counts.astype(np.float64), _RING, mode="constant")
 
 
 def by_arrival(

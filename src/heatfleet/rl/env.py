@@ -70,9 +70,19 @@ from numpy.typing import NDArray
 from heatfleet.config import RLEnvConfig
 from heatfleet.errors import InputError
 from heatfleet.lattice import value_and_gradient, value_at
+from heatfleet.planning.costmap import worker_cost
+from heatfleet.planning.fields import distance_field
+from heatfleet.planning.goals import point_goal
 from heatfleet.rl.beliefs import Beliefs, OracleBeliefs
 from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, Stride, best_heading, move
-from heatfleet.rl.scenario import Episode, PlanningLayout, Point, RunFrames, sample_episodes
+from heatfleet.rl.scenario import (
+    Closure,
+    Episode,
+    PlanningLayout,
+    Point,
+    RunFrames,
+    sample_episodes,
+)
 
 N_SCALARS = 4
 
@@ -244,9 +254,10 @@ class PathFollowEnv(gym.Env):
         self.goal = goal
         c = self.cfg
         self._stride = Stride(c.speed_mps, c.substep_m, goal, c.goal_radius_m)
-        self.field = lay.field(self.goal, self.cfg.guidance)
         self.distance = lay.field(self.goal, "obstacles")
-        self.x, self.y = start
+        self.x, self.y, self.t = start[0], start[1], t
+        self.closure: Closure | None = None  # :meth:`_at_second` sets this second's
+        self.field = self.guidance(self.cfg.guidance)
         self.f = value_at(self.field, lay.grid, self.x, self.y)
         self.d = value_at(self.distance, lay.grid, self.x, self.y)
         if not (math.isfinite(self.f) and math.isfinite(self.d)):
@@ -288,15 +299,26 @@ class PathFollowEnv(gym.Env):
         return self.layout.blocked_with(self.run.closure(t))
 
     def guidance(self, kind: str) -> NDArray[np.float64]:
-        """The distance field of ``kind`` (``obstacles`` | ``costmap``) to the goal around the
-        temporary objects of this second (:attr:`closure`), or, when the robot is shut in
-        by them, the one of the empty layout."""
+        """The distance field of ``kind`` (``obstacles`` | ``costmap`` | ``replan``: on the
+        cost map plus this second's workers, see :class:`~heatfleet.config.RLEnvConfig`) to
+        the goal around the temporary objects of this second (:attr:`closure`), or, when the
+        robot is shut in by them, the one of the empty layout."""
         lay = self.layout
         if self.closure is not None:
-            f = lay.field(self.goal, kind, self.closure)
+            f = self._field(kind, self.closure)
             if math.isfinite(value_at(f, lay.grid, self.x, self.y)):
                 return f
-        return lay.field(self.goal, kind)
+        return self._field(kind, None)
+
+    def _field(self, kind: str, closure: Closure | None) -> NDArray[np.float64]:
+        """The layout's cached field of a static ``kind``, or this second's replanned one."""
+        lay = self.layout
+        if kind != "replan":
+            return lay.field(self.goal, kind, closure)
+        cost = lay.cost + worker_cost(self.run.frames[self.t], self.cfg.replan_cost)
+        if closure is not None:
+            cost = np.where(closure.opened(lay.grid, [self.goal]).cells, np.inf, cost)
+        return distance_field(cost, point_goal(lay.grid, cost, *self.goal))
 
     def _at_second(self) -> None:
         """The current second's obstacles and guidance: :attr:`closure` (the temporary objects
@@ -311,11 +333,24 @@ class PathFollowEnv(gym.Env):
         if field is not self.field:
             self._set_field(field)
         self.f, gx, gy = value_and_gradient(self.field, lay.grid, self.x, self.y)
-        empty = lay.field(self.goal, self.cfg.guidance)
-        self.detoured = field is not empty and (
-            self.f > value_at(empty, lay.grid, self.x, self.y) + 0.5 * lay.grid.cell
-        )
+        self.detoured = self._detoured()
         self._guide(gx, gy)
+
+    def _detoured(self) -> bool:
+        """Whether the temporary objects standing lengthen the way to the goal by more than
+        half a cell: on the guidance field, or the obstacle-only one for ``replan`` guidance
+        (whose field changes with the workers every second)."""
+        if self.closure is None:
+            return False
+        lay = self.layout
+        if self.cfg.guidance == "replan":
+            around, empty = self.guidance("obstacles"), lay.field(self.goal, "obstacles")
+            f = value_at(around, lay.grid, self.x, self.y)
+        else:
+            around, empty, f = self.field, lay.field(self.goal, self.cfg.guidance), self.f
+        return around is not empty and f > value_at(empty, lay.grid, self.x, self.y) + (
+            0.5 * lay.grid.cell
+        )
 
     def _set_field(self, field: NDArray[np.float64]) -> None:
         """Follow ``field`` (and its cell-centre values)."""

@@ -8,7 +8,7 @@ or the forecaster's belief. So a blind spot is priced as an average second there
 an empty one.
 
 The **live cost map** is the cost-map prior plus, per cell, the worker cost
-(:func:`heatfleet.rl.baselines.worker_cost`) of the largest expected occupancy over now and
+(:func:`heatfleet.planning.costmap.worker_cost`) of the largest expected occupancy over now and
 the horizons ``1 … horizon_s`` (the most pessimistic). The fields to every station group are
 Field D* fields on it. Each robot replans on its own cost, baseline (e)'s rule
 (:func:`heatfleet.rl.baselines.by_arrival`: a cell is priced by the forecast of the second the
@@ -26,11 +26,11 @@ from numpy.typing import NDArray
 
 from heatfleet.followers import COSTMAP, LIVE, REPLAN, REPLAN_LEARNED, SHORTEST, Follower
 from heatfleet.lattice import sample
-from heatfleet.planning.costmap import group_fields
+from heatfleet.planning.costmap import group_fields, worker_cost
 from heatfleet.planning.fields import distance_fields
 from heatfleet.planning.goals import point_goal
 from heatfleet.planning.paths import extract_path
-from heatfleet.rl.baselines import arrival_seconds, by_arrival, worker_cost
+from heatfleet.rl.baselines import arrival_seconds, by_arrival
 from heatfleet.rl.scenario import Point
 from heatfleet.serve.assembly import LiveFrame
 from heatfleet.serve.site import Site
