@@ -14,7 +14,8 @@ The STAR factory at 1 m with the small profile's cost map and forecaster
 - **replay**, over HTTP: a `heatfleet serve` process on loopback and the replay client at
   ``--speed`` 0 (as fast as answered) and 10 × real time, with the frames closed and the
   batches dropped (``dropped_batches``);
-- **memory**: the in-process loop's RSS before and after ``--memory-seconds`` seconds.
+- **memory**: the in-process loop's RSS after its first second, then every 10 minutes to the
+  end of ``--memory-seconds`` seconds (run first, in the fresh process).
 
 Needs ``dvc repro costmaps forecaster``. Writes ``reports/benchmarks/serve.json``. Run:
 ``python benchmarks/serve.py``.
@@ -48,6 +49,8 @@ from heatfleet.workspace import Workspace
 ROOT = Path(__file__).resolve().parents[1]
 OVERRIDES = ["serve.robots=5", "serve.cameras.cols=2", "serve.cameras.rows=2"]
 TOKEN = "benchmark"
+RSS_EVERY_S = 600
+"""Seconds between the RSS samples of an in-process run."""
 
 
 def people_run(cfg: HeatfleetConfig, seed: int) -> Path:
@@ -94,13 +97,13 @@ def in_process(
     )
     svc.fleet.add_tasks(tasks)
     rng = np.random.default_rng(0)
-    rss0, times = rss_mb(), []
+    rss, times = {}, []
     for k, second in enumerate(people):
-        if k == warmup:
-            rss0 = rss_mb()
         ms = one_second(svc, second, rng)
         if k >= warmup:
             times.append(ms)
+        if k % RSS_EVERY_S == 0 or len(times) >= seconds:
+            rss[k + 1] = round(rss_mb(), 1)
         drive(svc, second[0])
         if len(times) >= seconds:
             break
@@ -112,7 +115,7 @@ def in_process(
             for q, p in (("p50", 50), ("p90", 90), ("p99", 99))
         },
         "max_ms": round(float(t.max()), 2),
-        "rss_mb": {"start": round(rss0, 1), "end": round(rss_mb(), 1)},
+        "rss_mb": {"after_1s": rss[1], "end": rss[max(rss)], "by_second": rss},
         "tasks_done": len(svc.fleet.done),
         "grid": list(svc.site.layout.grid.shape),
         "groups": len(svc.site.groups),
@@ -175,6 +178,8 @@ def main() -> None:
     cfg = validate(compose(OVERRIDES, ROOT))
     run = people_run(cfg, args.seed)
     with torch_threads(1):
+        memory = in_process(cfg, run_people(run), args.memory_seconds, 0)  # first: a fresh process
+        print("memory", {k: v for k, v in memory.items() if k != "rss_mb"}, memory["rss_mb"])
         cycle = {}
         variants = {"threads_1": ["serve.threads=1"], "threads_2": ["serve.threads=2"]}
         if Workspace.of(cfg, ROOT).rl_policy.is_file():
@@ -183,8 +188,6 @@ def main() -> None:
             on = validate(compose([*OVERRIDES, *extra], ROOT))
             cycle[name] = in_process(on, run_people(run), args.seconds, args.warmup)
             print("cycle", name, cycle[name], flush=True)
-        memory = in_process(cfg, run_people(run), args.memory_seconds, 0)
-        print("memory", memory)
     start = 600  # workers spread over the factory by then
     people = list(run_people(run))[start : start + args.http_seconds]
     http = [over_http(people, s) for s in (0.0, 10.0)]
