@@ -21,7 +21,7 @@ from heatfleet.rl.train import build_model
 from heatfleet.serve.agent import LiveAgent
 from heatfleet.serve.service import LiveService
 from heatfleet.serve.site import load_site
-from tests.rl.conftest import env_config
+from tests.rl.conftest import env_config, open_layout
 from tests.serve.conftest import site_config, write_site
 from tests.serve.test_loop import feed
 
@@ -60,7 +60,7 @@ def test_the_live_agent_sees_and_acts_as_in_its_environment(tmp_path: Path) -> N
     )  # fmt: skip
     goal, t0 = lay.access["E"], 5
     env.start_leg(0, t0, lay.access["W"], goal)
-    agent = LiveAgent(lay, path, None)
+    agent = LiveAgent(lay, path, None, env_cfg)
     for t in range(t0 - 2, t0):
         agent.observe(frames[t], None)
     headings = []
@@ -73,12 +73,27 @@ def test_the_live_agent_sees_and_acts_as_in_its_environment(tmp_path: Path) -> N
         assert np.array_equal(got["scalars"], want["scalars"]), t
         assert heading == act(env, want)
         headings.append(heading)
+        bumped = False  # as the fleet reports: a stop bumps nothing
         if heading is not None:
             stride = Stride(env_cfg.speed_mps, env_cfg.substep_m, goal, env_cfg.goal_radius_m)
-            agent.moved("amr1", move(lay.grid, lay.blocked, env.x, env.y, heading, stride).bumped)
+            bumped = move(lay.grid, lay.blocked, env.x, env.y, heading, stride).bumped
+        agent.moved("amr1", bumped)
         if any(env.drive(heading)[2:4]):
             break
     assert len(set(headings)) > 1  # the frames changed what it saw and chose
+
+
+def test_the_live_agent_stops_a_robot_it_cannot_bring_to_its_goal(tmp_path: Path) -> None:
+    pocket = [(i, j) for i in (4, 5, 6) for j in (4, 5, 6) if (i, j) != (5, 5)]
+    lay = open_layout(30, 20, walls=pocket)
+    env_cfg = env_config(window_cells=7, history_s=0, forecast="none")
+    agent = LiveAgent(lay, write_policy(tmp_path, lay, env_cfg), None, env_cfg)
+    agent.observe(np.zeros(lay.grid.shape, np.uint8), None)
+    assert agent.heading("amr1", 0, (5.5, 5.5), lay.access["E"]) is None and not agent.legs
+    assert agent.heading("amr2", 0, lay.access["W"], lay.access["E"]) is not None or agent.legs
+    slow = env_cfg.model_copy(update={"speed_mps": 0.5})
+    with pytest.raises(InputError, match=r"policy\.pt: trained with rl\.env\.speed_mps = 1\.0"):
+        LiveAgent(lay, tmp_path / "models/rl/policy.pt", None, slow)
 
 
 def test_the_service_drives_its_robots_by_the_agent(tmp_path: Path) -> None:
@@ -86,9 +101,11 @@ def test_the_service_drives_its_robots_by_the_agent(tmp_path: Path) -> None:
     lay = load_site(site_config(forecaster=False), tmp_path).layout
     write_policy(tmp_path, lay, env_config(window_cells=7, history_s=2, forecast="none"))
     svc = LiveService(site_config("serve.follower=agent", forecaster=False), tmp_path)
+    act = model_policy(load_policy(tmp_path / "models/rl/policy.pt")[0])
     agent = svc.fleet.agent
     assert agent is not None
     svc.fleet.add_tasks([Task("T1", 0.0, "W", "E", 0, 600.0)])
+    driven: list[float | None] = []
     for t in range(8):
         feed(svc, t, [(15.5, 15.5)])
         busy = next(c for c in svc.fleet.commands.values() if c.task_id == "T1")
@@ -97,6 +114,11 @@ def test_the_service_drives_its_robots_by_the_agent(tmp_path: Path) -> None:
             assert busy.heading_deg is None and not agent.legs
         else:
             assert list(agent.legs) == [busy.robot_id]
+            env = agent.legs[busy.robot_id].env
+            chosen = act(env, env.observation())  # the policy's heading from what it saw
+            assert busy.heading_deg == (None if chosen is None else pytest.approx(10.0 * chosen))
+            driven.append(busy.heading_deg)
+    assert any(d is not None for d in driven), driven  # it drove, not only stopped
     write_policy(tmp_path, lay, env_config(window_cells=7, forecast="oracle", horizons=[2, 5]))
     with pytest.raises(InputError, match=r"policy\.pt.*forecast layers at \[2, 5\]"):
         LiveService(site_config("serve.follower=agent", forecaster=False), tmp_path)

@@ -10,6 +10,8 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from heatfleet.planning.fields import distance_field
+from heatfleet.planning.goals import point_goal
 from heatfleet.serve.app import create_app
 from heatfleet.serve.replay import Client
 from heatfleet.serve.service import LiveService
@@ -74,7 +76,8 @@ def test_the_loop_through_http(served: tuple[LiveService, str]) -> None:
     status, to_point = client.call("GET", "/v1/fields?x=26.5&y=5.5")
     values = np.array([np.inf if v is None else v for v in to_point["values"]]).reshape(21, 31)
     with svc.lock:
-        want = svc.loop.goal_field((26.5, 5.5))
+        cost, grid = svc.loop.cost, svc.site.layout.grid
+    want = distance_field(cost, point_goal(grid, cost, 26.5, 5.5), grid.cell)
     assert status == 200 and np.allclose(values, want, atol=1e-3)  # inf where inf
     assert values[5, 3] > values[5, 20] > values[5, 26]  # downhill to the goal
     status, plan = client.call("POST", "/v1/plan", {"start": [3.5, 5.5], "goal": [26.5, 5.5]})

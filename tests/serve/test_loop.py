@@ -103,6 +103,21 @@ def test_the_follower_decides_what_a_robot_avoids(
         )
 
 
+def test_replanners_price_the_present_or_the_forecast_by_arrival(service: LiveService) -> None:
+    for t in range(4):
+        feed(service, t, [(10.5, 10.5), (20.5, 5.5)])
+    loop, e = service.loop, service.loop.expected
+    assert e is not None and e.horizons.size == 10
+    base = service.site.layout.cost
+    learned = loop.robot_cost(3.5, 10.5)  # the default follower, (e)
+    loop.follower = "replan"
+    assert np.array_equal(loop.robot_cost(3.5, 10.5), base + e.costs[0])
+    far = np.hypot(*(np.array(service.site.layout.grid.cell_centers()) - [[[3.5]], [[10.5]]]))
+    at_horizon = far >= 10  # reached after the last horizon: priced by its forecast
+    assert np.allclose(learned[at_horizon], (base + e.costs[-1])[at_horizon], equal_nan=True)
+    assert not np.allclose(learned, base + e.costs[0], equal_nan=True)
+
+
 def test_a_robot_is_dispatched_and_commanded_through_its_task(tmp_path: Path) -> None:
     # without a forecaster: the toy CNN's untrained beliefs are noise a robot cannot plan on
     write_site(tmp_path, forecaster=False)

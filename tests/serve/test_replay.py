@@ -57,3 +57,6 @@ def test_noise_never_takes_a_detection_out_of_its_cameras_view() -> None:
     ys = np.array([d["y"] for d in batch["detections"]])
     assert xs.max() < 5.0 and ys.min() >= 0.0  # the map's upper edges are outside it
     assert xs.std() > 0.1 and (xs < 4.9).any()  # still noisy where it can be
+    wide = Camera("wide", ((-20, -20), (5, -20), (5, 5), (-20, 5)))  # reaching past the map
+    (batch,) = camera_batches([wide], second, 0.5, np.random.default_rng(1), (0.0, 30.0, 0.0, 20.0))
+    assert min(d["y"] for d in batch["detections"]) >= 0.0

@@ -33,10 +33,8 @@ from heatfleet.config import RLBaselinesConfig
 from heatfleet.followers import BASELINES, REPLAN_LEARNED
 from heatfleet.grid import GridSpec
 from heatfleet.planning.costmap import worker_cost
-from heatfleet.planning.fields import distance_field
-from heatfleet.planning.goals import point_goal
 from heatfleet.rl.beliefs import Beliefs
-from heatfleet.rl.env import PathFollowEnv
+from heatfleet.rl.env import PathFollowEnv, closed_field
 from heatfleet.rl.evaluate import Policy
 from heatfleet.rl.motion import best_heading
 
@@ -67,10 +65,7 @@ def by_arrival(
 def _field(env: PathFollowEnv, cost: NDArray[np.float64]) -> NDArray[np.float64]:
     """The field to the goal on ``cost`` around this second's temporary objects (the goal's
     cell open)."""
-    if env.closure is not None:
-        cells = env.closure.opened(env.layout.grid, [env.goal]).cells
-        cost = np.where(cells, np.inf, cost)
-    return distance_field(cost, point_goal(env.layout.grid, cost, *env.goal))
+    return closed_field(env.layout, cost, env.goal, env.closure)
 
 
 def arrival_seconds(

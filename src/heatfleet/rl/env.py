@@ -3,7 +3,8 @@ through a replayed heatmap run; workers do not react to it (STAR step 10a).
 
 Guidance. The robot follows a Field D* distance field to the goal (``rl.env.guidance``): by
 default the average-heatmap cost map's (STAR §5.2–5.3: the RL follower rides on the planning
-level's distance map), or the obstacle-only field. Progress is paid along the guidance field,
+level's distance map), the obstacle-only field, or replanner (c)'s, renewed every second on the
+current heatmap (``replan``). Progress is paid along the guidance field,
 scaled by the start's obstacle-only distance over its guidance value so that an episode's
 progress sums to its shortest distance in metres whatever the route (potential-based shaping:
 it steers learning towards the planned route without changing which policy is best). The time
@@ -316,9 +317,7 @@ class PathFollowEnv(gym.Env):
         if kind != "replan":
             return lay.field(self.goal, kind, closure)
         cost = lay.cost + worker_cost(self.run.frames[self.t], self.cfg.replan_cost)
-        if closure is not None:
-            cost = np.where(closure.opened(lay.grid, [self.goal]).cells, np.inf, cost)
-        return distance_field(cost, point_goal(lay.grid, cost, *self.goal))
+        return closed_field(lay, cost, self.goal, closure)
 
     def _at_second(self) -> None:
         """The current second's obstacles and guidance: :attr:`closure` (the temporary objects
@@ -503,6 +502,16 @@ class PathFollowEnv(gym.Env):
             return (inside & np.isin(flat, path)).astype(np.float32)
         rel = np.clip((self._field_c[flat] - self.f) / self._radius_m, -1.0, 1.0)
         return np.where(inside, rel, 1.0).astype(np.float32)
+
+
+def closed_field(
+    layout: PlanningLayout, cost: NDArray[np.float64], goal: Point, closure: Closure | None
+) -> NDArray[np.float64]:
+    """``[ny+1, nx+1]`` the Field D* field to ``goal`` on ``cost`` ``[ny, nx]`` with the cells
+    ``closure`` closes as obstacles (the goal's own cell kept open; None: none)."""
+    if closure is not None:
+        cost = np.where(closure.opened(layout.grid, [goal]).cells, np.inf, cost)
+    return distance_field(cost, point_goal(layout.grid, cost, *goal))
 
 
 def descent_successors(

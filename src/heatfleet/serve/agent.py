@@ -8,13 +8,15 @@ trained on — the obstacles and the guidance around it, the occupancy of the cu
 of the ``history_s`` seconds before, and, for a policy trained with forecast layers, the live
 forecast at its horizons (the learned forecaster's beliefs with unobserved cells at the prior:
 the RL tables' "agent with learned layers"). In the occupancy layers a cell no camera saw reads
-as empty, as the forecaster reads it. A leg starts when the robot's goal changes; its
-elapsed-time scalar counts from then against the environment's limit for the leg. Until the
-history (and the first forecast) is there, the agent keeps its robots stopped.
+as empty, as the forecaster reads it. Until the history (and the first forecast) is there, the
+agent keeps its robots stopped; a robot's leg then starts the first second it is driven to a
+new goal, and its elapsed-time scalar counts from then against the environment's limit for the
+leg. A robot whose goal cannot be reached from where it stands is stopped (and logged).
 """
 
 from __future__ import annotations
 
+import logging
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -23,12 +25,18 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from heatfleet.config import RLEnvConfig
 from heatfleet.errors import InputError
 from heatfleet.forecast.predict import Box
 from heatfleet.rl.agent import load_policy
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import model_policy
 from heatfleet.rl.scenario import PlanningLayout, Point, RunFrames
+
+logger = logging.getLogger(__name__)
+
+MOTION = ("speed_mps", "substep_m", "goal_radius_m")
+"""The ``rl.env`` keys a policy and the service must agree on (how a second's move is made)."""
 
 
 class LiveBeliefs:
@@ -66,15 +74,31 @@ class LiveAgent:
         layout: the site's layout.
         policy_file: a trained policy (:func:`heatfleet.rl.agent.load_policy`).
         forecast_p: the live forecaster's horizon (s); None without a forecaster.
+        motion: the robots' motion as the service moves them (``rl.env``): the policy must
+            have been trained with the same speed, sub-step and goal radius.
 
     Raises:
         InputError: naming the policy file when it is missing, needs forecast layers the
-            live forecaster does not give, or its window does not fit the layout.
+            live forecaster does not give, was trained with another motion, or its window
+            does not fit the layout.
     """
 
-    def __init__(self, layout: PlanningLayout, policy_file: Path, forecast_p: int | None) -> None:
+    def __init__(
+        self,
+        layout: PlanningLayout,
+        policy_file: Path,
+        forecast_p: int | None,
+        motion: RLEnvConfig,
+    ) -> None:
         policy, self.cfg = load_policy(policy_file)
         c = self.cfg
+        for key in MOTION:
+            if getattr(c, key) != getattr(motion, key):
+                raise InputError(
+                    policy_file,
+                    f"trained with rl.env.{key} = {getattr(c, key)}, the service moves robots "
+                    f"with {getattr(motion, key)}",
+                )
         if c.forecast != "none" and (forecast_p is None or max(c.horizons) > forecast_p):
             raise InputError(
                 policy_file,
@@ -88,6 +112,8 @@ class LiveAgent:
         self._act = model_policy(policy)
         self.beliefs = LiveBeliefs(c.horizons) if c.forecast != "none" else None
         self.frames: deque[NDArray[np.uint8]] = deque(maxlen=c.history_s + 1)
+        self.run: RunFrames | None = None
+        """The last frames as the run the robots' environments replay (None: too few yet)."""
         self.legs: dict[str, _Leg] = {}
         station = next(iter(layout.access))
         self._pairs = {layout.key: [(station, station)]}  # never sampled: legs are placed
@@ -98,22 +124,32 @@ class LiveAgent:
         self.frames.append(np.minimum(counts, 255).astype(np.uint8))
         if self.beliefs is not None:
             self.beliefs.now = beliefs
+        ready = len(self.frames) == self.frames.maxlen and (
+            self.beliefs is None or self.beliefs.now is not None
+        )
+        self.run = (
+            RunFrames("live", self.layout.key, 0, 0, np.stack(self.frames)) if ready else None
+        )
 
     def heading(self, robot_id: str, t: int, at: Point, goal: Point) -> int | None:
         """The heading (0..35) the policy drives ``robot_id`` along from ``at`` at second
-        ``t`` towards ``goal``; None: stop (the policy's stop action, or no history yet)."""
-        if len(self.frames) < (self.frames.maxlen or 1) or (
-            self.beliefs is not None and self.beliefs.now is None
-        ):
+        ``t`` towards ``goal``; None: stop (the policy's stop action, no history yet, or a
+        goal it cannot reach from ``at``)."""
+        run = self.run
+        if run is None:
             return None
-        run = RunFrames("live", self.layout.key, 0, 0, np.stack(self.frames))
         now = run.frames.shape[0] - 1
         leg = self.legs.get(robot_id)
         if leg is None or leg.goal != goal:
             env = PathFollowEnv(
                 {self.layout.key: self.layout}, [run], self._pairs, self.cfg, self.beliefs
             )
-            env.start_leg(0, now, at, goal)
+            try:
+                env.start_leg(0, now, at, goal)
+            except InputError as exc:
+                logger.warning("robot %s stopped: %s", robot_id, exc)
+                self.legs.pop(robot_id, None)
+                return None
             leg = self.legs[robot_id] = _Leg(env, goal, t)
         else:
             leg.env.place(run, now, at[0], at[1], t - leg.t0, leg.bumped)
@@ -121,7 +157,7 @@ class LiveAgent:
 
     def moved(self, robot_id: str, bumped: bool) -> None:
         """Whether the move just commanded to ``robot_id`` was cut short (its next
-        observation's bump flag)."""
+        observation's bump flag; False after a stop, as the environment has it)."""
         if robot_id in self.legs:
             self.legs[robot_id].bumped = bumped
 

@@ -28,6 +28,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from heatfleet.errors import InputError
 from heatfleet.fleet.tasks import Task
 from heatfleet.serve.fleet import Command
+from heatfleet.serve.loop import field_to
 from heatfleet.serve.service import LiveService, Rejected
 
 API = "/v1"
@@ -120,7 +121,7 @@ class _Writer:
 class BodyLimit:
     """ASGI middleware: a request body over ``max_bytes`` — declared by its Content-Length or
     streamed in chunks without one — is answered 413 (``refused()`` called) before the app
-    sees it; at most ``max_bytes`` of a body are ever buffered."""
+    sees it; a body is buffered up to ``max_bytes`` (and the chunk that crosses it)."""
 
     def __init__(self, app: ASGIApp, max_bytes: int, refused: Callable[[], None]) -> None:
         self.app, self.max_bytes, self.refused = app, max_bytes, refused
@@ -385,19 +386,18 @@ def _routes_maps(app: FastAPI, service: LiveService) -> None:
 
     @app.get(f"{API}/fields")
     def goal_field(x: Finite, y: Finite) -> dict[str, Any]:
-        """The Field D* field to the point ``(x, y)`` on the live cost map, ``[ny+1, nx+1]``."""
+        """The Field D* field to the point ``(x, y)`` on the live cost map, ``[ny+1, nx+1]``
+        (solved outside the service's lock: each second replaces the cost map, never changes
+        it)."""
         with service.lock:
-            if service.loop.t is None:
-                raise HTTPException(404, "no frame yet")
-            try:
-                values = service.loop.goal_field((x, y))
-            except ValueError as exc:
-                raise Rejected(422, str(exc), "position") from None
-            return {
-                "t": service.loop.t,
-                "shape": [grid.ny + 1, grid.nx + 1],
-                "values": _dense(values),
-            }
+            t, cost = service.loop.t, service.loop.cost
+        if t is None:
+            raise HTTPException(404, "no frame yet")
+        try:
+            values = field_to(grid, cost, (x, y))
+        except ValueError as exc:
+            raise Rejected(422, str(exc), "position") from None
+        return {"t": t, "shape": [grid.ny + 1, grid.nx + 1], "values": _dense(values)}
 
     @app.get(f"{API}/fields/{{group}}")
     def field(group: str) -> dict[str, Any]:

@@ -17,14 +17,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from heatfleet.fleet.dispatch import Robot, assign
 from heatfleet.fleet.tasks import Task, check_tasks
 from heatfleet.rl.motion import HEADING_STEP, Stride, best_heading, move
 from heatfleet.rl.scenario import Point
-from heatfleet.serve.agent import LiveAgent
 from heatfleet.serve.loop import LiveLoop
+
+if TYPE_CHECKING:  # the agent (torch, stable-baselines3) is imported only when it drives
+    from heatfleet.serve.agent import LiveAgent
 
 Leg = Literal["idle", "to_origin", "to_destination"]
 
@@ -181,6 +183,8 @@ class LiveFleet:
         if goal is None:
             return Command(r.robot_id, t, None, 0.0, (r.x, r.y), None, None, r.leg)
         if heading is None:
+            if self.agent is not None:
+                self.agent.moved(r.robot_id, False)
             return Command(r.robot_id, t, None, 0.0, (r.x, r.y), goal, task_id, r.leg)
         layout = self.loop.site.layout
         m = move(layout.grid, layout.blocked, r.x, r.y, heading, self._stride(goal))

@@ -10,8 +10,9 @@ an empty one.
 The **live cost map** is the cost-map prior plus, per cell, the worker cost
 (:func:`heatfleet.planning.costmap.worker_cost`) of the largest expected occupancy over now and
 the horizons ``1 … horizon_s`` (the most pessimistic). The fields to every station group are
-Field D* fields on it. Each robot replans on its own cost, baseline (e)'s rule
-(:func:`heatfleet.rl.baselines.by_arrival`: a cell is priced by the forecast of the second the
+Field D* fields on it. Each robot plans on its own cost, by the follower's rule
+(:meth:`LiveLoop.robot_cost`; for (e) and the agent's plans
+:func:`heatfleet.rl.baselines.by_arrival`: a cell is priced by the forecast of the second the
 robot reaches it), see :mod:`heatfleet.serve.fleet`.
 """
 
@@ -24,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from heatfleet.followers import COSTMAP, LIVE, REPLAN, REPLAN_LEARNED, SHORTEST, Follower
+from heatfleet.followers import COSTMAP, REPLAN, REPLAN_LEARNED, SHORTEST, Follower
+from heatfleet.grid import GridSpec
 from heatfleet.lattice import sample
 from heatfleet.planning.costmap import group_fields, worker_cost
 from heatfleet.planning.fields import distance_fields
@@ -34,9 +36,6 @@ from heatfleet.rl.baselines import arrival_seconds, by_arrival
 from heatfleet.rl.scenario import Point
 from heatfleet.serve.assembly import LiveFrame
 from heatfleet.serve.site import Site
-
-GOAL_FIELDS_KEPT = 64
-"""Fields to requested points a second keeps (:meth:`LiveLoop.goal_field`)."""
 
 STATIC: dict[Follower, str] = {SHORTEST: "obstacles", COSTMAP: "costmap"}
 """The followers whose fields do not change with the workers, and the layout's field kind."""
@@ -91,8 +90,6 @@ class LiveLoop:
         follower: Follower = REPLAN_LEARNED,
         threads: int = 1,
     ):
-        if follower not in LIVE:
-            raise ValueError(f"follower {follower!r} cannot run live (live: {', '.join(LIVE)})")
         self.site, self.follower = site, follower
         self.occupied_cost, self.speed, self.threads = occupied_cost, speed_mps, threads
         f = site.forecaster
@@ -106,7 +103,9 @@ class LiveLoop:
         self.expected: Expected | None = None
         self.cost: NDArray[np.float64] = site.layout.cost
         self.fields: NDArray[np.float64] | None = None
-        self._goal_fields: dict[Point, NDArray[np.float64]] = {}
+        self._stations = set(site.layout.access.values())
+        self._static: dict[tuple[str, Point], NDArray[np.float64]] = {}
+        """Fields of the static followers to station access points (a bounded set)."""
 
     def step(self, frame: LiveFrame) -> Expected:
         """Take the next second's frame: forecast, live cost map, station-group fields."""
@@ -117,23 +116,7 @@ class LiveLoop:
         worst = self.expected.costs.max(axis=0)
         self.cost = self.site.layout.cost + worst
         self.fields = group_fields(self.site.layout.grid, self.cost, self.site.groups, self.threads)
-        self._goal_fields.clear()
         return self.expected
-
-    def goal_field(self, goal: Point) -> NDArray[np.float64]:
-        """``[ny+1, nx+1]`` the Field D* field to the point ``goal`` on the live cost map (kept
-        for the rest of the second, at most :data:`GOAL_FIELDS_KEPT` of them).
-
-        Raises:
-            ValueError: a goal off the map or on an obstacle.
-        """
-        if goal not in self._goal_fields:
-            g = self.site.layout.grid
-            if len(self._goal_fields) >= GOAL_FIELDS_KEPT:
-                self._goal_fields.clear()
-            goals = point_goal(g, self.cost, *goal)
-            self._goal_fields[goal] = distance_fields([(self.cost, goals)], g.cell)[0]
-        return self._goal_fields[goal]
 
     def _forecast(self, frame: LiveFrame) -> NDArray[np.float32] | None:
         f = self.site.forecaster
@@ -177,14 +160,25 @@ class LiveLoop:
         (:meth:`robot_cost`) and the Field D* field ``[ny+1, nx+1]`` to ``goal`` on it, all
         solved on the loop's threads."""
         lay = self.site.layout
-        if self.follower in STATIC:  # fields that never change: cached by the layout
-            kind = STATIC[self.follower]
-            return [(lay.static_cost(kind), lay.field(goal, kind)) for _, goal in legs]
+        if self.follower in STATIC:
+            cost = lay.static_cost(STATIC[self.follower])
+            return [(cost, self._static_field(cost, goal)) for _, goal in legs]
         g = lay.grid
         costs = [self.robot_cost(*start) for start, _ in legs]
         goals = [point_goal(g, c, *goal) for c, (_, goal) in zip(costs, legs, strict=True)]
         fields = distance_fields(list(zip(costs, goals, strict=True)), g.cell, threads=self.threads)
         return list(zip(costs, fields, strict=True))
+
+    def _static_field(self, cost: NDArray[np.float64], goal: Point) -> NDArray[np.float64]:
+        """A static follower's field to ``goal``: kept for station access points, solved
+        afresh for any other goal (a plan's), so the kept set stays bounded."""
+        key = (str(self.follower), goal)
+        if key in self._static:
+            return self._static[key]
+        field = field_to(self.site.layout.grid, cost, goal)
+        if goal in self._stations:
+            self._static[key] = field
+        return field
 
     def plan(self, start: Point, goal: Point) -> Plan:
         """The path a robot at ``start`` would drive to ``goal`` on its live cost.
@@ -219,3 +213,13 @@ class LiveLoop:
         layer = np.searchsorted(e.horizons, secs, side="right")
         exposure = float(e.occupancy[layer, j, i].sum())
         return length, exposure, length / self.speed
+
+
+def field_to(grid: GridSpec, cost: NDArray[np.float64], goal: Point) -> NDArray[np.float64]:
+    """``[ny+1, nx+1]`` the Field D* field to the point ``goal`` on ``cost`` ``[ny, nx]``
+    (cost·metres).
+
+    Raises:
+        ValueError: a goal off the map or on an obstacle.
+    """
+    return distance_fields([(cost, point_goal(grid, cost, *goal))], grid.cell)[0]

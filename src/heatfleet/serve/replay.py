@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from heatfleet.errors import InputError
 from heatfleet.fleet.tasks import Task
+from heatfleet.grid import GridSpec
 from heatfleet.heatmap.detections import Detections, resample_to_seconds
 from heatfleet.serve.cameras import Camera
 
@@ -114,10 +115,15 @@ class ReplayStats:
 
 
 def camera_batches(
-    cameras: Sequence[Camera], second: Second, noise_m: float, rng: np.random.Generator
+    cameras: Sequence[Camera],
+    second: Second,
+    noise_m: float,
+    rng: np.random.Generator,
+    extent: tuple[float, float, float, float] | None = None,
 ) -> list[dict[str, Any]]:
     """One batch per camera for a second: the people it sees, noisy (kept inside the box of
-    its field of view, its upper edges excluded as the map's are), watermark ``t + 1``."""
+    its field of view and the map's ``extent`` ``(x0, x1, y0, y1)``, their upper edges
+    excluded as the map's are), watermark ``t + 1``."""
     t, ids, x, y = second
     out = []
     for cam in cameras:
@@ -125,6 +131,9 @@ def camera_batches(
         n = int(seen.sum())
         dx, dy = rng.normal(0.0, noise_m, (2, n)) if noise_m > 0 else np.zeros((2, n))
         lo, hi = np.min(cam.fov, axis=0), np.max(cam.fov, axis=0)
+        if extent is not None:
+            lo = np.maximum(lo, [extent[0], extent[2]])
+            hi = np.minimum(hi, [extent[1], extent[3]])
         hi = np.nextafter(hi, lo)
         px = np.clip(x[seen] + dx, lo[0], hi[0])
         py = np.clip(y[seen] + dy, lo[1], hi[1])
@@ -150,6 +159,7 @@ def replay(
     if status != 200:
         raise InputError("--url", f"GET /v1/site answered {status}: is it a heatfleet service?")
     cameras = [Camera(c["name"], tuple(map(tuple, c["fov"]))) for c in site["cameras"]]
+    extent = GridSpec.from_dict(site["grid"]).extent
     rng = np.random.default_rng(seed)
     stats = ReplayStats()
     todo = sorted(tasks, key=lambda t: t.release_s)
@@ -162,7 +172,7 @@ def replay(
             time.sleep(max(0.0, start + (t - first) / speed - time.perf_counter()))
         while todo and todo[0].release_s <= t:
             _send(client, stats, "/v1/tasks", [asdict(todo.pop(0))])
-        for batch in camera_batches(cameras, second, noise_m, rng):
+        for batch in camera_batches(cameras, second, noise_m, rng, extent):
             _send(client, stats, "/v1/detections", batch)
             stats.batches += 1
             stats.detections += len(batch["detections"])

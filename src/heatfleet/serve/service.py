@@ -24,7 +24,6 @@ import numpy as np
 
 from heatfleet.config import HeatfleetConfig
 from heatfleet.followers import AGENT
-from heatfleet.serve.agent import LiveAgent
 from heatfleet.serve.assembly import AssemblyRule, Detections, FrameAssembler, LiveFrame
 from heatfleet.serve.fleet import LiveFleet, LiveRobot
 from heatfleet.serve.loop import LiveLoop
@@ -91,9 +90,11 @@ class LiveService:
         }
         agent = None
         if s.follower == AGENT:
+            from heatfleet.serve.agent import LiveAgent  # torch and SB3 only when it drives
+
             f = self.site.forecaster
             policy = Workspace.of(cfg, root).rl_policy
-            agent = LiveAgent(self.site.layout, policy, f.p if f is not None else None)
+            agent = LiveAgent(self.site.layout, policy, f.p if f is not None else None, env)
         self.fleet = LiveFleet(
             self.loop, robots, env.speed_mps, env.substep_m, env.goal_radius_m, agent
         )
