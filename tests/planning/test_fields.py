@@ -12,7 +12,7 @@ import skfmm
 
 from heatfleet.grid import GridSpec
 from heatfleet.lattice import sample
-from heatfleet.planning.fields import PlanningError, distance_field, distance_fields
+from heatfleet.planning.fields import PlanningError, distance_field, distance_fields, nodes_around
 from heatfleet.planning.goals import cells_goal, point_goal
 from heatfleet.planning.paths import direction_field, extract_path
 
@@ -200,3 +200,32 @@ def test_unreachable_and_bad_inputs() -> None:
         cells_goal(g, cost, [5])
     with pytest.raises(PlanningError, match="node shape"):
         distance_field(cost, np.zeros((3, 3)))
+
+
+def test_a_field_settled_around_a_point_is_the_full_field_there() -> None:
+    g = GridSpec(0, 0, 1.0, 50, 40)
+    rng = np.random.default_rng(7)
+    cost = 1 + 9 * rng.random(g.shape)
+    cost[5:35, 20] = np.inf  # a wall with a gap at the top
+    cost[rng.random(g.shape) < 0.05] = np.inf
+    for _ in range(20):
+        free = np.argwhere(np.isfinite(cost))
+        (gj, gi), (rj, ri) = free[rng.integers(len(free), size=2)]
+        goal = point_goal(g, cost, gi + 0.5, gj + 0.5)
+        full = distance_field(cost, goal, g.cell)
+        near = nodes_around(g, ri + 0.5, rj + 0.5, 1.5)
+        (part,) = distance_fields([(cost, goal)], g.cell, settle=[near])
+        settled = np.isfinite(part)
+        assert np.array_equal(part[near], full[near])  # exactly, on every node it reads
+        assert np.array_equal(part[settled], full[settled])
+        if full[rj, ri] < np.percentile(full[np.isfinite(full)], 50):
+            assert settled.sum() < 0.9 * np.isfinite(full).sum()  # it stopped early
+    with pytest.raises(PlanningError, match="settle mask must have the node shape"):
+        distance_fields([(cost, goal)], g.cell, settle=[near[:-1]])
+
+
+def test_nodes_around_a_point_are_its_boxs_cell_corners() -> None:
+    g = GridSpec(0, 0, 1.0, 10, 8)
+    m = nodes_around(g, 0.5, 3.5, 1.0)  # cells i -1..1 (clipped to 0..1), j 2..4
+    assert m.shape == (9, 11) and m.sum() == 3 * 4
+    assert m[2:6, 0:3].all()

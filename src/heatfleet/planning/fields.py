@@ -27,6 +27,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from heatfleet.grid import GridSpec
+
 Method = Literal["field_dstar", "dijkstra8"]
 SQRT2 = math.sqrt(2.0)
 # The 8 neighbours of a node in counter-clockwise order, starting east.
@@ -182,9 +184,19 @@ def _heap_pop(
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve(cost: NDArray[np.float64], g: NDArray[np.float64], interpolated: bool) -> None:
-    """Settle every node from the finite seeds of ``g`` (in place), Dijkstra order."""
+def _solve(
+    cost: NDArray[np.float64], g: NDArray[np.float64], interpolated: bool, watch: NDArray[np.bool_]
+) -> None:
+    """Settle the nodes from the finite seeds of ``g`` (in place), Dijkstra order: all of them,
+    or, when ``watch`` ``[ny+1, nx+1]`` marks some, until those are settled (the rest then
+    ``inf``)."""
     nny, nnx = g.shape
+    waiting = 0
+    for j in range(nny):
+        for i in range(nnx):
+            if watch[j, i]:
+                waiting += 1
+    early = waiting > 0
     cap = nny * nnx * 9 + 16
     keys = np.empty(cap, dtype=np.float64)
     vals = np.empty(cap, dtype=np.int64)
@@ -201,6 +213,10 @@ def _solve(cost: NDArray[np.float64], g: NDArray[np.float64], interpolated: bool
         if done[j, i] or d > g[j, i]:
             continue
         done[j, i] = True
+        if watch[j, i]:
+            waiting -= 1
+            if waiting == 0:
+                break
         for k in range(8):
             i2 = i + NBR_DI[k]
             j2 = j + NBR_DJ[k]
@@ -212,6 +228,11 @@ def _solve(cost: NDArray[np.float64], g: NDArray[np.float64], interpolated: bool
                 if size >= cap:  # cannot happen: each node is pushed at most 9 times
                     return
                 size = _heap_push(keys, vals, size, v, j2 * nnx + i2)
+    if early:  # the tentative values of the nodes not settled are only upper bounds
+        for j in range(nny):
+            for i in range(nnx):
+                if not done[j, i]:
+                    g[j, i] = np.inf
 
 
 def check_cost(cost: NDArray[np.floating], name: str = "cost") -> NDArray[np.float64]:
@@ -251,28 +272,67 @@ def distance_field(
     return distance_fields([(cost, goal)], cell, method)[0]
 
 
+_Work = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_] | None]
+"""A checked problem: cost, the goal's node values in cell units, the nodes to settle."""
+
+
 def distance_fields(
     problems: Sequence[tuple[NDArray[np.floating], NDArray[np.floating]]],
     cell: float = 1.0,
     method: Method = "field_dstar",
     threads: int = 1,
+    settle: Sequence[NDArray[np.bool_] | None] | None = None,
 ) -> list[NDArray[np.float64]]:
     """Several distance fields (:func:`distance_field` of each ``(cost, goal)``), solved on up
     to ``threads`` threads at once (the solver releases the GIL); the same values as one by one.
 
+    Args:
+        settle: per problem, the nodes ``[ny+1, nx+1]`` whose values are needed (e.g.
+            :func:`nodes_around` a robot; None: all): the solve stops once every one of them
+            that touches a free cell is settled. Settled nodes hold exactly the full solve's
+            values (Dijkstra order: a settled node never changes); the others ``inf``.
+
     Returns:
         One ``[ny+1, nx+1]`` field per problem, in their order.
     """
-    checked = [_problem(c, g, cell, method) for c, g in problems]
+    masks = list(settle) if settle is not None else [None] * len(problems)
+    if len(masks) != len(problems):
+        raise PlanningError(f"{len(masks)} settle masks for {len(problems)} problems")
+    work = [(*_problem(c, g, cell, method), m) for (c, g), m in zip(problems, masks, strict=True)]
     interpolated = method == "field_dstar"
 
-    def solve(p: tuple[NDArray[np.float64], NDArray[np.float64]]) -> NDArray[np.float64]:
-        _solve(p[0], p[1], interpolated)
-        return p[1] * cell
+    def solve(p: _Work) -> NDArray[np.float64]:
+        cost, values, mask = p
+        _solve(cost, values, interpolated, _watched(cost, mask))
+        return values * cell
 
-    if threads <= 1 or len(checked) <= 1:
-        return [solve(p) for p in checked]
-    return list(_pool(threads).map(solve, checked))
+    if threads <= 1 or len(work) <= 1:
+        return [solve(p) for p in work]
+    return list(_pool(threads).map(solve, work))
+
+
+def _watched(cost: NDArray[np.float64], mask: NDArray[np.bool_] | None) -> NDArray[np.bool_]:
+    """The nodes ``[ny+1, nx+1]`` the solve waits for: those of ``mask`` that touch a free cell
+    (a node between obstacles only is never settled); none (settle all) without a mask."""
+    nodes = (cost.shape[0] + 1, cost.shape[1] + 1)
+    if mask is None:
+        return np.zeros(nodes, dtype=np.bool_)
+    if mask.shape != nodes:
+        raise PlanningError(f"a settle mask must have the node shape {nodes}, got {mask.shape}")
+    free = np.pad(np.isfinite(cost), 1)
+    touches = free[:-1, :-1] | free[1:, :-1] | free[:-1, 1:] | free[1:, 1:]
+    watched: NDArray[np.bool_] = np.asarray(mask, dtype=np.bool_) & touches
+    return watched
+
+
+def nodes_around(grid: GridSpec, x: float, y: float, radius: float) -> NDArray[np.bool_]:
+    """``[ny+1, nx+1]`` the corner nodes of every cell within ``radius`` (m, a box) of ``(x,
+    y)``: what sampling a field anywhere in that box reads."""
+    i0, j0 = grid.cell_at(x - radius, y - radius)
+    i1, j1 = grid.cell_at(x + radius, y + radius)
+    mask = np.zeros((grid.ny + 1, grid.nx + 1), dtype=np.bool_)
+    mask[max(j0, 0) : max(j1 + 2, 0), max(i0, 0) : max(i1 + 2, 0)] = True
+    return mask
 
 
 @functools.cache

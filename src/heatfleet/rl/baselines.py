@@ -33,6 +33,7 @@ from heatfleet.config import RLBaselinesConfig
 from heatfleet.followers import BASELINES, REPLAN_LEARNED
 from heatfleet.grid import GridSpec
 from heatfleet.planning.costmap import worker_cost
+from heatfleet.planning.fields import nodes_around
 from heatfleet.rl.beliefs import Beliefs
 from heatfleet.rl.env import PathFollowEnv, closed_field
 from heatfleet.rl.evaluate import Policy
@@ -64,8 +65,11 @@ def by_arrival(
 
 def _field(env: PathFollowEnv, cost: NDArray[np.float64]) -> NDArray[np.float64]:
     """The field to the goal on ``cost`` around this second's temporary objects (the goal's
-    cell open)."""
-    return closed_field(env.layout, cost, env.goal, env.closure)
+    cell open), settled only as far as the greedy step reads it (the nodes around the robot
+    within one move: their values are the full field's, bit for bit)."""
+    reach = env.cfg.speed_mps + env.layout.grid.cell
+    near = nodes_around(env.layout.grid, env.x, env.y, reach)
+    return closed_field(env.layout, cost, env.goal, env.closure, near)
 
 
 def arrival_seconds(

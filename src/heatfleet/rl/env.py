@@ -72,7 +72,7 @@ from heatfleet.config import RLEnvConfig
 from heatfleet.errors import InputError
 from heatfleet.lattice import value_and_gradient, value_at
 from heatfleet.planning.costmap import worker_cost
-from heatfleet.planning.fields import distance_field
+from heatfleet.planning.fields import distance_fields, nodes_around
 from heatfleet.planning.goals import point_goal
 from heatfleet.rl.beliefs import Beliefs, OracleBeliefs
 from heatfleet.rl.motion import HEADING_STEP, N_HEADINGS, Stride, best_heading, move
@@ -317,7 +317,15 @@ class PathFollowEnv(gym.Env):
         if kind != "replan":
             return lay.field(self.goal, kind, closure)
         cost = lay.cost + worker_cost(self.run.frames[self.t], self.cfg.replan_cost)
-        return closed_field(lay, cost, self.goal, closure)
+        return closed_field(lay, cost, self.goal, closure, self._reads())
+
+    def _reads(self) -> NDArray[np.bool_] | None:
+        """The nodes of the guidance field this second reads (the rotated window's cells, the
+        moves of the look-ahead); None (all) when the guidance layer walks a path down it."""
+        if self.cfg.guidance_layer == "path":
+            return None
+        reach = self._radius_m * math.sqrt(2.0) + self.cfg.speed_mps + self.layout.grid.cell
+        return nodes_around(self.layout.grid, self.x, self.y, reach)
 
     def _at_second(self) -> None:
         """The current second's obstacles and guidance: :attr:`closure` (the temporary objects
@@ -505,13 +513,19 @@ class PathFollowEnv(gym.Env):
 
 
 def closed_field(
-    layout: PlanningLayout, cost: NDArray[np.float64], goal: Point, closure: Closure | None
+    layout: PlanningLayout,
+    cost: NDArray[np.float64],
+    goal: Point,
+    closure: Closure | None,
+    settle: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.float64]:
     """``[ny+1, nx+1]`` the Field D* field to ``goal`` on ``cost`` ``[ny, nx]`` with the cells
-    ``closure`` closes as obstacles (the goal's own cell kept open; None: none)."""
+    ``closure`` closes as obstacles (the goal's own cell kept open; None: none), settled on the
+    nodes ``settle`` only when given (:func:`heatfleet.planning.fields.distance_fields`)."""
     if closure is not None:
         cost = np.where(closure.opened(layout.grid, [goal]).cells, np.inf, cost)
-    return distance_field(cost, point_goal(layout.grid, cost, *goal))
+    problem = (cost, point_goal(layout.grid, cost, *goal))
+    return distance_fields([problem], settle=[settle])[0]
 
 
 def descent_successors(

@@ -138,7 +138,8 @@ class LiveFleet:
         """A baseline's headings: the best of 36 on each robot's field to its goal."""
         layout = self.loop.site.layout
         on_leg = [r for r in robots if r.robot_id in goals]
-        solved = self.loop.robot_fields([((r.x, r.y), goals[r.robot_id]) for r in on_leg])
+        reach = self.speed_mps + layout.grid.cell  # what one second's look-ahead reads
+        solved = self.loop.robot_fields([((r.x, r.y), goals[r.robot_id]) for r in on_leg], reach)
         return {
             r.robot_id: best_heading(
                 layout.grid, layout.blocked, fld, r.x, r.y, self._stride(goals[r.robot_id])

@@ -29,7 +29,7 @@ from heatfleet.followers import COSTMAP, REPLAN, REPLAN_LEARNED, SHORTEST, Follo
 from heatfleet.grid import GridSpec
 from heatfleet.lattice import sample
 from heatfleet.planning.costmap import group_fields, worker_cost
-from heatfleet.planning.fields import distance_fields
+from heatfleet.planning.fields import distance_fields, nodes_around
 from heatfleet.planning.goals import point_goal
 from heatfleet.planning.paths import extract_path
 from heatfleet.rl.baselines import arrival_seconds, by_arrival
@@ -154,11 +154,12 @@ class LiveLoop:
         return base + by_arrival(e.costs, e.horizons, tau)
 
     def robot_fields(
-        self, legs: Sequence[tuple[Point, Point]]
+        self, legs: Sequence[tuple[Point, Point]], reach_m: float | None = None
     ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
         """For each ``(start, goal)``: the cost ``[ny, nx]`` of a robot at ``start``
         (:meth:`robot_cost`) and the Field D* field ``[ny+1, nx+1]`` to ``goal`` on it, all
-        solved on the loop's threads."""
+        solved on the loop's threads; with ``reach_m``, settled only within that many metres
+        of the start (exactly the full field's values there, ``inf`` beyond)."""
         lay = self.site.layout
         if self.follower in STATIC:
             cost = lay.static_cost(STATIC[self.follower])
@@ -166,7 +167,9 @@ class LiveLoop:
         g = lay.grid
         costs = [self.robot_cost(*start) for start, _ in legs]
         goals = [point_goal(g, c, *goal) for c, (_, goal) in zip(costs, legs, strict=True)]
-        fields = distance_fields(list(zip(costs, goals, strict=True)), g.cell, threads=self.threads)
+        near = None if reach_m is None else [nodes_around(g, *s, reach_m) for s, _ in legs]
+        problems = list(zip(costs, goals, strict=True))
+        fields = distance_fields(problems, g.cell, threads=self.threads, settle=near)
         return list(zip(costs, fields, strict=True))
 
     def _static_field(self, cost: NDArray[np.float64], goal: Point) -> NDArray[np.float64]:
