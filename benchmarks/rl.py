@@ -43,7 +43,7 @@ def _setup(forecast: str = "oracle", cached: bool = False) -> Any:
 
     cfg = validate(compose([f"rl.env.forecast={forecast}"], ROOT))
     ws = Workspace.of(cfg, ROOT)
-    run = ws.sim_run("star_factory", "n100_s00") / "heatmaps.parquet"
+    run = ws.sim_run("star_factory", "n100_s02") / "heatmaps.parquet"  # in the beliefs cache
     live = "none" if cached else forecast
     env = replay_env(ws, [run], cfg.rl.env.model_copy(update={"forecast": live}), False)
     if cached:
