@@ -75,7 +75,8 @@ def environment(repeats: int, n: int) -> list[dict[str, Any]]:
         rows.append({"case": name, "forecast": "oracle", "steps_per_s": round(n / t)})
         print(rows[-1], flush=True)
     pol = _baselines(cfg, env)
-    for name in ("shortest", "replan", "replan_oracle", "replan_learned"):
+    pol["replan, whole field"] = _whole_field_replan(cfg)
+    for name in ("shortest", "replan", "replan, whole field", "replan_oracle", "replan_learned"):
         k = max(n // 50, 20)
         t = median_time(repeats, _steps, env, k, lambda e, p=pol[name]: p(e, None))
         rows.append({"case": f"baseline {name}", "forecast": "-", "steps_per_s": round(k / t)})
@@ -91,6 +92,21 @@ def environment(repeats: int, n: int) -> list[dict[str, Any]]:
                      "steps_per_s": round(k / t)})  # fmt: skip
         print(rows[-1], flush=True)
     return rows
+
+
+def _whole_field_replan(cfg: Any) -> Any:
+    """Baseline (c) with its field solved over the whole grid every second (as before the
+    replanners settled it only around the robot: the same headings, for the comparison)."""
+    from heatfleet.planning.costmap import worker_cost
+    from heatfleet.rl.baselines import field_policy
+    from heatfleet.rl.env import closed_field
+
+    c = cfg.rl.baselines.occupied_cost
+    return field_policy(
+        lambda e: closed_field(
+            e.layout, e.layout.cost + worker_cost(e.run.frames[e.t], c), e.goal, e.closure
+        )
+    )
 
 
 def _baselines(cfg: Any, env: Any) -> Any:
