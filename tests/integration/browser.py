@@ -66,7 +66,7 @@ def browser_images(page: Path, timeout_s: float = 120.0) -> list[tuple[str, bool
         return [tuple(row) for row in driver.execute_async_script(_WAIT_FOR_IMAGES)]
 
 
-def live_page(url: str, seconds: float, timeout_s: float = 60.0) -> tuple[str, str, list[str]]:
+def live_page(url: str, seconds: float, timeout_s: float = 300.0) -> tuple[str, str, list[str]]:
     """Open a live page, take its canvas once drawn and again ``seconds`` later; the two
     pictures (data URLs) and the console's errors (warnings and below are left out)."""
     with chromium(timeout_s) as driver:

@@ -22,8 +22,8 @@ GIT_ID = {
 }
 
 
-def sh(args: list[str], cwd: Path, env: dict[str, str], timeout: float = 900) -> str:
-    """Run a command (a hang guard of ``timeout`` s: a shared machine ran 4-5 times slower)."""
+def sh(args: list[str], cwd: Path, env: dict[str, str], timeout: float = 2400) -> str:
+    """Run a command (a hang guard of ``timeout`` s: a shared CI machine ran 6 times slower)."""
     res = subprocess.run(
         args, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, check=False
     )
@@ -67,7 +67,7 @@ def test_queued_experiments_show_their_metrics(tmp_path: Path) -> None:
         sh([*dvc, "exp", "run", "samples", "--queue", "-S", "profile=tiny", "-S",
             f"layout.samples={samples}", "-n", f"tiny-count{count}"], repo, env)  # fmt: skip
     sh([*dvc, "queue", "start", "-j", "1"], repo, env)
-    deadline = time.monotonic() + 600
+    deadline = time.monotonic() + 1800
     while time.monotonic() < deadline:
         status = sh([*dvc, "queue", "status"], repo, env)
         if "Queued" not in status and "Running" not in status:

@@ -30,7 +30,7 @@ def test_feature_sweep_and_compare(tiny_dvc: Path, tmp_path: Path) -> None:
             "hydra.launcher.n_jobs=1",
         ],
         cwd=REPO, env={**os.environ, "MLFLOW_TRACKING_URI": db}, capture_output=True, text=True,
-        timeout=600,
+        timeout=1800,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
     for job in ("0", "1"):

@@ -52,7 +52,7 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     )
     url = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 90
+        deadline = time.monotonic() + 600  # a hang guard: the CI machine can run 6 x slower
         while time.monotonic() < deadline:
             if proc.poll() is not None:
                 pytest.fail(f"mlflow server exited: {(root / 'server.log').read_text()[-2000:]}")

@@ -63,7 +63,7 @@ def serving(root: Path, *overrides: str) -> Iterator[tuple[subprocess.Popen[str]
     )
     url = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 90
+        deadline = time.monotonic() + 600  # a hang guard: the CI machine can run 6 x slower
         while True:
             if proc.poll() is not None:
                 raise AssertionError(
@@ -78,10 +78,10 @@ def serving(root: Path, *overrides: str) -> Iterator[tuple[subprocess.Popen[str]
     finally:
         if proc.poll() is None:
             proc.terminate()
-            proc.wait(30)
+            proc.wait(300)
 
 
-def wait_frames(client: Client, frames: int, timeout_s: float = 120) -> dict:
+def wait_frames(client: Client, frames: int, timeout_s: float = 600) -> dict:
     deadline = time.monotonic() + timeout_s
     while True:
         status = client.call("GET", "/v1/status")[1]
@@ -146,7 +146,7 @@ def test_replay_overlaps_blind_spot_crash_and_resume(site: Path) -> None:
         written = status["last_recorded"]
         assert written is not None and (written + 1) % 5 == 0
         proc.send_signal(signal.SIGKILL)  # a crash: frames buffered since the last segment are lost
-        proc.wait(30)
+        proc.wait(300)
     files = segments(site / "rec")
     assert (
         files

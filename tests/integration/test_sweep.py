@@ -31,7 +31,7 @@ def test_multirun_over_cell_size(external: Path, tmp_path: Path) -> None:
         env=env,
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=1800,
     )
     assert result.returncode == 0, result.stderr[-3000:]
     assert "Joblib" in result.stderr + result.stdout
@@ -52,7 +52,7 @@ def test_unknown_stage_is_refused(tmp_path: Path) -> None:
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=900,
     )
     assert result.returncode != 0
     assert "stage must be one of samples, layouts, sim_configs, workers, simulate" in result.stderr

@@ -12,7 +12,7 @@ from fastapi import FastAPI
 
 
 @contextlib.contextmanager
-def running(app: FastAPI, timeout_s: float = 30.0) -> Iterator[str]:
+def running(app: FastAPI, timeout_s: float = 120.0) -> Iterator[str]:
     """Serve ``app`` on 127.0.0.1 (a free port) while the block runs; yields its base URL."""
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning"))
     thread = threading.Thread(target=server.run, daemon=True)

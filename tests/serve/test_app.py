@@ -32,7 +32,7 @@ def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[LiveServi
     svc.stop()
 
 
-def settle(svc: LiveService, frames: int, timeout_s: float = 60.0) -> None:
+def settle(svc: LiveService, frames: int, timeout_s: float = 300.0) -> None:
     deadline = time.monotonic() + timeout_s
     while (svc.counts["frames"] < frames or not svc.idle()) and time.monotonic() < deadline:
         time.sleep(0.02)

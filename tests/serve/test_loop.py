@@ -176,7 +176,7 @@ def test_a_burst_over_the_queue_drops_the_oldest(tmp_path: Path) -> None:
         svc.submit(svc.check(cam, [], t + 1.0))
     assert svc.counts["dropped_batches"] == 7 and svc.status()["queue"] == 3
     svc.start()
-    deadline = time.monotonic() + 30
+    deadline = time.monotonic() + 120
     while not svc.idle() and time.monotonic() < deadline:
         time.sleep(0.01)
     svc.stop()
