@@ -179,8 +179,16 @@ def walker_batch(
 def test_models_learn_motion_that_persistence_misses(
     kind: str, scheme: str | None, factor: float
 ) -> None:
-    torch.manual_seed(0)
-    rng = np.random.default_rng(0)
+    """The median over three training seeds (one run's float path differs between CPUs, and a
+    single seed of the rolled-out CNN lands anywhere in 0.09–0.28 of persistence's error)."""
+    ratios = [_motion_vs_persistence(kind, scheme, seed) for seed in range(3)]
+    assert float(np.median(ratios)) < factor, ratios
+
+
+def _motion_vs_persistence(kind: str, scheme: str | None, seed: int) -> float:
+    """A model's MSE over persistence's on walkers after 400 steps of training."""
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
     q, p = 3, 2
     lt = layout(np.ones((3, 8), dtype=bool), n_features=0)
     spec = {"kind": kind, "q": q, "p": p, "n_features": 0, "dropout": 0.0, "scheme": scheme}
@@ -188,7 +196,7 @@ def test_models_learn_motion_that_persistence_misses(
     spec.update(hidden=16, edge_mode="none")
     module = ForecastModule(spec, [lt], lr=0.01, weight_decay=0.0)
     opt = module.configure_optimizers()
-    for _ in range(250):
+    for _ in range(400):
         h, t = walker_batch(16, q, p, rng)
         loss = module.loss({"layout": 0, "history": h, "target": t})
         opt.zero_grad()
@@ -198,7 +206,7 @@ def test_models_learn_motion_that_persistence_misses(
     with torch.no_grad():
         mse = torch.mean((scores(module.model(h, lt)) - t) ** 2).item()
     persistence = torch.mean((h[:, -1:].expand_as(t) - t) ** 2).item()
-    assert mse < factor * persistence
+    return mse / persistence
 
 
 def test_nan_loss_stops_training() -> None:
