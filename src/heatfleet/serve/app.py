@@ -317,9 +317,11 @@ def _robots_json(service: LiveService) -> dict[str, Any]:
 
 
 def _routes_read(app: FastAPI, service: LiveService) -> None:
-    """The read endpoints: the site and its state, the maps, the robots."""
+    """The read endpoints: the site and its state, the maps, the fields, plans, the robots."""
     _routes_site(app, service)
     _routes_maps(app, service)
+    _routes_fields(app, service)
+    _routes_plan(app, service)
     _routes_robots(app, service)
 
 
@@ -365,9 +367,6 @@ def _routes_site(app: FastAPI, service: LiveService) -> None:
 
 
 def _routes_maps(app: FastAPI, service: LiveService) -> None:
-    site = service.site
-    grid = site.layout.grid
-
     @app.get(f"{API}/frame")
     def frame() -> dict[str, Any]:
         """The latest heatmap frame: counts and unobserved cells (flat indices), people."""
@@ -383,6 +382,11 @@ def _routes_maps(app: FastAPI, service: LiveService) -> None:
         """The live cost map, row-major (null on obstacles)."""
         with service.lock:
             return {"t": service.loop.t, "cost": _dense(service.loop.cost)}
+
+
+def _routes_fields(app: FastAPI, service: LiveService) -> None:
+    site = service.site
+    grid = site.layout.grid
 
     @app.get(f"{API}/fields")
     def goal_field(x: Finite, y: Finite) -> dict[str, Any]:
@@ -416,6 +420,8 @@ def _routes_maps(app: FastAPI, service: LiveService) -> None:
                 "values": _dense(service.loop.fields[k]),
             }
 
+
+def _routes_plan(app: FastAPI, service: LiveService) -> None:
     @app.post(f"{API}/plan")
     def plan(body: PlanIn) -> dict[str, Any]:
         """The path from ``start`` to ``goal`` on the live cost, with its expected exposure."""
