@@ -229,7 +229,7 @@ rl:
   baselines: {occupied_cost: 20.0, horizon_s: 10}
   evaluate:
     seed: 0
-    episodes: 50
+    episodes: 100
     workers: [100]
     gif_seconds: 120
     learned_forecast: true

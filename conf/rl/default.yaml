@@ -60,7 +60,7 @@ baselines:
   horizon_s: 10           # (d), (e): forecasts up to this far ahead, by arrival time
 evaluate:
   seed: 0                 # draws the evaluation episodes (training seeds apart: every seed plays the same ones)
-  episodes: 50            # per evaluation group
+  episodes: 100           # per evaluation group
   workers: [100]
   gif_seconds: 120
   learned_forecast: true  # also play the agent with the learned forecaster's layers (rl.env.forecaster)
