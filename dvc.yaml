@@ -690,6 +690,7 @@ stages:
       - src/heatfleet/rl/features.py
       - src/heatfleet/rl/motion.py
       - src/heatfleet/rl/render.py
+      - src/heatfleet/rl/replay.py
       - src/heatfleet/rl/scenario.py
       - src/heatfleet/rl/train.py
       - src/heatfleet/sim/__init__.py

@@ -26,6 +26,9 @@ env:
     goal: 10.0
     bump: 0.1             # per move cut short by an obstacle
     deviate: 0.05         # per 10 degrees of heading away from the guidance (smooth driving)
+    proximity: 0.0        # per worker within proximity_m, weighted 1 - d / proximity_m (0: off)
+    proximity_m: 2.0
+    entry: 0.0            # on entering a cell: x its first forecast layer's belief (0: off)
 curriculum:
   workers: [0, 50, 100]   # stages; 0 = no workers, others use runs recorded with that count
   threshold: 0.9          # promote when the evaluation success rate reaches this
@@ -50,6 +53,7 @@ train:
   net_arch: [128]
   threads: 2             # torch threads while training (evaluation jobs: one each); 2 trains ~16 % faster here
   device: cpu            # torch device of the Q-network: cpu | cuda | auto (SB3)
+  n_steps: 1             # n-step returns (heatfleet.rl.replay; 1: SB3's one-step targets)
 beliefs:                  # stage beliefs: the learned forecaster's beliefs for every second of the replayed runs
   horizons: [2, 5, 10]    # kept horizons (s): env.horizons must be among them; replanner (e) reads all
   batch: 4                # histories per forecaster call (4: fastest here, the STGNN engine skips

@@ -299,6 +299,13 @@ class RLRewardConfig(_Strict):
     goal: float = Field(ge=0)
     bump: float = Field(ge=0)
     deviate: float = Field(ge=0)
+    proximity: float = Field(default=0.0, ge=0)
+    """Per worker within ``proximity_m`` of the robot, weighted ``1 - d / proximity_m`` by its
+    cell centre's distance ``d``: exposure weighted by count and by proximity."""
+    proximity_m: float = Field(default=2.0, gt=0)
+    entry: float = Field(default=0.0, ge=0)
+    """On entering a cell: × the observation's first forecast layer there (the belief, at the
+    decision, that a worker is in it ``horizons[0]`` seconds later). Needs forecast layers."""
 
 
 class RLEnvConfig(_Strict):
@@ -363,6 +370,8 @@ class RLTrainConfig(_Strict):
     net_arch: list[int]
     threads: int = Field(ge=1)
     device: Literal["cpu", "cuda", "auto"]
+    n_steps: int = Field(default=1, ge=1)
+    """Steps of the returns the Q-targets bootstrap after (:mod:`heatfleet.rl.replay`)."""
 
 
 class RLBeliefsConfig(_Strict):
@@ -407,13 +416,17 @@ class RLConfig(_Strict):
     evaluate: RLEvaluateConfig
 
     @model_validator(mode="after")
-    def _horizons(self) -> RLConfig:
+    def _consistent(self) -> RLConfig:
         for key, hs in (
             ("env.horizons", self.env.horizons),
             ("beliefs.horizons", self.beliefs.horizons),
         ):
             if any(h < 1 for h in hs) or sorted(set(hs)) != hs:
                 raise ValueError(f"{key} must be increasing seconds >= 1, got {hs}")
+        if self.env.reward.entry > 0 and self.env.forecast == "none":
+            raise ValueError(
+                "env.reward.entry > 0 reads the forecast layers: env.forecast must not be none"
+            )
         absent = sorted(set(self.env.horizons) - set(self.beliefs.horizons))
         if absent:
             raise ValueError(

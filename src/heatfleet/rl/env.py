@@ -44,10 +44,13 @@ Reward per step (weights in ``rl.env.reward``): ``progress`` × (scaled) metres 
 minus ``time``, minus ``occupied`` × workers in the robot's cell and ``near`` × workers in the
 eight cells around it (at the new second), minus ``bump`` when an obstacle cut the move short,
 minus ``deviate`` per 10° between the heading driven and the guidance heading ``g``, plus
-``goal`` on arrival. (The progress lost by driving 10° off the guidance is 1.5 % of a metre,
-too little for DQN to tell the neighbouring headings apart; ``deviate`` makes following the
-guidance the default that avoidance must beat.) An episode ends at the goal (terminated) or after
-``time_factor`` × the shortest time + ``slack_s`` (truncated, at most ``max_episode_s``).
+``goal`` on arrival; optionally (0 by default) minus ``proximity`` × the workers within
+``proximity_m``, each weighted ``1 - d / proximity_m`` by its distance, and minus ``entry`` ×
+the first forecast layer's belief, as observed before the move, in a cell the robot enters.
+(The progress lost by driving 10° off the guidance is 1.5 % of a metre, too little for DQN to
+tell the neighbouring headings apart; ``deviate`` makes following the guidance the default that
+avoidance must beat.) An episode ends at the goal (terminated) or after ``time_factor`` × the
+shortest time + ``slack_s`` (truncated, at most ``max_episode_s``).
 
 Every step's ``info`` carries the episode's running totals: ``occupied_s`` (seconds in a cell
 with a worker), ``exposure`` (worker-seconds shared with the robot's cell), ``path_m`` and
@@ -280,6 +283,7 @@ class PathFollowEnv(gym.Env):
             "detour_s": 0,
         }
         self.trace = [(self.t, self.x, self.y)]
+        self._belief: NDArray[np.float32] | None = None  # the forecast layers last observed
         self._set_field(self.field)
         self._at_second()
         return {"shortest_m": self.shortest_m, "limit_s": self.limit}
@@ -291,6 +295,7 @@ class PathFollowEnv(gym.Env):
         live loop's are. :meth:`observation` then gives what the policy sees."""
         self.runs[self.run_index] = self.run = run
         self.x, self.y, self.t, self.steps, self.bumped = x, y, t, steps, bumped
+        self._belief = None
         self._at_second()
         self.d = value_at(self.distance, self.layout.grid, self.x, self.y)
 
@@ -408,6 +413,7 @@ class PathFollowEnv(gym.Env):
         set: how the planning baselines and the fleet's sidesteps move."""
         g, lay, w = self.g, self.layout, self.cfg.reward
         x0, y0 = self.x, self.y
+        cell0, belief = lay.grid.cell_at(x0, y0), self._belief
         reached = bumped = False
         if heading is not None:
             m = move(lay.grid, self.motion_blocked, self.x, self.y, heading, self.stride())
@@ -427,6 +433,10 @@ class PathFollowEnv(gym.Env):
             - (w.deviate * _turn(heading, g) if heading is not None else 0.0)
             + (w.goal if reached else 0.0)
         )
+        if w.proximity > 0:
+            reward -= w.proximity * self._proximity(w.proximity_m)
+        if w.entry > 0 and belief is not None:
+            reward -= w.entry * self._entered(cell0, belief)
         self.bumped = bumped
         self.trace.append((self.t, self.x, self.y))
         truncated = not reached and self.steps >= self.limit
@@ -457,6 +467,30 @@ class PathFollowEnv(gym.Env):
         cy = g.y0 + (jj + j0 + 0.5) * g.cell
         return count, near, float(min(np.hypot(cx - self.x, cy - self.y).min(), self._radius_m))
 
+    def _proximity(self, radius_m: float) -> float:
+        """Workers of the current second within ``radius_m`` of the robot (and within the
+        window), each weighted ``1 - d / radius_m`` by its cell centre's distance ``d``."""
+        g = self.layout.grid
+        i, j = g.cell_at(self.x, self.y)
+        r = int(min(radius_m, self._radius_m) / g.cell) + 1
+        j0, i0 = max(j - r, 0), max(i - r, 0)
+        patch = self.run.frames[self.t, j0 : j + r + 1, i0 : i + r + 1]
+        jj, ii = np.nonzero(patch)
+        if len(jj) == 0:
+            return 0.0
+        d = np.hypot(
+            g.x0 + (ii + i0 + 0.5) * g.cell - self.x, g.y0 + (jj + j0 + 0.5) * g.cell - self.y
+        )
+        return float((patch[jj, ii] * np.clip(1.0 - d / radius_m, 0.0, None)).sum())
+
+    def _entered(self, cell0: tuple[int, int], belief: NDArray[np.float32]) -> float:
+        """The first forecast layer's belief ``belief`` (``[H, ny*nx]``, seen at the decision)
+        in the cell the robot is in now, if it left ``cell0`` for it (else 0)."""
+        i, j = self.layout.grid.cell_at(self.x, self.y)
+        if (i, j) == cell0:
+            return 0.0
+        return float(belief[0, j * self.layout.grid.nx + i])
+
     def render(self) -> NDArray[np.uint8] | None:
         """With ``render_mode="rgb_array"``: the current second as an RGB array ``[ny * 4,
         nx * 4, 3]`` (:func:`heatfleet.rl.render.rgb_frame`); else None."""
@@ -483,7 +517,7 @@ class PathFollowEnv(gym.Env):
         if self.beliefs is not None:
             ji, ii = j[inside], i[inside]  # the robot's cell is always inside
             box = (int(ji.min()), int(ji.max()) + 1, int(ii.min()), int(ii.max()) + 1)
-            b = self.beliefs.at(self.run_index, self.t, box)
+            b = self._belief = self.beliefs.at(self.run_index, self.t, box)
             layers.extend(np.where(inside, b[:, flat], 0.0).astype(np.float32))
         w = self.cfg.window_cells
         scalars = np.array(

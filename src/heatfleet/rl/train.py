@@ -24,6 +24,7 @@ from heatfleet.rl.curriculum import CurriculumCallback, CurriculumLog, validatio
 from heatfleet.rl.dqn import DoubleDQN
 from heatfleet.rl.env import PathFollowEnv, observation_space
 from heatfleet.rl.features import MapExtractor
+from heatfleet.rl.replay import DictNStepReplayBuffer
 from heatfleet.rl.scenario import PlanningLayout, RunFrames, sample_episodes
 from heatfleet.tracking import log_pyfunc_model, requirements
 
@@ -52,7 +53,14 @@ def torch_threads(n: int) -> Iterator[None]:
 
 
 def build_model(env: VecEnv, t: RLTrainConfig, seed: int) -> DoubleDQN:
-    """A Double DQN with the map CNN, its hyperparameters from ``rl.train``."""
+    """A Double DQN with the map CNN, its hyperparameters from ``rl.train`` (``n_steps > 1``:
+    sampling n-step returns, :class:`heatfleet.rl.replay.DictNStepReplayBuffer`)."""
+    replay: dict[str, Any] = {}
+    if t.n_steps > 1:
+        replay = {
+            "replay_buffer_class": DictNStepReplayBuffer,
+            "replay_buffer_kwargs": {"n_steps": t.n_steps, "gamma": t.gamma},
+        }
     return DoubleDQN(
         "MultiInputPolicy",
         env,
@@ -74,6 +82,7 @@ def build_model(env: VecEnv, t: RLTrainConfig, seed: int) -> DoubleDQN:
         seed=seed,
         device=t.device,
         verbose=0,
+        **replay,
     )
 
 
