@@ -224,6 +224,8 @@ rl:
     threads: 2
     device: cpu
     n_steps: 1
+    per_alpha: 0.0
+    per_beta: 0.4
   beliefs:
     horizons: [2, 5, 10]
     batch: 4

@@ -54,6 +54,8 @@ train:
   threads: 2             # torch threads while training (evaluation jobs: one each); 2 trains ~16 % faster here
   device: cpu            # torch device of the Q-network: cpu | cuda | auto (SB3)
   n_steps: 1             # n-step returns (heatfleet.rl.replay; 1: SB3's one-step targets)
+  per_alpha: 0.0         # prioritised replay's exponent (0: uniform replay)
+  per_beta: 0.4          # its importance-sampling exponent at the start, annealed to 1
 beliefs:                  # stage beliefs: the learned forecaster's beliefs for every second of the replayed runs
   horizons: [2, 5, 10]    # kept horizons (s): env.horizons must be among them; replanner (e) reads all
   batch: 4                # histories per forecaster call (4: fastest here, the STGNN engine skips

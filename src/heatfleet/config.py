@@ -372,6 +372,10 @@ class RLTrainConfig(_Strict):
     device: Literal["cpu", "cuda", "auto"]
     n_steps: int = Field(default=1, ge=1)
     """Steps of the returns the Q-targets bootstrap after (:mod:`heatfleet.rl.replay`)."""
+    per_alpha: float = Field(default=0.0, ge=0, le=1)
+    """Prioritised replay's exponent (0: uniform replay, SB3's buffer)."""
+    per_beta: float = Field(default=0.4, gt=0, le=1)
+    """Prioritised replay's importance-sampling exponent at the start (annealed to 1)."""
 
 
 class RLBeliefsConfig(_Strict):

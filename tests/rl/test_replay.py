@@ -1,6 +1,7 @@
 """n-step returns over dictionary observations: reference values, a step-by-step walk of the
 circular buffer (episode ends, truncations, the newest transition, wrap-around), one step equal
-to SB3's own buffer, and a Double DQN that trains with them."""
+to SB3's own buffer, and a Double DQN that trains with them; prioritised replay: the sum tree
+against a cumulative sum, sampling frequencies and importance weights against the priorities."""
 
 from __future__ import annotations
 
@@ -12,7 +13,12 @@ from gymnasium import spaces
 from stable_baselines3.common.buffers import DictReplayBuffer
 
 from heatfleet.rl.dqn import DoubleDQN
-from heatfleet.rl.replay import DictNStepReplayBuffer, nstep_returns
+from heatfleet.rl.replay import (
+    DictNStepReplayBuffer,
+    DictPrioritizedReplayBuffer,
+    SumTree,
+    nstep_returns,
+)
 
 GAMMA = 0.9
 SPACE = spaces.Dict({"x": spaces.Box(-1e9, 1e9, (2,), np.float32)})
@@ -117,3 +123,88 @@ def test_double_dqn_trains_on_nstep_returns() -> None:
     assert model._n_updates > 0
     after = list(model.q_net.parameters())
     assert any(not torch.equal(x, y) for x, y in zip(before, after, strict=True))
+
+
+def test_sum_tree_finds_the_leaf_of_each_prefix() -> None:
+    rng = np.random.default_rng(0)
+    values = rng.random(37) * (rng.random(37) < 0.7)  # some leaves zero
+    tree = SumTree(37)
+    tree.set(np.arange(37), values)
+    assert tree.total == pytest.approx(values.sum())
+    prefix = rng.random(500) * values.sum()
+    expected = np.searchsorted(np.cumsum(values), prefix, side="right")
+    assert np.array_equal(tree.find(prefix), expected)
+    assert (values[tree.find(prefix)] > 0).all()
+    tree.set(np.array([3, 3, 5]), np.array([9.0, 2.0, 0.0]))  # a repeated leaf: its last value
+    values[[3, 5]] = [2.0, 0.0]
+    assert tree.total == pytest.approx(values.sum())
+    assert tree.leaf(np.array([3, 5])).tolist() == [2.0, 0.0]
+
+
+def _prioritized(filled: int, alpha: float = 1.0) -> DictPrioritizedReplayBuffer:
+    buf = DictPrioritizedReplayBuffer(
+        20, SPACE, spaces.Discrete(3), n_envs=2, n_steps=1, gamma=GAMMA, alpha=alpha, beta=0.5
+    )
+    _filled(buf, filled, seed=4)
+    return buf
+
+
+def test_prioritized_sampling_follows_the_priorities() -> None:
+    buf = _prioritized(6)  # 12 transitions, each at the first largest priority (1)
+    assert buf.tree.total == pytest.approx(12.0)
+    np.random.seed(5)  # noqa: NPY002  # the generator SB3's buffers draw from
+    buf.sample(12)
+    assert sorted(buf.leaves.tolist()) == list(range(12))  # one per stratum: each once
+    assert np.allclose(buf.weights, 1.0)
+    priorities = np.arange(1, 13, dtype=np.float64)
+    buf.update_priorities(priorities[buf.leaves] - 1e-6)
+    assert buf.max_priority == pytest.approx(12.0)
+    counts = np.zeros(12)
+    for _ in range(400):
+        batch = buf.sample(30)
+        counts += np.bincount(buf.leaves, minlength=12)
+        rows, envs = np.divmod(buf.leaves, 2)
+        assert np.array_equal(batch.observations["x"][:, 0].numpy(), rows)  # stored (step, env)
+        assert np.array_equal(batch.observations["x"][:, 1].numpy(), envs)
+    share = counts / counts.sum()
+    assert np.allclose(share, priorities / priorities.sum(), atol=0.004)
+    # importance weights (N P)^-β over the batch's largest, by hand
+    p = priorities[buf.leaves] / priorities.sum()
+    w = (12 * p) ** -0.5
+    assert np.allclose(buf.weights, w / w.max(), rtol=1e-5)
+
+
+def test_new_transitions_take_the_largest_priority_and_beta_anneals() -> None:
+    buf = _prioritized(3, alpha=0.5)
+    buf.sample(4)
+    buf.update_priorities(np.array([16.0, 0.0, 1.0, 4.0]))
+    row = buf.pos
+    _filled(buf, 1, seed=9)
+    assert buf.tree.leaf(np.array([2 * row, 2 * row + 1])).tolist() == pytest.approx([4.0, 4.0])
+    buf.anneal(0.5)
+    assert buf.beta == pytest.approx(0.75)
+    buf.anneal(2.0)
+    assert buf.beta == 1.0
+
+
+def test_double_dqn_trains_on_prioritized_replay() -> None:
+    env = gym.wrappers.TransformObservation(
+        gym.make("CartPole-v1"),
+        lambda o: {"x": o},
+        spaces.Dict({"x": gym.make("CartPole-v1").observation_space}),
+    )
+    model = DoubleDQN(
+        "MultiInputPolicy",
+        env,
+        learning_starts=50,
+        batch_size=16,
+        seed=0,
+        replay_buffer_class=DictPrioritizedReplayBuffer,
+        replay_buffer_kwargs={"n_steps": 3, "gamma": 0.99, "alpha": 0.6, "beta": 0.4},
+    )
+    model.learn(300)
+    buf = model.replay_buffer
+    assert isinstance(buf, DictPrioritizedReplayBuffer)
+    stored = buf.tree.leaf(np.arange(buf.pos))
+    assert len(np.unique(stored)) > 10  # the TD errors replaced the first priorities
+    assert 0.4 < buf.beta <= 1.0

@@ -12,7 +12,10 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from stable_baselines3 import DQN
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples, ReplayBufferSamples
 from torch import Tensor
+
+from heatfleet.rl.replay import DictPrioritizedReplayBuffer
 
 
 def dqn_targets(
@@ -38,7 +41,10 @@ def double_dqn_targets(
 
 class DoubleDQN(DQN):
     """SB3's ``DQN`` with Double DQN targets; everything else (replay, exploration, target
-    updates, Huber loss, gradient clipping, n-step discounts) as SB3 configures it."""
+    updates, Huber loss, gradient clipping, n-step discounts) as SB3 configures it. With a
+    :class:`heatfleet.rl.replay.DictPrioritizedReplayBuffer` the loss is importance-weighted,
+    ``β`` annealed linearly from the buffer's to 1 over training, and the batch's TD errors
+    become its priorities."""
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """``gradient_steps`` updates on replay batches of ``batch_size``."""
@@ -46,19 +52,11 @@ class DoubleDQN(DQN):
         self._update_learning_rate(self.policy.optimizer)
         losses = []
         assert self.replay_buffer is not None  # made when the model is set up
+        if isinstance(self.replay_buffer, DictPrioritizedReplayBuffer):
+            self.replay_buffer.anneal(1.0 - self._current_progress_remaining)
         for _ in range(gradient_steps):
             batch = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
-            discounts = batch.discounts if batch.discounts is not None else self.gamma
-            with torch.no_grad():
-                target = double_dqn_targets(
-                    self.q_net(batch.next_observations),
-                    self.q_net_target(batch.next_observations),
-                    batch.rewards,
-                    batch.dones,
-                    discounts,
-                )
-            current = self.q_net(batch.observations).gather(1, batch.actions.long())
-            loss = F.smooth_l1_loss(current, target)
+            loss = self._loss(batch)
             losses.append(loss.item())
             self.policy.optimizer.zero_grad()
             loss.backward()
@@ -67,3 +65,23 @@ class DoubleDQN(DQN):
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/loss", float(np.mean(losses)))
+
+    def _loss(self, batch: ReplayBufferSamples | DictReplayBufferSamples) -> Tensor:
+        """The Huber loss of one batch against its Double DQN targets (importance-weighted,
+        and the priorities updated, under prioritised replay)."""
+        discounts = batch.discounts if batch.discounts is not None else self.gamma
+        with torch.no_grad():
+            target = double_dqn_targets(
+                self.q_net(batch.next_observations),
+                self.q_net_target(batch.next_observations),
+                batch.rewards,
+                batch.dones,
+                discounts,
+            )
+        current = self.q_net(batch.observations).gather(1, batch.actions.long())
+        buffer = self.replay_buffer
+        if not isinstance(buffer, DictPrioritizedReplayBuffer):
+            return F.smooth_l1_loss(current, target)
+        weights = torch.as_tensor(buffer.weights, device=current.device).reshape(-1, 1)
+        buffer.update_priorities((current - target).detach().cpu().numpy().ravel())
+        return (weights * F.smooth_l1_loss(current, target, reduction="none")).mean()

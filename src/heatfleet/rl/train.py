@@ -24,7 +24,7 @@ from heatfleet.rl.curriculum import CurriculumCallback, CurriculumLog, validatio
 from heatfleet.rl.dqn import DoubleDQN
 from heatfleet.rl.env import PathFollowEnv, observation_space
 from heatfleet.rl.features import MapExtractor
-from heatfleet.rl.replay import DictNStepReplayBuffer
+from heatfleet.rl.replay import DictNStepReplayBuffer, DictPrioritizedReplayBuffer
 from heatfleet.rl.scenario import PlanningLayout, RunFrames, sample_episodes
 from heatfleet.tracking import log_pyfunc_model, requirements
 
@@ -54,13 +54,17 @@ def torch_threads(n: int) -> Iterator[None]:
 
 def build_model(env: VecEnv, t: RLTrainConfig, seed: int) -> DoubleDQN:
     """A Double DQN with the map CNN, its hyperparameters from ``rl.train`` (``n_steps > 1``:
-    sampling n-step returns, :class:`heatfleet.rl.replay.DictNStepReplayBuffer`)."""
+    sampling n-step returns, :class:`heatfleet.rl.replay.DictNStepReplayBuffer`; ``per_alpha >
+    0``: by priority, :class:`~heatfleet.rl.replay.DictPrioritizedReplayBuffer`)."""
     replay: dict[str, Any] = {}
-    if t.n_steps > 1:
+    nstep = {"n_steps": t.n_steps, "gamma": t.gamma}
+    if t.per_alpha > 0:
         replay = {
-            "replay_buffer_class": DictNStepReplayBuffer,
-            "replay_buffer_kwargs": {"n_steps": t.n_steps, "gamma": t.gamma},
+            "replay_buffer_class": DictPrioritizedReplayBuffer,
+            "replay_buffer_kwargs": {**nstep, "alpha": t.per_alpha, "beta": t.per_beta},
         }
+    elif t.n_steps > 1:
+        replay = {"replay_buffer_class": DictNStepReplayBuffer, "replay_buffer_kwargs": nstep}
     return DoubleDQN(
         "MultiInputPolicy",
         env,
