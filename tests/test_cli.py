@@ -44,6 +44,7 @@ ZARA = Path(__file__).resolve().parents[1] / "data/external/trajectories/zara1/c
         ["rl", "compare"],
         ["fleet", "tasks"],
         ["fleet", "run"],
+        ["fleet", "compare"],
     ],
 )
 def test_help_everywhere(args: list[str]) -> None:

@@ -9,10 +9,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from heatfleet.errors import InputError
 from heatfleet.io import read_yaml_mapping
+
+SEED = "seed="
+"""The override that names a job's seed (training seed, task stream: the repeat of a variant)."""
+SHARED = ("stage=",)
+"""Overrides every job of a stage's sweep has (not part of a variant's name)."""
 
 
 @dataclass(frozen=True)
@@ -56,3 +62,27 @@ def collect_jobs(sweep_dir: str | Path, report: str, section: str, stage: str) -
     if not jobs:
         raise InputError(root, f"no finished {stage} job (no reports/{report}/evaluation.json)")
     return jobs
+
+
+def variant(job: Job) -> str:
+    """A job's overrides but its seed and the stage (``default`` when it has no other): the
+    jobs of one variant differ in their seed only."""
+    rest = [o for o in job.overrides if not o.startswith((SEED, *SHARED))]
+    return " ".join(rest) or "default"
+
+
+def spread(values: list[float]) -> dict[str, float]:
+    """``mean``, sample standard deviation ``sd`` (0 for one value), ``min``, ``max`` and
+    ``n`` of a variant's values over its seeds."""
+    v = np.asarray(values, dtype=np.float64)
+    sd = float(v.std(ddof=1)) if v.size > 1 else 0.0
+    return {"mean": float(v.mean()), "sd": sd, "min": float(v.min()), "max": float(v.max()),
+            "n": int(v.size)}  # fmt: skip
+
+
+def spread_cell(s: dict[str, float], varies: bool = True) -> str:
+    """``mean ± sd [min – max]`` of :func:`spread` (the mean alone for one value, or when the
+    figure does not vary with the seed: ``varies`` False)."""
+    if not varies or s["n"] == 1:
+        return f"{s['mean']:.3f}"
+    return f"{s['mean']:.3f} ± {s['sd']:.3f} [{s['min']:.3f} – {s['max']:.3f}]"

@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from heatfleet.errors import InputError
-from heatfleet.rl.compare import collect_jobs, seed_statistics, seeds_table, variant
+from heatfleet.rl.compare import collect_jobs, seed_statistics, seeds_table
+from heatfleet.sweep_jobs import variant
 
 GROUP = "held_out_layouts/n100"
 

@@ -86,3 +86,30 @@ def fleet_run(
     kpis = replay_recording(run, out, cfg, driver, tasks, gif)
     typer.echo(markdown(kpis, fleet_labels(cfg.fleet.urgency.follower)))
     typer.echo(f"wrote {out}")
+
+
+@app.command("compare")
+@guard
+def fleet_compare(
+    sweep_dirs: Annotated[
+        list[Path], typer.Argument(help="Hydra multirun folders of fleet jobs (read together).")
+    ],
+    out: Annotated[
+        Path | None, typer.Option(help="Markdown file (default <first sweep>/seeds.md).")
+    ] = None,
+) -> None:
+    """Every fleet row's KPIs over the sweeps' task seeds (mean ± sd [range]) per variant;
+    writes the table and the numbers (``.json`` beside it)."""
+    from typing import cast
+
+    from heatfleet.fleet.compare import collect_jobs, fleet_statistics, fleet_table
+    from heatfleet.followers import Follower
+    from heatfleet.io import write_json_atomic, write_text_atomic
+
+    jobs = collect_jobs(*sweep_dirs)
+    stats = fleet_statistics(jobs)
+    urgent = cast(Follower, jobs[0].section["urgency"]["follower"])
+    dst = out or sweep_dirs[0] / "seeds.md"
+    write_text_atomic(dst, fleet_table(stats, urgent))
+    write_json_atomic(dst.with_suffix(".json"), stats)
+    typer.echo(f"{len(jobs)} job(s), {len(stats)} variant(s); wrote {dst}")

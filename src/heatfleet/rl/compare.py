@@ -14,18 +14,12 @@ from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 from heatfleet import sweep_jobs
 from heatfleet.errors import InputError
 from heatfleet.followers import AGENT, AGENT_LEARNED, FOLLOWERS, POLICY_LABELS, REFERENCE
 from heatfleet.rl.evaluate import TIME_RATIO
-from heatfleet.sweep_jobs import Job
+from heatfleet.sweep_jobs import Job, spread, spread_cell, variant
 
-SEED = "seed="
-"""The override that names a job's training seed."""
-SHARED = ("stage=",)
-"""Overrides every job of an rl sweep has (not part of a variant's name)."""
 FIGURES = ("success", "exposure", TIME_RATIO)
 """The figures the table gives per policy."""
 TRAINED = (AGENT, AGENT_LEARNED)
@@ -41,12 +35,6 @@ def collect_jobs(*sweep_dirs: str | Path) -> list[Job]:
     """Every ``rl`` job under each of ``sweep_dirs`` (:func:`heatfleet.sweep_jobs.collect_jobs`),
     with its ``rl`` config section."""
     return [j for d in sweep_dirs for j in sweep_jobs.collect_jobs(d, "rl", "rl", "rl")]
-
-
-def variant(job: Job) -> str:
-    """A job's overrides but its seed and the stage (``default`` when it has no other)."""
-    rest = [o for o in job.overrides if not o.startswith((SEED, *SHARED))]
-    return " ".join(rest) or "default"
 
 
 def seed_statistics(jobs: Sequence[Job]) -> Stats:
@@ -68,7 +56,7 @@ def seed_statistics(jobs: Sequence[Job]) -> Stats:
             policies = [p for p in (*FOLLOWERS, AGENT_LEARNED) if p in summary]
             out[name][group] = {
                 policy: {
-                    k: _stats([_figure(j, group, policy, k) for j in group_jobs]) for k in FIGURES
+                    k: spread([_figure(j, group, policy, k) for j in group_jobs]) for k in FIGURES
                 }
                 for policy in policies
             }
@@ -79,13 +67,6 @@ def _figure(job: Job, group: str, policy: str, key: str) -> float:
     if key == TIME_RATIO:
         return float(job.results["ratios"][group][policy][key])
     return float(job.results["summary"][group][policy][key])
-
-
-def _stats(values: list[float]) -> dict[str, float]:
-    v = np.asarray(values, dtype=np.float64)
-    sd = float(v.std(ddof=1)) if v.size > 1 else 0.0
-    return {"mean": float(v.mean()), "sd": sd, "min": float(v.min()), "max": float(v.max()),
-            "n": int(v.size)}  # fmt: skip
 
 
 def same_episodes(jobs: Sequence[Job]) -> bool:
@@ -126,18 +107,12 @@ def seeds_table(stats: Stats) -> str:
             lines += [f"## {name}: {group} ({seeds})", "", f"| policy | {heads} |",
                       "|---|" + "---|" * len(FIGURES)]  # fmt: skip
             for policy, figs in policies.items():
-                cells = [_cell(figs[k], policy in TRAINED) for k in FIGURES]
+                cells = [spread_cell(figs[k], policy in TRAINED) for k in FIGURES]
                 label = POLICY_LABELS.get(policy, policy)
                 lines.append(f"| {label} | {' | '.join(cells)} |")
             lines.append("")
     lines.append(f"Time relative to {POLICY_LABELS[REFERENCE]} (paired over episodes).")
     return "\n".join(lines) + "\n"
-
-
-def _cell(s: dict[str, float], trained: bool) -> str:
-    if not trained or s["n"] == 1:
-        return f"{s['mean']:.3f}"
-    return f"{s['mean']:.3f} ± {s['sd']:.3f} [{s['min']:.3f} – {s['max']:.3f}]"
 
 
 def ablation_table(stats: Stats) -> str:
@@ -168,7 +143,7 @@ def _ablation_row(
     name: str, policy: str, figs: dict[str, dict[str, float]], ref: dict[str, float] | None
 ) -> str:
     trained = policy in TRAINED
-    cells = " | ".join(_cell(figs[k], trained) for k in FIGURES)
+    cells = " | ".join(spread_cell(figs[k], trained) for k in FIGURES)
     rel = f"{figs['exposure']['mean'] / ref['mean']:.3f}" if ref else "n/a"
     seeds = int(figs["exposure"]["n"]) if trained else "-"
     return f"| {name} | {POLICY_LABELS.get(policy, policy)} | {seeds} | {cells} | {rel} |"
