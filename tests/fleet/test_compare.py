@@ -12,7 +12,12 @@ from typer.testing import CliRunner
 
 from heatfleet.cli import app
 from heatfleet.errors import InputError
-from heatfleet.fleet.compare import collect_jobs, fleet_statistics, fleet_table
+from heatfleet.fleet.compare import (
+    collect_jobs,
+    fleet_statistics,
+    fleet_table,
+    shared_overrides,
+)
 
 
 def _kpis(on_time: float, p0: float, exposure: float, completed: int) -> dict[str, object]:
@@ -34,10 +39,14 @@ def write_job(folder: Path, overrides: list[str], rows: dict[str, dict[str, obje
 def test_task_seeds_of_a_variant_give_mean_and_spread(tmp_path: Path) -> None:
     for seed, (a, b) in enumerate(((20.0, 8.0), (10.0, 6.0))):
         rows = {"shortest": _kpis(1.0, 1.0, a, 100), "costmap_urgent": _kpis(0.9, 0.8, b, 98)}
-        write_job(tmp_path / f"{seed}", ["stage=fleet", f"seed={seed}"], rows)
+        write_job(
+            tmp_path / f"{seed}", ["stage=fleet", "fleet.robots.count=3", f"seed={seed}"], rows
+        )
     rows = {"shortest": _kpis(1.0, 1.0, 20.0, 100), "costmap_urgent": _kpis(1.0, 1.0, 5.0, 99)}
-    write_job(tmp_path / "2", ["fleet.urgency.slack_s=60", "seed=0"], rows)
-    stats = fleet_statistics(collect_jobs(tmp_path))
+    write_job(tmp_path / "2", ["fleet.robots.count=3", "fleet.urgency.slack_s=60", "seed=0"], rows)
+    jobs = collect_jobs(tmp_path)
+    assert shared_overrides(jobs) == ["fleet.robots.count=3"]
+    stats = fleet_statistics(jobs)
     assert list(stats) == ["default", "fleet.urgency.slack_s=60"]
     steered = stats["default"]["star_factory"]["costmap_urgent"]
     assert steered["exposure_vs_a"]["mean"] == pytest.approx((8 / 20 + 6 / 10) / 2)  # per job
@@ -45,7 +54,8 @@ def test_task_seeds_of_a_variant_give_mean_and_spread(tmp_path: Path) -> None:
         {"mean": 0.8, "sd": 0.0, "min": 0.8, "max": 0.8, "n": 2}
     )
     assert steered["exposure_per_task"]["sd"] == pytest.approx(2**0.5)
-    text = fleet_table(stats, "shortest")
+    text = fleet_table(stats, "shortest", shared_overrides(jobs))
+    assert "Every job: `fleet.robots.count=3`." in text
     assert "## default: star_factory (2 task seeds)" in text
     assert "| (b) average-heatmap cost map, urgent tasks by (a) | 0.900 ± 0.000" in text
     result = CliRunner().invoke(app, ["fleet", "compare", str(tmp_path)])

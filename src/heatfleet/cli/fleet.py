@@ -102,7 +102,12 @@ def fleet_compare(
     writes the table and the numbers (``.json`` beside it)."""
     from typing import cast
 
-    from heatfleet.fleet.compare import collect_jobs, fleet_statistics, fleet_table
+    from heatfleet.fleet.compare import (
+        collect_jobs,
+        fleet_statistics,
+        fleet_table,
+        shared_overrides,
+    )
     from heatfleet.followers import Follower
     from heatfleet.io import write_json_atomic, write_text_atomic
 
@@ -110,6 +115,6 @@ def fleet_compare(
     stats = fleet_statistics(jobs)
     urgent = cast(Follower, jobs[0].section["urgency"]["follower"])
     dst = out or sweep_dirs[0] / "seeds.md"
-    write_text_atomic(dst, fleet_table(stats, urgent))
+    write_text_atomic(dst, fleet_table(stats, urgent, shared_overrides(jobs)))
     write_json_atomic(dst.with_suffix(".json"), stats)
     typer.echo(f"{len(jobs)} job(s), {len(stats)} variant(s); wrote {dst}")

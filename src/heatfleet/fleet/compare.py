@@ -47,11 +47,24 @@ def job_figures(job: Job, layout: str, row: str) -> dict[str, float]:
     }
 
 
+def shared_overrides(jobs: Sequence[Job]) -> list[str]:
+    """The overrides (but the seed and stage) every job has, when the jobs make several
+    variants: left out of the variants' names."""
+    names = [variant(j).split(" ") for j in jobs]
+    if len({tuple(n) for n in names}) < 2:
+        return []
+    common = set.intersection(*(set(n) for n in names))
+    return [o for o in names[0] if o in common]
+
+
 def fleet_statistics(jobs: Sequence[Job]) -> Stats:
-    """Each variant's :data:`FIGURES` per layout and row over its jobs (:data:`Stats`)."""
+    """Each variant's :data:`FIGURES` per layout and row over its jobs (:data:`Stats`), the
+    variants named by their overrides but the :func:`shared_overrides`."""
+    shared = set(shared_overrides(jobs))
     by_variant: dict[str, list[Job]] = defaultdict(list)
     for job in jobs:
-        by_variant[variant(job)].append(job)
+        own = [o for o in variant(job).split(" ") if o not in shared]
+        by_variant[" ".join(own) or "default"].append(job)
     out: Stats = {}
     for name, group in by_variant.items():
         out[name] = {}
@@ -63,11 +76,14 @@ def fleet_statistics(jobs: Sequence[Job]) -> Stats:
     return out
 
 
-def fleet_table(stats: Stats, urgent_follower: Follower) -> str:
+def fleet_table(stats: Stats, urgent_follower: Follower, shared: Sequence[str] = ()) -> str:
     """Markdown: per variant and layout, every row's mean ± sd [min – max] over the seeds
-    (``urgent_follower``: ``fleet.urgency.follower``, for the priority-aware rows' labels)."""
+    (``urgent_follower``: ``fleet.urgency.follower``, for the priority-aware rows' labels;
+    ``shared``: the overrides of every job, named once at the top)."""
     labels = fleet_labels(urgent_follower)
     lines = ["# Fleet KPIs over task seeds", ""]
+    if shared:
+        lines += [f"Every job: `{' '.join(shared)}`.", ""]
     heads = " | ".join(FIGURES)
     for name, layouts in stats.items():
         for layout, rows in layouts.items():
