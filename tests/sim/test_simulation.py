@@ -51,6 +51,12 @@ def test_world_of_the_star_factory(star_world) -> None:  # type: ignore[no-untyp
     assert all(len(t.slots) >= 4 for t in star_world.targets)
 
 
+def test_world_fields_are_the_same_on_threads(star_world) -> None:  # type: ignore[no-untyped-def]
+    threaded = build_world(star_world.layout, threads=2)
+    assert np.array_equal(threaded.fields, star_world.fields)
+    assert np.array_equal(threaded.directions.dirs, star_world.directions.dirs)
+
+
 def test_hundred_workers_are_valid(hundred) -> None:  # type: ignore[no-untyped-def]
     sim, stats, _ = hundred
     s = stats.summary(sim.world)

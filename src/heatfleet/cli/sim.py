@@ -44,6 +44,7 @@ def simulate(
     """Simulate workers on a layout and record 1 Hz heatmaps (+ usage log, trajectories), with
     the simulation parameters of conf/sim and the overrides."""
     import json
+    import os
 
     from heatfleet.sim.profiles import read_profiles
     from heatfleet.sim.run import Recording, RunSpec, simulate_run
@@ -52,7 +53,7 @@ def simulate(
     cfg = configured([*(overrides or []), *([] if dt is None else [f"sim.dt={dt}"])])
     profiles = cfg.workers if workers is None else read_profiles(workers)
     layout, grid = layout_on_grid(objects_xml, cell, bounds)
-    world = build_world(layout, radius=profiles.radius_m)
+    world = build_world(layout, radius=profiles.radius_m, threads=os.cpu_count() or 1)
     spec = RunSpec(world, profiles, n_workers, seed, duration, cfg.sim.params())
     metrics = simulate_run(spec, Recording(out, grid, trajectories), progress=True)
     typer.echo(json.dumps({k: v for k, v in metrics.items() if k != "stations"}, indent=1))

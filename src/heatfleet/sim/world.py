@@ -20,7 +20,7 @@ from heatfleet.lattice import locate, value_at
 from heatfleet.layout.access import access_points
 from heatfleet.layout.objects_xml import FactoryLayout, SceneObject
 from heatfleet.layout.raster import obstacle_mask
-from heatfleet.planning.fields import distance_field
+from heatfleet.planning.fields import distance_fields
 from heatfleet.planning.goals import point_goal
 from heatfleet.sim.kernel import DirectionFields, WallHash, obstacle_reach
 
@@ -204,9 +204,14 @@ def descent_directions(field: NDArray[np.float64], cell: float) -> NDArray[np.fl
 
 
 def build_world(
-    layout: FactoryLayout, radius: float = 0.3, nav_cell: float = 0.5, margin: float = 2.0
+    layout: FactoryLayout,
+    radius: float = 0.3,
+    nav_cell: float = 0.5,
+    margin: float = 2.0,
+    threads: int = 1,
 ) -> World:
-    """Compile a layout into a :class:`World`.
+    """Compile a layout into a :class:`World` (the targets' fields solved on up to ``threads``
+    threads: the same world on any number).
 
     Raises:
         LayoutFormatError: naming the layout when it has no gate, or a station or coffee
@@ -224,15 +229,15 @@ def build_world(
     blocked = dilate_by_disk(nav, obstacle_mask(layout, nav), radius)
     cost = np.where(blocked, np.inf, 1.0)
     access = access_points(layout, nav, radius)
-    targets, fields = [], []
+    targets, goals = [], []
     for o in layout.objects:
         if o.kind not in ("station", "coffee"):
             continue
         ax, ay = access[o.label]
         slots = queue_slots(nav, cost, (o.pos[0], o.pos[1]), (ax, ay))
         targets.append(Target(o.label, o.kind, o.station_type, (ax, ay), slots))
-        fields.append(distance_field(cost, point_goal(nav, cost, ax, ay), nav.cell))
-    f = np.stack(fields)
+        goals.append((cost, point_goal(nav, cost, ax, ay)))
+    f = np.stack(distance_fields(goals, nav.cell, threads=threads))
     dirs = np.stack([descent_directions(x, nav.cell) for x in f])
     seg = _segments(layout)
     hash_grid = GridSpec.covering(nav.x0, nav.y0, nav.x1, nav.y1, HASH_CELL_M)
