@@ -67,14 +67,14 @@ def phased_step(clock: dict[str, float]) -> Callable[..., int]:
     calls = (kernel._hash_agents, kernel._preferred_velocities, kernel._find_neighbours,
              kernel._new_velocities, kernel._guard_and_move)  # fmt: skip
 
-    def step(crowd: Any, fields: Any, walls: Any, params: Any, detours: Any) -> int:
+    def step(crowd: Any, fields: Any, walls: Any, guard: Any, params: Any, detours: Any) -> int:
         n = crowd.pos.shape[0]
         scratch = kernel._scratch(n, params.max_neighbors)
         h = kernel._agent_hash(walls, params.neighbor_dist, n)
         reach = kernel._obstacle_reach(crowd, params.time_horizon_obst)
         argv = ((crowd, h), (crowd, fields, params, scratch.pref, detours),
                 (crowd, h, params, scratch), (crowd, walls, params, scratch, reach),
-                (crowd, walls, scratch.new_vel, params.dt))  # fmt: skip
+                (crowd, guard, scratch.new_vel, params.dt))  # fmt: skip
         cut = 0
         for _ in range(params.n_steps):
             for key, fn, a in zip(KERNEL_PHASES, calls, argv, strict=True):

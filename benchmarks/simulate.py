@@ -119,9 +119,8 @@ def circle(n: int = 250, steps: int = 300) -> dict:
             np.zeros(n, dtype=np.int64), goal, np.full(n, ms) / 1.5, np.full(n, r),
             np.zeros(n, dtype=np.bool_),
         )  # fmt: skip
-        kernel.step(
-            crowd, fields, walls, kernel.StepParams(dt, k, nd, mn, th, tho, 0.1, 1e9), no_detours
-        )
+        params = kernel.StepParams(dt, k, nd, mn, th, tho, 0.1, 1e9)
+        kernel.step(crowd, fields, walls, walls, params, no_detours)
 
     run(pos.copy(), vel.copy(), 2)  # compile / load
     t0 = time.perf_counter()

@@ -34,7 +34,7 @@ from heatfleet.sim.profiles import WorkerProfiles, parse_profiles
 from heatfleet.sim.recorders import Recorders
 from heatfleet.sim.run import Recording, RunSpec, recorded_objects, simulate_run
 from heatfleet.sim.simulation import WALKING, RunStats, Simulation
-from heatfleet.sim.world import World, box_segments, build_world, hash_segments
+from heatfleet.sim.world import GUARD_REACH_M, World, box_segments, build_world, hash_segments
 from heatfleet.viz import HEATMAP_FIGSIZE, draw_heatmap
 from tests.conftest import EXTERNAL, REPO
 
@@ -219,6 +219,25 @@ def _check_merged_hash(ob: TemporaryObstacles, world: World, rng: np.random.Gene
     assert within.sum() > 1500
     np.testing.assert_allclose(got[within], expected[within], rtol=0, atol=1e-9)
     assert np.all(got >= expected - 1e-9) and np.all(got <= alone)
+    _check_guard(kernel.clearances(pts, ob.guard), got)
+
+
+def _check_guard(guard: NDArray[np.float64], full: NDArray[np.float64]) -> None:
+    """The guard's clearances equal the full hash's, bit for bit, below its reach (and stay
+    at or above it elsewhere)."""
+    close = full < GUARD_REACH_M
+    assert close.sum() > 100 and (~close).sum() > 100
+    assert np.array_equal(guard[close], full[close])
+    assert np.all(guard[~close] >= GUARD_REACH_M)
+
+
+def test_guard_hash_clearances_are_exact_below_its_reach(star_world: World) -> None:
+    rng = np.random.default_rng(3)
+    lo, hi = _wall_box(star_world)
+    pts = rng.uniform(lo, hi, (20000, 2))
+    walls = star_world.walls
+    assert np.diff(star_world.guard.start).mean() < 0.25 * np.diff(walls.start).mean()
+    _check_guard(kernel.clearances(pts, star_world.guard), kernel.clearances(pts, walls))
 
 
 def test_merged_wall_hash_and_detours_follow_the_standing_obstacles(star_world: World) -> None:
@@ -240,7 +259,7 @@ def test_merged_wall_hash_and_detours_follow_the_standing_obstacles(star_world: 
         assert len(ob.standing) <= p.max_standing
         assert all(o.t_from <= t < o.t_to for o in ob.standing)
         if not ob.standing:
-            assert ob.walls is w.walls and ob.detours.shape == (0, 3)
+            assert ob.walls is w.walls and ob.guard is w.guard and ob.detours.shape == (0, 3)
             seen_empty_again |= bool(ob.done)
             continue
         r = half + w.radius + DETOUR_MARGIN_M
@@ -428,7 +447,7 @@ def _one_walker(
     disks = np.array([[x, y, big_r]]) if detour else np.zeros((0, 3))
     track = []
     for _ in range(seconds * 5):
-        assert kernel.step(crowd, fields, walls, params, disks) == 0
+        assert kernel.step(crowd, fields, walls, walls, params, disks) == 0
         track.append(crowd.pos[0].copy())
     pts = np.array(track)
     gap = _box_gap(PlacedObstacle("b", "pallet", x, y, length, width, yaw, 0, 1), pts) - 0.3

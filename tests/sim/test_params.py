@@ -49,7 +49,7 @@ def simulated(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
         return {"run_id": "r"}
 
     monkeypatch.setattr("heatfleet.sim.run.simulate_run", simulate_run)
-    monkeypatch.setattr("heatfleet.sim.world.build_world", lambda layout, radius: None)
+    monkeypatch.setattr("heatfleet.sim.world.build_world", lambda layout, radius, threads: None)
     return seen
 
 

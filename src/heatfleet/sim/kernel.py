@@ -450,11 +450,12 @@ def _new_velocities(
 
 
 @numba.njit(cache=True)
-def _guard_and_move(crowd: Crowd, walls: WallHash, new_vel: NDArray[np.float64], dt: float) -> int:
+def _guard_and_move(crowd: Crowd, guard: WallHash, new_vel: NDArray[np.float64], dt: float) -> int:
     """Integrate the new velocities, cutting a move that would overlap a wall to its sliding
-    part along x, then along y, else cancelling it; returns the number of cut moves."""
+    part along x, then along y, else cancelling it; returns the number of cut moves. ``guard``:
+    a wall hash whose clearances are exact below every body's radius (the world's guard)."""
     pos, vel, active, radius = crowd.pos, crowd.vel, crowd.active, crowd.radius
-    seg, start, idx, g = walls.seg, walls.start, walls.idx, _wall_grid(walls)
+    seg, start, idx, g = guard.seg, guard.start, guard.idx, _wall_grid(guard)
     cut = 0
     for i in range(pos.shape[0]):
         if not active[i]:
@@ -489,12 +490,14 @@ def step(
     crowd: Crowd,
     fields: DirectionFields,
     walls: WallHash,
+    guard: WallHash,
     params: StepParams,
     detours: NDArray[np.float64],
 ) -> int:
-    """Advance the crowd ``params.n_steps`` steps of ``params.dt`` seconds (in place);
-    ``detours`` ``[K, 3]``: the temporary obstacles' detour disks (:func:`_detour`; ``K = 0``
-    when none stands).
+    """Advance the crowd ``params.n_steps`` steps of ``params.dt`` seconds (in place):
+    ORCA's obstacle lines from ``walls``, the wall guard's clearances from ``guard`` (the
+    same segments hashed tighter); ``detours`` ``[K, 3]``: the temporary obstacles' detour
+    disks (:func:`_detour`; ``K = 0`` when none stands).
 
     Returns:
         The number of moves the wall guard cut (0 in a healthy run).
@@ -509,7 +512,7 @@ def step(
         _preferred_velocities(crowd, fields, params, scratch.pref, detours)
         _find_neighbours(crowd, h, params, scratch)
         _new_velocities(crowd, walls, params, scratch, reach)
-        cut += _guard_and_move(crowd, walls, scratch.new_vel, params.dt)
+        cut += _guard_and_move(crowd, guard, scratch.new_vel, params.dt)
     return cut
 
 

@@ -29,7 +29,7 @@ from heatfleet.grid import GridSpec, box_corners
 from heatfleet.lattice import sample
 from heatfleet.sim import kernel
 from heatfleet.sim.params import TemporaryObstacleParams
-from heatfleet.sim.world import World, box_segments, hash_segments
+from heatfleet.sim.world import GUARD_REACH_M, World, box_segments, hash_segments
 
 PLACE_TRIES = 30
 """Spots drawn for one arrival before it is dropped."""
@@ -103,13 +103,9 @@ class TemporaryObstacles:
         self.standing: list[PlacedObstacle] = []
         self.done: list[PlacedObstacle] = []
         self.dropped = 0
-        self.walls = world.walls
+        self.walls, self.guard = world.walls, world.guard
         self.detours = np.zeros((0, 3))
         self._next_t = self._gap()
-        grid = world.walls
-        self._hash_grid = GridSpec(grid.x0, grid.y0, grid.cell, grid.nx, grid.ny)
-        counts = np.diff(world.walls.start)
-        self._static_cells = np.repeat(np.arange(counts.size), counts)
 
     def _gap(self) -> float:
         """Seconds to the next arrival (inf when none come)."""
@@ -162,35 +158,42 @@ class TemporaryObstacles:
         return all(math.hypot(o.x - x, o.y - y) >= apart for o in self.standing)
 
     def _rebuild(self) -> None:
-        """The wall hash with the standing obstacles' segments (first in every cell) and their
-        detour disks."""
-        base = self.world.walls
-        r = self.half + self.world.radius + DETOUR_MARGIN_M
+        """The wall hashes (ORCA's and the guard's) with the standing obstacles' segments
+        (first in every cell) and their detour disks."""
+        w = self.world
+        r = self.half + w.radius + DETOUR_MARGIN_M
         self.detours = np.array([(o.x, o.y, r) for o in self.standing], dtype=np.float64).reshape(
             -1, 3
         )
         if not self.standing:
-            self.walls = base
+            self.walls, self.guard = w.walls, w.guard
             return
         extra = np.asarray(
             [s for o in self.standing for s in box_segments(o.corners())], dtype=np.float64
         )
-        start, idx = hash_segments(extra, self._hash_grid, self.world.wall_reach)
-        extra_cells = np.repeat(np.arange(start.size - 1), np.diff(start))
-        cells = np.concatenate([extra_cells, self._static_cells])
-        segs = np.concatenate([idx + len(base.seg), base.idx])
-        order = np.argsort(cells, kind="stable")
-        offsets = np.zeros(start.size, dtype=np.int64)
-        offsets[1:] = np.cumsum(np.bincount(cells, minlength=start.size - 1))
-        self.walls = base._replace(
-            seg=np.concatenate([base.seg, extra]), start=offsets, idx=segs[order]
-        )
+        self.walls = merged_hash(w.walls, extra, w.wall_reach)
+        self.guard = merged_hash(w.guard, extra, GUARD_REACH_M)
 
     def placed(self, duration_s: int) -> list[PlacedObstacle]:
         """Every obstacle of a run of ``duration_s`` seconds, in order of arrival; the ones
         still standing end with the run."""
         ended = [o if o.t_to <= duration_s else _until(o, duration_s) for o in self.standing]
         return sorted([*self.done, *ended], key=lambda o: (o.t_from, o.name))
+
+
+def merged_hash(base: kernel.WallHash, extra: NDArray[np.float64], reach: float) -> kernel.WallHash:
+    """``base`` with the segments ``extra`` ``[E, 4]`` hashed on its cells within ``reach``,
+    first in every cell (the static ones after, in their order)."""
+    grid = GridSpec(base.x0, base.y0, base.cell, base.nx, base.ny)
+    start, idx = hash_segments(extra, grid, reach)
+    extra_cells = np.repeat(np.arange(start.size - 1), np.diff(start))
+    static_cells = np.repeat(np.arange(start.size - 1), np.diff(base.start))
+    cells = np.concatenate([extra_cells, static_cells])
+    segs = np.concatenate([idx + len(base.seg), base.idx])
+    order = np.argsort(cells, kind="stable")
+    offsets = np.zeros(start.size, dtype=np.int64)
+    offsets[1:] = np.cumsum(np.bincount(cells, minlength=start.size - 1))
+    return base._replace(seg=np.concatenate([base.seg, extra]), start=offsets, idx=segs[order])
 
 
 def _until(o: PlacedObstacle, t_to: int) -> PlacedObstacle:

@@ -289,7 +289,9 @@ class Simulation:
             self._next(w, t)
 
     def _clearance(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
-        walls = self.obstacles.walls  # the temporary obstacles' edges too
+        """Clearances ``[P]`` of points ``[P, 2]``, exact below a body's radius (the guard's
+        hash, with the temporary obstacles' edges)."""
+        walls = self.obstacles.guard
         return kernel.clearances(np.ascontiguousarray(pts, dtype=np.float64), walls)
 
     def run(self, duration_s: int, recorder: Recorder, progress: bool = False) -> RunStats:
@@ -327,7 +329,9 @@ class Simulation:
             obst.update(t, self.pos, self.active)
             recorder.frame(t, self.pos, self.active, self.state)
             self._check(t, stats)
-            stats.guard_cuts += kernel.step(crowd, wd.directions, obst.walls, params, obst.detours)
+            stats.guard_cuts += kernel.step(
+                crowd, wd.directions, obst.walls, obst.guard, params, obst.detours
+            )
             self._events(t + 1.0, recorder, stats)
         stats.cycles = self.cycles.copy()
         stats.temporary_placed = len(obst.placed(duration_s))

@@ -30,6 +30,11 @@ WALL_HORIZON_S = 2.0
 """The longest ORCA obstacle horizon (``sim.time_horizon_obst``) a world's wall hash serves."""
 WALL_SPEED_MPS = 2.0
 """The fastest preferred walking speed (a profile's ``speed.max``) a world's wall hash serves."""
+GUARD_CELL_M = 1.0
+GUARD_REACH_M = 1.0
+"""Segments this close to a cell of the guard's hash are hashed in it: at least the largest
+body radius a profile may have (``workers.radius_m <= 1``), so every clearance below a body's
+radius is exact on it, as on the full hash, from far fewer segments a cell."""
 QUEUE_SPACING_M = 0.8
 QUEUE_SLOTS = 8
 
@@ -58,7 +63,10 @@ class World:
     directions: DirectionFields
     """Unit descent directions ``[T, ny+1, nx+1, 2]`` on the navigation grid's corners."""
     walls: WallHash
-    """The obstacle boxes' edges as segments, hashed."""
+    """The obstacle boxes' edges as segments, hashed within :attr:`wall_reach` (ORCA's)."""
+    guard: WallHash
+    """The same segments hashed within :data:`GUARD_REACH_M` on 1-m cells: the wall guard's,
+    the spawn's and the checks' clearances against a body's radius."""
     gate: SceneObject
     radius: float
     wall_reach: float
@@ -240,11 +248,16 @@ def build_world(
     f = np.stack(distance_fields(goals, nav.cell, threads=threads))
     dirs = np.stack([descent_directions(x, nav.cell) for x in f])
     seg = _segments(layout)
-    hash_grid = GridSpec.covering(nav.x0, nav.y0, nav.x1, nav.y1, HASH_CELL_M)
     # the farthest wall a worker may heed, plus a hash cell of margin
     reach = obstacle_reach.py_func(WALL_HORIZON_S, WALL_SPEED_MPS, radius) + HASH_CELL_M
-    start, idx = hash_segments(seg, hash_grid, reach)
-    h = hash_grid
-    walls = WallHash(seg, start, idx, h.x0, h.y0, h.cell, h.nx, h.ny)
+    walls = wall_hash(seg, GridSpec.covering(nav.x0, nav.y0, nav.x1, nav.y1, HASH_CELL_M), reach)
+    guard_grid = GridSpec.covering(nav.x0, nav.y0, nav.x1, nav.y1, GUARD_CELL_M)
+    guard = wall_hash(seg, guard_grid, GUARD_REACH_M)
     directions = DirectionFields(dirs, nav.x0, nav.y0, nav.cell)
-    return World(layout, nav, targets, f, directions, walls, gates[0], radius, reach)
+    return World(layout, nav, targets, f, directions, walls, guard, gates[0], radius, reach)
+
+
+def wall_hash(seg: NDArray[np.float64], grid: GridSpec, reach: float) -> WallHash:
+    """Segments ``[S, 4]`` hashed on ``grid``'s cells within ``reach`` (:func:`hash_segments`)."""
+    start, idx = hash_segments(seg, grid, reach)
+    return WallHash(seg, start, idx, grid.x0, grid.y0, grid.cell, grid.nx, grid.ny)
