@@ -34,7 +34,14 @@ from heatfleet.sim.profiles import WorkerProfiles, parse_profiles
 from heatfleet.sim.recorders import Recorders
 from heatfleet.sim.run import Recording, RunSpec, recorded_objects, simulate_run
 from heatfleet.sim.simulation import WALKING, RunStats, Simulation
-from heatfleet.sim.world import GUARD_REACH_M, World, box_segments, build_world, hash_segments
+from heatfleet.sim.world import (
+    GUARD_REACH_M,
+    World,
+    box_segments,
+    build_world,
+    hash_segments,
+    orca_hash,
+)
 from heatfleet.viz import HEATMAP_FIGSIZE, draw_heatmap
 from tests.conftest import EXTERNAL, REPO
 
@@ -155,11 +162,11 @@ def test_no_rate_no_spots_and_no_obstacle(
         raise AssertionError("candidate spots computed for a rate of 0")
 
     monkeypatch.setattr(obstacles, "candidate_spots", refuse)
-    ob = TemporaryObstacles(star_world, NONE, 3)
+    ob = TemporaryObstacles(star_world, NONE, 3, 3.0)
     assert ob.spots.shape == (0, 2)
     pos, active = np.zeros((1, 2)), np.ones(1, dtype=np.bool_)
     assert not any(ob.update(t, pos, active) for t in range(7200))
-    assert ob.walls is star_world.walls and ob.detours.shape == (0, 3)
+    assert ob.walls is ob.base and ob.detours.shape == (0, 3)
     assert ob.placed(7200) == [] and ob.dropped == 0
 
 
@@ -193,7 +200,7 @@ def test_obstacles_come_from_a_generator_of_their_own(
 def _check_merged_hash(ob: TemporaryObstacles, world: World, rng: np.random.Generator) -> None:
     """The merged hash: the static segments in their order after the obstacles' in every cell,
     and clearances = min(static, exact distance to the boxes) within the hash's reach."""
-    base, merged = world.walls, ob.walls
+    base, merged = ob.base, ob.walls
     n = len(base.seg)
     boxes = np.array([s for o in ob.standing for s in box_segments(o.corners())])
     assert np.array_equal(merged.seg[:n], base.seg) and np.array_equal(merged.seg[n:], boxes)
@@ -215,7 +222,7 @@ def _check_merged_hash(ob: TemporaryObstacles, world: World, rng: np.random.Gene
     alone = kernel.clearances(pts, base)
     box = _segment_distances(pts, boxes)
     expected = np.minimum(alone, box)
-    within = box <= world.wall_reach
+    within = box <= ob.reach
     assert within.sum() > 1500
     np.testing.assert_allclose(got[within], expected[within], rtol=0, atol=1e-9)
     assert np.all(got >= expected - 1e-9) and np.all(got <= alone)
@@ -231,6 +238,36 @@ def _check_guard(guard: NDArray[np.float64], full: NDArray[np.float64]) -> None:
     assert np.all(guard[~close] >= GUARD_REACH_M)
 
 
+def _each_distance(p: NDArray[np.float64], seg: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Distance of one point ``[2]`` to each segment ``[S, 4]``."""
+    a, ab = seg[:, :2], seg[:, 2:] - seg[:, :2]
+    t = np.clip(((p - a) * ab).sum(axis=1) / np.maximum((ab**2).sum(axis=1), 1e-300), 0.0, 1.0)
+    return np.hypot(*(p - a - t[:, None] * ab).T)
+
+
+@pytest.mark.parametrize("reach", [1.8, 3.0, 8.3])
+def test_orca_hash_lists_every_wall_within_reach_in_segment_order(
+    star_world: World, reach: float
+) -> None:
+    """What ORCA's obstacle lines read: the segments of a point's cell within the reach are
+    exactly all segments within the reach, in index order (so lines and their order do not
+    depend on the hash's cells), from fewer segments a cell than the world's full hash."""
+    w = orca_hash(star_world, reach)
+    if reach < star_world.wall_reach:
+        assert np.diff(w.start).mean() < 0.5 * np.diff(star_world.walls.start).mean()
+    rng = np.random.default_rng(5)
+    lo, hi = _wall_box(star_world)
+    found = 0
+    for p in rng.uniform(lo, hi, (400, 2)):
+        c = int((p[1] - w.y0) / w.cell) * w.nx + int((p[0] - w.x0) / w.cell)
+        listed = w.idx[w.start[c] : w.start[c + 1]]
+        near = listed[_each_distance(p, w.seg[listed]) <= reach]
+        every = np.flatnonzero(_each_distance(p, w.seg) <= reach)
+        assert np.array_equal(near, every)
+        found += len(every)
+    assert found > 400
+
+
 def test_guard_hash_clearances_are_exact_below_its_reach(star_world: World) -> None:
     rng = np.random.default_rng(3)
     lo, hi = _wall_box(star_world)
@@ -243,7 +280,7 @@ def test_guard_hash_clearances_are_exact_below_its_reach(star_world: World) -> N
 def test_merged_wall_hash_and_detours_follow_the_standing_obstacles(star_world: World) -> None:
     w = star_world
     p = TemporaryObstacleParams(rate_per_h=360.0, dwell_s=[20, 40], max_standing=3)
-    ob = TemporaryObstacles(w, p, 11)
+    ob = TemporaryObstacles(w, p, 11, w.wall_reach)
     rng = np.random.default_rng(0)
     workers = ob.spots[rng.choice(len(ob.spots), 400, replace=False)]  # standing still
     tree = cKDTree(workers)
@@ -259,7 +296,7 @@ def test_merged_wall_hash_and_detours_follow_the_standing_obstacles(star_world: 
         assert len(ob.standing) <= p.max_standing
         assert all(o.t_from <= t < o.t_to for o in ob.standing)
         if not ob.standing:
-            assert ob.walls is w.walls and ob.guard is w.guard and ob.detours.shape == (0, 3)
+            assert ob.walls is ob.base and ob.guard is w.guard and ob.detours.shape == (0, 3)
             seen_empty_again |= bool(ob.done)
             continue
         r = half + w.radius + DETOUR_MARGIN_M

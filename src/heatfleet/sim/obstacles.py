@@ -29,7 +29,15 @@ from heatfleet.grid import GridSpec, box_corners
 from heatfleet.lattice import sample
 from heatfleet.sim import kernel
 from heatfleet.sim.params import TemporaryObstacleParams
-from heatfleet.sim.world import GUARD_REACH_M, World, box_segments, hash_segments
+from heatfleet.sim.world import (
+    GUARD_REACH_M,
+    ORCA_SLACK_M,
+    World,
+    box_segments,
+    hash_segments,
+    orca_hash,
+    wall_hash,
+)
 
 PLACE_TRIES = 30
 """Spots drawn for one arrival before it is dropped."""
@@ -70,8 +78,11 @@ def candidate_spots(world: World, p: TemporaryObstacleParams) -> NDArray[np.floa
         lo = np.min([c.min(axis=0) for c in walls], axis=0) + half
         hi = np.max([c.max(axis=0) for c in walls], axis=0) - half
         pts = pts[np.all((pts >= lo) & (pts <= hi), axis=1)]
-    clear = kernel.clearances(np.ascontiguousarray(pts), world.walls)
     need = half + p.passage_m
+    w = world.walls  # hashed again, exact up to the band's far edge whatever ORCA's reach
+    grid = GridSpec(w.x0, w.y0, w.cell, w.nx, w.ny)
+    hashed = wall_hash(w.seg, grid, need + p.aisle_band_m)
+    clear = kernel.clearances(np.ascontiguousarray(pts), hashed)
     pts = pts[(clear >= need) & (clear <= need + p.aisle_band_m)]
     body = half + world.radius + DETOUR_MARGIN_M
     for points, room in (
@@ -95,15 +106,20 @@ class TemporaryObstacles:
     """The obstacles of one run: arrivals, spots, removals, and the wall hash and detour disks
     the kernel steps with (:meth:`update` once a second)."""
 
-    def __init__(self, world: World, params: TemporaryObstacleParams, seed: int) -> None:
+    def __init__(
+        self, world: World, params: TemporaryObstacleParams, seed: int, reach: float
+    ) -> None:
+        """``reach``: the farthest wall the run's agents heed (ORCA's hash, :func:`orca_hash`)."""
         self.world, self.p = world, params
+        self.reach = reach + ORCA_SLACK_M
+        self.base = orca_hash(world, reach)
         self.rng = np.random.default_rng([SEED_SALT, seed])
         self.spots = candidate_spots(world, params) if params.rate_per_h > 0 else np.zeros((0, 2))
         self.half = 0.5 * math.hypot(*params.size_m)
         self.standing: list[PlacedObstacle] = []
         self.done: list[PlacedObstacle] = []
         self.dropped = 0
-        self.walls, self.guard = world.walls, world.guard
+        self.walls, self.guard = self.base, world.guard
         self.detours = np.zeros((0, 3))
         self._next_t = self._gap()
 
@@ -166,12 +182,12 @@ class TemporaryObstacles:
             -1, 3
         )
         if not self.standing:
-            self.walls, self.guard = w.walls, w.guard
+            self.walls, self.guard = self.base, w.guard
             return
         extra = np.asarray(
             [s for o in self.standing for s in box_segments(o.corners())], dtype=np.float64
         )
-        self.walls = merged_hash(w.walls, extra, w.wall_reach)
+        self.walls = merged_hash(self.base, extra, self.reach)
         self.guard = merged_hash(w.guard, extra, GUARD_REACH_M)
 
     def placed(self, duration_s: int) -> list[PlacedObstacle]:

@@ -165,7 +165,10 @@ class Simulation:
         self.best_t = np.zeros(n_workers)
         self.places = [_Place() for _ in world.targets]
         self.spawned = 0
-        self.obstacles = TemporaryObstacles(world, self.params.temporary_obstacles, seed)
+        tho = self.params.time_horizon_obst  # the kernel's reach (its _obstacle_reach)
+        reach = max(kernel.obstacle_reach.py_func(tho, float(v), float(r))
+                    for v, r in zip(self.speed, self.radius, strict=True))  # fmt: skip
+        self.obstacles = TemporaryObstacles(world, self.params.temporary_obstacles, seed, reach)
 
     # --- decisions -------------------------------------------------------------------------
     def _choose(self, w: int, candidates: list[int]) -> int:

@@ -35,6 +35,10 @@ GUARD_REACH_M = 1.0
 """Segments this close to a cell of the guard's hash are hashed in it: at least the largest
 body radius a profile may have (``workers.radius_m <= 1``), so every clearance below a body's
 radius is exact on it, as on the full hash, from far fewer segments a cell."""
+ORCA_CELL_M = 1.0
+"""Cells of a run's ORCA wall hash (:class:`heatfleet.sim.obstacles.TemporaryObstacles`)."""
+ORCA_SLACK_M = 0.01
+"""Grows a run's ORCA reach when hashing: no wall within it is lost to rounding."""
 QUEUE_SPACING_M = 0.8
 QUEUE_SLOTS = 8
 
@@ -255,6 +259,17 @@ def build_world(
     guard = wall_hash(seg, guard_grid, GUARD_REACH_M)
     directions = DirectionFields(dirs, nav.x0, nav.y0, nav.cell)
     return World(layout, nav, targets, f, directions, walls, guard, gates[0], radius, reach)
+
+
+def orca_hash(world: World, reach: float) -> WallHash:
+    """The world's segments hashed for a run whose agents heed walls up to ``reach`` (m, at
+    most :attr:`World.wall_reach`; :data:`ORCA_SLACK_M` added): a 1-m cell lists every segment
+    within it of any of its points, in segment order, so ORCA's obstacle lines (the segments
+    within the reach, in that order) are those the world's full hash gives, from a fraction of
+    the segments."""
+    nav = world.nav
+    grid = GridSpec.covering(nav.x0, nav.y0, nav.x1, nav.y1, ORCA_CELL_M)
+    return wall_hash(world.walls.seg, grid, reach + ORCA_SLACK_M)
 
 
 def wall_hash(seg: NDArray[np.float64], grid: GridSpec, reach: float) -> WallHash:
