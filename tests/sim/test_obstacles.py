@@ -245,6 +245,29 @@ def _each_distance(p: NDArray[np.float64], seg: NDArray[np.float64]) -> NDArray[
     return np.hypot(*(p - a - t[:, None] * ab).T)
 
 
+def test_hash_segments_lists_each_cell_its_segments_in_order() -> None:
+    """Against a cell-by-cell oracle: a cell lists, in index order, every segment whose
+    bounding box grown by the reach touches it (off-grid segments and boxes clipped)."""
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        g = GridSpec(-13.3, -7.1, float(rng.choice([0.5, 1.0, 2.0])), 17, 11)
+        seg = rng.uniform(-30, 30, (int(rng.integers(0, 40)), 4))
+        reach = float(rng.uniform(0, 6))
+        start, idx = hash_segments(seg, g, reach)
+        for j in range(g.ny):
+            for i in range(g.nx):
+                c = j * g.nx + i
+                want = [
+                    s
+                    for s, (ax, ay, bx, by) in enumerate(seg)
+                    if g.cell_at(min(ax, bx) - reach, min(ay, by) - reach)[0] <= i
+                    and g.cell_at(max(ax, bx) + reach, 0.0)[0] >= i
+                    and g.cell_at(0.0, min(ay, by) - reach)[1] <= j
+                    and g.cell_at(0.0, max(ay, by) + reach)[1] >= j
+                ]
+                assert idx[start[c] : start[c + 1]].tolist() == want
+
+
 @pytest.mark.parametrize("reach", [1.8, 3.0, 8.3])
 def test_orca_hash_lists_every_wall_within_reach_in_segment_order(
     star_world: World, reach: float

@@ -129,18 +129,23 @@ def hash_segments(
     seg: NDArray[np.float64], grid: GridSpec, reach: float
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """CSR of the segments ``[S, 4]`` whose bounding box, grown by ``reach``, touches each cell
-    of ``grid``: offsets ``[n_cells + 1]`` and segment indices, cell after cell."""
-    cells: list[list[int]] = [[] for _ in range(grid.n_cells)]
-    for s, (ax, ay, bx, by) in enumerate(seg):
-        i0, j0 = grid.cell_at(min(ax, bx) - reach, min(ay, by) - reach)
-        i1, j1 = grid.cell_at(max(ax, bx) + reach, max(ay, by) + reach)
-        for j in range(max(j0, 0), min(j1, grid.ny - 1) + 1):
-            for i in range(max(i0, 0), min(i1, grid.nx - 1) + 1):
-                cells[j * grid.nx + i].append(s)
+    of ``grid``: offsets ``[n_cells + 1]`` and segment indices, cell after cell (each cell's in
+    segment order)."""
+    seg = np.asarray(seg, dtype=np.float64).reshape(-1, 4)
+    c = grid.cell
+    i0 = np.maximum(np.floor((np.minimum(seg[:, 0], seg[:, 2]) - reach - grid.x0) / c), 0)
+    j0 = np.maximum(np.floor((np.minimum(seg[:, 1], seg[:, 3]) - reach - grid.y0) / c), 0)
+    i1 = np.minimum(np.floor((np.maximum(seg[:, 0], seg[:, 2]) + reach - grid.x0) / c), grid.nx - 1)
+    j1 = np.minimum(np.floor((np.maximum(seg[:, 1], seg[:, 3]) + reach - grid.y0) / c), grid.ny - 1)
+    ni = np.maximum(i1 - i0 + 1, 0).astype(np.int64)
+    nj = np.maximum(j1 - j0 + 1, 0).astype(np.int64)
+    counts = ni * nj
+    of = np.repeat(np.arange(len(seg)), counts)  # each segment's cells, segment after segment
+    k = np.arange(of.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    cells = (j0[of].astype(np.int64) + k // ni[of]) * grid.nx + i0[of].astype(np.int64) + k % ni[of]
     start = np.zeros(grid.n_cells + 1, dtype=np.int64)
-    start[1:] = np.cumsum([len(c) for c in cells])
-    idx = np.asarray([s for c in cells for s in c], dtype=np.int64)
-    return start, idx
+    start[1:] = np.cumsum(np.bincount(cells, minlength=grid.n_cells))
+    return start, of[np.argsort(cells, kind="stable")].astype(np.int64)
 
 
 def queue_slots(
