@@ -7,6 +7,7 @@ stages:
       - pipeline/samples.py
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/grid.py
@@ -55,6 +56,7 @@ stages:
       - ${paths.external}/${layout.star_factory.objects_xml}
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/grid.py
@@ -116,6 +118,7 @@ stages:
       - ${paths.external}/${layout.star_factory.objects_xml}
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/grid.py
@@ -192,6 +195,7 @@ stages:
       - data/workers/profiles.yaml
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/grid.py
@@ -243,6 +247,7 @@ stages:
       - ${paths.external}/trajectories
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/grid.py
@@ -286,6 +291,7 @@ stages:
       - data/heatmaps/sim
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/grid.py
@@ -329,6 +335,7 @@ stages:
       - data/average
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/grid.py
@@ -382,6 +389,7 @@ stages:
       - data/layouts
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/forecast/__init__.py
@@ -468,6 +476,7 @@ stages:
       - models/forecaster
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/forecast/__init__.py
@@ -533,6 +542,7 @@ stages:
       - models/forecaster
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/forecast/__init__.py
@@ -595,6 +605,7 @@ stages:
       - data/workers/profiles.yaml
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
       - src/heatfleet/grid.py
@@ -652,6 +663,7 @@ stages:
       - models/forecaster
       - src/heatfleet/__init__.py
       - src/heatfleet/config.py
+      - src/heatfleet/disks.py
       - src/heatfleet/errors.py
       - src/heatfleet/fleet
       - src/heatfleet/followers.py

@@ -159,7 +159,7 @@ def disk_cells(
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Every (disk, cell) pair where a disk overlaps a cell with positive area.
 
-    Vectorised: all disks are tested against a fixed stencil of candidate cells at once.
+    Compiled (:mod:`heatfleet.disks`): each disk is tested on a fixed stencil of candidate cells.
 
     Args:
         grid: the grid.
@@ -181,25 +181,11 @@ def disk_cells(
         return empty, empty
     if np.any(rs <= 0):
         raise GridError("radius must be > 0")
-    c = grid.cell
-    i0 = np.floor((xs - rs - grid.x0) / c).astype(np.int64)
-    j0 = np.floor((ys - rs - grid.y0) / c).astype(np.int64)
-    offs = _stencil(2.0 * float(rs.max()), c)
-    ii = i0[:, None, None] + offs[None, None, :]  # [D, 1, m]
-    jj = j0[:, None, None] + offs[None, :, None]  # [D, m, 1]
-    xlo = grid.x0 + ii * c
-    ylo = grid.y0 + jj * c
-    px = xs[:, None, None]
-    py = ys[:, None, None]
-    dx = np.maximum(np.maximum(xlo - px, px - (xlo + c)), 0.0)
-    dy = np.maximum(np.maximum(ylo - py, py - (ylo + c)), 0.0)
-    r2 = (rs * rs)[:, None, None]
-    hit = (dx * dx + dy * dy) < r2
-    hit &= (ii >= 0) & (ii < grid.nx) & (jj >= 0) & (jj < grid.ny)
-    d_idx, jr, ir = np.nonzero(hit)
-    cells = (j0[d_idx] + offs[jr]) * grid.nx + (i0[d_idx] + offs[ir])
-    order = np.lexsort((cells, d_idx))
-    return d_idx[order].astype(np.int64), cells[order]
+    from heatfleet.disks import disk_pairs  # compiled: numba loads on the first call
+
+    m = len(_stencil(2.0 * float(rs.max()), grid.cell))
+    xs, ys, rs = (np.ascontiguousarray(a, dtype=np.float64) for a in (xs, ys, rs))
+    return disk_pairs(grid.x0, grid.y0, grid.cell, grid.nx, grid.ny, xs, ys, rs, m)
 
 
 def count_disks(
