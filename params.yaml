@@ -198,7 +198,7 @@ rl:
     min_path_m: 10.0
     max_path_m: null
     reward: {progress: 1.0, time: 0.1, occupied: 2.0, near: 0.3, goal: 10.0, bump: 0.1, deviate: 0.05,
-      proximity: 0.0, proximity_m: 2.0, entry: 0.0}
+      proximity: 0.0, proximity_m: 2.0, entry: 2.0}
   curriculum:
     workers: [0, 50, 100]
     threshold: 0.9

@@ -28,7 +28,7 @@ env:
     deviate: 0.05         # per 10 degrees of heading away from the guidance (smooth driving)
     proximity: 0.0        # per worker within proximity_m, weighted 1 - d / proximity_m (0: off)
     proximity_m: 2.0
-    entry: 0.0            # on entering a cell: x its first forecast layer's belief (0: off)
+    entry: 2.0            # on entering a cell: x its first forecast layer's belief (0: off; 2.0 since 2026-12-24)
 curriculum:
   workers: [0, 50, 100]   # stages; 0 = no workers, others use runs recorded with that count
   threshold: 0.9          # promote when the evaluation success rate reaches this

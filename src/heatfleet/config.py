@@ -429,7 +429,8 @@ class RLConfig(_Strict):
                 raise ValueError(f"{key} must be increasing seconds >= 1, got {hs}")
         if self.env.reward.entry > 0 and self.env.forecast == "none":
             raise ValueError(
-                "env.reward.entry > 0 reads the forecast layers: env.forecast must not be none"
+                "env.reward.entry > 0 reads the forecast layers: with env.forecast=none set "
+                "env.reward.entry=0"
             )
         absent = sorted(set(self.env.horizons) - set(self.beliefs.horizons))
         if absent:

@@ -82,7 +82,8 @@ def test_variants_on_the_same_episodes_give_one_ablation_table(tmp_path: Path) -
 
     for k in range(2):
         write_job(tmp_path / "a" / f"{k}", [f"seed={k}"], 1.0 + k, 9.0)
-        write_job(tmp_path / "b" / f"{k}", [f"seed={k}", "rl.env.forecast=none"], 3.0, 9.0)
+        b = [f"seed={k}", "rl.env.forecast=none", "rl.env.reward.entry=0"]  # entry reads layers
+        write_job(tmp_path / "b" / f"{k}", b, 3.0, 9.0)
     out = tmp_path / "ablation.md"
     result = CliRunner().invoke(app, ["rl", "compare", str(tmp_path / "a"), str(tmp_path / "b"),
                                       "--out", str(out)])  # fmt: skip
@@ -92,7 +93,8 @@ def test_variants_on_the_same_episodes_give_one_ablation_table(tmp_path: Path) -
     assert text.startswith("# RL follower ablations")
     # the default agent's mean exposure 1.5 against the no-forecast agent's 3.0
     assert "| default | RL agent (Double DQN) | 2 | " in text and " | 0.500 |" in text
-    assert "| rl.env.forecast=none | RL agent (Double DQN) | 2 |" in text and " | 1.000 |" in text
+    none = "| rl.env.forecast=none rl.env.reward.entry=0 | RL agent (Double DQN) | 2 |"
+    assert none in text and " | 1.000 |" in text
     assert (
         "| (baseline) | (a) shortest path, obstacles only | - | 1.000 | 9.000 | 1.000 | 3.000 |"
         in text

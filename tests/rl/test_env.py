@@ -106,7 +106,8 @@ def test_a_worker_in_the_way_is_penalised_per_worker_second() -> None:
     _, r_busy, _, _, info = busy.step(0)
     w = busy.cfg.reward
     assert info["count"] == 2 and info["exposure"] == 2 and info["occupied_s"] == 1
-    assert r_clear - r_busy == pytest.approx(w.occupied * 2)
+    # (and entering the cell its oracle layer shows them in 2 s ahead costs the entry penalty)
+    assert r_clear - r_busy == pytest.approx(w.occupied * 2 + w.entry)
     # standing next to them costs the near penalty instead
     busy.reset(options={"episode": Episode(0, 0, "W", "E")})
     _, r_stop, _, _, info = busy.step(STOP)

@@ -1,6 +1,6 @@
-"""The optional reward terms: exposure weighted by proximity, and the penalty for entering a
-cell a worker is forecast to be in; both off by default, and the config refuses an entry
-penalty without forecast layers."""
+"""The optional reward terms: exposure weighted by proximity (off by default), and the penalty
+for entering a cell a worker is forecast to be in (on); the config refuses an entry penalty
+without forecast layers."""
 
 from __future__ import annotations
 
@@ -17,10 +17,10 @@ from tests.rl.conftest import env_config, open_layout, still_run
 
 
 def _pair(run: RunFrames, **reward: float) -> tuple[PathFollowEnv, PathFollowEnv]:
-    """The same episode with the default reward and with ``reward`` weights changed."""
+    """The same episode without the optional terms and with ``reward`` weights changed."""
     layout = open_layout()
     envs = []
-    for weights in ({}, reward):
+    for weights in ({"entry": 0.0, "proximity": 0.0}, {"entry": 0.0, **reward}):
         cfg = env_config(horizons=[2, 5])
         cfg = cfg.model_copy(update={"reward": cfg.reward.model_copy(update=weights)})
         env = PathFollowEnv({layout.key: layout}, [run], {layout.key: [("W", "E")]}, cfg)
@@ -67,12 +67,13 @@ def test_entry_penalty_charges_the_forecast_of_the_cell_entered() -> None:
     assert r0 == r1  # at t = 1 the forecast 2 s ahead (t = 3) is empty
 
 
-def test_default_reward_has_neither_term() -> None:
+def test_default_reward_charges_forecast_entries_not_proximity() -> None:
     reward = validate(compose()).rl.env.reward
-    assert reward.proximity == 0 and reward.entry == 0
+    assert reward.proximity == 0 and reward.entry == 2.0
 
 
 def test_entry_penalty_without_forecast_layers_is_refused() -> None:
-    with pytest.raises(ConfigError, match=r"rl.*entry.*forecast"):
+    with pytest.raises(ConfigError, match=r"rl.*entry.*forecast=none set env.reward.entry=0"):
         validate(compose(["rl.env.reward.entry=1.0", "rl.env.forecast=none"]))
-    assert math.isfinite(validate(compose(["rl.env.reward.entry=1.0"])).rl.env.reward.entry)
+    none = validate(compose(["rl.env.forecast=none", "rl.env.reward.entry=0"])).rl.env
+    assert none.forecast == "none" and math.isfinite(none.reward.entry)

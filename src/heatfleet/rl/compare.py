@@ -25,7 +25,8 @@ FIGURES = ("success", "exposure", TIME_RATIO)
 TRAINED = (AGENT, AGENT_LEARNED)
 """The rows that depend on the training seed (the others must agree across seeds)."""
 NO_FORECAST = "rl.env.forecast=none"
-"""The variant an ablation measures the forecast layers' use against."""
+"""The override of the variant an ablation measures the forecast layers' use against (with
+``rl.env.reward.entry=0`` beside it where the entry penalty is on: it reads the layers)."""
 
 Stats = dict[str, dict[str, dict[str, dict[str, dict[str, float]]]]]
 """``{variant: {group: {policy: {figure: {"mean", "sd", "min", "max", "n"}}}}}``."""
@@ -124,7 +125,7 @@ def ablation_table(stats: Stats) -> str:
     heads = " | ".join(FIGURES)
     lines = ["# RL follower ablations (the same episodes for every variant)", ""]
     for group in first:
-        ref = stats.get(NO_FORECAST, {}).get(group, {}).get(AGENT, {}).get("exposure")
+        ref = _no_forecast(stats).get(group, {}).get(AGENT, {}).get("exposure")
         lines += [f"## {group}", "", f"| variant | policy | seeds | {heads} | vs no forecast |",
                   "|---|---|---|" + "---|" * (len(FIGURES) + 1)]  # fmt: skip
         for name, groups in stats.items():
@@ -135,8 +136,13 @@ def ablation_table(stats: Stats) -> str:
                   for p, figs in first[group].items() if p not in TRAINED]  # fmt: skip
         lines.append("")
     lines += [f"Time relative to {POLICY_LABELS[REFERENCE]} (paired over episodes); vs no "
-              f"forecast: mean exposure over the {NO_FORECAST} agent's."]  # fmt: skip
+              f"forecast: mean exposure over the agent's with {NO_FORECAST}."]  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def _no_forecast(stats: Stats) -> dict[str, dict[str, dict[str, dict[str, float]]]]:
+    """The first variant with the :data:`NO_FORECAST` override (empty when there is none)."""
+    return next((v for name, v in stats.items() if NO_FORECAST in name.split(" ")), {})
 
 
 def _ablation_row(
