@@ -8,7 +8,10 @@
 2. JuPedSim (``benchmarks/jupedsim_peer.py``, the same geometry, journeys and waiting) at dt
    0.05 s for the whole duration and at its default 0.01 s for ``--jupedsim-short`` seconds,
    as wall seconds per simulated hour and the ratio to heatfleet.
-3. RVO2's Circle scenario (250 agents on a 200 m circle crossing to the antipode, RVO2's
+3. ``heatfleet simulate`` of the same 2 hours as a whole process (what a user runs: imports,
+   config, world building, the run and its files), median of ``--repeats`` seeds, and the
+   ratio to JuPedSim at dt 0.05 s.
+4. RVO2's Circle scenario (250 agents on a 200 m circle crossing to the antipode, RVO2's
    example parameters) for ``--circle-steps`` steps: agent-steps per second of heatfleet's
    compiled kernel and of pyrvo (RVO2's C++ through Python bindings) in the same run.
 
@@ -163,7 +166,21 @@ def main() -> None:
         cell, seed, duration, pallets = args.one
         print(json.dumps(one_case(float(cell), int(seed), int(duration), pallets == "1")))
         return
-    result: dict = {"benchmark": "simulate", "machine": machine(), "star_factory": {}}
+    result: dict = {"benchmark": "simulate", "machine": machine()}
+    result["star_factory"] = star_cases(args)
+    result["jupedsim"] = peer_runs(args, result["star_factory"]["1 m"]["run_s_median"])
+    result["cli"] = cli_runs(args, result["jupedsim"]["dt 0.05"]["wall_s"])
+    print("cli", json.dumps(result["cli"]))
+    result["circle"] = circle(steps=args.circle_steps)
+    print(json.dumps(result["circle"]))
+    from heatfleet.io import write_json_atomic
+
+    write_json_atomic(args.out, result)
+
+
+def star_cases(args: argparse.Namespace) -> dict:
+    """Phase 1: the STAR factory cases, each seed in its own process."""
+    cases = {}
     for cell, pallets in ((1.0, True), (0.5, True), (1.0, False)):
         runs = []
         for seed in range(args.repeats):
@@ -177,7 +194,7 @@ def main() -> None:
             )
             runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
         case = f"{cell:g} m" + ("" if pallets else ", no pallets")
-        result["star_factory"][case] = {
+        cases[case] = {
             "workers": 100,
             "simulated_s": args.duration,
             "run_s_median": statistics.median(r["run_s"] for r in runs),
@@ -188,7 +205,13 @@ def main() -> None:
             "cycles_mean": statistics.mean(r["cycles_mean"] for r in runs),
             "temporary_obstacles_mean": statistics.mean(r["temporary_obstacles"] for r in runs),
         }
-        print(case, json.dumps(result["star_factory"][case]))
+        print(case, json.dumps(cases[case]))
+    return cases
+
+
+def peer_runs(args: argparse.Namespace, ours_run_s: float) -> dict:
+    """Phase 2: JuPedSim at dt 0.05 s and 0.01 s, with the ratio to heatfleet's in-process
+    run of ``ours_run_s`` seconds for ``args.duration``."""
     peer = {}
     for dt, duration in ((0.05, args.duration), (0.01, args.jupedsim_short)):
         out = subprocess.run(
@@ -200,15 +223,30 @@ def main() -> None:
         )
         peer[f"dt {dt:g}"] = json.loads(out.stdout.strip().splitlines()[-1])
         print("jupedsim", json.dumps(peer[f"dt {dt:g}"]))
-    ours_per_hour = result["star_factory"]["1 m"]["run_s_median"] / args.duration * 3600
+    ours_per_hour = ours_run_s / args.duration * 3600
     for v in peer.values():
         v["ratio_to_heatfleet"] = v["wall_s_per_simulated_hour"] / ours_per_hour
-    result["jupedsim"] = peer
-    result["circle"] = circle(steps=args.circle_steps)
-    print(json.dumps(result["circle"]))
-    from heatfleet.io import write_json_atomic
+    return peer
 
-    write_json_atomic(args.out, result)
+
+def cli_runs(args: argparse.Namespace, peer_wall_s: float) -> dict:
+    """Phase 3: ``heatfleet simulate`` of the same scenario as a whole process (imports,
+    config, world, run, files), median of the seeds, against JuPedSim's ``peer_wall_s`` (dt
+    0.05 s, the same duration)."""
+    command = str(Path(sys.executable).with_name("heatfleet"))
+    times = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in range(args.repeats):
+            start = time.perf_counter()
+            subprocess.run(
+                [command, "simulate", str(STAR_XML), "--out", f"{tmp}/run", "--seed", str(seed),
+                 "--duration", str(args.duration)],
+                capture_output=True, check=True, cwd=ROOT,
+            )  # fmt: skip
+            times.append(time.perf_counter() - start)
+    wall = statistics.median(times)
+    return {"simulated_s": args.duration, "wall_s_median": wall,
+            "jupedsim_dt_0.05_ratio": peer_wall_s / wall}  # fmt: skip
 
 
 if __name__ == "__main__":
