@@ -102,21 +102,27 @@ def test_one_step_samples_what_sb3_samples() -> None:
     assert torch.allclose(a.discounts, torch.full((10, 1), GAMMA))
 
 
-def test_double_dqn_trains_on_nstep_returns() -> None:
+def _dict_cartpole_model(buffer: type, kwargs: dict[str, float]) -> DoubleDQN:
+    """A Double DQN on CartPole with its observation in a dictionary, replaying from
+    ``buffer`` built with ``kwargs``."""
     env = gym.wrappers.TransformObservation(
         gym.make("CartPole-v1"),
         lambda o: {"x": o},
         spaces.Dict({"x": gym.make("CartPole-v1").observation_space}),
     )
-    model = DoubleDQN(
+    return DoubleDQN(
         "MultiInputPolicy",
         env,
         learning_starts=50,
         batch_size=16,
         seed=0,
-        replay_buffer_class=DictNStepReplayBuffer,
-        replay_buffer_kwargs={"n_steps": 3, "gamma": 0.99},
+        replay_buffer_class=buffer,
+        replay_buffer_kwargs=kwargs,
     )
+
+
+def test_double_dqn_trains_on_nstep_returns() -> None:
+    model = _dict_cartpole_model(DictNStepReplayBuffer, {"n_steps": 3, "gamma": 0.99})
     before = [p.detach().clone() for p in model.q_net.parameters()]
     model.learn(200)
     assert isinstance(model.replay_buffer, DictNStepReplayBuffer)
@@ -188,20 +194,8 @@ def test_new_transitions_take_the_largest_priority_and_beta_anneals() -> None:
 
 
 def test_double_dqn_trains_on_prioritized_replay() -> None:
-    env = gym.wrappers.TransformObservation(
-        gym.make("CartPole-v1"),
-        lambda o: {"x": o},
-        spaces.Dict({"x": gym.make("CartPole-v1").observation_space}),
-    )
-    model = DoubleDQN(
-        "MultiInputPolicy",
-        env,
-        learning_starts=50,
-        batch_size=16,
-        seed=0,
-        replay_buffer_class=DictPrioritizedReplayBuffer,
-        replay_buffer_kwargs={"n_steps": 3, "gamma": 0.99, "alpha": 0.6, "beta": 0.4},
-    )
+    kwargs = {"n_steps": 3, "gamma": 0.99, "alpha": 0.6, "beta": 0.4}
+    model = _dict_cartpole_model(DictPrioritizedReplayBuffer, kwargs)
     model.learn(300)
     buf = model.replay_buffer
     assert isinstance(buf, DictPrioritizedReplayBuffer)
