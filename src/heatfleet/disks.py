@@ -13,23 +13,18 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+Grid = tuple[float, float, float, int, int]
+"""A grid as the kernel takes it: ``(x0, y0, cell, nx, ny)``."""
+
 
 @numba.njit(cache=True)
 def disk_pairs(
-    x0: float,
-    y0: float,
-    cell: float,
-    nx: int,
-    ny: int,
-    xs: NDArray[np.float64],
-    ys: NDArray[np.float64],
-    rs: NDArray[np.float64],
-    m: int,
+    grid: Grid, xs: NDArray[np.float64], ys: NDArray[np.float64], rs: NDArray[np.float64], m: int
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """``(disk, cell)`` pairs ``[P]`` of the disks ``(xs, ys, rs)`` ``[D]`` on the grid
-    ``(x0, y0, cell, nx, ny)``, each disk tested on the ``m × m`` cells from the one holding
-    its lower-left bounding-box corner: a cell counts when its nearest point lies strictly
-    inside the disk."""
+    """``(disk, cell)`` pairs ``[P]`` of the disks ``(xs, ys, rs)`` ``[D]`` on ``grid``, each
+    disk tested on the ``m × m`` cells from the one holding its lower-left bounding-box
+    corner: a cell counts when its nearest point lies strictly inside the disk."""
+    x0, y0, cell, nx, ny = grid
     n = xs.shape[0]
     disk = np.empty(n * m * m, dtype=np.int64)
     flat = np.empty(n * m * m, dtype=np.int64)

@@ -185,7 +185,8 @@ def disk_cells(
 
     m = len(_stencil(2.0 * float(rs.max()), grid.cell))
     xs, ys, rs = (np.ascontiguousarray(a, dtype=np.float64) for a in (xs, ys, rs))
-    return disk_pairs(grid.x0, grid.y0, grid.cell, grid.nx, grid.ny, xs, ys, rs, m)
+    spec = (float(grid.x0), float(grid.y0), float(grid.cell), int(grid.nx), int(grid.ny))
+    return disk_pairs(spec, xs, ys, rs, m)
 
 
 def count_disks(
