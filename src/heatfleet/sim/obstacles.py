@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from heatfleet.grid import GridSpec, box_corners
+from heatfleet.grid import box_corners
 from heatfleet.lattice import sample
 from heatfleet.sim import kernel
 from heatfleet.sim.params import TemporaryObstacleParams
@@ -34,6 +34,7 @@ from heatfleet.sim.world import (
     ORCA_SLACK_M,
     World,
     box_segments,
+    hash_grid,
     hash_segments,
     orca_hash,
     wall_hash,
@@ -80,8 +81,7 @@ def candidate_spots(world: World, p: TemporaryObstacleParams) -> NDArray[np.floa
         pts = pts[np.all((pts >= lo) & (pts <= hi), axis=1)]
     need = half + p.passage_m
     w = world.walls  # hashed again, exact up to the band's far edge whatever ORCA's reach
-    grid = GridSpec(w.x0, w.y0, w.cell, w.nx, w.ny)
-    hashed = wall_hash(w.seg, grid, need + p.aisle_band_m)
+    hashed = wall_hash(w.seg, hash_grid(w), need + p.aisle_band_m)
     clear = kernel.clearances(np.ascontiguousarray(pts), hashed)
     pts = pts[(clear >= need) & (clear <= need + p.aisle_band_m)]
     body = half + world.radius + DETOUR_MARGIN_M
@@ -112,7 +112,7 @@ class TemporaryObstacles:
         """``reach``: the farthest wall the run's agents heed (ORCA's hash, :func:`orca_hash`)."""
         self.world, self.p = world, params
         self.reach = reach + ORCA_SLACK_M
-        self.base = orca_hash(world, reach)
+        self.base = orca_hash(world, self.reach)
         self.rng = np.random.default_rng([SEED_SALT, seed])
         self.spots = candidate_spots(world, params) if params.rate_per_h > 0 else np.zeros((0, 2))
         self.half = 0.5 * math.hypot(*params.size_m)
@@ -200,8 +200,7 @@ class TemporaryObstacles:
 def merged_hash(base: kernel.WallHash, extra: NDArray[np.float64], reach: float) -> kernel.WallHash:
     """``base`` with the segments ``extra`` ``[E, 4]`` hashed on its cells within ``reach``,
     first in every cell (the static ones after, in their order)."""
-    grid = GridSpec(base.x0, base.y0, base.cell, base.nx, base.ny)
-    start, idx = hash_segments(extra, grid, reach)
+    start, idx = hash_segments(extra, hash_grid(base), reach)
     extra_cells = np.repeat(np.arange(start.size - 1), np.diff(start))
     static_cells = np.repeat(np.arange(start.size - 1), np.diff(base.start))
     cells = np.concatenate([extra_cells, static_cells])

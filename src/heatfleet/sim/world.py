@@ -268,13 +268,18 @@ def build_world(
 
 def orca_hash(world: World, reach: float) -> WallHash:
     """The world's segments hashed for a run whose agents heed walls up to ``reach`` (m, at
-    most :attr:`World.wall_reach`; :data:`ORCA_SLACK_M` added): a 1-m cell lists every segment
-    within it of any of its points, in segment order, so ORCA's obstacle lines (the segments
-    within the reach, in that order) are those the world's full hash gives, from a fraction of
-    the segments."""
+    most :attr:`World.wall_reach`, grown by :data:`ORCA_SLACK_M` by the caller): a 1-m cell
+    lists every segment within it of any of its points, in segment order, so ORCA's obstacle
+    lines (the segments within the reach, in that order) are those the world's full hash
+    gives, from a fraction of the segments."""
     nav = world.nav
     grid = GridSpec.covering(nav.x0, nav.y0, nav.x1, nav.y1, ORCA_CELL_M)
-    return wall_hash(world.walls.seg, grid, reach + ORCA_SLACK_M)
+    return wall_hash(world.walls.seg, grid, reach)
+
+
+def hash_grid(walls: WallHash) -> GridSpec:
+    """The cells a wall hash lists its segments on."""
+    return GridSpec(walls.x0, walls.y0, walls.cell, walls.nx, walls.ny)
 
 
 def wall_hash(seg: NDArray[np.float64], grid: GridSpec, reach: float) -> WallHash:
