@@ -159,7 +159,7 @@ def distance_fields(
     masks = list(settle) if settle is not None else [None] * len(problems)
     if len(masks) != len(problems):
         raise PlanningError(f"{len(masks)} settle masks for {len(problems)} problems")
-    work = [(*_problem(c, g, cell, method), m) for (c, g), m in zip(problems, masks, strict=True)]
+    work = [(*checked_problem(c, g, cell, method), m) for (c, g), m in zip(problems, masks, strict=True)]
     interpolated = method == "field_dstar"
 
     def solve(p: _Work) -> NDArray[np.float64]:
@@ -172,7 +172,7 @@ def distance_fields(
 
     if threads <= 1 or len(work) <= 1:
         return [solve(p) for p in work]
-    return list(_pool(threads).map(solve, work))
+    return list(pool(threads).map(solve, work))
 
 
 def watched(cost: NDArray[np.float64], mask: NDArray[np.bool_] | None) -> NDArray[np.bool_]:
@@ -200,16 +200,17 @@ def nodes_around(grid: GridSpec, x: float, y: float, radius: float) -> NDArray[n
 
 
 @functools.cache
-def _pool(threads: int) -> ThreadPoolExecutor:
+def pool(threads: int) -> ThreadPoolExecutor:
     """The process's pool of ``threads`` solver threads (kept: starting threads every second
     costs as much as a field)."""
     return ThreadPoolExecutor(threads, thread_name_prefix="field")
 
 
-def _problem(
+def checked_problem(
     cost: NDArray[np.floating], goal: NDArray[np.floating], cell: float, method: str
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The checked cost and the goal's node values in cell units (the solver's start)."""
+    """The checked cost ``[ny, nx]`` and the goal's node values ``[ny+1, nx+1]`` in cell units
+    (a solver's start); a :class:`PlanningError` names what is wrong."""
     cost = check_cost(cost)
     g0 = np.asarray(goal, dtype=np.float64)
     if g0.shape != (cost.shape[0] + 1, cost.shape[1] + 1):

@@ -33,18 +33,21 @@ def point_goal(
     c0 = cost[cj, ci]
     if not math.isfinite(c0):
         raise PlanningError(f"goal ({x:g}, {y:g}) lies in an obstacle cell (i={ci}, j={cj})")
-    jj, ii = np.mgrid[0 : grid.ny + 1, 0 : grid.nx + 1]
-    d = np.hypot(grid.x0 + ii * grid.cell - x, grid.y0 + jj * grid.cell - y)
     r = exact_radius + 1
     block = cost[max(cj - r, 0) : cj + r + 1, max(ci - r, 0) : ci + r + 1]
     near = block.shape == (2 * r + 1, 2 * r + 1) and bool(np.all(block == c0))
+    # the nodes that can be given a value: within r nodes of the goal's cell
+    j0, i0 = max(cj - r, 0), max(ci - r, 0)
+    jj, ii = np.mgrid[j0 : min(cj + r + 2, grid.ny + 1), i0 : min(ci + r + 2, grid.nx + 1)]
+    d = np.hypot(grid.x0 + ii * grid.cell - x, grid.y0 + jj * grid.cell - y)
     goal = np.full((grid.ny + 1, grid.nx + 1), np.inf)
+    window = goal[j0 : j0 + d.shape[0], i0 : i0 + d.shape[1]]
     if near:
         inside = d <= exact_radius * grid.cell
-        goal[inside] = d[inside] * c0
+        window[inside] = d[inside] * c0
     else:  # only the corners of the goal's own cell
         for i, j in ((ci, cj), (ci + 1, cj), (ci, cj + 1), (ci + 1, cj + 1)):
-            goal[j, i] = d[j, i] * c0
+            window[j - j0, i - i0] = d[j - j0, i - i0] * c0
     return goal
 
 
