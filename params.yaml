@@ -230,7 +230,7 @@ rl:
     horizons: [2, 5, 10]
     batch: 4
     n_jobs: 2
-  baselines: {occupied_cost: 20.0, horizon_s: 10}
+  baselines: {occupied_cost: 20.0, horizon_s: 10, replan: recompute}
   evaluate:
     seed: 0
     episodes: 100
@@ -279,6 +279,7 @@ serve:
   occupied_cost: 20.0
   horizon_s: 10
   follower: replan_learned
+  replan: recompute
   threads: 2
   cameras: {file: null, cols: 2, rows: 2, overlap_m: 2.0}
   assembly: {merge_m: 0.5, min_confidence: 0.3, camera_timeout_s: 3.0, max_ahead_s: 30.0, human_radius_m: 0.3}

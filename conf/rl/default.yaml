@@ -64,6 +64,7 @@ beliefs:                  # stage beliefs: the learned forecaster's beliefs for 
 baselines:
   occupied_cost: 20.0     # (c), (d): added cost per worker in a cell (and half of it next to one)
   horizon_s: 10           # (d), (e): forecasts up to this far ahead, by arrival time
+  replan: recompute       # (c)-(e) every second: recompute (settled around the robot) | repair (from the second before); same values, see docs/BENCHMARKS.md
 evaluate:
   seed: 0                 # draws the evaluation episodes (training seeds apart: every seed plays the same ones)
   episodes: 100           # per evaluation group

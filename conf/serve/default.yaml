@@ -11,6 +11,7 @@ robots: 5                 # AMRs served, parked at the bays beside fleet.charger
 occupied_cost: 20.0       # cost added per expected worker in a cell (half of it next to one), as rl.baselines
 horizon_s: 10             # the robots' replanning reads forecasts up to this far ahead, by arrival time
 follower: replan_learned  # how robots move: agent (models/rl/policy.pt) | shortest | costmap | replan | replan_learned (rl.baselines (a)-(c), (e))
+replan: recompute         # replanning robots every second: recompute (settled around the robot) | repair (from the second before)
 threads: 2                # threads each second's distance fields (station groups, robots) are solved on
 cameras:
   file: null              # a cameras file (name and field-of-view polygon each); null: tiles

@@ -18,7 +18,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from heatfleet.errors import ConfigError
-from heatfleet.followers import LIVE, Follower
+from heatfleet.followers import LIVE, Follower, ReplanMode
 from heatfleet.io import read_yaml_mapping
 from heatfleet.sim.params import SimParams
 from heatfleet.sim.profiles import WorkerProfiles
@@ -394,6 +394,8 @@ class RLBaselinesConfig(_Strict):
 
     occupied_cost: float = Field(ge=0)
     horizon_s: int = Field(ge=0)
+    replan: ReplanMode
+    """How (c)–(e) get their field every second (the same values either way)."""
 
 
 class RLEvaluateConfig(_Strict):
@@ -611,6 +613,8 @@ class ServeConfig(_Strict):
     occupied_cost: float = Field(ge=0)
     horizon_s: int = Field(ge=0)
     follower: Follower
+    replan: ReplanMode
+    """How the replanning followers get their robots' fields every second."""
     threads: int = Field(ge=1)
     cameras: ServeCamerasConfig
     assembly: ServeAssemblyConfig

@@ -13,6 +13,10 @@ from typing import Literal, get_args
 Follower = Literal["agent", "shortest", "costmap", "replan", "replan_oracle", "replan_learned"]
 """A follower's name."""
 
+ReplanMode = Literal["recompute", "repair"]
+"""How the replanning followers get their field every second: recomputed around the robot, or
+repaired from the second before (:class:`heatfleet.planning.repair.Replanner`)."""
+
 FOLLOWERS: tuple[Follower, ...] = get_args(Follower)
 """Every follower, the agent first, then the baselines (a)–(e) in order."""
 

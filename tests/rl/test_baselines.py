@@ -79,6 +79,25 @@ def test_the_learned_replanner_is_the_oracle_one_on_perfect_beliefs() -> None:
     assert "replan_learned" not in POLICIES
 
 
+def test_replanners_drive_the_same_whether_they_recompute_or_repair() -> None:
+    """A crowd walks across the hall: (c) and (d) repairing their fields from the second
+    before take the very decisions of recomputing them."""
+    layout = open_layout(30, 20)
+    frames = np.zeros((200, *layout.grid.shape), dtype=np.uint8)
+    for t in range(200):
+        frames[t, 6:14, (4 + t // 2) % 30] = 2  # a line of workers walking east
+        frames[t, (3 + t) % 20, 10:13] = 1  # and a group walking north
+    run = RunFrames("toy/walk", "toy", 15, 0, frames)
+    env = _env(layout, run)
+    cfg = validate(compose(["rl.baselines.replan=repair"])).rl.baselines
+    repairing = baselines(cfg)
+    for name in ("replan", "replan_oracle"):
+        a = play(env, Episode(0, 0, "W", "E"), POLICIES[name])
+        b = play(env, Episode(0, 0, "W", "E"), repairing[name])
+        assert a == b, name
+        assert a.success and a.time_s > 25  # around the crowd: longer than the 24-s straight run
+
+
 def test_the_costmap_baseline_follows_the_cost_map() -> None:
     layout = open_layout(30, 20)
     layout.cost[5:15, 10:20] = 16.0  # an expensive block in the middle of the hall

@@ -146,6 +146,29 @@ def test_a_robot_is_dispatched_and_commanded_through_its_task(tmp_path: Path) ->
         service.fleet.pose("amr1", 200.0, -5.0, 3.0, None)
 
 
+def test_repairing_robots_fields_drives_them_as_recomputing_does(tmp_path: Path) -> None:
+    """Two sites, one recomputing each robot's field every second and one repairing it, fed
+    the same moving people: the same commands every second."""
+    services = []
+    for mode in ("recompute", "repair"):
+        write_site(tmp_path / mode, forecaster=False)
+        svc = LiveService(site_config(f"serve.replan={mode}", forecaster=False), tmp_path / mode)
+        svc.fleet.add_tasks([Task("T1", 0.0, "W", "E", 0, 600.0)])
+        services.append(svc)
+    for t in range(60):
+        people = [(5.5 + (t % 20), 10.5), (15.5, 3.5 + (t % 12))]
+        commands = []
+        for svc in services:
+            feed(svc, t, people)
+            commands.append(svc.fleet.commands)
+            for rid, c in svc.fleet.commands.items():
+                if c.heading_deg is not None:
+                    svc.fleet.pose(rid, t + 1.0, *c.waypoint, None)
+        assert commands[0] == commands[1], t
+    assert services[1].loop.replanner.mode == "repair"
+    assert services[0].fleet.done == services[1].fleet.done == ["T1"]
+
+
 def test_bad_messages_are_refused_with_their_reason(service: LiveService) -> None:
     cam = service.site.cameras[0].name
     cases = [

@@ -53,25 +53,27 @@ def _solve(
     w: int,
 ) -> None:
     """Settle the nodes from the finite seeds of ``g`` (padded and flat, see
-    :mod:`heatfleet.planning.kernel`; in place) in Dijkstra order: all of them, or, when
-    ``watch`` marks some, until those are settled (the rest then ``inf``). ``done`` marks the
-    border nodes on entry, every settled node on return."""
+    :mod:`heatfleet.planning.kernel`; in place): all of them in Dijkstra order, or, when
+    ``watch`` marks some, in A* order towards them (:func:`heatfleet.planning.kernel.focus_on`)
+    until those are settled (the rest then ``inf``). ``done`` marks the border nodes on entry,
+    every settled node on return."""
     off = K.offsets(w)
     waiting = 0
     for p in range(g.size):
         if watch[p]:
             waiting += 1
     early = waiting > 0
+    focus = K.focus_on(cost, watch, w)
     cap = g.size * 9 + 16  # each node is pushed at most 9 times: once as a seed, once a neighbour
     keys = np.empty(cap, dtype=np.float64)
     vals = np.empty(cap, dtype=np.int64)
     size = 0
     for p in range(g.size):
         if g[p] < np.inf and not done[p]:
-            size = K.heap_push(keys, vals, size, g[p], p)
+            size = K.heap_push(keys, vals, size, g[p] + K.heuristic(p, focus, w), p)
     while size > 0:
         d, p, size = K.heap_pop(keys, vals, size)
-        if done[p] or d > g[p]:
+        if done[p] or d > g[p] + K.heuristic(p, focus, w):
             continue
         done[p] = True
         if watch[p]:
@@ -89,7 +91,7 @@ def _solve(
                 v = K.edge_value(g, cost, s, back, off)
             if v < g[s]:
                 g[s] = v
-                size = K.heap_push(keys, vals, size, v, s)
+                size = K.heap_push(keys, vals, size, v + K.heuristic(s, focus, w), s)
     if early:  # the tentative values of the nodes not settled are only upper bounds
         for p in range(g.size):
             if not done[p]:
@@ -149,9 +151,11 @@ def distance_fields(
 
     Args:
         settle: per problem, the nodes ``[ny+1, nx+1]`` whose values are needed (e.g.
-            :func:`nodes_around` a robot; None: all): the solve stops once every one of them
-            that touches a free cell is settled. Settled nodes hold exactly the full solve's
-            values (Dijkstra order: a settled node never changes); the others ``inf``.
+            :func:`nodes_around` a robot; None: all): the solve goes in A* order towards them
+            and stops once every one of them that touches a free cell is settled. Settled
+            nodes hold exactly the full solve's values (a node is settled only after every
+            node it depends on, see :data:`heatfleet.planning.kernel.FOCUS_SLOPE`); the others
+            ``inf``.
 
     Returns:
         One ``[ny+1, nx+1]`` field per problem, in their order.

@@ -30,6 +30,11 @@ TRI_STRAIGHT = np.array([0, 2, 2, 4, 4, 6, 6, 0], dtype=np.int64)
 TRI_DIAGONAL = np.array([1, 1, 3, 3, 5, 5, 7, 7], dtype=np.int64)
 TRI_CELL = np.array([3, 3, 2, 2, 0, 0, 1, 1], dtype=np.int64)
 TRI_OTHER = np.array([1, 2, 3, 0, 2, 1, 0, 3], dtype=np.int64)
+FOCUS_SLOPE = 0.7
+"""The focus heuristic's slope in units of the least cell cost: below ``1/√2``, so that every
+node's value exceeds that of each neighbour it depends on by more than the heuristic's change
+between them (at least ``c/√2`` for a straight neighbour, ``c`` for a diagonal one, ``c`` the
+cheapest cell) and nodes settled in key order come after everything they depend on."""
 # Per neighbour k: the two cells beside the edge to it (the same one twice for a diagonal).
 EDGE_A = np.array([1, 3, 2, 2, 0, 0, 0, 1], dtype=np.int64)
 EDGE_B = np.array([3, 3, 3, 2, 2, 0, 1, 1], dtype=np.int64)
@@ -136,6 +141,37 @@ def edge_value(
     edge costs the cheaper of its two cells, a diagonal ``√2`` times its cell's cost."""
     c = min(cost[p + off[8 + EDGE_A[k]]], cost[p + off[8 + EDGE_B[k]]])
     return g[p + off[k]] + (SQRT2 * c if k % 2 == 1 else c)
+
+
+@numba.njit(cache=True, inline="always")
+def heuristic(p: int, focus: NDArray[np.float64], w: int) -> float:
+    """The focus heuristic at padded node ``p``: ``slope`` × its distance in cells to the
+    point ``(col, row)`` of ``focus = [col, row, slope, …]`` (0 when the slope is 0)."""
+    if focus[2] == 0.0:
+        return 0.0
+    row = p // w
+    dx = p - row * w - focus[0]
+    dy = row - focus[1]
+    return focus[2] * math.sqrt(dx * dx + dy * dy)
+
+
+@numba.njit(cache=True)
+def focus_on(cost: NDArray[np.float64], watch: NDArray[np.bool_], w: int) -> NDArray[np.float64]:
+    """``[col, row, slope]``: the centre of the ``watch`` nodes and ``FOCUS_SLOPE`` × the least
+    cell cost (slope 0 without watched nodes or free cells)."""
+    col = row = 0.0
+    n = 0
+    least = np.inf
+    for p in range(watch.size):
+        least = min(least, cost[p])
+        if watch[p]:
+            r = p // w
+            col += p - r * w
+            row += r
+            n += 1
+    if n == 0 or least == np.inf:
+        return np.zeros(3)
+    return np.array([col / n, row / n, FOCUS_SLOPE * least])
 
 
 @numba.njit(cache=True, inline="always")

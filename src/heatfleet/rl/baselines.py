@@ -17,6 +17,9 @@ field value, so it moves exactly as the agent can.
     (spread to the eight cells around as in (c)), the current heatmap's workers before the first
     horizon.
 
+(c)–(e) get their field every second from a :class:`~heatfleet.planning.repair.Replanner`,
+recomputed or repaired (``rl.baselines.replan``; the same values either way).
+
 Every baseline treats the cells of a temporary object as obstacles while it stands: (a) and
 (b) follow their field around the objects standing (:meth:`PathFollowEnv.guidance`), (c) and
 (d) replan around them.
@@ -30,12 +33,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.config import RLBaselinesConfig
-from heatfleet.followers import BASELINES, REPLAN_LEARNED
+from heatfleet.followers import BASELINES, REPLAN, REPLAN_LEARNED, REPLAN_ORACLE, REPLANNERS
 from heatfleet.grid import GridSpec
 from heatfleet.planning.costmap import worker_cost
 from heatfleet.planning.fields import nodes_around
+from heatfleet.planning.repair import Replanner
 from heatfleet.rl.beliefs import Beliefs
-from heatfleet.rl.env import PathFollowEnv, closed_field
+from heatfleet.rl.env import PathFollowEnv, closed_problem
 from heatfleet.rl.evaluate import Policy
 from heatfleet.rl.motion import best_heading
 
@@ -63,13 +67,15 @@ def by_arrival(
     return out
 
 
-def _field(env: PathFollowEnv, cost: NDArray[np.float64]) -> NDArray[np.float64]:
+def _field(env: PathFollowEnv, cost: NDArray[np.float64], plans: Replanner) -> NDArray[np.float64]:
     """The field to the goal on ``cost`` around this second's temporary objects (the goal's
     cell open), settled only as far as the greedy step reads it (the nodes around the robot
-    within one move: their values are the full field's, bit for bit)."""
+    within one move: their values are the full field's), by ``plans``."""
     reach = env.cfg.speed_mps + env.layout.grid.cell
     near = nodes_around(env.layout.grid, env.x, env.y, reach)
-    return closed_field(env.layout, cost, env.goal, env.closure, near)
+    closed, goal = closed_problem(env.layout, cost, env.goal, env.closure)
+    key = (id(env), env.goal)  # a repair goes on from the field of this episode's last second
+    return plans.fields([(key, closed, goal, near)])[0]
 
 
 def arrival_seconds(
@@ -102,8 +108,11 @@ def baselines(cfg: RLBaselinesConfig, learned: Beliefs | None = None) -> dict[st
             cache[row] = worker_cost(frames[row], cfg.occupied_cost)
         return cache[row]
 
+    plans = {name: Replanner(cfg.replan) for name in REPLANNERS}  # one each: their own repairs
+
     def replan(env: PathFollowEnv) -> NDArray[np.float64]:
-        return _field(env, env.layout.cost + cached_cost(env.run.frames, env.t))
+        extra = cached_cost(env.run.frames, env.t)
+        return _field(env, env.layout.cost + extra, plans[REPLAN])
 
     def replan_oracle(env: PathFollowEnv) -> NDArray[np.float64]:
         tau = _arrival(env, cfg.horizon_s)
@@ -111,7 +120,7 @@ def baselines(cfg: RLBaselinesConfig, learned: Beliefs | None = None) -> dict[st
         rows = np.minimum(env.t + np.arange(cfg.horizon_s + 1), frames.shape[0] - 1)
         ahead = np.stack([cached_cost(frames, int(r)) for r in rows])
         extra = np.take_along_axis(ahead, tau[None], axis=0)[0]
-        return _field(env, env.layout.cost + extra)
+        return _field(env, env.layout.cost + extra, plans[REPLAN_ORACLE])
 
     def replan_learned(env: PathFollowEnv) -> NDArray[np.float64]:
         assert learned is not None
@@ -122,7 +131,7 @@ def baselines(cfg: RLBaselinesConfig, learned: Beliefs | None = None) -> dict[st
         extra = by_arrival(
             np.stack(layers), np.asarray(learned.horizons), _arrival(env, cfg.horizon_s)
         )
-        return _field(env, env.layout.cost + extra)
+        return _field(env, env.layout.cost + extra, plans[REPLAN_LEARNED])
 
     fields: tuple[FieldFn, ...] = (
         lambda env: env.guidance("obstacles"),  # (a)

@@ -556,10 +556,17 @@ def closed_field(
     """``[ny+1, nx+1]`` the Field D* field to ``goal`` on ``cost`` ``[ny, nx]`` with the cells
     ``closure`` closes as obstacles (the goal's own cell kept open; None: none), settled on the
     nodes ``settle`` only when given (:func:`heatfleet.planning.fields.distance_fields`)."""
+    return distance_fields([closed_problem(layout, cost, goal, closure)], settle=[settle])[0]
+
+
+def closed_problem(
+    layout: PlanningLayout, cost: NDArray[np.float64], goal: Point, closure: Closure | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The costs ``[ny, nx]`` with the cells ``closure`` closes as obstacles (the goal's own
+    cell kept open; None: none) and the goal's node values ``[ny+1, nx+1]`` on them."""
     if closure is not None:
         cost = np.where(closure.opened(layout.grid, [goal]).cells, np.inf, cost)
-    problem = (cost, point_goal(layout.grid, cost, *goal))
-    return distance_fields([problem], settle=[settle])[0]
+    return cost, point_goal(layout.grid, cost, *goal)
 
 
 def descent_successors(

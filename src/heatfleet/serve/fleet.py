@@ -139,7 +139,8 @@ class LiveFleet:
         layout = self.loop.site.layout
         on_leg = [r for r in robots if r.robot_id in goals]
         reach = self.speed_mps + layout.grid.cell  # what one second's look-ahead reads
-        solved = self.loop.robot_fields([((r.x, r.y), goals[r.robot_id]) for r in on_leg], reach)
+        legs = [((r.x, r.y), goals[r.robot_id]) for r in on_leg]
+        solved = self.loop.robot_fields(legs, reach, [r.robot_id for r in on_leg])
         return {
             r.robot_id: best_heading(
                 layout.grid, layout.blocked, fld, r.x, r.y, self._stride(goals[r.robot_id])

@@ -25,11 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from heatfleet.followers import COSTMAP, REPLAN, REPLAN_LEARNED, SHORTEST, Follower
+from heatfleet.followers import COSTMAP, REPLAN, REPLAN_LEARNED, SHORTEST, Follower, ReplanMode
 from heatfleet.grid import GridSpec
 from heatfleet.lattice import sample
 from heatfleet.planning.costmap import group_fields, worker_cost
 from heatfleet.planning.fields import distance_fields, nodes_around
+from heatfleet.planning.repair import Replanner
 from heatfleet.planning.goals import point_goal
 from heatfleet.planning.paths import extract_path
 from heatfleet.rl.baselines import arrival_seconds, by_arrival
@@ -79,6 +80,8 @@ class LiveLoop:
         follower: how robots plan (:data:`heatfleet.followers.LIVE`; see :meth:`robot_cost`;
             the agent decides second by second, a plan for it is baseline (e)'s).
         threads: the threads a second's distance fields are solved on.
+        replan: how a replanning robot's field is found every second
+            (:class:`~heatfleet.planning.repair.Replanner`).
     """
 
     def __init__(
@@ -89,8 +92,10 @@ class LiveLoop:
         speed_mps: float,
         follower: Follower = REPLAN_LEARNED,
         threads: int = 1,
+        replan: ReplanMode = "recompute",
     ):
         self.site, self.follower = site, follower
+        self.replanner = Replanner(replan, site.layout.grid.cell)
         self.occupied_cost, self.speed, self.threads = occupied_cost, speed_mps, threads
         f = site.forecaster
         h = min(horizon_s, f.p) if f is not None else 0
@@ -154,12 +159,17 @@ class LiveLoop:
         return base + by_arrival(e.costs, e.horizons, tau)
 
     def robot_fields(
-        self, legs: Sequence[tuple[Point, Point]], reach_m: float | None = None
+        self,
+        legs: Sequence[tuple[Point, Point]],
+        reach_m: float | None = None,
+        robots: Sequence[str] | None = None,
     ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
         """For each ``(start, goal)``: the cost ``[ny, nx]`` of a robot at ``start``
         (:meth:`robot_cost`) and the Field D* field ``[ny+1, nx+1]`` to ``goal`` on it, all
         solved on the loop's threads; with ``reach_m``, settled only within that many metres
-        of the start (exactly the full field's values there, ``inf`` beyond)."""
+        of the start (exactly the full field's values there, ``inf`` beyond). ``robots`` names
+        each leg's robot: a repairing replanner goes on from its field of the second before
+        (without: each leg its own)."""
         lay = self.site.layout
         if self.follower in STATIC:
             cost = lay.static_cost(STATIC[self.follower])
@@ -167,9 +177,11 @@ class LiveLoop:
         g = lay.grid
         costs = [self.robot_cost(*start) for start, _ in legs]
         goals = [point_goal(g, c, *goal) for c, (_, goal) in zip(costs, legs, strict=True)]
-        near = None if reach_m is None else [nodes_around(g, *s, reach_m) for s, _ in legs]
-        problems = list(zip(costs, goals, strict=True))
-        fields = distance_fields(problems, g.cell, threads=self.threads, settle=near)
+        near = [None if reach_m is None else nodes_around(g, *s, reach_m) for s, _ in legs]
+        names = list(robots) if robots is not None else [("leg", k) for k in range(len(legs))]
+        keys = [(name, goal) for name, (_, goal) in zip(names, legs, strict=True)]
+        problems = list(zip(keys, costs, goals, near, strict=True))
+        fields = self.replanner.fields(problems, threads=self.threads)
         return list(zip(costs, fields, strict=True))
 
     def _static_field(self, cost: NDArray[np.float64], goal: Point) -> NDArray[np.float64]:

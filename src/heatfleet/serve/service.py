@@ -82,7 +82,7 @@ class LiveService:
         self.assembler = FrameAssembler(grid, self.site.cameras, rule, start)
         env = cfg.rl.env
         self.loop = LiveLoop(
-            self.site, s.occupied_cost, s.horizon_s, env.speed_mps, s.follower, s.threads
+            self.site, s.occupied_cost, s.horizon_s, env.speed_mps, s.follower, s.threads, s.replan
         )
         robots = {
             f"amr{k + 1}": LiveRobot(f"amr{k + 1}", x, y, cfg.fleet.robots.battery_s)
