@@ -2,8 +2,11 @@
 
 Times, as medians, one field to a station group and the fields to all station groups of the
 layout (9 groups), for Field D*, 8-connected Dijkstra and scikit-fmm (``travel_time``, the peer)
-in the same run. numba code is single-threaded, so each figure is one core. Writes
-``reports/benchmarks/planning.json``. Run: ``python benchmarks/planning.py``.
+in the same run. numba code is single-threaded, so each figure is one core. Accuracy, in the
+same run: the relative error against exact distances on an empty grid (a point goal off the
+lattice, nodes or cell centres at least 5 cells away) of Field D*, Dijkstra-8 and scikit-fmm
+(second order). Writes ``reports/benchmarks/planning.json``. Run:
+``python benchmarks/planning.py``.
 """
 
 from __future__ import annotations
@@ -16,12 +19,14 @@ import numpy as np
 import skfmm
 from _common import machine, median_time
 
+from heatfleet.grid import GridSpec
 from heatfleet.io import write_json_atomic
 from heatfleet.layout.access import access_points
 from heatfleet.layout.objects_xml import read_objects_xml
 from heatfleet.layout.raster import walkable_mask
 from heatfleet.planning.costmap import cost_map, group_goal, station_groups
 from heatfleet.planning.fields import distance_field
+from heatfleet.planning.goals import point_goal
 
 ROOT = Path(__file__).resolve().parents[1]
 STAR_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
@@ -78,10 +83,40 @@ def main() -> None:
         }
         rows.append(row)
         print(json.dumps(row))
+    accuracy = [_accuracy(n) for n in (100, 200)]
+    print(json.dumps(accuracy))
     write_json_atomic(
         args.out,
-        {"benchmark": "planning", "machine": machine(), "repeats": args.repeats, "rows": rows},
+        {
+            "benchmark": "planning",
+            "machine": machine(),
+            "repeats": args.repeats,
+            "rows": rows,
+            "accuracy": accuracy,
+        },
     )
+
+
+def _accuracy(n: int) -> dict[str, object]:
+    """Mean and largest relative errors against the exact distance to a point goal on an
+    empty ``n × n`` grid of 1-m cells, at least 5 m from the goal."""
+    grid = GridSpec(0.0, 0.0, 1.0, n, n)
+    cost = np.ones(grid.shape)
+    gx, gy = n / 2 + 0.3, n / 2 + 0.6
+    jj, ii = np.mgrid[0 : n + 1, 0 : n + 1]
+    exact = np.hypot(ii - gx, jj - gy)
+    far = exact >= 5
+    out: dict[str, object] = {"grid": f"{n}x{n} @ 1 m"}
+    for method in ("field_dstar", "dijkstra8"):
+        field = distance_field(cost, point_goal(grid, cost, gx, gy), 1.0, method)  # type: ignore[arg-type]
+        rel = np.abs(field[far] - exact[far]) / exact[far]
+        out[f"{method}_mean"], out[f"{method}_max"] = float(rel.mean()), float(rel.max())
+    xs, ys = grid.cell_centers()
+    d = np.hypot(xs - gx, ys - gy)
+    fmm = skfmm.travel_time(d - 0.5, np.ones(grid.shape), dx=1.0, order=2) + 0.5
+    rel = np.abs(fmm[d >= 5] - d[d >= 5]) / d[d >= 5]
+    out["skfmm_mean"], out["skfmm_max"] = float(rel.mean()), float(rel.max())
+    return out
 
 
 if __name__ == "__main__":

@@ -60,8 +60,10 @@ def _solve(
     off = K.offsets(w)
     waiting = 0
     for p in range(g.size):
-        if watch[p]:
+        if watch[p] and K.touches_free(cost, p, off):
             waiting += 1
+        else:  # a node between obstacles only is never settled: not waited for
+            watch[p] = False
     early = waiting > 0
     focus = K.focus_on(cost, watch, w)
     cap = g.size * 9 + 16  # each node is pushed at most 9 times: once as a seed, once a neighbour
@@ -170,7 +172,7 @@ def distance_fields(
         cost, values, mask = p
         nny, nnx = values.shape
         g = K.pad_nodes(values)
-        watch = K.pad_mask(watched(cost, mask))
+        watch = _watch((nny, nnx), mask)
         _solve(K.pad_cost(cost), g, K.border(nny, nnx), watch, interpolated, nnx + 2)
         return K.unpad_nodes(g, nny, nnx) * cell
 
@@ -179,18 +181,14 @@ def distance_fields(
     return list(pool(threads).map(solve, work))
 
 
-def watched(cost: NDArray[np.float64], mask: NDArray[np.bool_] | None) -> NDArray[np.bool_]:
-    """The nodes ``[ny+1, nx+1]`` a solve waits for: those of ``mask`` that touch a free cell
-    (a node between obstacles only is never settled); none (settle all) without a mask."""
-    nodes = (cost.shape[0] + 1, cost.shape[1] + 1)
+def _watch(nodes: tuple[int, int], mask: NDArray[np.bool_] | None) -> NDArray[np.bool_]:
+    """The padded flat mask of the nodes a solve waits for (:func:`distance_fields`); none
+    (settle all) without a mask."""
     if mask is None:
-        return np.zeros(nodes, dtype=np.bool_)
+        return np.zeros((nodes[0] + 2) * (nodes[1] + 2), dtype=np.bool_)
     if mask.shape != nodes:
         raise PlanningError(f"a settle mask must have the node shape {nodes}, got {mask.shape}")
-    free = np.pad(np.isfinite(cost), 1)
-    touches = free[:-1, :-1] | free[1:, :-1] | free[:-1, 1:] | free[1:, 1:]
-    watched: NDArray[np.bool_] = np.asarray(mask, dtype=np.bool_) & touches
-    return watched
+    return K.pad_mask(mask)
 
 
 def nodes_around(grid: GridSpec, x: float, y: float, radius: float) -> NDArray[np.bool_]:

@@ -51,12 +51,18 @@ def pad_cost(cost: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def pad_nodes(values: NDArray[np.float64]) -> NDArray[np.float64]:
     """``[(ny+3)·(nx+3)]`` node values ``[ny+1, nx+1]`` with a border of ``inf``, flat."""
-    return np.pad(np.asarray(values, dtype=np.float64), 1, constant_values=np.inf).ravel()
+    nny, nnx = np.shape(values)
+    out = np.full((nny + 2, nnx + 2), np.inf)
+    out[1:-1, 1:-1] = values
+    return out.ravel()
 
 
 def pad_mask(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
     """``[(ny+3)·(nx+3)]`` a node mask ``[ny+1, nx+1]`` with a border of False, flat."""
-    return np.pad(np.asarray(mask, dtype=np.bool_), 1).ravel()
+    nny, nnx = np.shape(mask)
+    out = np.zeros((nny + 2, nnx + 2), dtype=np.bool_)
+    out[1:-1, 1:-1] = mask
+    return out.ravel()
 
 
 def border(nny: int, nnx: int) -> NDArray[np.bool_]:
@@ -80,6 +86,15 @@ def offsets(w: int) -> NDArray[np.int64]:
         off[k] = NBR_DI[k] + NBR_DJ[k] * w
     off[8:] = np.array([-w - 1, -w, -1, 0])
     return off
+
+
+@numba.njit(cache=True, inline="always")
+def touches_free(cost: NDArray[np.float64], p: int, off: NDArray[np.int64]) -> bool:
+    """Whether padded node ``p`` is a corner of a free (finite-cost) cell."""
+    for c in range(8, 12):
+        if cost[p + off[c]] < np.inf:
+            return True
+    return False
 
 
 @numba.njit(cache=True, inline="always")

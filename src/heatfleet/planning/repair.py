@@ -301,6 +301,19 @@ def _take_goal(
 
 
 @numba.njit(cache=True)
+def _free_nodes(cost: NDArray[np.float64], mask: NDArray[np.bool_], w: int) -> NDArray[np.int64]:
+    """The padded flat nodes of ``mask`` that touch a free cell."""
+    off = K.offsets(w)
+    out = np.empty(mask.sum(), dtype=np.int64)
+    n = 0
+    for p in np.flatnonzero(mask):
+        if K.touches_free(cost, p, off):
+            out[n] = p
+            n += 1
+    return out[:n].copy()
+
+
+@numba.njit(cache=True)
 def _field_out(g: NDArray[np.float64], watch: NDArray[np.int64]) -> NDArray[np.float64]:
     """``g`` on the ``watch`` nodes, ``inf`` elsewhere; all of ``g`` without them."""
     if watch.size == 0:
@@ -447,11 +460,7 @@ class FieldRepair:
         if settle.shape != self.shape:
             want = self.shape
             raise PlanningError(f"a settle mask must have the node shape {want}, got {settle.shape}")
-        j, i = np.nonzero(settle)
-        w = self._w
-        nodes = (j + 1) * w + i + 1
-        cells = self._cost[nodes[:, None] + np.array([-w - 1, -w, -1, 0])]
-        return nodes[np.isfinite(cells).any(axis=1)]
+        return _free_nodes(self._cost, K.pad_mask(settle), self._w)
 
     def _focus_on(self, watch: NDArray[np.int64]) -> NDArray[np.float64]:
         """The heuristic's ``[col, row, slope, row width, key offset]`` for this update; the
