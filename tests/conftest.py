@@ -32,6 +32,13 @@ def external() -> Path:
     return EXTERNAL
 
 
+@pytest.fixture(autouse=True)
+def _world_cache(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Commands that keep built worlds keep them in the session's temporary folder, never in
+    the user's ``~/.cache``."""
+    monkeypatch.setenv("HEATFLEET_CACHE", str(tmp_path_factory.getbasetemp() / "cache"))
+
+
 def random_run(
     n_frames: int = 30, nx: int = 7, ny: int = 5, density: float = 0.2, seed: int = 0
 ) -> tuple[HeatmapMeta, np.ndarray]:

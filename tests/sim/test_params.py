@@ -58,6 +58,7 @@ def test_simulate_command_runs_with_conf_sim_and_overrides(
 ) -> None:
     runner = CliRunner()
     args = ["simulate", str(STAR_XML), "--out", str(tmp_path / "run"), "--duration", "10"]
+    args.append("--no-world-cache")  # build_world is the stand-in above
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
     assert simulated["params"] == SimParams()

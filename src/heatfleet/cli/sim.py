@@ -39,6 +39,13 @@ def simulate(
     dt: Annotated[
         float | None, typer.Option(help="Simulation step (s), dividing 1 s (sets sim.dt).")
     ] = None,
+    world_cache: Annotated[
+        bool,
+        typer.Option(
+            "--world-cache/--no-world-cache",
+            help="Keep the built world in $HEATFLEET_CACHE (~/.cache/heatfleet) for the next run.",
+        ),
+    ] = True,
     overrides: OverridesArg = None,
 ) -> None:
     """Simulate workers on a layout and record 1 Hz heatmaps (+ usage log, trajectories), with
@@ -49,11 +56,13 @@ def simulate(
     from heatfleet.sim.profiles import read_profiles
     from heatfleet.sim.run import Recording, RunSpec, simulate_run
     from heatfleet.sim.world import build_world
+    from heatfleet.sim.world_cache import cached_world
 
     cfg = configured([*(overrides or []), *([] if dt is None else [f"sim.dt={dt}"])])
     profiles = cfg.workers if workers is None else read_profiles(workers)
     layout, grid = layout_on_grid(objects_xml, cell, bounds)
-    world = build_world(layout, radius=profiles.radius_m, threads=os.cpu_count() or 1)
+    build = cached_world if world_cache else build_world
+    world = build(layout, radius=profiles.radius_m, threads=os.cpu_count() or 1)
     spec = RunSpec(world, profiles, n_workers, seed, duration, cfg.sim.params())
     metrics = simulate_run(spec, Recording(out, grid, trajectories), progress=True)
     typer.echo(json.dumps({k: v for k, v in metrics.items() if k != "stations"}, indent=1))

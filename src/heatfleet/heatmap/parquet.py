@@ -11,7 +11,7 @@ carry count 0 and mark a cell no camera saw that second. See ``docs/heatmap-form
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import replace
 from pathlib import Path
 from types import TracebackType
@@ -29,6 +29,30 @@ from heatfleet.io import atomic_path
 
 if TYPE_CHECKING:
     import pandas as pd
+
+def arrow_array(values: NDArray[np.generic] | Sequence[Any], kind: pa.DataType) -> pa.Array:
+    """An Arrow array of ``kind`` over numbers or booleans ``values [N]`` (numpy) or a list of
+    strings, built from its buffers: ``pa.array`` imports pandas (half a second at start-up)
+    to ask whether its input is a Series."""
+    if pa.types.is_string(kind):
+        encoded = [str(v).encode() for v in values]
+        offsets = np.zeros(len(encoded) + 1, dtype=np.int32)
+        np.cumsum([len(e) for e in encoded], out=offsets[1:])
+        buffers = [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(encoded))]
+        return pa.Array.from_buffers(kind, len(encoded), buffers)
+    arr = np.asarray(values)
+    if pa.types.is_boolean(kind):
+        data = np.packbits(arr.astype(bool), bitorder="little")
+    else:
+        data = np.ascontiguousarray(arr, dtype=kind.to_pandas_dtype())
+    return pa.Array.from_buffers(kind, len(arr), [None, pa.py_buffer(data)])
+
+
+def arrow_table(columns: dict[str, Any], schema: pa.Schema) -> pa.Table:
+    """A table of ``schema`` from its columns by name (sequences, see :func:`arrow_array`)."""
+    arrays = [arrow_array(columns[f.name], f.type) for f in schema]
+    return pa.Table.from_arrays(arrays, schema=schema)
+
 
 HEATMAPS_FILE = "heatmaps.parquet"
 """A recorded run's heatmaps, in its run folder."""
@@ -214,13 +238,11 @@ class HeatmapWriter:
         assert self._writer is not None
         if not self._buf_t:
             return
+        buffers = [self._buf_t, self._buf_c, self._buf_n] + ([self._buf_o] if self.masked else [])
+        schema = self._writer.schema
         columns = [
-            pa.array(np.concatenate(self._buf_t)),
-            pa.array(np.concatenate(self._buf_c)),
-            pa.array(np.concatenate(self._buf_n)),
+            arrow_array(np.concatenate(b), schema.field(k).type) for k, b in enumerate(buffers)
         ]
-        if self.masked:
-            columns.append(pa.array(np.concatenate(self._buf_o)))
         table = pa.Table.from_arrays(columns, schema=self._writer.schema)
         self._writer.write_table(table, row_group_size=max(len(table), 1))
         self.rows_written += len(table)
@@ -549,14 +571,14 @@ def read_table(path: str | Path, columns: list[str]) -> tuple[pa.Table, dict[str
 
 def write_objects(path: str | Path, objects: CellObjects, layout_id: str = "") -> None:
     """Write a layout's per-cell objects to ``objects.parquet`` (sorted by cell), atomically."""
-    table = pa.Table.from_pydict(
+    table = arrow_table(
         {
             "cell": [r.cell for r in objects.rows],
             "object": [r.name for r in objects.rows],
             "kind": [r.kind for r in objects.rows],
             "station_type": [r.station_type for r in objects.rows],
         },
-        schema=OBJECTS_SCHEMA,
+        OBJECTS_SCHEMA,
     )
     meta = {"schema_version": 1, "n_cells": objects.n_cells, "layout_id": layout_id}
     write_table(path, table, meta)
@@ -582,7 +604,7 @@ def write_temporary(path: str | Path, objects: TemporaryObjects, run_id: str = "
     """Write a run's temporary objects to ``temporary.parquet``, one row per object and cell
     (sorted by appearance, name, cell), atomically."""
     rows = [(o, c) for o in objects.objects for c in o.cells]
-    table = pa.Table.from_pydict(
+    table = arrow_table(
         {
             "object": [o.name for o, _ in rows],
             "kind": [o.kind for o, _ in rows],
@@ -590,7 +612,7 @@ def write_temporary(path: str | Path, objects: TemporaryObjects, run_id: str = "
             "t_to": [o.t_to for o, _ in rows],
             "cell": [c for _, c in rows],
         },
-        schema=TEMPORARY_SCHEMA,
+        TEMPORARY_SCHEMA,
     )
     meta = {"schema_version": 2, "n_cells": objects.n_cells, "run_id": run_id}
     write_table(path, table, meta)

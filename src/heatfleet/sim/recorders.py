@@ -17,8 +17,19 @@ from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec, disk_cells
 from heatfleet.heatmap.frame import HeatmapMeta
-from heatfleet.heatmap.parquet import HeatmapWriter
+from heatfleet.heatmap.parquet import HeatmapWriter, arrow_table
 from heatfleet.io import atomic_path
+
+USAGE_SCHEMA = pa.schema(
+    [
+        ("worker", pa.int32()),
+        ("station", pa.string()),
+        ("arrive", pa.float32()),
+        ("start", pa.float32()),
+        ("end", pa.float32()),
+    ]
+)
+"""``usage.parquet``: one row per station visit (seconds)."""
 
 
 class Recorder(Protocol):
@@ -145,14 +156,8 @@ class UsageRecorder:
         w, s, a, b, e = (
             (list(c) for c in zip(*self.rows, strict=True)) if self.rows else ([], [], [], [], [])
         )
-        table = pa.table(
-            {
-                "worker": pa.array(w, pa.int32()),
-                "station": pa.array(s, pa.string()),
-                "arrive": pa.array(a, pa.float32()),
-                "start": pa.array(b, pa.float32()),
-                "end": pa.array(e, pa.float32()),
-            }
+        table = arrow_table(
+            {"worker": w, "station": s, "arrive": a, "start": b, "end": e}, USAGE_SCHEMA
         )
         with atomic_path(self.path) as tmp:
             pq.write_table(table, tmp, compression="zstd")
