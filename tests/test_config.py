@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import pytest
 import yaml
@@ -121,3 +122,24 @@ def test_flatten_makes_dotted_keys() -> None:
         "a.c.d": [1, 2],
         "e": None,
     }
+
+
+def test_a_cached_composition_is_hydras_and_skips_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import heatfleet.config as config
+
+    monkeypatch.setenv("HEATFLEET_CACHE", str(tmp_path))
+    assert config.compose_cached(["sim.dt=0.5"]) == compose(["sim.dt=0.5"])
+    (entry,) = (tmp_path / "config").glob("*.json")
+
+    def no_hydra(overrides: list[str] | None = None, root: Path | None = None) -> dict:
+        raise AssertionError("composed again")
+
+    with monkeypatch.context() as m:
+        m.setattr(config, "compose", no_hydra)
+        assert config.compose_cached(["sim.dt=0.5"])["sim"]["dt"] == 0.5
+        with pytest.raises(AssertionError, match="composed again"):
+            config.compose_cached(["sim.dt=0.25"])  # other overrides: another entry
+    entry.write_text("{not json")
+    assert config.compose_cached(["sim.dt=0.5"]) == compose(["sim.dt=0.5"])  # rebuilt

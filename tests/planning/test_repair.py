@@ -9,7 +9,6 @@ from heatfleet.grid import GridSpec
 from heatfleet.planning.fields import (
     PlanningError,
     distance_field,
-    distance_fields,
     nodes_around,
 )
 from heatfleet.planning.goals import point_goal

@@ -80,10 +80,11 @@ def bounds_option(text: str | None) -> tuple[float, float, float, float] | None:
 
 
 def configured(overrides: list[str] | None) -> HeatfleetConfig:
-    """The validated configuration composed from ``conf/`` with Hydra ``overrides``."""
-    from heatfleet.config import compose, validate
+    """The validated configuration composed from ``conf/`` with Hydra ``overrides`` (from the
+    user's cache when the same composition was made before)."""
+    from heatfleet.config import compose_cached, validate
 
-    return validate(compose(overrides or []))
+    return validate(compose_cached(overrides or []))
 
 
 GridOpt = Annotated[

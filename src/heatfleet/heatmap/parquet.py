@@ -30,6 +30,7 @@ from heatfleet.io import atomic_path
 if TYPE_CHECKING:
     import pandas as pd
 
+
 def arrow_array(values: NDArray[np.generic] | Sequence[Any], kind: pa.DataType) -> pa.Array:
     """An Arrow array of ``kind`` over numbers or booleans ``values [N]`` (numpy) or a list of
     strings, built from its buffers: ``pa.array`` imports pandas (half a second at start-up)
@@ -238,7 +239,8 @@ class HeatmapWriter:
         assert self._writer is not None
         if not self._buf_t:
             return
-        buffers = [self._buf_t, self._buf_c, self._buf_n] + ([self._buf_o] if self.masked else [])
+        buffers: list[list[NDArray[Any]]] = [self._buf_t, self._buf_c, self._buf_n]
+        buffers += [self._buf_o] if self.masked else []
         schema = self._writer.schema
         columns = [
             arrow_array(np.concatenate(b), schema.field(k).type) for k, b in enumerate(buffers)

@@ -165,7 +165,9 @@ def distance_fields(
     masks = list(settle) if settle is not None else [None] * len(problems)
     if len(masks) != len(problems):
         raise PlanningError(f"{len(masks)} settle masks for {len(problems)} problems")
-    work = [(*checked_problem(c, g, cell, method), m) for (c, g), m in zip(problems, masks, strict=True)]
+    work = [
+        (*checked_problem(c, g, cell, method), m) for (c, g), m in zip(problems, masks, strict=True)
+    ]
     interpolated = method == "field_dstar"
 
     def solve(p: _Work) -> NDArray[np.float64]:

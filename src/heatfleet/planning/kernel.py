@@ -155,7 +155,7 @@ def edge_value(
     """Padded node ``p``'s Dijkstra-8 value through the edge to its neighbour ``k``: a straight
     edge costs the cheaper of its two cells, a diagonal ``√2`` times its cell's cost."""
     c = min(cost[p + off[8 + EDGE_A[k]]], cost[p + off[8 + EDGE_B[k]]])
-    return g[p + off[k]] + (SQRT2 * c if k % 2 == 1 else c)
+    return float(g[p + off[k]] + (SQRT2 * c if k % 2 == 1 else c))
 
 
 @numba.njit(cache=True, inline="always")
@@ -167,7 +167,7 @@ def heuristic(p: int, focus: NDArray[np.float64], w: int) -> float:
     row = p // w
     dx = p - row * w - focus[0]
     dy = row - focus[1]
-    return focus[2] * math.sqrt(dx * dx + dy * dy)
+    return float(focus[2] * math.sqrt(dx * dx + dy * dy))
 
 
 @numba.njit(cache=True)

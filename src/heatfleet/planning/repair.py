@@ -50,7 +50,11 @@ Replan = tuple[Hashable, NDArray[np.floating], NDArray[np.floating], NDArray[np.
 ``[ny+1, nx+1]`` and the nodes to settle (None: all)."""
 
 Nodes = tuple[
-    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.int8]
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+    NDArray[np.int8],
 ]
 """A repair's padded flat node arrays: ``g``, ``rhs``, the goal's values, the border, and the
 triangle each ``rhs`` comes from (-1: the goal's value or none)."""
@@ -66,7 +70,7 @@ def _key(
 ) -> float:
     """Node ``p``'s queue key: ``min(g, rhs)``, plus, with a focus ``[col, row, slope, row
     width, offset]`` of slope > 0, the heuristic to it and the key offset."""
-    k = min(g[p], rhs[p])
+    k = float(min(g[p], rhs[p]))
     if focus[2] > 0.0:
         k += K.heuristic(p, focus, int(focus[3])) + focus[4]
     return k
@@ -90,7 +94,7 @@ def _reevaluate(nodes: Nodes, cost: NDArray[np.float64], p: int, off: NDArray[np
 def _reads(via: NDArray[np.int8], s: int, k: int) -> bool:
     """Whether node ``s``'s ``rhs`` comes from a triangle holding its neighbour ``k``."""
     t = via[s]
-    return t == k or t == (k + 7) % 8
+    return bool(t == k or t == (k + 7) % 8)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -307,7 +311,7 @@ def _free_nodes(cost: NDArray[np.float64], mask: NDArray[np.bool_], w: int) -> N
     out = np.empty(mask.sum(), dtype=np.int64)
     n = 0
     for p in np.flatnonzero(mask):
-        if K.touches_free(cost, p, off):
+        if K.touches_free(cost, int(p), off):
             out[n] = p
             n += 1
     return out[:n].copy()
@@ -459,7 +463,9 @@ class FieldRepair:
             return np.empty(0, dtype=np.int64)
         if settle.shape != self.shape:
             want = self.shape
-            raise PlanningError(f"a settle mask must have the node shape {want}, got {settle.shape}")
+            raise PlanningError(
+                f"a settle mask must have the node shape {want}, got {settle.shape}"
+            )
         return _free_nodes(self._cost, K.pad_mask(settle), self._w)
 
     def _focus_on(self, watch: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -510,8 +516,12 @@ class Replanner:
             raise PlanningError(f"a field is asked for twice in one call: keys {keys}")
         if self.mode == "recompute":
             pairs = [(cost, goal) for _, cost, goal, _ in problems]
-            return distance_fields(pairs, self.cell, threads=threads, settle=[p[3] for p in problems])
-        work = [(self._repair(key, cost, goal), cost, goal, near) for key, cost, goal, near in problems]
+            return distance_fields(
+                pairs, self.cell, threads=threads, settle=[p[3] for p in problems]
+            )
+        work = [
+            (self._repair(key, cost, goal), cost, goal, near) for key, cost, goal, near in problems
+        ]
 
         def solve(item: tuple[FieldRepair, Any, Any, Any]) -> NDArray[np.float64]:
             rep, cost, goal, near = item

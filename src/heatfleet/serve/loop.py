@@ -30,9 +30,9 @@ from heatfleet.grid import GridSpec
 from heatfleet.lattice import sample
 from heatfleet.planning.costmap import group_fields, worker_cost
 from heatfleet.planning.fields import distance_fields, nodes_around
-from heatfleet.planning.repair import Replanner
 from heatfleet.planning.goals import point_goal
 from heatfleet.planning.paths import extract_path
+from heatfleet.planning.repair import Replanner
 from heatfleet.rl.baselines import arrival_seconds, by_arrival
 from heatfleet.rl.scenario import Point
 from heatfleet.serve.assembly import LiveFrame

@@ -6,38 +6,19 @@ and the navigation grid, and on the code that builds it: the key is a SHA-256 ov
 layout and parameters and over heatfleet's own source files, so an edit to any of them misses
 the cache instead of loading a stale world. Entries are written atomically; one that cannot be
 read back as a world of that key is rebuilt and replaced. The cache lives in
-``$HEATFLEET_CACHE/worlds`` (default ``~/.cache/heatfleet/worlds``).
+``worlds/`` of :func:`heatfleet.cache.cache_root`.
 """
 
 from __future__ import annotations
 
-import functools
 import hashlib
-import os
 import pickle
 from pathlib import Path
 
+from heatfleet.cache import cache_root, code_fingerprint
 from heatfleet.io import atomic_path
 from heatfleet.layout.objects_xml import FactoryLayout
 from heatfleet.sim.world import World, build_world
-
-PACKAGE = Path(__file__).resolve().parents[1]
-
-
-def cache_dir() -> Path:
-    """The folder of cached worlds."""
-    root = os.environ.get("HEATFLEET_CACHE") or str(Path.home() / ".cache" / "heatfleet")
-    return Path(root) / "worlds"
-
-
-@functools.cache
-def code_fingerprint() -> str:
-    """SHA-256 of heatfleet's source files (their paths and bytes, in path order)."""
-    h = hashlib.sha256()
-    for path in sorted(PACKAGE.rglob("*.py")):
-        h.update(path.relative_to(PACKAGE).as_posix().encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()
 
 
 def world_key(layout: FactoryLayout, radius: float, nav_cell: float, margin: float) -> str:
@@ -56,8 +37,9 @@ def cached_world(
     folder: Path | None = None,
 ) -> World:
     """The world of :func:`~heatfleet.sim.world.build_world` for these inputs: read from the
-    cache ``folder`` (default :func:`cache_dir`) when it holds it, else built and stored."""
-    folder = cache_dir() if folder is None else folder
+    cache ``folder`` (default ``worlds/`` of the user's cache) when it holds it, else built
+    and stored."""
+    folder = cache_root() / "worlds" if folder is None else folder
     key = world_key(layout, radius, nav_cell, margin)
     path = folder / f"{key}.pkl"
     world = _read(path, key)
