@@ -82,6 +82,7 @@ stages:
       - src/heatfleet/planning/__init__.py
       - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/kernel.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py
       - src/heatfleet/sim/__init__.py
@@ -218,6 +219,7 @@ stages:
       - src/heatfleet/layout/wfc.py
       - src/heatfleet/planning/__init__.py
       - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/kernel.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/sim
       - src/heatfleet/split.py
@@ -436,6 +438,7 @@ stages:
       - src/heatfleet/planning/__init__.py
       - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/kernel.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py
       - src/heatfleet/sim/__init__.py
@@ -501,6 +504,7 @@ stages:
       - src/heatfleet/planning/__init__.py
       - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/kernel.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py
       - src/heatfleet/rl
@@ -567,6 +571,7 @@ stages:
       - src/heatfleet/planning/__init__.py
       - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/kernel.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py
       - src/heatfleet/rl
@@ -628,6 +633,7 @@ stages:
       - src/heatfleet/layout/wfc.py
       - src/heatfleet/planning/__init__.py
       - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/kernel.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/sim
       - src/heatfleet/split.py
@@ -689,6 +695,7 @@ stages:
       - src/heatfleet/planning/__init__.py
       - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
+      - src/heatfleet/planning/kernel.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py
       - src/heatfleet/rl/__init__.py
