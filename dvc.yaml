@@ -505,6 +505,7 @@ stages:
       - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
       - src/heatfleet/planning/kernel.py
+      - src/heatfleet/planning/repair.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py
       - src/heatfleet/rl
@@ -572,6 +573,7 @@ stages:
       - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
       - src/heatfleet/planning/kernel.py
+      - src/heatfleet/planning/repair.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py
       - src/heatfleet/rl
@@ -696,6 +698,7 @@ stages:
       - src/heatfleet/planning/costmap.py
       - src/heatfleet/planning/fields.py
       - src/heatfleet/planning/kernel.py
+      - src/heatfleet/planning/repair.py
       - src/heatfleet/planning/goals.py
       - src/heatfleet/planning/paths.py
       - src/heatfleet/rl/__init__.py

@@ -128,9 +128,10 @@ def test_a_cached_composition_is_hydras_and_skips_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import heatfleet.config as config
+    from heatfleet.cli._common import compose_cached
 
     monkeypatch.setenv("HEATFLEET_CACHE", str(tmp_path))
-    assert config.compose_cached(["sim.dt=0.5"]) == compose(["sim.dt=0.5"])
+    assert compose_cached(["sim.dt=0.5"]) == compose(["sim.dt=0.5"])
     (entry,) = (tmp_path / "config").glob("*.json")
 
     def no_hydra(overrides: list[str] | None = None, root: Path | None = None) -> dict:
@@ -138,8 +139,8 @@ def test_a_cached_composition_is_hydras_and_skips_it(
 
     with monkeypatch.context() as m:
         m.setattr(config, "compose", no_hydra)
-        assert config.compose_cached(["sim.dt=0.5"])["sim"]["dt"] == 0.5
+        assert compose_cached(["sim.dt=0.5"])["sim"]["dt"] == 0.5
         with pytest.raises(AssertionError, match="composed again"):
-            config.compose_cached(["sim.dt=0.25"])  # other overrides: another entry
+            compose_cached(["sim.dt=0.25"])  # other overrides: another entry
     entry.write_text("{not json")
-    assert config.compose_cached(["sim.dt=0.5"]) == compose(["sim.dt=0.5"])  # rebuilt
+    assert compose_cached(["sim.dt=0.5"]) == compose(["sim.dt=0.5"])  # rebuilt

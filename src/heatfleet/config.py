@@ -8,7 +8,6 @@ the key's dotted path: ``heatmap.human_radius_m must be > 0, got -1``.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 from collections.abc import Mapping
@@ -793,36 +792,6 @@ def compose(overrides: list[str] | None = None, root: str | Path | None = None) 
     data = cast(dict[str, Any], container)  # a composed config's keys are strings
     validate(data, "conf/")
     return data
-
-
-def compose_cached(overrides: list[str] | None = None) -> dict[str, Any]:
-    """:func:`compose` of the project's ``conf/``, kept in the user's cache (``config/``) by
-    the conf files' contents, the overrides and the code, so that a command starts without
-    Hydra when nothing changed (Hydra's composition is most of a config's start-up)."""
-    import hashlib
-    import json
-
-    from heatfleet.cache import cache_root, code_fingerprint
-    from heatfleet.io import write_text_atomic
-
-    conf = conf_dir()
-    h = hashlib.sha256(code_fingerprint().encode())
-    h.update(json.dumps(list(overrides or [])).encode())
-    for path in sorted(conf.rglob("*.yaml")):
-        h.update(path.relative_to(conf).as_posix().encode())
-        h.update(path.read_bytes())
-    key = h.hexdigest()
-    entry = cache_root() / "config" / f"{key}.json"
-    try:
-        stored = json.loads(entry.read_text())
-        if stored.get("key") == key:
-            return cast(dict[str, Any], stored["params"])
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        pass
-    params = compose(overrides)
-    with contextlib.suppress(OSError):
-        write_text_atomic(entry, json.dumps({"key": key, "params": params}))
-    return params
 
 
 def compose_under(overrides: list[str], root: Path, out: Path) -> dict[str, Any]:

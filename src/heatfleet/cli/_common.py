@@ -9,7 +9,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, ParamSpec, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, ParamSpec, TypeVar, cast
 
 import typer
 
@@ -82,9 +82,42 @@ def bounds_option(text: str | None) -> tuple[float, float, float, float] | None:
 def configured(overrides: list[str] | None) -> HeatfleetConfig:
     """The validated configuration composed from ``conf/`` with Hydra ``overrides`` (from the
     user's cache when the same composition was made before)."""
-    from heatfleet.config import compose_cached, validate
+    from heatfleet.config import validate
 
     return validate(compose_cached(overrides or []))
+
+
+def compose_cached(overrides: list[str] | None = None) -> dict[str, Any]:
+    """:func:`heatfleet.config.compose` of the project's ``conf/``, kept in the user's cache
+    (``config/``) by the conf files' contents, the overrides and the code, so that a command
+    starts without Hydra when nothing changed (Hydra's composition is most of a config's
+    start-up)."""
+    import contextlib
+    import hashlib
+    import json
+
+    from heatfleet import config
+    from heatfleet.cache import cache_root, code_fingerprint
+    from heatfleet.io import write_text_atomic
+
+    conf = config.conf_dir()
+    h = hashlib.sha256(code_fingerprint().encode())
+    h.update(json.dumps(list(overrides or [])).encode())
+    for path in sorted(conf.rglob("*.yaml")):
+        h.update(path.relative_to(conf).as_posix().encode())
+        h.update(path.read_bytes())
+    key = h.hexdigest()
+    entry = cache_root() / "config" / f"{key}.json"
+    try:
+        stored = json.loads(entry.read_text())
+        if stored.get("key") == key:
+            return cast(dict[str, Any], stored["params"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        pass
+    params = config.compose(overrides)
+    with contextlib.suppress(OSError):
+        write_text_atomic(entry, json.dumps({"key": key, "params": params}))
+    return params
 
 
 GridOpt = Annotated[
