@@ -158,10 +158,7 @@ def _repair(
             return size, expanded, FULL
         _, _, size = K.heap_pop(keys, vals, size)
         expanded += 1
-        if g[p] > rhs[p]:
-            size = _lower(nodes, cost, p, off, focus, keys, vals, size)
-        else:
-            size = _raise(nodes, cost, p, off, focus, keys, vals, size)
+        size = _expand(nodes, cost, p, off, focus, keys, vals, size)
         if watched[p] or (watch.size > 0 and _any_around(watched, p, off)):
             need = -np.inf  # a watched node may have become consistent: look again
     return size, expanded, DONE
@@ -193,7 +190,7 @@ def _any_around(mask: NDArray[np.bool_], p: int, off: NDArray[np.int64]) -> bool
 
 
 @numba.njit(cache=True, inline="always")
-def _lower(
+def _expand(
     nodes: Nodes,
     cost: NDArray[np.float64],
     p: int,
@@ -203,51 +200,40 @@ def _lower(
     vals: NDArray[np.int64],
     size: int,
 ) -> int:
-    """Settle over-consistent node ``p`` at its ``rhs``; the neighbours it lowers are queued
-    (only the two triangles through ``p`` can fall, and only to above ``g[p]``)."""
+    """Process inconsistent node ``p``; the queue's new size. Over-consistent, it settles at
+    its ``rhs`` and the neighbours it lowers are queued (only the two triangles through ``p``
+    can fall, and only to above ``g[p]``); under-consistent, its value is forgotten and it and
+    the neighbours whose ``rhs`` came through it re-derive theirs."""
     g, rhs, _, border, via = nodes
-    g[p] = rhs[p]
+    lowered = g[p] > rhs[p]
+    if lowered:
+        g[p] = rhs[p]
+    else:
+        g[p] = np.inf
+        _reevaluate(nodes, cost, p, off)
+        if g[p] != rhs[p]:
+            size = K.heap_push(keys, vals, size, _key(g, rhs, p, focus), p)
     for n in range(8):
         s = p + off[n]
-        if border[s] or rhs[s] <= g[p]:
-            continue
         back = (n + 4) % 8  # p, seen from s
-        t = (back + 7) % 8
-        v = K.triangle(g, cost, s, t, off)
-        v2 = K.triangle(g, cost, s, back, off)
-        if v2 < v:
-            v, t = v2, back
-        if v < rhs[s]:
+        if border[s]:
+            continue
+        if lowered:
+            if rhs[s] <= g[p]:
+                continue
+            t = (back + 7) % 8
+            v = K.triangle(g, cost, s, t, off)
+            v2 = K.triangle(g, cost, s, back, off)
+            if v2 < v:
+                v, t = v2, back
+            if not v < rhs[s]:
+                continue
             rhs[s] = v
             via[s] = t
-            if g[s] != v:
-                size = K.heap_push(keys, vals, size, _key(g, rhs, s, focus), s)
-    return size
-
-
-@numba.njit(cache=True, inline="always")
-def _raise(
-    nodes: Nodes,
-    cost: NDArray[np.float64],
-    p: int,
-    off: NDArray[np.int64],
-    focus: NDArray[np.float64],
-    keys: NDArray[np.float64],
-    vals: NDArray[np.int64],
-    size: int,
-) -> int:
-    """Forget under-consistent node ``p``'s value; it and the neighbours whose ``rhs`` came
-    through it re-derive theirs and are queued when inconsistent."""
-    g, rhs, _, border, via = nodes
-    g[p] = np.inf
-    _reevaluate(nodes, cost, p, off)
-    if g[p] != rhs[p]:
-        size = K.heap_push(keys, vals, size, _key(g, rhs, p, focus), p)
-    for n in range(8):
-        s = p + off[n]
-        if border[s] or not _reads(via, s, (n + 4) % 8):
+        elif _reads(via, s, back):
+            _reevaluate(nodes, cost, s, off)
+        else:
             continue
-        _reevaluate(nodes, cost, s, off)
         if g[s] != rhs[s]:
             size = K.heap_push(keys, vals, size, _key(g, rhs, s, focus), s)
     return size
