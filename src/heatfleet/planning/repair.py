@@ -126,16 +126,9 @@ def _repair(
         state is whole: grow the queue and call again).
     """
     g, rhs, _, _, _ = nodes
-    keys, vals, size = heap
+    keys, vals, _ = heap
     off = K.offsets(int(focus[3]))
-    if size == 0:
-        for p in range(g.size):
-            if g[p] != rhs[p]:
-                size = K.heap_push(keys, vals, size, _key(g, rhs, p, focus), p)
-    for p in touched:
-        _reevaluate(nodes, cost, p, off)
-        if g[p] != rhs[p]:
-            size = K.heap_push(keys, vals, size, _key(g, rhs, p, focus), p)
+    size = _queue_changes(nodes, cost, touched, focus, heap)
     watched = np.zeros(g.size, dtype=np.bool_)
     watched[watch] = True
     need = -np.inf  # the watched nodes' largest key (inf: one inconsistent), when last looked at
@@ -162,6 +155,30 @@ def _repair(
         if watched[p] or (watch.size > 0 and _any_around(watched, p, off)):
             need = -np.inf  # a watched node may have become consistent: look again
     return size, expanded, DONE
+
+
+@numba.njit(cache=True, inline="always")
+def _queue_changes(
+    nodes: Nodes,
+    cost: NDArray[np.float64],
+    touched: NDArray[np.int64],
+    focus: NDArray[np.float64],
+    heap: tuple[NDArray[np.float64], NDArray[np.int64], int],
+) -> int:
+    """Re-evaluate the ``touched`` nodes and queue those left inconsistent (every inconsistent
+    node first, when the queue is empty); the queue's new size."""
+    g, rhs, _, _, _ = nodes
+    keys, vals, size = heap
+    off = K.offsets(int(focus[3]))
+    if size == 0:
+        for p in range(g.size):
+            if g[p] != rhs[p]:
+                size = K.heap_push(keys, vals, size, _key(g, rhs, p, focus), p)
+    for p in touched:
+        _reevaluate(nodes, cost, p, off)
+        if g[p] != rhs[p]:
+            size = K.heap_push(keys, vals, size, _key(g, rhs, p, focus), p)
+    return size
 
 
 @numba.njit(cache=True, inline="always")
