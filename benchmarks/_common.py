@@ -27,3 +27,11 @@ def machine() -> dict[str, Any]:
         "python": platform.python_version(),
         "platform": platform.platform(),
     }
+
+
+def user_env(cache: str) -> dict[str, str]:
+    """The environment of a command run as a user runs it: Python's bytecode cache on (this
+    machine sets ``PYTHONDONTWRITEBYTECODE``) and heatfleet's cache in ``cache``."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["HEATFLEET_CACHE"] = cache
+    return env

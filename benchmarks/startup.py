@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -25,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _common import machine
+from _common import machine, user_env
 
 from heatfleet.io import write_json_atomic
 
@@ -48,14 +47,6 @@ sys.argv = ["heatfleet", *sys.argv[1:]]
 app()
 """
 """``python -c PROBE simulate …``: the CLI, printing the clock when its first step ends."""
-
-
-def _env(cache: str) -> dict[str, str]:
-    """The user's environment with Python's bytecode cache on and the world cache in
-    ``cache``."""
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    env["HEATFLEET_CACHE"] = cache
-    return env
 
 
 def wall(cmd: list[str], repeats: int, env: dict[str, str]) -> float:
@@ -91,7 +82,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "reports/benchmarks/startup.json")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        env = _env(f"{tmp}/cache")
+        env = user_env(f"{tmp}/cache")
         sim = ["simulate", str(STAR_XML), "--out", f"{tmp}/run", "--duration"]
         out = {
             "benchmark": "startup",
