@@ -4,7 +4,8 @@ Environment: steps per second on the STAR factory (1 m, 100×100) replaying a sm
 with 100 workers, oracle forecast layers (the default observation), for random actions and for
 following the guidance; also with the learned forecaster's layers (``stgnn_transfer``) computed
 live and read from the beliefs cache (stage ``beliefs``), and the planning baselines'
-decisions per second for scale ((e) on the cached beliefs). Training: environment steps per
+decisions per second ((e) on the cached beliefs), the replanners' fields recomputed around the
+robot (their default), over the whole grid, and repaired from the second before. Training: environment steps per
 second of ``DoubleDQN.learn`` with the small profile's hyperparameters (its vectorised
 environments, its torch threads), after the replay warm-up, with oracle and with cached learned
 layers (target: learned at least 80 % of oracle). Medians of ``--repeats`` runs. The quality
@@ -76,8 +77,12 @@ def environment(repeats: int, n: int) -> list[dict[str, Any]]:
         print(rows[-1], flush=True)
     pol = _baselines(cfg, env)
     pol["replan, whole field"] = _whole_field_replan(cfg)
-    for name in ("shortest", "replan", "replan, whole field", "replan_oracle", "replan_learned"):
-        k = max(n // 50, 20)
+    repairing = _baselines(cfg, env, "repair")
+    pol |= {f"{n}, repaired": repairing[n] for n in ("replan", "replan_oracle", "replan_learned")}
+    cases = ("shortest", "replan", "replan, whole field", "replan, repaired", "replan_oracle",
+             "replan_oracle, repaired", "replan_learned", "replan_learned, repaired")  # fmt: skip
+    for name in cases:
+        k = max(n // 10, 20)
         t = median_time(repeats, _steps, env, k, lambda e, p=pol[name]: p(e, None))
         rows.append({"case": f"baseline {name}", "forecast": "-", "steps_per_s": round(k / t)})
         print(rows[-1], flush=True)
@@ -109,15 +114,16 @@ def _whole_field_replan(cfg: Any) -> Any:
     )
 
 
-def _baselines(cfg: Any, env: Any) -> Any:
-    """The baselines (a)–(e), (e) on the cached beliefs of ``env``'s runs."""
+def _baselines(cfg: Any, env: Any, replan: str = "recompute") -> Any:
+    """The baselines (a)–(e), (e) on the cached beliefs of ``env``'s runs, the replanners'
+    fields recomputed or repaired (``replan``)."""
     from heatfleet.rl.baselines import baselines
     from heatfleet.rl.beliefs import CachedBeliefs
     from heatfleet.workspace import Workspace
 
     ws = Workspace.of(cfg, ROOT)
     cached = CachedBeliefs(env.runs, ws.beliefs, cfg.rl.env.forecaster, cfg.rl.beliefs.horizons)
-    return baselines(cfg.rl.baselines, cached)
+    return baselines(cfg.rl.baselines.model_copy(update={"replan": replan}), cached)
 
 
 def training(repeats: int, n: int, forecast: str, cached: bool) -> dict[str, Any]:
