@@ -341,8 +341,8 @@ class FieldRepair:
         cell: cell size in metres.
 
     Nothing is solved until the first :meth:`update`. :attr:`expanded` counts the nodes the
-    last one processed, :attr:`fresh` whether it started afresh (the first, or a repair that
-    would have cost more than the last fresh solve).
+    last one processed (a repair given up included), :attr:`fresh` whether it ended in a fresh
+    solve (the first, or after a repair that would have cost more than the last fresh solve).
     """
 
     def __init__(self, cost: NDArray[np.floating], goal: NDArray[np.floating], cell: float = 1.0):
@@ -358,8 +358,8 @@ class FieldRepair:
         self._via = np.full(self._g.size, -1, dtype=np.int8)
         finite = c[np.isfinite(c)]
         self._min_cost = float(finite.min()) if finite.size else 1.0
-        self._keys = np.empty(16 * self._g.size)
-        self._vals = np.empty(16 * self._g.size, dtype=np.int64)
+        self._keys = np.empty(1024)  # grown as needed (:meth:`_room`)
+        self._vals = np.empty(1024, dtype=np.int64)
         self._size = 0  # 0: queue the inconsistent nodes afresh
         self._slope = -1.0  # the heuristic's slope the queue was keyed with (-1: none yet)
         self._focus = np.zeros(2)
@@ -393,29 +393,34 @@ class FieldRepair:
         touched = [self._set_cost(cost), self._set_goal(goal)]
         watch = self._watch(settle)
         self.fresh = self._size == 0 and self._slope < 0
+        self.expanded = 0
         status = self._run(np.concatenate(touched), watch, self._fresh_cost)
         if status == OUT_OF_BUDGET:  # a repair dearer than solving afresh: do that
             self._g[:] = np.inf
             self._rhs[:] = self._g0
             self._via[:] = -1
             self._size, self._slope, self.fresh = 0, -1.0, True
+            wasted = self.expanded
             self._run(np.empty(0, dtype=np.int64), watch, -1)
-        if self.fresh:
+            self._fresh_cost = max(self.expanded - wasted, 64)
+        elif self.fresh:
             self._fresh_cost = max(self.expanded, 64)
         return K.unpad_nodes(_field_out(self._g, watch), *self.shape) * self.cell
 
     def _run(self, touched: NDArray[np.int64], watch: NDArray[np.int64], budget: int) -> int:
         """Repair with at most ``budget`` nodes processed (-1: no limit), the queue grown as
-        needed; how it ended (:data:`DONE` or :data:`OUT_OF_BUDGET`)."""
+        needed, adding them to :attr:`expanded`; how it ended (:data:`DONE` or
+        :data:`OUT_OF_BUDGET`)."""
         focus = self._focus_on(watch)
         nodes = (self._g, self._rhs, self._g0, self._border, self._via)
-        self.expanded = 0
+        spent = 0
         status = FULL
         while status == FULL:
             self._room(touched.size + (self._g.size if self._size == 0 else 0) + 16)
             heap = (self._keys, self._vals, self._size)
-            left = budget - self.expanded if budget >= 0 else -1
+            left = budget - spent if budget >= 0 else -1
             self._size, done, status = _repair(nodes, self._cost, touched, watch, focus, heap, left)
+            spent += done
             self.expanded += done
             touched = touched[:0]
         return status
