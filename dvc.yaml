@@ -6,6 +6,7 @@ stages:
     deps:
       - pipeline/samples.py
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -55,6 +56,7 @@ stages:
       - data/samples
       - ${paths.external}/${layout.star_factory.objects_xml}
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -118,6 +120,7 @@ stages:
       - data/pictures
       - ${paths.external}/${layout.star_factory.objects_xml}
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -166,6 +169,7 @@ stages:
     deps:
       - pipeline/workers.py
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py
@@ -195,6 +199,7 @@ stages:
       - data/layouts
       - data/workers/profiles.yaml
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -248,6 +253,7 @@ stages:
       - pipeline/detections.py
       - ${paths.external}/trajectories
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -292,6 +298,7 @@ stages:
       - pipeline/average.py
       - data/heatmaps/sim
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -336,6 +343,7 @@ stages:
       - data/layouts
       - data/average
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -390,6 +398,7 @@ stages:
       - data/heatmaps/real
       - data/layouts
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -478,6 +487,7 @@ stages:
       - data/heatmaps/sim
       - models/forecaster
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -546,6 +556,7 @@ stages:
       - data/beliefs
       - models/forecaster
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -611,6 +622,7 @@ stages:
       - data/layouts
       - data/workers/profiles.yaml
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -670,6 +682,7 @@ stages:
       - models/rl
       - models/forecaster
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/disks.py
       - src/heatfleet/errors.py
@@ -764,6 +777,7 @@ stages:
       - reports/fleet/table.md
       - reports/fleet/figures
       - src/heatfleet/__init__.py
+      - src/heatfleet/cache.py
       - src/heatfleet/config.py
       - src/heatfleet/errors.py
       - src/heatfleet/followers.py

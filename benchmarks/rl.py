@@ -5,12 +5,12 @@ with 100 workers, oracle forecast layers (the default observation), for random a
 following the guidance; also with the learned forecaster's layers (``stgnn_transfer``) computed
 live and read from the beliefs cache (stage ``beliefs``), and the planning baselines'
 decisions per second ((e) on the cached beliefs), the replanners' fields recomputed around the
-robot (their default), over the whole grid, and repaired from the second before. Training: environment steps per
-second of ``DoubleDQN.learn`` with the small profile's hyperparameters (its vectorised
-environments, its torch threads), after the replay warm-up, with oracle and with cached learned
-layers (target: learned at least 80 % of oracle). Medians of ``--repeats`` runs. The quality
-targets are the ``rl`` stage's (read from ``reports/rl/metrics.json`` when it exists). Needs
-``dvc repro beliefs`` first. Writes ``reports/benchmarks/rl.json``. Run:
+robot (their default), over the whole grid, and repaired from the second before. Training:
+environment steps per second of ``DoubleDQN.learn`` with the small profile's hyperparameters
+(its vectorised environments, its torch threads), after the replay warm-up, with oracle and
+with cached learned layers (target: learned at least 80 % of oracle). Medians of ``--repeats``
+runs. The quality targets are the ``rl`` stage's (read from ``reports/rl/metrics.json`` when
+it exists). Needs ``dvc repro beliefs`` first. Writes ``reports/benchmarks/rl.json``. Run:
 ``python benchmarks/rl.py``.
 """
 
