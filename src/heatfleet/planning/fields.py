@@ -88,7 +88,7 @@ def _solve(
                 continue
             back = (k + 4) % 8  # the settled node, seen from s
             if interpolated:
-                v = K.value_through(g, cost, s, back, off)
+                v, _ = K.best_through(g, cost, s, back, off)
             else:
                 v = K.edge_value(g, cost, s, back, off)
             if v < g[s]:

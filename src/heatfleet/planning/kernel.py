@@ -130,22 +130,29 @@ def triangle(
 
 
 @numba.njit(cache=True, inline="always")
-def node_value(
+def best_triangle(
     g: NDArray[np.float64], cost: NDArray[np.float64], p: int, off: NDArray[np.int64]
-) -> float:
-    """Padded node ``p``'s Field D* value over its 8 triangles."""
-    best = np.inf
+) -> tuple[float, int]:
+    """Padded node ``p``'s Field D* value over its 8 triangles and the triangle giving it
+    (-1: none finite)."""
+    best, tri = np.inf, -1
     for t in range(8):
-        best = min(best, triangle(g, cost, p, t, off))
-    return best
+        v = triangle(g, cost, p, t, off)
+        if v < best:
+            best, tri = v, t
+    return best, tri
 
 
 @numba.njit(cache=True, inline="always")
-def value_through(
+def best_through(
     g: NDArray[np.float64], cost: NDArray[np.float64], p: int, k: int, off: NDArray[np.int64]
-) -> float:
-    """Padded node ``p``'s best value through the two triangles that hold its neighbour ``k``."""
-    return min(triangle(g, cost, p, (k + 7) % 8, off), triangle(g, cost, p, k, off))
+) -> tuple[float, int]:
+    """Padded node ``p``'s best value through the two triangles that hold its neighbour ``k``,
+    and which of them gives it."""
+    t = (k + 7) % 8
+    v = triangle(g, cost, p, t, off)
+    v2 = triangle(g, cost, p, k, off)
+    return (v2, k) if v2 < v else (v, t)
 
 
 @numba.njit(cache=True, inline="always")

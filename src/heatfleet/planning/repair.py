@@ -81,11 +81,9 @@ def _reevaluate(nodes: Nodes, cost: NDArray[np.float64], p: int, off: NDArray[np
     """Recompute ``rhs`` of node ``p`` (and its triangle) from its neighbours' values and its
     goal value."""
     g, rhs, g0, _, via = nodes
-    best, tri = g0[p], -1
-    for t in range(8):
-        v = K.triangle(g, cost, p, t, off)
-        if v < best:
-            best, tri = v, t
+    best, tri = K.best_triangle(g, cost, p, off)
+    if g0[p] <= best:
+        best, tri = g0[p], -1
     rhs[p] = best
     via[p] = tri
 
@@ -238,11 +236,7 @@ def _expand(
         if lowered:
             if rhs[s] <= g[p]:
                 continue
-            t = (back + 7) % 8
-            v = K.triangle(g, cost, s, t, off)
-            v2 = K.triangle(g, cost, s, back, off)
-            if v2 < v:
-                v, t = v2, back
+            v, t = K.best_through(g, cost, s, back, off)
             if not v < rhs[s]:
                 continue
             rhs[s] = v
