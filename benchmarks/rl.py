@@ -55,11 +55,18 @@ def _setup(forecast: str = "oracle", cached: bool = False) -> Any:
 
 
 def _steps(env: Any, n: int, act: Any) -> None:
-    env.reset(seed=0)
+    """``n`` steps of ``env`` driven by the policy ``act`` (env, observation -> heading),
+    stepped as :func:`heatfleet.rl.evaluate.play` steps it."""
+    from heatfleet.rl.evaluate import observes
+
+    obs, _ = env.reset(seed=0)
     for _ in range(n):
-        _, _, term, trunc, _ = env.drive(act(env))  # act: env -> heading (None: stop)
+        if observes(act):
+            obs, _, term, trunc, _ = env.drive(act(env, obs))
+        else:
+            term, trunc, _ = env.advance(act(env, None))
         if term or trunc:
-            env.reset()
+            obs, _ = env.reset()
 
 
 def environment(repeats: int, n: int) -> list[dict[str, Any]]:
@@ -68,8 +75,8 @@ def environment(repeats: int, n: int) -> list[dict[str, Any]]:
     rng = np.random.default_rng(0)
     rows = []
     cases = {
-        "random actions": lambda e: e.heading_of(int(rng.integers(e.action_space.n))),
-        "follow guidance": lambda e: e.heading_of(0),
+        "random actions": lambda e, o: e.heading_of(int(rng.integers(e.action_space.n))),
+        "follow guidance": lambda e, o: e.heading_of(0),
     }
     for name, act in cases.items():
         t = median_time(repeats, _steps, env, n, act)
@@ -83,7 +90,7 @@ def environment(repeats: int, n: int) -> list[dict[str, Any]]:
              "replan_oracle, repaired", "replan_learned", "replan_learned, repaired")  # fmt: skip
     for name in cases:
         k = max(n // 10, 20)
-        t = median_time(repeats, _steps, env, k, lambda e, p=pol[name]: p(e, None))
+        t = median_time(repeats, _steps, env, k, pol[name])
         rows.append({"case": f"baseline {name}", "forecast": "-", "steps_per_s": round(k / t)})
         print(rows[-1], flush=True)
     learned = f"learned ({cfg.rl.env.forecaster})"
@@ -92,7 +99,7 @@ def environment(repeats: int, n: int) -> list[dict[str, Any]]:
         ("cached", True, n, repeats),
     ):
         _, lenv = _setup("learned", cached)
-        t = median_time(reps, _steps, lenv, k, lambda e: e.heading_of(0))
+        t = median_time(reps, _steps, lenv, k, lambda e, o: e.heading_of(0))
         rows.append({"case": "follow guidance", "forecast": f"{learned}, {label}",
                      "steps_per_s": round(k / t)})  # fmt: skip
         print(rows[-1], flush=True)
@@ -103,11 +110,11 @@ def _whole_field_replan(cfg: Any) -> Any:
     """Baseline (c) with its field solved over the whole grid every second (as before the
     replanners settled it only around the robot: the same headings, for the comparison)."""
     from heatfleet.planning.costmap import worker_cost
-    from heatfleet.rl.baselines import field_policy
+    from heatfleet.rl.baselines import FieldFollower
     from heatfleet.rl.env import closed_field
 
     c = cfg.rl.baselines.occupied_cost
-    return field_policy(
+    return FieldFollower(
         lambda e: closed_field(
             e.layout, e.layout.cost + worker_cost(e.run.frames[e.t], c), e.goal, e.closure
         )

@@ -139,3 +139,46 @@ def test_obstacle_cost_without_workers(tmp_path: Path) -> None:
     (tmp_path / "bad.npy").write_text("no array")
     with pytest.raises(InputError, match="bad.npy: not a readable .npy cost grid"):
         read_multipliers(tmp_path / "bad.npy", (4, 5))
+
+
+def test_worker_cost_is_scipys_convolution_with_the_ring_bit_for_bit() -> None:
+    """Against ``scipy.ndimage.convolve`` (the peer), on whole counts (heatmaps) and on
+    expected ones (beliefs, where the order of the sums shows)."""
+    from scipy.ndimage import convolve
+
+    from heatfleet.planning.costmap import worker_cost
+
+    ring = np.array([[0.5, 0.5, 0.5], [0.5, 1.0, 0.5], [0.5, 0.5, 0.5]])
+    rng = np.random.default_rng(0)
+    for k in range(60):
+        shape = (int(rng.integers(1, 30)), int(rng.integers(1, 30)))
+        counts = (
+            ((rng.random(shape) < 0.3) * rng.integers(1, 9, shape)).astype(np.uint8)
+            if k % 2
+            else (rng.random(shape) ** 3 * rng.random()).astype(
+                (np.float32, np.float64)[k % 4 // 2]
+            )
+        )
+        c = float(rng.choice([20.0, 7.3, 1e-3]))
+        want = c * convolve(counts.astype(np.float64), ring, mode="constant")
+        assert np.array_equal(worker_cost(counts, c), want)
+    one = worker_cost(np.pad(np.ones((1, 1), np.uint8), 2), 10.0)
+    assert one[2, 2] == 10.0 and one[1, 1] == 5.0 and one[0, 0] == 0.0
+
+
+def test_worker_cost_at_prices_each_cell_in_its_own_layer() -> None:
+    """Each cell's value is :func:`worker_cost` of the layer it picks (the spread from the
+    neighbours read in that layer too); bad picks are named."""
+    from heatfleet.planning.costmap import worker_cost, worker_cost_at
+    from heatfleet.planning.fields import PlanningError
+
+    rng = np.random.default_rng(1)
+    layers = (rng.random((4, 9, 7)) < 0.2) * rng.random((4, 9, 7)).astype(np.float32)
+    pick = rng.integers(0, 4, (9, 7))
+    got = worker_cost_at(layers, pick, 20.0)
+    whole = np.stack([worker_cost(layer, 20.0) for layer in layers])
+    assert np.array_equal(got, np.take_along_axis(whole, pick[None], axis=0)[0])
+    with pytest.raises(PlanningError, match="outside 0..3"):
+        worker_cost_at(layers, pick + 1, 20.0)
+    with pytest.raises(PlanningError, match="shape"):
+        worker_cost_at(layers, pick[:-1], 20.0)

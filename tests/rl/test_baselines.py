@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from heatfleet.config import compose, validate
-from heatfleet.rl.baselines import baselines
+from heatfleet.grid import GridSpec
+from heatfleet.rl.baselines import arrival_layer, arrival_seconds, baselines
 from heatfleet.rl.beliefs import OracleBeliefs
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.evaluate import EpisodeResult, compare, markdown, paired_ratio, play, summarise
@@ -143,3 +144,27 @@ def test_following_the_replanned_guidance_is_replanner_c() -> None:
     follow = play(env, Episode(0, 0, "W", "E"), lambda e, obs: e.heading_of(0))
     assert env.trace == c_env.trace and follow.exposure == c.exposure == 0
     assert follow.time_s > play(c_env, Episode(0, 0, "W", "E"), POLICIES["shortest"]).time_s
+
+
+def test_arrival_seconds_are_the_rounded_straight_line_times_up_to_the_horizon() -> None:
+    """Against the definition on whole grids, robots on and off the grid, on cell edges."""
+    rng = np.random.default_rng(0)
+    for k in range(200):
+        g = GridSpec(float(rng.uniform(-9, 9)), float(rng.uniform(-9, 9)),
+                     float(rng.choice([1.0, 0.5, 0.3])), int(rng.integers(1, 50)),
+                     int(rng.integers(1, 50)))  # fmt: skip
+        x, y = rng.uniform(g.x0 - 3, g.x1 + 3), rng.uniform(g.y0 - 3, g.y1 + 3)
+        if k % 4 == 0:  # on cell edges and centres: ties of the rounding
+            x, y = (
+                g.x0 + 0.5 * g.cell * int(rng.integers(40)),
+                g.y0 + g.cell * int(rng.integers(40)),
+            )
+        speed, horizon = float(rng.choice([1.0, 0.5, 1.2])), int(rng.integers(0, 30))
+        xs, ys = g.cell_centers()
+        want = np.minimum(np.rint(np.hypot(xs - x, ys - y) / speed), horizon).astype(np.int64)
+        assert np.array_equal(arrival_seconds(g, x, y, speed, horizon), want)
+
+
+def test_a_cell_is_priced_from_the_layer_of_the_last_horizon_it_is_reached_after() -> None:
+    tau = np.array([[0, 1, 2], [4, 5, 11]])
+    assert arrival_layer(np.array([2, 5, 10]), tau).tolist() == [[0, 0, 1], [1, 2, 3]]

@@ -115,6 +115,28 @@ def test_a_worker_in_the_way_is_penalised_per_worker_second() -> None:
     assert r_stop == pytest.approx(-w.time - w.near * 2)
 
 
+def test_advancing_moves_and_scores_as_driving_without_the_reward_and_observation() -> None:
+    """What the field followers and the fleet step with: the same moves, seconds, guidance
+    and totals as :meth:`PathFollowEnv.drive`."""
+    layout = open_layout()
+    runs = [still_run(layout, 200, [(3, 10), (6, 9)], n=2)]
+    driven, advanced = _env(layout, runs), _env(layout, runs)
+    for env in (driven, advanced):
+        env.reset(options={"episode": Episode(0, 0, "W", "E")})
+    rng = np.random.default_rng(0)
+    for _ in range(12):
+        heading = None if rng.random() < 0.2 else int(rng.integers(36))
+        _, reward, term, trunc, info = driven.drive(heading)
+        term2, trunc2, info2 = advanced.advance(heading)
+        assert (term, trunc, info) == (term2, trunc2, info2)
+        assert (driven.x, driven.y, driven.t, driven.g) == (advanced.x, advanced.y, advanced.t,
+                                                            advanced.g)  # fmt: skip
+        assert math.isfinite(reward) and math.isfinite(info["progress"])
+        if term or trunc:
+            break
+    assert driven.trace == advanced.trace
+
+
 def test_stopping_forever_truncates_at_the_limit() -> None:
     env = _env(time_factor=1.0, slack_s=5)
     _, info = env.reset(options={"episode": Episode(0, 0, "W", "E")})

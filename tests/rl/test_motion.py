@@ -15,6 +15,7 @@ from heatfleet.rl.motion import (
     best_heading,
     close_pinches,
     heading_index,
+    look_ahead_reach,
     move,
 )
 
@@ -168,3 +169,28 @@ def test_best_heading_is_the_lowest_unrefused_move(seed: int) -> None:
                 float(sample(field, GRID, np.array(chosen.x), np.array(chosen.y)))
                 <= min(clean) + 1e-9
             )
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_best_heading_reads_the_field_only_within_its_reach(seed: int) -> None:
+    """Every node outside :func:`look_ahead_reach`'s box made unreachable or scrambled, the
+    heading stays the same: what lets the replanners settle their fields only there."""
+    from heatfleet.planning.fields import nodes_around
+
+    rng = np.random.default_rng(seed)
+    blocked = _free_map(seed, 0.15)
+    free = np.argwhere(~blocked)
+    gj, gi = free[rng.integers(len(free))]
+    goal = (gi + 0.5, gj + 0.5)
+    field = _field_to(goal, blocked)
+    for dist, sub in ((1.0, 0.25), (1.3, 0.5), (0.7, 0.2)):
+        stride = Stride(dist, sub, goal, 0.5)
+        for _ in range(25):
+            j, i = free[rng.integers(len(free))]
+            # points on cell edges too, where the box is tightest
+            x, y = i + rng.choice([0.0, rng.random()]), j + rng.choice([0.0, rng.random()])
+            near = nodes_around(GRID, x, y, look_ahead_reach(dist))
+            want = best_heading(GRID, blocked, field, x, y, stride)
+            for outside in (np.inf, rng.random(field.shape) * 30):
+                cut = np.where(near, field, outside)
+                assert best_heading(GRID, blocked, cut, x, y, stride) == want

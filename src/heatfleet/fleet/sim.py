@@ -43,7 +43,7 @@ from heatfleet.fleet.dispatch import Robot, assign, check_fleet
 from heatfleet.fleet.tasks import Task
 from heatfleet.fleet.urgency import RightOfWay, Steering, right_of_way, slack_s
 from heatfleet.rl.env import PathFollowEnv
-from heatfleet.rl.evaluate import Policy
+from heatfleet.rl.evaluate import Policy, observes
 from heatfleet.rl.motion import N_HEADINGS, heading_index
 from heatfleet.rl.scenario import PlanningLayout, Point
 
@@ -373,7 +373,7 @@ def _drive(
         policy = steering.policy(r.hurry)
         heading, free_move = _heading(r, robots, occupied, ranks, policy, t, cfg.yield_s, rng)
         x0, y0 = r.xy
-        _, _, reached, _, info = env.drive(heading)  # which renews env.motion_blocked
+        reached, _, info = env.advance(heading)  # which renews env.motion_blocked
         moved = math.hypot(env.x - x0, env.y - y0)
         r.battery_s -= 1.0
         r.min_battery_s = min(r.min_battery_s, r.battery_s)
@@ -433,7 +433,7 @@ def _heading(
             r.sidesteps += 1
             r.held_s = 0
             return int(rng.integers(N_HEADINGS)), True
-    return policy(r.env, r.env.observation()), False
+    return policy(r.env, r.env.observation() if observes(policy) else None), False
 
 
 def _away(r: RobotState, o: RobotState) -> int:

@@ -11,24 +11,64 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import convolve
 
 from heatfleet.errors import InputError
 from heatfleet.grid import GridSpec, dilate_by_disk
 from heatfleet.planning.fields import PlanningError, distance_fields
 from heatfleet.planning.goals import point_goal
 
-_RING = np.array([[0.5, 0.5, 0.5], [0.5, 1.0, 0.5], [0.5, 0.5, 0.5]])
 
-
-def worker_cost(counts: NDArray[np.floating], occupied_cost: float) -> NDArray[np.float64]:
+def worker_cost(
+    counts: NDArray[np.floating] | NDArray[np.integer], occupied_cost: float
+) -> NDArray[np.float64]:
     """``[ny, nx]`` the cost workers add: ``occupied_cost`` per (expected) worker ``counts
-    [ny, nx]`` in a cell, half of it in the eight cells around."""
-    out: NDArray[np.float64] = occupied_cost * convolve(
-        counts.astype(np.float64), _RING, mode="constant"
-    )
+    [ny, nx]`` in a cell, half of it in the eight cells around (none beyond the grid)."""
+    c = np.asarray(counts)
+    return worker_cost_at(c[None], np.zeros(c.shape, dtype=np.int64), occupied_cost)
+
+
+def worker_cost_at(
+    layers: NDArray[np.floating] | NDArray[np.integer],
+    pick: NDArray[np.integer],
+    occupied_cost: float,
+) -> NDArray[np.float64]:
+    """``[ny, nx]`` each cell's :func:`worker_cost` in the layer of ``layers [L, ny, nx]`` that
+    ``pick [ny, nx]`` names for it, ``worker_cost(layers[pick[j, i]])[j, i]``, computed for
+    that cell alone (a cell priced at the time the robot would reach it). The sums run in
+    the order of ``scipy.ndimage.convolve`` with the ring's weights (the same bits).
+
+    Raises:
+        PlanningError: when ``pick``'s shape is not a layer's or names no layer.
+    """
+    if pick.shape != layers.shape[1:]:
+        raise PlanningError(f"pick has shape {pick.shape}, a layer {layers.shape[1:]}")
+    if pick.size and not (0 <= pick.min() and pick.max() < layers.shape[0]):
+        raise PlanningError(f"pick names layers outside 0..{layers.shape[0] - 1}")
+    out: NDArray[np.float64] = occupied_cost * _ring_at(layers, pick)
+    return out
+
+
+@numba.njit(cache=True)
+def _ring_at(
+    layers: NDArray[np.floating] | NDArray[np.integer], pick: NDArray[np.integer]
+) -> NDArray[np.float64]:
+    """``[ny, nx]`` each cell's count in its layer ``pick[j, i]`` plus half of each of the
+    eight around it, summed row by row from the lower left as the convolution sums them."""
+    _, ny, nx = layers.shape
+    out = np.empty((ny, nx))
+    for j in range(ny):
+        for i in range(nx):
+            k = pick[j, i]
+            tmp = 0.0
+            for jj in range(j - 1, j + 2):
+                for ii in range(i - 1, i + 2):
+                    w = 1.0 if jj == j and ii == i else 0.5
+                    inside = 0 <= jj < ny and 0 <= ii < nx
+                    tmp += (float(layers[k, jj, ii]) if inside else 0.0) * w
+            out[j, i] = tmp
     return out
 
 

@@ -74,8 +74,8 @@ def _solve(
         if g[p] < np.inf and not done[p]:
             size = K.heap_push(keys, vals, size, g[p] + K.heuristic(p, focus, w), p)
     while size > 0:
-        d, p, size = K.heap_pop(keys, vals, size)
-        if done[p] or d > g[p] + K.heuristic(p, focus, w):
+        _, p, size = K.heap_pop(keys, vals, size)
+        if done[p]:  # an entry pushed before the node's value fell: its latest popped first
             continue
         done[p] = True
         if watch[p]:

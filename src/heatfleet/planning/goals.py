@@ -38,7 +38,8 @@ def point_goal(
     near = block.shape == (2 * r + 1, 2 * r + 1) and bool(np.all(block == c0))
     # the nodes that can be given a value: within r nodes of the goal's cell
     j0, i0 = max(cj - r, 0), max(ci - r, 0)
-    jj, ii = np.mgrid[j0 : min(cj + r + 2, grid.ny + 1), i0 : min(ci + r + 2, grid.nx + 1)]
+    jj = np.arange(j0, min(cj + r + 2, grid.ny + 1))[:, None]
+    ii = np.arange(i0, min(ci + r + 2, grid.nx + 1))[None, :]
     d = np.hypot(grid.x0 + ii * grid.cell - x, grid.y0 + jj * grid.cell - y)
     goal = np.full((grid.ny + 1, grid.nx + 1), np.inf)
     window = goal[j0 : j0 + d.shape[0], i0 : i0 + d.shape[1]]

@@ -202,15 +202,15 @@ def heap_push(
 ) -> int:
     """Push ``(key, val)`` on the binary min-heap of ``size`` entries; the new size."""
     k = size
+    while k > 0:  # move the hole up past every parent above the key
+        parent = (k - 1) >> 1
+        if keys[parent] <= key:
+            break
+        keys[k] = keys[parent]
+        vals[k] = vals[parent]
+        k = parent
     keys[k] = key
     vals[k] = val
-    while k > 0:
-        parent = (k - 1) >> 1
-        if keys[parent] <= keys[k]:
-            break
-        keys[parent], keys[k] = keys[k], keys[parent]
-        vals[parent], vals[k] = vals[k], vals[parent]
-        k = parent
     return size + 1
 
 
@@ -222,19 +222,19 @@ def heap_pop(
     key = keys[0]
     val = vals[0]
     size -= 1
-    keys[0] = keys[size]
-    vals[0] = vals[size]
+    last, last_val = keys[size], vals[size]
     k = 0
-    while True:
-        left = 2 * k + 1
-        if left >= size:
+    while True:  # move the hole down past every child below the last entry
+        child = 2 * k + 1
+        if child >= size:
             break
-        child = left
-        if left + 1 < size and keys[left + 1] < keys[left]:
-            child = left + 1
-        if keys[k] <= keys[child]:
+        if child + 1 < size and keys[child + 1] < keys[child]:
+            child += 1
+        if last <= keys[child]:
             break
-        keys[child], keys[k] = keys[k], keys[child]
-        vals[child], vals[k] = vals[k], vals[child]
+        keys[k] = keys[child]
+        vals[k] = vals[child]
         k = child
+    keys[k] = last
+    vals[k] = last_val
     return key, val, size

@@ -27,42 +27,59 @@ Every baseline treats the cells of a temporary object as obstacles while it stan
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import ClassVar
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.config import RLBaselinesConfig
 from heatfleet.followers import BASELINES, REPLAN, REPLAN_LEARNED, REPLAN_ORACLE, REPLANNERS
 from heatfleet.grid import GridSpec
-from heatfleet.planning.costmap import worker_cost
+from heatfleet.planning.costmap import worker_cost, worker_cost_at
 from heatfleet.planning.fields import nodes_around
 from heatfleet.planning.repair import Replanner
 from heatfleet.rl.beliefs import Beliefs
 from heatfleet.rl.env import PathFollowEnv, closed_problem
 from heatfleet.rl.evaluate import Policy
-from heatfleet.rl.motion import best_heading
+from heatfleet.rl.motion import best_heading, look_ahead_reach
 
 FieldFn = Callable[[PathFollowEnv], NDArray[np.float64]]
 
 
-def field_policy(field_of: FieldFn) -> Policy:
+@dataclass(frozen=True)
+class FieldFollower:
     """A greedy follower of the field ``field_of(env)`` recomputed at every call: the heading
     whose 1-s move ends lowest on it, of all 36 (stop when none improves on staying); see
-    :func:`heatfleet.rl.motion.best_heading`."""
-    return lambda env, obs: best_heading(
-        env.layout.grid, env.blocked, field_of(env), env.x, env.y, env.stride()
-    )
+    :func:`heatfleet.rl.motion.best_heading`. A :data:`~heatfleet.rl.evaluate.Policy` that
+    does not read the observation."""
+
+    field_of: FieldFn
+    observes: ClassVar[bool] = False
+
+    def __call__(self, env: PathFollowEnv, obs: dict | None) -> int | None:
+        """The heading ``env``'s robot drives this second (None: stop)."""
+        field = self.field_of(env)
+        return best_heading(env.layout.grid, env.blocked, field, env.x, env.y, env.stride())
+
+
+def arrival_layer(horizons: NDArray[np.integer], tau: NDArray[np.integer]) -> NDArray[np.int64]:
+    """``[ny, nx]`` the layer a cell reached in ``tau [ny, nx]`` seconds is priced from, of the
+    current second's (0) then one per forecast horizon (increasing ``horizons [H]``): that of
+    the largest horizon ``<= tau`` (the current one before the first)."""
+    return np.searchsorted(np.asarray(horizons), tau, side="right").astype(np.int64)
 
 
 def by_arrival(
     layers: NDArray[np.float64], horizons: NDArray[np.integer], tau: NDArray[np.integer]
 ) -> NDArray[np.float64]:
-    """``[ny, nx]`` each cell's value from the layer of its arrival time: ``layers [H + 1,
-    ny, nx]`` are the current second's then one per forecast horizon (increasing
-    ``horizons [H]``); a cell reached in ``tau [ny, nx]`` seconds takes the layer of the
-    largest horizon ``<= tau`` (the current one before the first)."""
-    layer = np.searchsorted(np.asarray(horizons), tau, side="right")
+    """``[ny, nx]`` each cell's value from the layer of its arrival time
+    (:func:`arrival_layer`): ``layers [H + 1, ny, nx]`` are the current second's then one per
+    forecast horizon ``horizons [H]``, ``tau [ny, nx]`` the cells' arrival seconds."""
+    layer = arrival_layer(horizons, tau)
     out: NDArray[np.float64] = np.take_along_axis(layers, layer[None], axis=0)[0]
     return out
 
@@ -71,8 +88,7 @@ def _field(env: PathFollowEnv, cost: NDArray[np.float64], plans: Replanner) -> N
     """The field to the goal on ``cost`` around this second's temporary objects (the goal's
     cell open), settled only as far as the greedy step reads it (the nodes around the robot
     within one move: their values are the full field's), by ``plans``."""
-    reach = env.cfg.speed_mps + env.layout.grid.cell
-    near = nodes_around(env.layout.grid, env.x, env.y, reach)
+    near = nodes_around(env.layout.grid, env.x, env.y, look_ahead_reach(env.cfg.speed_mps))
     closed, goal = closed_problem(env.layout, cost, env.goal, env.closure)
     key = (id(env), env.goal)  # a repair goes on from the field of this episode's last second
     return plans.fields([(key, closed, goal, near)])[0]
@@ -81,11 +97,27 @@ def _field(env: PathFollowEnv, cost: NDArray[np.float64], plans: Replanner) -> N
 def arrival_seconds(
     grid: GridSpec, x: float, y: float, speed_mps: float, horizon_s: int
 ) -> NDArray[np.int64]:
-    """``[ny, nx]`` a robot's straight-line arrival time from ``(x, y)`` at every cell (whole
-    seconds at ``speed_mps``), at most ``horizon_s``."""
-    xs, ys = grid.cell_centers()
-    tau = np.rint(np.hypot(xs - x, ys - y) / speed_mps)
-    return np.minimum(tau, horizon_s).astype(np.int64)
+    """``[ny, nx]`` a robot's straight-line arrival time from ``(x, y)`` at every cell centre
+    (whole seconds at ``speed_mps``, rounded half to even), at most ``horizon_s``."""
+    g = grid
+    return _arrival_seconds(g.x0, g.y0, g.cell, g.nx, g.ny, x, y, speed_mps, horizon_s)
+
+
+@numba.njit(cache=True)
+def _arrival_seconds(
+    x0: float, y0: float, cell: float, nx: int, ny: int, x: float, y: float, speed: float,
+    horizon: int,
+) -> NDArray[np.int64]:  # fmt: skip
+    out = np.full((ny, nx), horizon, dtype=np.int64)
+    far = (horizon + 1) * speed  # a cell this far along either axis is reached at the horizon
+    j0, j1 = max(math.floor((y - far - y0) / cell), 0), min(math.ceil((y + far - y0) / cell), ny)
+    i0, i1 = max(math.floor((x - far - x0) / cell), 0), min(math.ceil((x + far - x0) / cell), nx)
+    for j in range(j0, j1):
+        yc = y0 + (j + 0.5) * cell
+        for i in range(i0, i1):
+            tau = np.rint(math.hypot(x0 + (i + 0.5) * cell - x, yc - y) / speed)
+            out[j, i] = int(min(tau, horizon))
+    return out
 
 
 def _arrival(env: PathFollowEnv, horizon_s: int) -> NDArray[np.int64]:
@@ -95,42 +127,36 @@ def _arrival(env: PathFollowEnv, horizon_s: int) -> NDArray[np.int64]:
 def baselines(cfg: RLBaselinesConfig, learned: Beliefs | None = None) -> dict[str, Policy]:
     """The baselines by name (:data:`heatfleet.followers.BASELINES`), in the order (a)–(e);
     (e) only with ``learned``, the forecast layers over the runs the environment replays."""
-    # worker costs of recent frames of the run being replayed: (d) reads H + 1 frames a second,
-    # all but one of them already priced the second before
+    # the worker costs of the frame being replayed: every robot of a fleet reads it
     cache: dict[int, NDArray[np.float64]] = {}
     owner: list[NDArray[np.uint8] | None] = [None]
 
-    def cached_cost(frames: NDArray[np.uint8], row: int) -> NDArray[np.float64]:
-        if owner[0] is not frames or len(cache) > 4 * (cfg.horizon_s + 1):
+    def current_cost(frames: NDArray[np.uint8], row: int) -> NDArray[np.float64]:
+        if owner[0] is not frames or row not in cache:
             cache.clear()
             owner[0] = frames
-        if row not in cache:
             cache[row] = worker_cost(frames[row], cfg.occupied_cost)
         return cache[row]
 
     plans = {name: Replanner(cfg.replan) for name in REPLANNERS}  # one each: their own repairs
 
     def replan(env: PathFollowEnv) -> NDArray[np.float64]:
-        extra = cached_cost(env.run.frames, env.t)
+        extra = current_cost(env.run.frames, env.t)
         return _field(env, env.layout.cost + extra, plans[REPLAN])
 
     def replan_oracle(env: PathFollowEnv) -> NDArray[np.float64]:
-        tau = _arrival(env, cfg.horizon_s)
-        frames = env.run.frames
-        rows = np.minimum(env.t + np.arange(cfg.horizon_s + 1), frames.shape[0] - 1)
-        ahead = np.stack([cached_cost(frames, int(r)) for r in rows])
-        extra = np.take_along_axis(ahead, tau[None], axis=0)[0]
+        frames = env.run.frames  # each cell priced in the frame of its arrival
+        rows = np.minimum(env.t + _arrival(env, cfg.horizon_s), frames.shape[0] - 1)
+        extra = worker_cost_at(frames, rows, cfg.occupied_cost)
         return _field(env, env.layout.cost + extra, plans[REPLAN_ORACLE])
 
     def replan_learned(env: PathFollowEnv) -> NDArray[np.float64]:
         assert learned is not None
         g = env.layout.grid
         beliefs = learned.at(env.run_index, env.t).reshape(-1, *g.shape)
-        layers = [cached_cost(env.run.frames, env.t)]
-        layers += [worker_cost(b, cfg.occupied_cost) for b in beliefs]
-        extra = by_arrival(
-            np.stack(layers), np.asarray(learned.horizons), _arrival(env, cfg.horizon_s)
-        )
+        layers = np.concatenate([env.run.frames[env.t][None], beliefs])
+        pick = arrival_layer(np.asarray(learned.horizons), _arrival(env, cfg.horizon_s))
+        extra = worker_cost_at(layers, pick, cfg.occupied_cost)
         return _field(env, env.layout.cost + extra, plans[REPLAN_LEARNED])
 
     fields: tuple[FieldFn, ...] = (
@@ -141,4 +167,4 @@ def baselines(cfg: RLBaselinesConfig, learned: Beliefs | None = None) -> dict[st
         replan_learned,  # (e)
     )
     named = zip(BASELINES, fields, strict=True)
-    return {n: field_policy(fn) for n, fn in named if learned is not None or n != REPLAN_LEARNED}
+    return {n: FieldFollower(fn) for n, fn in named if learned is not None or n != REPLAN_LEARNED}

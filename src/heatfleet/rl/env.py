@@ -57,7 +57,7 @@ with a worker), ``exposure`` (worker-seconds shared with the robot's cell), ``pa
 ``min_clearance_m`` (distance to the nearest occupied cell centre, capped at the window's half
 width: a proxy, the heatmap knows cells, not bodies), ``detour_s`` (seconds a standing
 temporary object lengthened the way to the goal by more than half a cell), plus
-``is_success``.
+``is_success`` and the step's ``progress`` (guidance metres gained, as rewarded).
 """
 
 from __future__ import annotations
@@ -411,9 +411,18 @@ class PathFollowEnv(gym.Env):
     ) -> tuple[dict[str, NDArray[np.float32]], float, bool, bool, dict[str, Any]]:
         """:meth:`step` by absolute heading (0..35; None: stop), whatever the agent's action
         set: how the planning baselines and the fleet's sidesteps move."""
-        g, lay, w = self.g, self.layout, self.cfg.reward
+        g, belief = self.g, self._belief
+        cell0 = self.layout.grid.cell_at(self.x, self.y)
+        reached, truncated, info = self.advance(heading)
+        reward = self._reward(info, heading, g, cell0, belief)
+        return self.observation(), reward, reached, truncated, info
+
+    def advance(self, heading: int | None) -> tuple[bool, bool, dict[str, Any]]:
+        """:meth:`drive` without its reward and observation, for drivers that read neither (the
+        field followers, the fleet): whether the goal was reached, whether time ran out, and
+        the step's ``info`` (its ``progress``: guidance metres gained)."""
+        lay = self.layout
         x0, y0 = self.x, self.y
-        cell0, belief = lay.grid.cell_at(x0, y0), self._belief
         reached = bumped = False
         if heading is not None:
             m = move(lay.grid, self.motion_blocked, self.x, self.y, heading, self.stride())
@@ -424,19 +433,6 @@ class PathFollowEnv(gym.Env):
         self._at_second()  # the guidance of the new second: progress was paid on the old one
         self.d = value_at(self.distance, lay.grid, self.x, self.y)
         count, near, clearance = self._workers_around()
-        reward = (
-            w.progress * progress
-            - w.time
-            - w.occupied * count
-            - w.near * near
-            - (w.bump if bumped else 0.0)
-            - (w.deviate * _turn(heading, g) if heading is not None else 0.0)
-            + (w.goal if reached else 0.0)
-        )
-        if w.proximity > 0:
-            reward -= w.proximity * self._proximity(w.proximity_m)
-        if w.entry > 0 and belief is not None:
-            reward -= w.entry * self._entered(cell0, belief)
         self.bumped = bumped
         self.trace.append((self.t, self.x, self.y))
         truncated = not reached and self.steps >= self.limit
@@ -446,8 +442,36 @@ class PathFollowEnv(gym.Env):
         tot["path_m"] += math.hypot(self.x - x0, self.y - y0)
         tot["min_clearance_m"] = min(tot["min_clearance_m"], clearance)
         tot["detour_s"] += int(self.detoured)
-        info = {"count": count, "near": near, "bumped": bumped, "is_success": reached, **tot}
-        return self.observation(), float(reward), reached, truncated, info
+        info = {"count": count, "near": near, "bumped": bumped, "is_success": reached,
+                "progress": progress, **tot}  # fmt: skip
+        return reached, truncated, info
+
+    def _reward(
+        self,
+        info: dict[str, Any],
+        heading: int | None,
+        g: int,
+        cell0: tuple[int, int],
+        belief: NDArray[np.float32] | None,
+    ) -> float:
+        """The reward of the step :meth:`advance` has just made (``info``) along ``heading``
+        from the cell ``cell0``, the guidance heading then ``g`` and the forecast layers then
+        observed ``belief`` (see the module)."""
+        w = self.cfg.reward
+        reward = (
+            w.progress * info["progress"]
+            - w.time
+            - w.occupied * info["count"]
+            - w.near * info["near"]
+            - (w.bump if info["bumped"] else 0.0)
+            - (w.deviate * _turn(heading, g) if heading is not None else 0.0)
+            + (w.goal if info["is_success"] else 0.0)
+        )
+        if w.proximity > 0:
+            reward -= w.proximity * self._proximity(w.proximity_m)
+        if w.entry > 0 and belief is not None:
+            reward -= w.entry * self._entered(cell0, belief)
+        return float(reward)
 
     # -- observation ----------------------------------------------------------------------------
     def _workers_around(self) -> tuple[int, int, float]:

@@ -13,9 +13,10 @@ from heatfleet.followers import POLICY_LABELS, REFERENCE
 from heatfleet.rl.env import PathFollowEnv
 from heatfleet.rl.scenario import Episode
 
-Policy = Callable[[PathFollowEnv, dict], int | None]
+Policy = Callable[[PathFollowEnv, dict | None], int | None]
 """A policy: (environment, observation) → absolute heading (0..35), or None to stop
-(:meth:`PathFollowEnv.drive`)."""
+(:meth:`PathFollowEnv.drive`). A policy that does not read the observation (an ``observes``
+attribute that is False, see :func:`observes`) is given None."""
 
 TIME_RATIO = "time_vs_shortest"
 """The key of a policy's paired time ratio to the reference policy (:func:`compare`)."""
@@ -37,11 +38,23 @@ class EpisodeResult:
     """Seconds a temporary object stood in the way (:class:`PathFollowEnv`'s totals)."""
 
 
+def observes(policy: Policy) -> bool:
+    """Whether ``policy`` reads its observation (a field follower does not: it is given None,
+    and the environment steps without building one, :meth:`PathFollowEnv.advance`)."""
+    return bool(getattr(policy, "observes", True))
+
+
 def play(env: PathFollowEnv, episode: Episode, policy: Policy) -> EpisodeResult:
     """Play ``policy`` on ``episode`` to its end."""
+    obs: dict | None
     obs, info0 = env.reset(options={"episode": episode})
+    if not observes(policy):
+        obs = None
     while True:
-        obs, _, terminated, truncated, info = env.drive(policy(env, obs))
+        if obs is None:
+            terminated, truncated, info = env.advance(policy(env, None))
+        else:
+            obs, _, terminated, truncated, info = env.drive(policy(env, obs))
         if terminated or truncated:
             return _result(env, info0, info, terminated)
 
@@ -90,7 +103,9 @@ def _result(env: PathFollowEnv, info0: dict, info: dict, terminated: bool) -> Ep
 def model_policy(model: Any) -> Policy:
     """An SB3 model's greedy (deterministic) action, as the heading it drives."""
 
-    def act(env: PathFollowEnv, obs: dict) -> int | None:
+    def act(env: PathFollowEnv, obs: dict | None) -> int | None:
+        if obs is None:
+            raise ValueError("a model's policy needs the observation")
         action, _ = model.predict(obs, deterministic=True)
         return env.heading_of(int(action))
 

@@ -16,11 +16,12 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from heatfleet.grid import GridSpec
-from heatfleet.lattice import gradient, sample
+from heatfleet.lattice import blend, gradient, locate
 
 N_HEADINGS = 36
 """Headings every 10 degrees; action ``N_HEADINGS`` is "stop"."""
@@ -154,44 +155,80 @@ def best_heading(
     field's steepest descent; None where that is undefined too (at the goal, or no way on)."""
     dist, substep, goal, goal_radius = stride
     n = max(1, math.ceil(dist / substep - 1e-9))
-    frac = np.arange(1, n + 1) * (dist / n)
-    px = x + UNIT[:, 0:1] * frac  # [36, n]
-    py = y + UNIT[:, 1:2] * frac
-    fi, fj = grid.cell_of(px, py)
-    i0, j0 = grid.cell_at(x, y)
-    pi = np.concatenate([np.full((N_HEADINGS, 1), i0), fi[:, :-1]], axis=1)
-    pj = np.concatenate([np.full((N_HEADINGS, 1), j0), fj[:, :-1]], axis=1)
-    bad = _blocked_cells(blocked, fi, fj)
-    bad |= (
-        (fi != pi)
-        & (fj != pj)
-        & (_blocked_cells(blocked, fi, pj) | _blocked_cells(blocked, pi, fj))
-    )
-    ok = np.cumprod(~bad, axis=1).astype(bool)  # sub-steps before the first refused one
-    gap = np.where(ok, np.hypot(px - goal[0], py - goal[1]), np.inf)
-    closest = gap.min(axis=1)
-    if closest.min() <= goal_radius:  # of the headings that reach the goal, the most direct
-        return int(np.argmin(closest))
-    last = ok.sum(axis=1) - 1
-    rows = np.arange(N_HEADINGS)
-    ex = np.where(last >= 0, px[rows, np.maximum(last, 0)], x)
-    ey = np.where(last >= 0, py[rows, np.maximum(last, 0)], y)
-    values = sample(field, grid, ex, ey)
-    here = float(sample(field, grid, np.array(x), np.array(y)))
-    k = int(np.argmin(values))
-    if values[k] < here - 1e-9:
-        return k
+    g = (grid.x0, grid.y0, grid.cell, grid.nx, grid.ny)
+    k = _look_ahead(blocked, field, x, y, *g, dist, n, goal[0], goal[1], goal_radius, UNIT)
+    if k >= 0:
+        return int(k)
     gx, gy = gradient(field, grid, np.array(x), np.array(y))
     if np.isfinite(gx) and np.isfinite(gy) and math.hypot(gx, gy) > 1e-12:
         return heading_index(-float(gx), -float(gy))
     return None
 
 
-def _blocked_cells(
-    blocked: NDArray[np.bool_], i: NDArray[np.int64], j: NDArray[np.int64]
-) -> NDArray[np.bool_]:
-    ny, nx = blocked.shape
-    inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-    out = np.ones(i.shape, dtype=bool)
-    out[inside] = blocked[j[inside], i[inside]]
-    return out
+def look_ahead_reach(dist: float) -> float:
+    """Metres around the robot (a box: :func:`heatfleet.planning.fields.nodes_around`) within
+    which :func:`best_heading` reads the field for moves of ``dist`` metres: ``dist``, and a
+    hair more for the rounding of the sub-steps."""
+    return dist + 1e-9 * max(1.0, dist)
+
+
+@numba.njit(cache=True)
+def _look_ahead(
+    blocked: NDArray[np.bool_],
+    field: NDArray[np.float64],
+    x: float,
+    y: float,
+    x0: float,
+    y0: float,
+    cell: float,
+    nx: int,
+    ny: int,
+    dist: float,
+    n: int,
+    goal_x: float,
+    goal_y: float,
+    goal_radius: float,
+    unit: NDArray[np.float64],
+) -> int:
+    """:func:`best_heading`'s look-ahead over the ``unit [H, 2]`` headings, each a move of
+    ``n`` sub-steps along ``dist`` metres from ``(x, y)`` on the grid ``(x0, y0, cell, nx,
+    ny)``: the heading passing closest to the goal when one passes within ``goal_radius``, else
+    the one ending lowest on ``field`` when that is lower than staying; -1 when none is."""
+    step = dist / n
+    i0, j0 = math.floor((x - x0) / cell), math.floor((y - y0) / cell)
+    closest = np.full(unit.shape[0], np.inf)
+    ends = np.empty(unit.shape[0])
+    for h in range(unit.shape[0]):
+        pi, pj, ex, ey = i0, j0, x, y
+        for s in range(n):
+            px = x + unit[h, 0] * ((s + 1) * step)
+            py = y + unit[h, 1] * ((s + 1) * step)
+            fi, fj = math.floor((px - x0) / cell), math.floor((py - y0) / cell)
+            if _shut(blocked, fi, fj) or (
+                fi != pi and fj != pj and (_shut(blocked, fi, pj) or _shut(blocked, pi, fj))
+            ):
+                break
+            closest[h] = min(closest[h], math.hypot(px - goal_x, py - goal_y))
+            pi, pj, ex, ey = fi, fj, px, py
+        ends[h] = _sample(field, ex, ey, x0, y0, cell, nx, ny)
+    if closest.min() <= goal_radius:
+        return int(np.argmin(closest))
+    k = int(np.argmin(ends))
+    return k if ends[k] < _sample(field, x, y, x0, y0, cell, nx, ny) - 1e-9 else -1
+
+
+@numba.njit(cache=True, inline="always")
+def _shut(blocked: NDArray[np.bool_], i: int, j: int) -> bool:
+    """Whether cell ``(i, j)`` is blocked or off the grid."""
+    return not (0 <= i < blocked.shape[1] and 0 <= j < blocked.shape[0]) or blocked[j, i]
+
+
+@numba.njit(cache=True, inline="always")
+def _sample(
+    field: NDArray[np.float64], x: float, y: float, x0: float, y0: float, cell: float, nx: int,
+    ny: int,
+) -> float:  # fmt: skip
+    """:func:`heatfleet.lattice.sample` at one point, compiled."""
+    i, j, u, v = locate(x, y, x0, y0, cell, nx, ny)
+    out = blend(field[j, i], field[j, i + 1], field[j + 1, i], field[j + 1, i + 1], u, v)
+    return np.inf if math.isnan(out) else out

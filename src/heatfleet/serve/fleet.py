@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Literal
 
 from heatfleet.fleet.dispatch import Robot, assign
 from heatfleet.fleet.tasks import Task, check_tasks
-from heatfleet.rl.motion import HEADING_STEP, Stride, best_heading, move
+from heatfleet.rl.motion import HEADING_STEP, Stride, best_heading, look_ahead_reach, move
 from heatfleet.rl.scenario import Point
 from heatfleet.serve.loop import LiveLoop
 
@@ -138,7 +138,7 @@ class LiveFleet:
         """A baseline's headings: the best of 36 on each robot's field to its goal."""
         layout = self.loop.site.layout
         on_leg = [r for r in robots if r.robot_id in goals]
-        reach = self.speed_mps + layout.grid.cell  # what one second's look-ahead reads
+        reach = look_ahead_reach(self.speed_mps)  # what one second's look-ahead reads
         legs = [((r.x, r.y), goals[r.robot_id]) for r in on_leg]
         solved = self.loop.robot_fields(legs, reach, [r.robot_id for r in on_leg])
         return {
