@@ -133,9 +133,38 @@ def _baselines(cfg: Any, env: Any, replan: str = "recompute") -> Any:
     return baselines(cfg.rl.baselines.model_copy(update={"replan": replan}), cached)
 
 
-def training(repeats: int, n: int, forecast: str, cached: bool) -> dict[str, Any]:
-    """Training throughput (environment steps per second of ``learn``) with ``forecast``
-    layers (learned ones from the cache when ``cached``)."""
+def training(repeats: int, n: int) -> dict[str, Any]:
+    """Training throughput (environment steps per second of ``learn``) with oracle layers and
+    with learned ones read from the beliefs cache, their runs interleaved (the machine's
+    speed drifts by tens of per cent over minutes: interleaved, both see the same drift)."""
+    cases = {"oracle": ("oracle", False), "learned_cached": ("learned", True)}
+    times: dict[str, list[float]] = {name: [] for name in cases}
+    for k in range(repeats):
+        for name, (forecast, cached) in cases.items():
+            times[name].append(_learn_time(n, forecast, cached, k))
+            print({"forecast": name, "repeat": k, "train_steps_per_s": round(n / times[name][-1])})
+    cfg, _ = _setup()
+    t = cfg.rl.train
+    out: dict[str, Any] = {
+        name: {
+            "n_envs": t.n_envs,
+            "train_freq": t.train_freq,
+            "batch_size": t.batch_size,
+            "threads": t.threads,
+            "steps": n,
+            "train_steps_per_s": round(n / float(np.median(ts))),
+        }
+        for name, ts in times.items()
+    }
+    pairs = [o / c for o, c in zip(times["oracle"], times["learned_cached"], strict=True)]
+    out["learned_vs_oracle"] = round(float(np.median(pairs)), 3)  # per interleaved pair
+    return out
+
+
+def _learn_time(n: int, forecast: str, cached: bool, seed: int) -> float:
+    """Seconds of ``n`` steps of ``DoubleDQN.learn`` with the small profile's hyperparameters
+    (its vectorised environments, its torch threads) on ``forecast`` layers (learned ones from
+    the cache when ``cached``), after the replay warm-up."""
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -144,24 +173,14 @@ def training(repeats: int, n: int, forecast: str, cached: bool) -> dict[str, Any
     cfg, _ = _setup()
     t = cfg.rl.train
     torch.set_num_threads(t.threads)
-    times = []
-    for k in range(repeats):
-        venv = DummyVecEnv([lambda: Monitor(_setup(forecast, cached)[1]) for _ in range(t.n_envs)])
-        model = build_model(venv, t.model_copy(update={"learning_starts": 1000}), k)
-        model.learn(1000)  # the replay warm-up, no gradient steps
-        start = time.perf_counter()
-        model.learn(n, reset_num_timesteps=False)
-        times.append(time.perf_counter() - start)
-        print({"forecast": forecast, "repeat": k, "train_steps_per_s": round(n / times[-1])})
+    venv = DummyVecEnv([lambda: Monitor(_setup(forecast, cached)[1]) for _ in range(t.n_envs)])
+    model = build_model(venv, t.model_copy(update={"learning_starts": 1000}), seed)
+    model.learn(1000)  # the replay warm-up, no gradient steps
+    start = time.perf_counter()
+    model.learn(n, reset_num_timesteps=False)
+    took = time.perf_counter() - start
     torch.set_num_threads(1)
-    return {
-        "n_envs": t.n_envs,
-        "train_freq": t.train_freq,
-        "batch_size": t.batch_size,
-        "threads": t.threads,
-        "steps": n,
-        "train_steps_per_s": round(n / float(np.median(times))),
-    }
+    return took
 
 
 def main() -> None:
@@ -179,17 +198,9 @@ def main() -> None:
         "torch": torch.__version__,
         "target_env_steps_per_s": TARGET_ENV_STEPS_S,
         "environment": env_rows,
-        "training": {
-            "oracle": training(max(1, args.repeats // 2), args.train_steps, "oracle", False),
-            "learned_cached": training(
-                max(1, args.repeats // 2), args.train_steps, "learned", True
-            ),
-        },
+        "training": training(max(2, args.repeats // 2 + 1), args.train_steps),
         "quality_targets": json.loads(stage.read_text())["targets"] if stage.is_file() else None,
     }
-    tr = result["training"]
-    ratio = tr["learned_cached"]["train_steps_per_s"] / tr["oracle"]["train_steps_per_s"]
-    tr["learned_vs_oracle"] = round(ratio, 3)
     write_json_atomic(args.out, result)
     print(json.dumps(result, indent=1))
 

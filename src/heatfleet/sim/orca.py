@@ -9,6 +9,11 @@ minimising the largest violation when the program is infeasible). Lines are stor
 ``[px, py, dx, dy]``: a point on the line and its unit direction; allowed velocities lie to the
 left of the direction. The agent–agent part follows the algorithm as RVO2 states it, so the same
 inputs give RVO2's velocities (tested against pyrvo, the RVO2 bindings).
+
+The per-agent helpers (``agent_line``, ``lp1``, ``lp2``, ``solve``) are inlined into the
+simulation kernel's loop (numba ``inline="always"``): the step ran a fifth faster on RVO2's
+Circle with the same bits. ``lp3``, long and needed only by infeasible programs, is not:
+inlined, it made the step slower.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ def _det(ax: float, ay: float, bx: float, by: float) -> float:
     return ax * by - ay * bx
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def lp1(
     lines: NDArray[np.float64],
     line_no: int,
@@ -71,7 +76,7 @@ def lp1(
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def lp2(
     lines: NDArray[np.float64],
     n_lines: int,
@@ -162,7 +167,7 @@ Body = tuple[float, float, float, float, float]
 """An agent as ORCA sees it: ``(x, y, vx, vy, radius)``."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def agent_line(
     me: Body, other: Body, inv_horizon: float, inv_dt: float, out: NDArray[np.float64], k: int
 ) -> None:
@@ -214,7 +219,7 @@ def agent_line(
     out[k, 3] = dy
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def solve(
     lines: NDArray[np.float64],
     n_lines: int,
