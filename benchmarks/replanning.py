@@ -36,6 +36,7 @@ from heatfleet.planning.fields import distance_field, distance_fields, nodes_aro
 from heatfleet.planning.goals import point_goal
 from heatfleet.planning.paths import extract_path
 from heatfleet.planning.repair import FieldRepair
+from heatfleet.rl.motion import look_ahead_reach
 
 ROOT = Path(__file__).resolve().parents[1]
 STAR_XML = ROOT / "data" / "external" / "layouts" / "seed_factory_objects.xml"
@@ -104,7 +105,7 @@ def run(cell: float, workers: int, seed: int) -> dict[str, Any]:
     rng = np.random.default_rng(seed + 1)
     open_ = np.isfinite(base)
     walkers = _walkers(rng, np.argwhere(open_), workers, grid)
-    reach = 1.0 + cell
+    reach = look_ahead_reach(1.0)  # what a 1-m/s robot's look-ahead reads, as the replanners
     rep: FieldRepair | None = None
     times: dict[str, list[float]] = {"full": [], "settled": [], "repair": []}
     expanded, worst = [], 0.0
