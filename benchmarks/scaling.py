@@ -3,8 +3,8 @@
 1. The crowd simulation on the STAR factory (default pallets, 1 Hz heatmaps) for
    ``--duration`` simulated seconds: at 100, 200, 400 and 800 workers with 1-m heatmaps, and at
    100 workers with 0.5-m ones. Wall seconds per simulated hour (the world built once,
-   beforehand; median of ``--repeats`` seeds) and the exponent ``k`` of ``time ∝ workers^k``
-   fitted by least squares on the logarithms.
+   beforehand; median of ``--repeats`` seeds, the cases interleaved) and the exponent ``k``
+   of ``time ∝ workers^k`` fitted by least squares on the logarithms.
 2. One distance field to a station group of the STAR factory at cells of 2, 1, 0.5 and 0.25 m
    (50² … 400² cells): Field D* and scikit-fmm's ``travel_time`` (the peer) in the same run,
    medians of ``--repeats``, and each one's exponent of ``time ∝ cells^k``.
@@ -48,26 +48,34 @@ def exponent(xs: list[float], ys: list[float]) -> float:
     return float(np.polyfit(np.log(xs), np.log(ys), 1)[0])
 
 
-def sim_case(world: World, workers: int, cell: float, args: argparse.Namespace) -> dict[str, Any]:
-    """Wall seconds per simulated hour of ``workers`` at ``cell`` heatmaps (median of seeds)."""
+def sim_cases(
+    world: World, cases: list[tuple[int, float]], args: argparse.Namespace
+) -> list[dict[str, Any]]:
+    """Wall seconds per simulated hour of each ``(workers, cell)`` case (median of seeds), the
+    cases interleaved seed by seed so that the machine's drift reaches all of them alike."""
     profiles = parse_profiles(yaml.safe_load((ROOT / "conf/workers/star.yaml").read_text()))
-    grid = world.layout.heatmap_grid(cell, (-50.0, -50.0, 50.0, 50.0))
-    times, runs = [], []
+    times: dict[int, list[float]] = {k: [] for k in range(len(cases))}
+    runs: dict[int, list[dict[str, Any]]] = {k: [] for k in range(len(cases))}
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(args.repeats):
-            spec = RunSpec(world, profiles, workers, seed, args.duration)
-            start = time.perf_counter()
-            runs.append(simulate_run(spec, Recording(Path(tmp) / f"r{seed}", grid)))
-            times.append(time.perf_counter() - start)
-    run_s = statistics.median(times)
-    row = {"workers": workers, "cell_m": cell, "simulated_s": args.duration, "run_s_median": run_s,
-           "wall_s_per_simulated_hour": run_s * 3600 / args.duration,
-           # how crowded the factory got: walking speed, stuck walkers, wall contacts
-           "speed_p50_median": statistics.median(m["speed_p50"] for m in runs),
-           "stuck_events_median": statistics.median(m["stuck_events"] for m in runs),
-           "wall_penetrations_max": max(m["wall_penetrations"] for m in runs)}  # fmt: skip
-    print(json.dumps(row))
-    return row
+            for k, (workers, cell) in enumerate(cases):
+                grid = world.layout.heatmap_grid(cell, (-50.0, -50.0, 50.0, 50.0))
+                spec = RunSpec(world, profiles, workers, seed, args.duration)
+                start = time.perf_counter()
+                runs[k].append(simulate_run(spec, Recording(Path(tmp) / f"r{k}_{seed}", grid)))
+                times[k].append(time.perf_counter() - start)
+    rows = []
+    for k, (workers, cell) in enumerate(cases):
+        run_s = statistics.median(times[k])
+        row = {"workers": workers, "cell_m": cell, "simulated_s": args.duration,
+               "run_s_median": run_s, "wall_s_per_simulated_hour": run_s * 3600 / args.duration,
+               # how crowded the factory got: walking speed, stuck walkers, wall contacts
+               "speed_p50_median": statistics.median(m["speed_p50"] for m in runs[k]),
+               "stuck_events_median": statistics.median(m["stuck_events"] for m in runs[k]),
+               "wall_penetrations_max": max(m["wall_penetrations"] for m in runs[k])}  # fmt: skip
+        print(json.dumps(row))
+        rows.append(row)
+    return rows
 
 
 def field_case(layout: FactoryLayout, cell: float, repeats: int) -> dict[str, Any]:
@@ -107,8 +115,8 @@ def main() -> None:
     layout = read_objects_xml(STAR_XML, layout_id="star_factory")
     world = build_world(layout)
     warm = argparse.Namespace(duration=30, repeats=1)
-    sim_case(world, 100, 1.0, warm)  # numba's compilation and caches
-    sims = [sim_case(world, w, 1.0, args) for w in WORKERS] + [sim_case(world, 100, 0.5, args)]
+    sim_cases(world, [(100, 1.0)], warm)  # numba's compilation and caches
+    sims = sim_cases(world, [(w, 1.0) for w in WORKERS] + [(100, 0.5)], args)
     fields = [field_case(layout, c, args.repeats) for c in FIELD_CELLS]
     by_workers = sims[: len(WORKERS)]
     cells = [float(f["cells"]) for f in fields]
