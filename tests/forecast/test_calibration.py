@@ -239,3 +239,15 @@ def test_reliability_figure_is_written(tmp_path: Path) -> None:
     plot_reliability(kept["curves"], out, "calibration, test")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 1000
     assert [p.name for p in out.parent.iterdir()] == ["reliability.png"]  # no temporary left
+
+
+def test_a_map_applied_to_some_horizons_maps_each_by_its_own_row() -> None:
+    cmap = CalibrationMap([[0.0, 1.0], [0.0, 0.5, 1.0], [0.0, 1.0]],
+                          [[0.0, 0.5], [0.1, 0.2, 0.9], [0.5, 1.0]])  # fmt: skip
+    b = np.random.default_rng(0).random((2, 3, 7)).astype(np.float32)
+    full = cmap.apply(b)
+    assert np.array_equal(cmap.apply(b[:, [2, 0]], rows=[2, 0]), full[:, [2, 0]])
+    with pytest.raises(ValueError, match=r"beliefs must be \[\.\.\., 2, C\]"):
+        cmap.apply(b, rows=[0, 1])
+    with pytest.raises(ValueError, match="horizon indices in 0..2"):
+        cmap.apply(b[:, :1], rows=[3])

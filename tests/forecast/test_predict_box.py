@@ -137,3 +137,29 @@ def test_many_histories_at_once_get_what_one_at_a_time_gets(tmp_path: Path, name
         np.testing.assert_allclose(many[b], fc.predict(histories[b]), atol=1e-6, rtol=0)
     with pytest.raises(ValueError, match=r"histories must be \[B, T >= 3, 30, 40\]"):
         fc.predict_many(histories[0])
+
+
+@pytest.mark.parametrize("name", list(SPECS))
+def test_a_few_horizons_get_the_full_forecasts_rows_bit_for_bit(tmp_path: Path, name: str) -> None:
+    """Asked for some horizons only (and calibrating only those), every entry point gives the
+    rows of the full forecast exactly; horizons beyond 1..P are refused."""
+    from heatfleet.forecast.calibration import CalibrationMap
+
+    raw, nodes = forecaster(tmp_path, name)
+    knots = [[0.0, 0.3, 1.0], [0.0, 0.6, 1.0], [0.0, 0.5, 1.0], [0.0, 0.1, 1.0]]
+    values = [[0.0, 0.1, 0.9], [0.05, 0.2, 0.4], [0.0, 0.3, 1.0], [0.2, 0.3, 0.6]]
+    info = {**raw.info, "calibration": CalibrationMap(knots, values).to_dict()}
+    save_checkpoint(tmp_path / "cal.pt", raw.model, raw.spec, info)
+    fc = Forecaster(tmp_path / "cal.pt", GRID, None, nodes)
+    histories = np.random.default_rng(6).integers(0, 3, (3, 5, NY, NX))
+    box = BOXES[0]
+    for horizons in ([2], [4, 1], [1, 2, 3, 4]):
+        rows = [h - 1 for h in horizons]
+        assert np.array_equal(fc.predict(histories[0], horizons), fc.predict(histories[0])[rows])
+        many = fc.predict_many(histories, horizons)
+        assert np.array_equal(many, fc.predict_many(histories)[:, rows])
+        part = fc.predict_box(histories[1], box, horizons)
+        assert np.array_equal(part, fc.predict_box(histories[1], box)[rows])
+    for bad in ([0], [5], []):
+        with pytest.raises(ValueError, match=r"horizons must be seconds in 1\.\.4"):
+            fc.predict(histories[0], bad)

@@ -216,14 +216,21 @@ class CalibrationMap:
         """P, the horizons the map calibrates."""
         return len(self.beliefs)
 
-    def apply(self, beliefs: ArrayLike) -> NDArray[np.floating]:
-        """Calibrated beliefs, shaped as ``beliefs [..., P, C]`` (float32 stays float32)."""
+    def apply(
+        self, beliefs: ArrayLike, rows: Sequence[int] | None = None
+    ) -> NDArray[np.floating]:
+        """Calibrated beliefs, shaped as ``beliefs [..., P, C]`` (float32 stays float32), or,
+        with ``rows`` (horizon indices, 0 for 1 s ahead), ``beliefs [..., len(rows), C]`` of
+        those horizons only, each through its own map."""
         b = np.asarray(beliefs)
-        if b.ndim < 2 or b.shape[-2] != self.horizon:
-            raise ValueError(f"beliefs must be [..., {self.horizon}, C], got {b.shape}")
+        which = list(range(self.horizon)) if rows is None else [int(h) for h in rows]
+        if b.ndim < 2 or b.shape[-2] != len(which):
+            raise ValueError(f"beliefs must be [..., {len(which)}, C], got {b.shape}")
+        if which and not (0 <= min(which) and max(which) < self.horizon):
+            raise ValueError(f"rows must be horizon indices in 0..{self.horizon - 1}: {which}")
         out = np.empty(b.shape, dtype=np.result_type(b.dtype, np.float32))
-        for h, (x, y) in enumerate(zip(self.beliefs, self.calibrated, strict=True)):
-            out[..., h, :] = np.interp(b[..., h, :], x, y)
+        for k, h in enumerate(which):
+            out[..., k, :] = np.interp(b[..., k, :], self.beliefs[h], self.calibrated[h])
         return out
 
     def to_dict(self) -> dict[str, Any]:

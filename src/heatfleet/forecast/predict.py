@@ -4,6 +4,7 @@ predict`` call on a heatmap history."""
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -98,19 +99,27 @@ class Forecaster:
         """Horizon (s) it predicts."""
         return int(self.spec["p"])
 
-    def predict(self, history: NDArray[np.integer] | NDArray[np.floating]) -> NDArray[np.float32]:
+    def predict(
+        self,
+        history: NDArray[np.integer] | NDArray[np.floating],
+        horizons: Sequence[int] | None = None,
+    ) -> NDArray[np.float32]:
         """Beliefs ``[P, ny, nx]`` in [0, 1] for the next P seconds from the last ``q`` (or
-        more) frames ``[T, ny, nx]`` of counts or occupancy (oldest first)."""
-        return self.predict_many(self._checked(history)[None])[0]
+        more) frames ``[T, ny, nx]`` of counts or occupancy (oldest first); with ``horizons``
+        (seconds ahead, each in 1..P), ``[len(horizons), ny, nx]`` at those only (the same
+        values; only they are calibrated)."""
+        return self.predict_many(self._checked(history)[None], horizons)[0]
 
     def predict_many(
-        self, histories: NDArray[np.integer] | NDArray[np.floating]
+        self,
+        histories: NDArray[np.integer] | NDArray[np.floating],
+        horizons: Sequence[int] | None = None,
     ) -> NDArray[np.float32]:
         """:meth:`predict` for ``B`` histories at once, in one engine call.
 
         Shapes:
             histories: ``[B, T >= q, ny, nx]``.
-            return: ``[B, P, ny, nx]``.
+            return: ``[B, P, ny, nx]``, or ``[B, len(horizons), ny, nx]``.
         """
         h = np.asarray(histories)
         if h.ndim != 4:
@@ -120,49 +129,70 @@ class Forecaster:
             )
         for one in h:
             self._checked(one)
+        rows = self._rows(horizons)
         occ = (h[:, -self.q :] > 0).astype(np.float32).reshape(h.shape[0], self.q, -1)
         out = self._engine(torch.from_numpy(occ)).numpy()
-        out = self._calibrated(out, self._predicted.ravel())
-        return out.reshape(h.shape[0], self.p, *self.grid.shape)
+        if horizons is not None:
+            out = out[:, rows]
+        out = self._calibrated(out, self._predicted.ravel(), rows)
+        return out.reshape(h.shape[0], len(rows), *self.grid.shape)
 
     def predict_box(
-        self, history: NDArray[np.integer] | NDArray[np.floating], box: Box
+        self,
+        history: NDArray[np.integer] | NDArray[np.floating],
+        box: Box,
+        horizons: Sequence[int] | None = None,
     ) -> NDArray[np.float32]:
-        """Beliefs ``[P, j1 - j0, i1 - i0]`` on the cells ``box = (j0, j1, i0, i1)`` (rows
-        ``j0:j1``, columns ``i0:i1``) only: the model runs on the box grown by its receptive
-        field (``model.reach`` cells a side), which gives the box what :meth:`predict` gives it
-        up to float rounding, at a fraction of the cost when the box is small (a robot's
-        window). A per-edge STGNN, whose weights belong to the whole graph, runs on the whole
-        grid."""
+        """Beliefs ``[P, j1 - j0, i1 - i0]`` (or ``[len(horizons), …]``, as :meth:`predict`)
+        on the cells ``box = (j0, j1, i0, i1)`` (rows ``j0:j1``, columns ``i0:i1``) only: the
+        model runs on the box grown by its receptive field (``model.reach`` cells a side),
+        which gives the box what :meth:`predict` gives it up to float rounding, at a fraction
+        of the cost when the box is small (a robot's window). A per-edge STGNN, whose weights
+        belong to the whole graph, runs on the whole grid."""
         h = self._checked(history)
         j0, j1, i0, i1 = box
         if not (0 <= j0 < j1 <= self.grid.ny and 0 <= i0 < i1 <= self.grid.nx):
             raise ValueError(f"box {box} is not inside the grid {self.grid.shape}")
         if self._per_edge:
-            return self.predict(h)[:, j0:j1, i0:i1]
+            return self.predict(h, horizons)[:, j0:j1, i0:i1]
+        rows = self._rows(horizons)
         m = int(self.model.reach)
         ny, nx = self.grid.shape
         crop = (max(j0 - m, 0), min(j1 + m, ny), max(i0 - m, 0), min(i1 + m, nx))
         cj0, cj1, ci0, ci1 = crop
         if not self._nodes[cj0:cj1, ci0:ci1].any():  # no node near: nothing is predicted there
-            return np.zeros((self.p, j1 - j0, i1 - i0), dtype=np.float32)
+            return np.zeros((len(rows), j1 - j0, i1 - i0), dtype=np.float32)
         x = self._occupancy(h[:, cj0:cj1, ci0:ci1])
         if isinstance(self._engine, CNNEngine):  # no per-crop state: the grid's is cut
             out = self._engine.window(x, crop)[0].numpy()
         else:  # an STGNN engine's precomputation costs a crop what it saves there
             with torch.inference_mode():
                 out = scores(self.model(x, self._crop_layout(crop))).numpy()[0]
-        out = self._calibrated(out, self._predicted[cj0:cj1, ci0:ci1].ravel())
-        out = out.reshape(self.p, cj1 - cj0, ci1 - ci0)
+        if horizons is not None:
+            out = out[rows]
+        out = self._calibrated(out, self._predicted[cj0:cj1, ci0:ci1].ravel(), rows)
+        out = out.reshape(len(rows), cj1 - cj0, ci1 - ci0)
         return out[:, j0 - cj0 : j1 - cj0, i0 - ci0 : i1 - ci0]
 
-    def _calibrated(self, beliefs: NDArray[np.float32], nodes: NDArray[np.bool_]) -> NDArray[Any]:
-        """``beliefs [..., P, cells]`` with those of the ``predicted`` cells through the
-        calibration map (an STGNN predicts nothing off its nodes: those stay 0)."""
+    def _rows(self, horizons: Sequence[int] | None) -> list[int]:
+        """The output rows of ``horizons`` (seconds ahead; None: all P), or a ValueError."""
+        if horizons is None:
+            return list(range(self.p))
+        rows = [int(h) - 1 for h in horizons]
+        if not rows or min(rows) < 0 or max(rows) >= self.p:
+            raise ValueError(f"horizons must be seconds in 1..{self.p}, got {list(horizons)}")
+        return rows
+
+    def _calibrated(
+        self, beliefs: NDArray[np.float32], nodes: NDArray[np.bool_], rows: Sequence[int]
+    ) -> NDArray[Any]:
+        """``beliefs [..., R, cells]`` of the horizon ``rows`` with those of the ``predicted``
+        cells through the calibration map (an STGNN predicts nothing off its nodes: those
+        stay 0)."""
         if self.calibration is None:
             return beliefs
         out = beliefs.copy()
-        out[..., nodes] = self.calibration.apply(beliefs[..., nodes])
+        out[..., nodes] = self.calibration.apply(beliefs[..., nodes], rows)
         return out
 
     def _checked(self, history: NDArray[np.integer] | NDArray[np.floating]) -> NDArray[Any]:

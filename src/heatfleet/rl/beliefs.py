@@ -119,14 +119,14 @@ class LearnedBeliefs:
         r = self.runs[run]
         model = self._models[r.layout_id]
         history = r.frames[max(0, t - model.q + 1) : t + 1]
-        rows = np.asarray(self.horizons) - 1
+        n = len(self.horizons)
         if box is None:
-            out = model.predict(history)[rows].reshape(len(rows), -1).astype(np.float32)
+            out = model.predict(history, self.horizons).reshape(n, -1).astype(np.float32)
         else:
             j0, j1, i0, i1 = box
-            full = np.zeros((len(rows), *model.grid.shape), dtype=np.float32)
-            full[:, j0:j1, i0:i1] = model.predict_box(history, box)[rows]
-            out = full.reshape(len(rows), -1)
+            full = np.zeros((n, *model.grid.shape), dtype=np.float32)
+            full[:, j0:j1, i0:i1] = model.predict_box(history, box, self.horizons)
+            out = full.reshape(n, -1)
         self._cache[key] = out
         if len(self._cache) > KEPT:
             self._cache.popitem(last=False)
@@ -179,14 +179,13 @@ def precompute(
         return: ``[T, H, ny, nx]`` uint8, ``round(belief · SCALE)`` at second ``t`` for
         ``t + h`` (:data:`SCALE`), the seconds before the first taken as empty.
     """
-    q, rows = model.q, np.asarray(horizons, dtype=np.int64) - 1
-    t_n = frames.shape[0]
+    q, t_n = model.q, frames.shape[0]
     padded = np.concatenate([np.zeros((q - 1, *frames.shape[1:]), frames.dtype), frames])
-    out = np.empty((t_n, rows.size, *frames.shape[1:]), dtype=np.uint8)
+    out = np.empty((t_n, len(horizons), *frames.shape[1:]), dtype=np.uint8)
     for t0 in range(0, t_n, batch):
         t1 = min(t0 + batch, t_n)
         histories = np.stack([padded[t : t + q] for t in range(t0, t1)])
-        beliefs = model.predict_many(histories)[:, rows]
+        beliefs = model.predict_many(histories, horizons)
         out[t0:t1] = np.rint(np.clip(beliefs, 0.0, 1.0) * SCALE).astype(np.uint8)
     return out
 
