@@ -5,7 +5,8 @@ Every follower, and the followers of ``fleet.urgency.compare`` priority-aware (r
 
 The STAR factory with its ``fleet_runs`` recording (2 h, 100 workers), the small profile's fleet
 (3 robots, 60 tasks/h), ``--seconds`` simulated seconds from the start, one process, one torch
-thread; median of ``--repeats`` runs per follower. The RL follower needs ``models/rl``
+thread; median of ``--repeats`` runs per follower after a warm-up round, the followers
+interleaved run by run. The RL follower needs ``models/rl``
 (``dvc repro rl``); every follower needs ``dvc repro fleet_runs costmaps``. Writes
 ``reports/benchmarks/fleet.json``. Run: ``python benchmarks/fleet.py``.
 """
@@ -13,9 +14,11 @@ thread; median of ``--repeats`` runs per follower. The RL follower needs ``model
 from __future__ import annotations
 
 import argparse
+import statistics
+import time
 from pathlib import Path
 
-from _common import machine, median_time
+from _common import machine
 
 from heatfleet.config import compose, validate
 from heatfleet.fleet.replay import Driver, play_fleet
@@ -49,29 +52,32 @@ def main() -> None:
     tasks = generate_tasks(
         working_stations(ws.layout("star_factory")), f.tasks, args.seconds, cfg.seed
     )
-    rows = []
     with torch_threads(1):
         drivers = [Driver(n, cfg.rl, ws) for n in FOLLOWERS]
         drivers += [Driver(n, cfg.rl, ws, urgent=True) for n in f.urgency.compare]
-        for driver in drivers:
-            res: list = []
-
-            def once(driver: Driver = driver, res: list = res) -> None:
-                res.append(play_fleet(layout, run, tasks, f, driver, cfg.seed))
-
-            wall = median_time(args.repeats, once)
-            simulated = res[-1].end_s - res[-1].start_s
-            rows.append(
-                {
-                    "follower": driver.row,
-                    "simulated_s": simulated,
-                    "wall_s": round(wall, 3),
-                    "simulated_s_per_wall_s": round(simulated / wall, 1),
-                    "robots": f.robots.count,
-                    "tasks": len(tasks),
-                }
-            )
-            print(rows[-1])
+        walls: dict[str, list[float]] = {d.row: [] for d in drivers}
+        simulated: dict[str, int] = {}
+        # the followers interleaved run by run: the machine's drift reaches every one alike
+        for _ in range(args.repeats + 1):  # the first round warms up (caches, numba, torch)
+            for driver in drivers:
+                start = time.perf_counter()
+                res = play_fleet(layout, run, tasks, f, driver, cfg.seed)
+                walls[driver.row].append(time.perf_counter() - start)
+                simulated[driver.row] = res.end_s - res.start_s
+    rows = []
+    for driver in drivers:
+        wall = statistics.median(walls[driver.row][1:])
+        rows.append(
+            {
+                "follower": driver.row,
+                "simulated_s": simulated[driver.row],
+                "wall_s": round(wall, 3),
+                "simulated_s_per_wall_s": round(simulated[driver.row] / wall, 1),
+                "robots": f.robots.count,
+                "tasks": len(tasks),
+            }
+        )
+        print(rows[-1])
     write_json_atomic(
         args.out,
         {"benchmark": "fleet simulation", "repeats": args.repeats, "machine": machine(),
