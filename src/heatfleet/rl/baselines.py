@@ -45,7 +45,7 @@ from heatfleet.planning.repair import Replanner
 from heatfleet.rl.beliefs import Beliefs
 from heatfleet.rl.env import PathFollowEnv, closed_problem
 from heatfleet.rl.evaluate import Policy
-from heatfleet.rl.motion import best_heading, look_ahead_reach
+from heatfleet.rl.motion import Cells, best_heading, cells_of, look_ahead_reach
 
 FieldFn = Callable[[PathFollowEnv], NDArray[np.float64]]
 
@@ -99,15 +99,14 @@ def arrival_seconds(
 ) -> NDArray[np.int64]:
     """``[ny, nx]`` a robot's straight-line arrival time from ``(x, y)`` at every cell centre
     (whole seconds at ``speed_mps``, rounded half to even), at most ``horizon_s``."""
-    g = grid
-    return _arrival_seconds(g.x0, g.y0, g.cell, g.nx, g.ny, x, y, speed_mps, horizon_s)
+    return _arrival_seconds(cells_of(grid), x, y, speed_mps, horizon_s)
 
 
 @numba.njit(cache=True)
 def _arrival_seconds(
-    x0: float, y0: float, cell: float, nx: int, ny: int, x: float, y: float, speed: float,
-    horizon: int,
-) -> NDArray[np.int64]:  # fmt: skip
+    cells: Cells, x: float, y: float, speed: float, horizon: int
+) -> NDArray[np.int64]:
+    x0, y0, cell, nx, ny = cells
     out = np.full((ny, nx), horizon, dtype=np.int64)
     far = (horizon + 1) * speed  # a cell this far along either axis is reached at the horizon
     j0, j1 = max(math.floor((y - far - y0) / cell), 0), min(math.ceil((y + far - y0) / cell), ny)

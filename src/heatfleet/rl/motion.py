@@ -155,8 +155,7 @@ def best_heading(
     field's steepest descent; None where that is undefined too (at the goal, or no way on)."""
     dist, substep, goal, goal_radius = stride
     n = max(1, math.ceil(dist / substep - 1e-9))
-    g = (grid.x0, grid.y0, grid.cell, grid.nx, grid.ny)
-    k = _look_ahead(blocked, field, x, y, *g, dist, n, goal[0], goal[1], goal_radius, UNIT)
+    k = _look_ahead(blocked, field, x, y, cells_of(grid), (dist, n), (*goal, goal_radius), UNIT)
     if k >= 0:
         return int(k)
     gx, gy = gradient(field, grid, np.array(x), np.array(y))
@@ -172,28 +171,34 @@ def look_ahead_reach(dist: float) -> float:
     return dist + 1e-9 * max(1.0, dist)
 
 
+Cells = tuple[float, float, float, int, int]
+"""A grid as compiled code takes it: ``(x0, y0, cell, nx, ny)``."""
+
+
+def cells_of(grid: GridSpec) -> Cells:
+    """``grid`` as :data:`Cells`."""
+    return grid.x0, grid.y0, grid.cell, grid.nx, grid.ny
+
+
 @numba.njit(cache=True)
 def _look_ahead(
     blocked: NDArray[np.bool_],
     field: NDArray[np.float64],
     x: float,
     y: float,
-    x0: float,
-    y0: float,
-    cell: float,
-    nx: int,
-    ny: int,
-    dist: float,
-    n: int,
-    goal_x: float,
-    goal_y: float,
-    goal_radius: float,
+    cells: Cells,
+    moves: tuple[float, int],
+    goal: tuple[float, float, float],
     unit: NDArray[np.float64],
 ) -> int:
     """:func:`best_heading`'s look-ahead over the ``unit [H, 2]`` headings, each a move of
-    ``n`` sub-steps along ``dist`` metres from ``(x, y)`` on the grid ``(x0, y0, cell, nx,
-    ny)``: the heading passing closest to the goal when one passes within ``goal_radius``, else
-    the one ending lowest on ``field`` when that is lower than staying; -1 when none is."""
+    ``moves = (dist, n)``: ``n`` sub-steps along ``dist`` metres from ``(x, y)`` on the grid
+    ``cells``: the heading passing closest to the goal ``(x, y, radius)`` when one passes
+    within its radius, else the one ending lowest on ``field`` when that is lower than
+    staying; -1 when none is."""
+    x0, y0, cell, _, _ = cells
+    dist, n = moves
+    goal_x, goal_y, goal_radius = goal
     step = dist / n
     i0, j0 = math.floor((x - x0) / cell), math.floor((y - y0) / cell)
     closest = np.full(unit.shape[0], np.inf)
@@ -210,11 +215,11 @@ def _look_ahead(
                 break
             closest[h] = min(closest[h], math.hypot(px - goal_x, py - goal_y))
             pi, pj, ex, ey = fi, fj, px, py
-        ends[h] = _sample(field, ex, ey, x0, y0, cell, nx, ny)
+        ends[h] = _sample(field, ex, ey, cells)
     if closest.min() <= goal_radius:
         return int(np.argmin(closest))
     k = int(np.argmin(ends))
-    return k if ends[k] < _sample(field, x, y, x0, y0, cell, nx, ny) - 1e-9 else -1
+    return k if ends[k] < _sample(field, x, y, cells) - 1e-9 else -1
 
 
 @numba.njit(cache=True, inline="always")
@@ -224,11 +229,9 @@ def _shut(blocked: NDArray[np.bool_], i: int, j: int) -> bool:
 
 
 @numba.njit(cache=True, inline="always")
-def _sample(
-    field: NDArray[np.float64], x: float, y: float, x0: float, y0: float, cell: float, nx: int,
-    ny: int,
-) -> float:  # fmt: skip
+def _sample(field: NDArray[np.float64], x: float, y: float, cells: Cells) -> float:
     """:func:`heatfleet.lattice.sample` at one point, compiled."""
+    x0, y0, cell, nx, ny = cells
     i, j, u, v = locate(x, y, x0, y0, cell, nx, ny)
     out = blend(field[j, i], field[j, i + 1], field[j + 1, i], field[j + 1, i + 1], u, v)
     return np.inf if math.isnan(out) else out
