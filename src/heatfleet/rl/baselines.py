@@ -106,6 +106,8 @@ def arrival_seconds(
 def _arrival_seconds(
     cells: Cells, x: float, y: float, speed: float, horizon: int
 ) -> NDArray[np.int64]:
+    """:func:`arrival_seconds` on the grid ``cells``, computed only over the cells the horizon
+    can reach (the others are at the horizon)."""
     x0, y0, cell, nx, ny = cells
     out = np.full((ny, nx), horizon, dtype=np.int64)
     far = (horizon + 1) * speed  # a cell this far along either axis is reached at the horizon
